@@ -1,0 +1,55 @@
+"""lmisafe: safe robust state feedback and barrier certificates for uncertain polytopic
+linear systems under actuator saturation, by LMIs (Lacerda & Silva), with certificates that
+are checked without trusting the solver.
+
+The API (heavy modules load on first use, so ``import lmisafe`` stays cheap)::
+
+    import lmisafe
+    prob = lmisafe.load_problem("problems/example1.yaml", overrides=["initial.h=0.5"])
+    res = lmisafe.design(prob)            # DesignResult: status, certificate, report
+    rep = lmisafe.verify_certificate(res.certificate, exact=True)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CertificateRejected",
+    "Infeasible",
+    "InputError",
+    "LmisafeError",
+    "Problem",
+    "SolverFailure",
+    "__version__",
+    "design",
+    "load_problem",
+    "problem_from_dict",
+    "read_certificate",
+    "verify_certificate",
+]
+
+_LAZY = {
+    "Problem": "problem",
+    "load_problem": "problem",
+    "problem_from_dict": "problem",
+    "design": "pipeline",
+    "read_certificate": "certificate",
+    "verify_certificate": "verify",
+    "InputError": "errors",
+    "LmisafeError": "errors",
+    "Infeasible": "errors",
+    "SolverFailure": "errors",
+    "CertificateRejected": "errors",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        mod = importlib.import_module(f".{_LAZY[name]}", __name__)
+        return getattr(mod, name)
+    raise AttributeError(f"module 'lmisafe' has no attribute {name!r}")

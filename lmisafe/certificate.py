@@ -1,0 +1,143 @@
+"""The certificate: a schema-versioned JSON document that embeds its problem.
+
+Keys (version 1): ``format`` ("lmisafe-certificate"), ``version``, ``method``, ``objective``,
+``formulation``, ``problem`` (the YAML problem's shape, vertices explicit), ``controller.K``,
+``barrier`` (``P``, ``p``; more for some methods), ``multipliers`` (``G``, ``T``, ``sigma1``,
+``sigma2``...), ``variables`` (the solver's W, Y, Z, R), ``margins`` (per condition, in
+P-coordinates, from the independent check), ``solver_margins`` (per LMI, in the solver's
+W-coordinates), ``solver`` (name, status, times, attempts), ``lmisafe_version``.
+Numbers are plain JSON floats (lists of lists for matrices), readable from MATLAB or Julia.
+
+Files are written atomically: a unique temporary file in the target directory, flushed and
+fsynced, then renamed over the target, so a reader never sees half a certificate and two
+writers never share a temporary file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "FORMAT",
+    "VERSION",
+    "atomic_write_text",
+    "certificate_to_json",
+    "jsonable",
+    "read_certificate",
+]
+
+FORMAT = "lmisafe-certificate"
+VERSION = 1
+
+
+def jsonable(x: Any) -> Any:
+    """numpy arrays and scalars -> plain lists and floats (recursively)."""
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.bool_ | bool):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, np.floating | float):
+        return float(x)
+    return x
+
+
+def certificate_to_json(cert: dict[str, Any]) -> str:
+    """The certificate as JSON text (refuses NaN or infinity: they are not JSON)."""
+    return json.dumps(jsonable(cert), indent=2, allow_nan=False) + "\n"
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` to ``path`` atomically (temp file in the same directory + rename)."""
+    target = Path(path)
+    directory = target.parent if str(target.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError("", source=str(path), field="--out",
+                         expected="a path in an existing directory",
+                         found=f"no directory {directory}")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _reject_constant(name: str) -> float:
+    raise ValueError(f"non-finite number {name}")
+
+
+def read_certificate(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a certificate file as a JSON mapping; structural checks only.
+
+    Raises
+    ------
+    InputError
+        Missing file, not JSON (or truncated), NaN/Infinity, not a mapping, wrong ``format``
+        or unsupported ``version``.
+    """
+    src = str(path)
+    p = Path(path)
+    try:
+        if p.stat().st_size > 64 * 1024 * 1024:
+            raise InputError("certificate file over 64 MiB", source=src)
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("file not found", source=src) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, expected a certificate file", source=src) from None
+    except UnicodeDecodeError:
+        raise InputError("expected UTF-8 JSON text but found undecodable bytes",
+                         source=src) from None
+    except OSError as e:
+        raise InputError(f"cannot read the file ({e.strerror})", source=src) from None
+    return parse_certificate(text, src)
+
+
+def parse_certificate(text: str, source: str = "<certificate>") -> dict[str, Any]:
+    """Parse certificate JSON text (see :func:`read_certificate`)."""
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as e:
+        raise InputError(f"not valid JSON at line {e.lineno}, column {e.colno}: {e.msg}",
+                         source=source) from None
+    except ValueError as e:
+        raise InputError(f"{e}; expected finite numbers", source=source) from None
+    except RecursionError:
+        raise InputError("JSON nested too deeply", source=source) from None
+    if not isinstance(data, dict):
+        raise InputError("", source=source, field="(top level)", expected="a JSON object",
+                         found=type(data).__name__)
+    if data.get("format") != FORMAT:
+        raise InputError("", source=source, field="format", expected=repr(FORMAT),
+                         found=repr(data.get("format")))
+    if data.get("version") != VERSION:
+        raise InputError("", source=source, field="version",
+                         expected=f"{VERSION} (supported versions: {VERSION})",
+                         found=repr(data.get("version")))
+    return data
+
+
+def finite_float(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)

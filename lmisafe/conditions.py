@@ -1,0 +1,159 @@
+"""Conditions a certificate must satisfy, built as symmetric matrices that must be > 0.
+
+Every method module (``methods/*``) lists its conditions with the builders here.  A builder
+takes a *values* mapping (the certificate's numbers: float64 arrays, or object arrays of
+:class:`~fractions.Fraction` for the exact check) and returns :class:`Condition` objects; the
+verifier (``verify.py``) decides each sign, in float or exactly, with ``linalg.py``.
+
+All conditions are stated in P-coordinates (P = W^-1, T = Y^-1, K = R W^-1, G = Z W^-1), the
+statements the paper's proofs use, so that nothing from the solver's own coordinates is needed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "Condition",
+    "containment_conditions",
+    "eye",
+    "lyapunov_block",
+    "scalar",
+    "sector_lmi",
+    "slab_conditions",
+]
+
+Values = Mapping[str, Any]
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One condition: the symmetric matrix ``matrix`` must be positive definite (``strict``)
+    or positive semidefinite.
+
+    Attributes
+    ----------
+    name : str
+        Human name with the paper's equation number and the vertex / input index, e.g.
+        ``"(26) vertex 3"``.
+    equation : str
+        The equation it implements, e.g. ``"26"`` or ``"I ⊆ B"`` for a semantic check.
+    kind : str
+        ``lmi`` (a matrix inequality of the theorem), ``scalar`` (a scalar one) or
+        ``semantic`` (what the theorem's conditions imply, checked directly).
+    matrix : ndarray
+        Square, symmetric; float64 or object (Fraction).
+    strict : bool
+        ``M > 0`` (True) or ``M >= 0`` (False).
+    """
+
+    name: str
+    equation: str
+    kind: str
+    matrix: np.ndarray
+    strict: bool = True
+
+
+def is_exact(x: Any) -> bool:
+    return isinstance(x, Fraction) or (isinstance(x, np.ndarray) and x.dtype == object)
+
+
+def eye(n: int, exact: bool) -> np.ndarray:
+    if not exact:
+        return np.eye(n)
+    out = np.full((n, n), Fraction(0), dtype=object)
+    for i in range(n):
+        out[i, i] = Fraction(1)
+    return out
+
+
+def zeros(shape: tuple[int, int], exact: bool) -> np.ndarray:
+    return np.full(shape, Fraction(0), dtype=object) if exact else np.zeros(shape)
+
+
+def scalar(x: Any) -> np.ndarray:
+    """A scalar as a 1x1 matrix (keeps Fractions exact)."""
+    out = np.empty((1, 1), dtype=object if isinstance(x, Fraction) else float)
+    out[0, 0] = x
+    return out
+
+
+def sym(M: np.ndarray) -> np.ndarray:
+    """The symmetric part; exact for Fraction arrays (halving is exact in rationals)."""
+    if M.dtype == object:
+        return (M + M.T) * Fraction(1, 2)
+    return (M + M.T) / 2.0
+
+
+def lyapunov_block(A: np.ndarray, B: np.ndarray, K: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """A_cl'P + P A_cl with A_cl = A + B K (the derivative of x'Px along (3))."""
+    Acl = A + B @ K
+    return Acl.T @ P + P @ Acl
+
+
+def sector_lmi(A: np.ndarray, B: np.ndarray, K: np.ndarray, P: np.ndarray, G: np.ndarray,
+               T: np.ndarray) -> np.ndarray:
+    """Minus the matrix of (26) in P-coordinates (pre/post-multiplied by diag(P, T)):
+
+    -[[A_cl'P + P A_cl, P B - G'T], [B'P - T G, -2T]], which must be > 0 (proof of Thm 4).
+    """
+    top = lyapunov_block(A, B, K, P)
+    off = P @ B - G.T @ T
+    M = np.block([[top, off], [off.T, -2 * T]])
+    return -sym(M)
+
+
+def containment_conditions(v: Values, P: np.ndarray, p: Any, tag: str = "") -> list[Condition]:
+    """Semantic checks I ⊆ B and B ⊆ S for B = E(P, p), each exactly what it says.
+
+    E(H, h) ⊆ E(P, p) iff H/h - P/p >= 0 and E(P, p) ⊆ E(S, s) iff P/p - S/s >= 0 (lossless
+    S-procedure for centred ellipsoids).
+    """
+    H, h, S, s = v["H"], v["h"], v["S"], v["s"]
+    suffix = f" {tag}" if tag else ""
+    return [
+        Condition(f"I ⊆ B{suffix}", "I ⊆ B", "semantic", sym(H / h - P / p), strict=False),
+        Condition(f"B ⊆ S{suffix}", "B ⊆ S", "semantic", sym(P / p - S / s), strict=False),
+    ]
+
+
+def slab_conditions(v: Values, P: np.ndarray, p: Any, K: np.ndarray, G: np.ndarray
+                    ) -> list[Condition]:
+    """Semantic check B ⊆ D_u of (8): for each input j, max over E(P, p) of |(K-G)_j x| is at
+    most mu_0(j), i.e. [[P/p, c_j'], [c_j, mu_0(j)^2]] >= 0 with c_j = (K - G)_(j)."""
+    u = v["u_max"]
+    out = []
+    exact = is_exact(P)
+    for j in range(K.shape[0]):
+        c = (K - G)[j : j + 1, :]
+        mu2 = scalar(u[j] * u[j])
+        M = np.block([[P / p, c.T], [c, mu2]])
+        if exact:
+            M = M.astype(object)
+        out.append(Condition(f"B ⊆ D_u input {j + 1}", "B ⊆ D_u", "semantic", sym(M),
+                             strict=False))
+    return out
+
+
+def set_conditions_p(v: Values, P: np.ndarray, p: Any, sigma1: Any, sigma2: Any
+                     ) -> list[Condition]:
+    """(22)-(25) of Theorem 4 (shared by Corollary 5) in P-coordinates.
+
+    (22) p - sigma2 h > 0; (23) sigma1 s - p > 0; (24) <=> sigma2 H - P > 0 (Schur complement
+    of W > 0); (25) <=> P - sigma1 S > 0 (Schur complement, then congruence with P); P > 0.
+    """
+    H, h, S, s = v["H"], v["h"], v["S"], v["s"]
+    return [
+        Condition("P > 0", "12", "lmi", sym(P)),
+        Condition("sigma1 > 0", "23", "scalar", scalar(sigma1)),
+        Condition("sigma2 > 0", "22", "scalar", scalar(sigma2)),
+        Condition("(22) p - sigma2 h > 0", "22", "scalar", scalar(p - sigma2 * h)),
+        Condition("(23) sigma1 s - p > 0", "23", "scalar", scalar(sigma1 * s - p)),
+        Condition("(24) sigma2 H - P > 0", "24", "lmi", sym(sigma2 * H - P)),
+        Condition("(25) P - sigma1 S > 0", "25", "lmi", sym(P - sigma1 * S)),
+    ]

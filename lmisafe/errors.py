@@ -1,0 +1,89 @@
+"""The exception family of lmisafe and the exit code each one maps to.
+
+One place maps outcomes to exit codes (``cli.py`` reads ``exit_code``), the same for every verb:
+
+* 0 success (feasible and verified, certificate valid),
+* 1 the answer is no (:class:`Infeasible`, :class:`CertificateRejected`),
+* 2 bad input or usage (:class:`InputError`),
+* 3 solver or numerical failure (:class:`SolverFailure`): nothing trusted was produced.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "CertificateRejected",
+    "Infeasible",
+    "InputError",
+    "LmisafeError",
+    "SolverFailure",
+]
+
+
+class LmisafeError(Exception):
+    """Base class: every error lmisafe raises on purpose carries an exit code."""
+
+    exit_code = 3
+
+
+class InputError(LmisafeError, ValueError):
+    """Bad input or usage: names the file, the field, what was expected and what was found.
+
+    Parameters
+    ----------
+    message : str
+        What is wrong, in words a user understands (used alone when the structured parts
+        are not given).
+    source : str, optional
+        The file (or ``--set`` option) the bad value came from.
+    field : str, optional
+        Dotted path of the field, e.g. ``system.vertices[1].A``.
+    expected, found : str, optional
+        What the field should hold and what it holds.
+    """
+
+    exit_code = 2
+
+    def __init__(
+        self,
+        message: str = "",
+        *,
+        source: str | None = None,
+        field: str | None = None,
+        expected: str | None = None,
+        found: str | None = None,
+    ) -> None:
+        self.source = source
+        self.field = field
+        self.expected = expected
+        self.found = found
+        parts = []
+        if source:
+            parts.append(str(source))
+        if field:
+            parts.append(field)
+        head = ": ".join(parts)
+        body = message
+        if expected is not None:
+            body = (body + "; " if body else "") + f"expected {expected}"
+            if found is not None:
+                body += f" but found {found}"
+        self.detail = body
+        super().__init__(f"{head}: {body}" if head else body)
+
+
+class Infeasible(LmisafeError):
+    """The solvers established that the conditions have no solution (exit 1)."""
+
+    exit_code = 1
+
+
+class CertificateRejected(LmisafeError):
+    """A certificate (or a solver's candidate) failed the independent re-check (exit 1)."""
+
+    exit_code = 1
+
+
+class SolverFailure(LmisafeError):
+    """Solver or numerical failure after the fallback: nothing trusted was produced (exit 3)."""
+
+    exit_code = 3

@@ -1,0 +1,144 @@
+"""A method's convex program in cvxpy: variables, named LMIs with explicit margins, the
+problem-data Parameters, and how to read a candidate certificate off a solution.
+
+Strict inequalities do not exist numerically: every strict LMI ``M > 0`` of the paper is
+imposed as ``M >= margin * I`` with ``margin = design.margin``, recorded in the certificate.
+The problem data that a sweep may change (h, s, sigma1, mu_0, a given K...) enter as cvxpy
+Parameters, so the same compiled problem is re-solved (DPP) instead of rebuilt.
+
+Imported only by code paths that solve (it imports cvxpy).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+
+from .problem import Problem
+
+__all__ = ["Formulation"]
+
+
+class Formulation:
+    """The convex program of one method for one problem structure.
+
+    Parameters
+    ----------
+    method : str
+        Registry name of the method.
+    problem : Problem
+        The problem it was built for (its structure: n_x, n_u, N, method, objective).
+
+    Attributes
+    ----------
+    lmis : dict
+        Name -> cvxpy expression that must be > 0 (W-coordinates, the solver's own).
+    params : dict
+        Name -> cvxpy Parameter holding problem data; set by :meth:`set_data`.
+    """
+
+    def __init__(self, method: str, problem: Problem) -> None:
+        self.method = method
+        self.margin = problem.design.margin
+        self.constraints: list[Any] = []
+        self.bounded_constraints: list[Any] = []
+        self.lmis: dict[str, Any] = {}
+        self.params: dict[str, cp.Parameter] = {}
+        self.variables: dict[str, Any] = {}
+        self.objective: Any = cp.Minimize(0)
+        self._extract: Callable[[Problem], dict[str, Any]] | None = None
+        self._set_data: Callable[[Problem], None] | None = None
+        self._problems: dict[bool, cp.Problem] = {}
+        self.problem_data = problem
+
+    # -- building -----------------------------------------------------------------
+    def param(self, name: str, shape: tuple[int, ...] = (), **kw: Any) -> cp.Parameter:
+        """A data Parameter (value set by :meth:`set_data`)."""
+        par = cp.Parameter(shape, name=name, **kw)
+        self.params[name] = par
+        return par
+
+    def var(self, name: str, shape: tuple[int, ...] = (), **kw: Any) -> cp.Variable:
+        v = cp.Variable(shape, name=name, **kw)
+        self.variables[name] = v
+        return v
+
+    def lmi(self, name: str, M: Any, *, strict: bool = True) -> None:
+        """Impose ``sym(M) >= margin I`` (strict) or ``sym(M) >= 0``."""
+        Ms = (M + M.T) / 2
+        n = Ms.shape[0]
+        self.lmis[name] = Ms
+        rhs = self.margin * np.eye(n) if strict else np.zeros((n, n))
+        self.constraints.append(Ms >> rhs)
+
+    def scalar(self, name: str, e: Any, *, strict: bool = True) -> None:
+        """Impose ``e >= margin`` (strict) or ``e >= 0`` (elementwise for a vector)."""
+        self.lmis[name] = e
+        self.constraints.append(e >= (self.margin if strict else 0.0))
+
+    def on_extract(self, fn: Callable[[Problem], dict[str, Any]]) -> None:
+        self._extract = fn
+
+    def on_set_data(self, fn: Callable[[Problem], None]) -> None:
+        self._set_data = fn
+
+    # -- using ----------------------------------------------------------------------
+    def set_data(self, problem: Problem) -> None:
+        """Load a problem's data into the Parameters (same structure as built for)."""
+        if self._set_data is not None:
+            self._set_data(problem)
+        self.problem_data = problem
+
+    def cvx_problem(self, bounded: bool = False) -> cp.Problem:
+        """The cvxpy Problem (cached, so cvxpy reuses its compilation across solves).
+
+        ``bounded`` adds :attr:`bounded_constraints` (e.g. Y <= y_max I in Theorem 4), which
+        lets an interior-point solver prove infeasibility where the plain problem is only
+        asymptotically infeasible.
+        """
+        if bounded not in self._problems:
+            cons = self.constraints + (self.bounded_constraints if bounded else [])
+            self._problems[bounded] = cp.Problem(self.objective, cons)
+        return self._problems[bounded]
+
+    @property
+    def has_bounded_variant(self) -> bool:
+        return bool(self.bounded_constraints)
+
+    def extract(self) -> dict[str, Any]:
+        """Certificate sections (controller, barrier, multipliers, variables) from the
+        variables' current values."""
+        if self._extract is None:
+            raise RuntimeError(f"method {self.method} defines no extraction")
+        return self._extract(self.problem_data)
+
+    def solver_margins(self) -> list[dict[str, Any]]:
+        """Smallest eigenvalue of each LMI at the current values, in the solver's coordinates
+        (what the margin applied to), for the record."""
+        out = []
+        for name, e in self.lmis.items():
+            val = e.value
+            if val is None:
+                continue
+            arr = np.atleast_2d(np.asarray(val, dtype=float))
+            if arr.shape[0] == arr.shape[1] and arr.shape[0] > 1:
+                m = float(np.linalg.eigvalsh((arr + arr.T) / 2).min())
+            else:
+                m = float(arr.min())
+            out.append({"name": name, "min_eig": m})
+        return out
+
+
+def sym_value(x: Any) -> np.ndarray:
+    """A variable's value as a float array, symmetrized exactly ((a + b) / 2 is commutative)."""
+    a = np.asarray(x, dtype=float)
+    return (a + a.T) / 2.0
+
+
+def inv_sym(W: np.ndarray) -> np.ndarray:
+    """W^-1 for symmetric positive definite W, returned exactly symmetric."""
+    Winv = np.linalg.solve(W, np.eye(W.shape[0]))
+    return (Winv + Winv.T) / 2.0

@@ -1,0 +1,93 @@
+"""The method registry: one entry per theorem, each with its formulation *and* its checks.
+
+A method cannot be added without its verification: :class:`Method` requires both
+``formulate`` (the cvxpy program, importing cvxpy only when called) and ``conditions`` (the
+numpy/rational statement of what a certificate of this method must satisfy), plus the
+certificate fields that the conditions read.
+
+=====================  =====================================================================
+name                   what it is
+=====================  =====================================================================
+theorem4               Theorem 4 with OP2 (28): co-design of K and E(P, p) under saturation
+theorem4-analysis      Theorem 4's LMIs with K given (R = K W): barrier for a given K under
+                       saturation (problem P1 for model (7))
+corollary5             Corollary 5: co-design without saturation
+=====================  =====================================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from ..conditions import Condition
+from ..errors import InputError
+
+if TYPE_CHECKING:
+    from ..formulation import Formulation
+    from ..problem import Problem
+
+__all__ = ["REGISTRY", "Field", "Method", "get_method", "register"]
+
+
+@dataclass(frozen=True)
+class Field:
+    """A numeric certificate field that a method's conditions read.
+
+    ``path`` is dotted (``barrier.P``); ``shape`` uses the symbols ``nx``, ``nu``, ``N`` or
+    integers, ``()`` for a scalar; ``per_vertex`` means a list of N such matrices.
+    """
+
+    path: str
+    shape: tuple[str | int, ...]
+    per_vertex: bool = False
+
+
+@dataclass(frozen=True)
+class Method:
+    """A registered method.
+
+    Attributes
+    ----------
+    name : str
+        Registry name (``design.method`` in the problem file, ``method`` in a certificate).
+    title : str
+        One line citing the paper, e.g. "Theorem 4 (LMIs (22)-(27)), OP2 (28)".
+    fields : mapping
+        Value name -> :class:`Field`, the certificate numbers the conditions use.
+    conditions : callable
+        values -> list of :class:`~lmisafe.conditions.Condition` (numpy / Fraction only).
+    formulate : callable
+        Problem -> :class:`~lmisafe.formulation.Formulation` (imports cvxpy when called).
+    certified : str
+        What a valid certificate of this method proves, in words.
+    """
+
+    name: str
+    title: str
+    fields: Mapping[str, Field]
+    conditions: Callable[[Mapping[str, Any]], list[Condition]]
+    formulate: Callable[[Problem], Formulation]
+    certified: str
+
+
+REGISTRY: dict[str, Method] = {}
+
+
+def register(method: Method) -> Method:
+    REGISTRY[method.name] = method
+    return method
+
+
+def get_method(name: str, source: str = "", field: str = "method") -> Method:
+    """The registered method ``name``, or an InputError listing the known ones."""
+    _load_all()
+    if name not in REGISTRY:
+        raise InputError("", source=source or None, field=field,
+                         expected="one of " + ", ".join(sorted(REGISTRY)), found=repr(name))
+    return REGISTRY[name]
+
+
+def _load_all() -> None:
+    from . import corollary5, theorem4  # noqa: F401  (registration side effect)

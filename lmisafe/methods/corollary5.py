@@ -1,0 +1,117 @@
+"""Corollary 5: co-design of K and a barrier E(P, p) without saturation.
+
+Variables: W = W' > 0, R, sigma2 > 0, p > 0; sigma1 fixed (Remark 2).  LMIs (22)-(25) of
+Theorem 4 and
+
+* (29) W A_i' + R'B_i' + A_i W + B_i R < 0, i = 1..N.
+
+Then K = R W^-1 and P = W^-1 make B = E(P, p) invariant for (3) with I ⊆ B ⊆ S.
+
+Gain bound (an addition of lmisafe): with max-trace nothing bounds R, and the gain runs away
+(K ~ -1e6 on Example 2).  We add, for each input j,
+[[W, R_(j)'], [R_(j), input_bound^2]] >= 0, i.e. |K_(j) x| <= input_bound on E(P, 1): the
+largest input the controller asks for on the unit level set of the barrier.  It only removes
+solutions, so every certificate is still one of Corollary 5.
+
+Verification in P-coordinates: (22)-(25) as in Theorem 4, (29) as
+-(A_cl,i' P + P A_cl,i) > 0, and I ⊆ B ⊆ S directly.
+
+References
+----------
+Lacerda & Silva, Corollary 5, eqs. (22)-(25), (29); Remark 4 for N = 1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..conditions import Condition, containment_conditions, lyapunov_block, set_conditions_p, sym
+from . import Field, Method, register
+
+if TYPE_CHECKING:
+    from ..formulation import Formulation
+    from ..problem import Problem
+
+FIELDS = {
+    "K": Field("controller.K", ("nu", "nx")),
+    "P": Field("barrier.P", ("nx", "nx")),
+    "p": Field("barrier.p", ()),
+    "sigma1": Field("multipliers.sigma1", ()),
+    "sigma2": Field("multipliers.sigma2", ()),
+}
+
+
+def conditions(v: Mapping[str, Any]) -> list[Condition]:
+    """(22)-(25) and (29) in P-coordinates, then I ⊆ B ⊆ S."""
+    P, p, K = v["P"], v["p"], v["K"]
+    out = set_conditions_p(v, P, p, v["sigma1"], v["sigma2"])
+    for i, (A, B) in enumerate(zip(v["A"], v["B"], strict=True)):
+        out.append(Condition(f"(29) vertex {i + 1}", "29", "lmi",
+                             -sym(lyapunov_block(A, B, K, P))))
+    out += containment_conditions(v, P, p)
+    return out
+
+
+def formulate(problem: Problem) -> Formulation:
+    """Corollary 5's LMIs in cvxpy, with the documented input bound."""
+    import cvxpy as cp
+
+    from ..formulation import Formulation, inv_sym, sym_value
+
+    n, nu = problem.n_x, problem.n_u
+    f = Formulation("corollary5", problem)
+    W = f.var("W", (n, n), symmetric=True)
+    R = f.var("R", (nu, n))
+    sigma2 = f.var("sigma2")
+    p = f.var("p")
+    h = f.param("h", nonneg=True)
+    H = f.param("H", (n, n), symmetric=True)
+    s1s = f.param("sigma1_s", nonneg=True)
+    s1S = f.param("sigma1_S", (n, n), symmetric=True)
+    kap2 = f.param("input_bound2", nonneg=True)
+    I = np.eye(n)
+    f.scalar("(22) p - sigma2 h", p - sigma2 * h)
+    f.scalar("(23) sigma1 s - p", s1s - p)
+    f.lmi("(24)", cp.bmat([[W, I], [I, sigma2 * H]]))
+    f.lmi("(25)", cp.bmat([[W, W @ s1S], [s1S @ W, s1S]]))
+    for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
+        f.lmi(f"(29) vertex {i + 1}", -(W @ A.T + R.T @ B.T + A @ W + B @ R))
+    for j in range(nu):
+        r = R[j : j + 1, :]
+        f.lmi(f"input bound {j + 1}", cp.bmat([[W, r.T], [r, cp.reshape(kap2, (1, 1), order="F")]]),
+              strict=False)
+    if problem.design.objective == "max-trace":
+        f.objective = cp.Maximize(cp.trace(W))
+
+    def set_data(pr: Problem) -> None:
+        h.value = pr.h
+        H.value = pr.H
+        s1s.value = pr.design.sigma1 * pr.s
+        s1S.value = pr.design.sigma1 * pr.S
+        kap2.value = pr.design.input_bound**2
+
+    def extract(pr: Problem) -> dict[str, Any]:
+        Wv = sym_value(W.value)
+        Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
+        return {
+            "controller": {"K": np.linalg.solve(Wv, Rv.T).T},
+            "barrier": {"P": inv_sym(Wv), "p": float(p.value)},
+            "multipliers": {"sigma1": pr.design.sigma1, "sigma2": float(sigma2.value)},
+            "variables": {"W": Wv, "R": Rv},
+        }
+
+    f.on_set_data(set_data)
+    f.on_extract(extract)
+    f.set_data(problem)
+    return f
+
+
+register(Method(
+    "corollary5", "Corollary 5 (LMIs (22)-(25), (29)), objective OP2 (28)", FIELDS,
+    conditions, formulate,
+    "For every initial state in I = E(H, h) and every alpha in the simplex, the closed loop "
+    "(3) with u = Kx (no saturation) stays in B = E(P, p), and I ⊆ B ⊆ S.",
+))

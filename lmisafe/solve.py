@@ -1,0 +1,139 @@
+"""Solving policy: the only place that reads solver statuses.
+
+A solver's "optimal" is a hint, not a verdict.  The policy, for one formulation:
+
+1. the first solver (``solver.name``, Clarabel by default) on the plain problem;
+2. if it did not return a verified point, the same solver on the *bounded* variant when the
+   method has one (Theorem 4: Y <= y_max I, i.e. T >= I / y_max).  Past the feasibility
+   boundary Theorem 4 is only asymptotically infeasible (the solver drives T -> 0), which is
+   why Clarabel stalls there; with the bound it proves infeasibility quickly;
+3. if still nothing, the second solver (SCS, warm start off) on the plain problem.
+
+Every returned point goes through ``gate`` (the independent re-check); only a point that
+passes is *feasible*.  *Infeasible* means a solver reported primal infeasibility (of the
+plain problem, or of the bounded variant, which is then stated in the message) and no
+attempt produced a verified point.  Anything else is a numerical *failure*.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from .formulation import Formulation
+from .problem import Problem
+
+__all__ = ["Attempt", "SolveOutcome", "run_policy"]
+
+SCS_SETTINGS: dict[str, Any] = {"warm_start": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
+                                "max_iters": 100_000}
+
+
+@dataclass
+class Attempt:
+    """One solver call and what became of it."""
+
+    solver: str
+    bounded: bool
+    status: str
+    wall_time: float = 0.0
+    solve_time: float | None = None
+    compile_time: float | None = None
+    iterations: int | None = None
+    message: str = ""
+    verified: bool | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"solver": self.solver, "bounded": self.bounded, "status": self.status,
+                "wall_time": self.wall_time, "solve_time": self.solve_time,
+                "compile_time": self.compile_time, "iterations": self.iterations,
+                "message": self.message, "verified": self.verified}
+
+
+@dataclass
+class SolveOutcome:
+    """Verdict of the policy: ``feasible`` (with the accepted candidate), ``infeasible`` or
+    ``failed``."""
+
+    verdict: str
+    attempts: list[Attempt] = field(default_factory=list)
+    accepted: Any = None
+    message: str = ""
+
+
+def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
+    import cvxpy as cp
+
+    prob = form.cvx_problem(bounded)
+    kwargs: dict[str, Any] = {"verbose": verbose}
+    if solver == "scs":
+        kwargs.update(SCS_SETTINGS)
+    t0 = time.perf_counter()
+    try:
+        prob.solve(solver=cp.CLARABEL if solver == "clarabel" else cp.SCS, **kwargs)
+        status = str(prob.status)
+        msg = ""
+    except cp.error.SolverError as e:
+        status = "solver_error"
+        msg = str(e).splitlines()[0][:200]
+    except (ValueError, ArithmeticError) as e:  # numerical trouble inside the solver
+        status = "solver_error"
+        msg = f"{type(e).__name__}: {e}"[:200]
+    wall = time.perf_counter() - t0
+    att = Attempt(solver, bounded, status, wall_time=wall, message=msg)
+    stats = getattr(prob, "solver_stats", None)
+    if stats is not None and status != "solver_error":
+        att.solve_time = stats.solve_time
+        att.iterations = stats.num_iters
+    ct = getattr(prob, "compilation_time", None)
+    att.compile_time = float(ct) if isinstance(ct, int | float) else None
+    return att
+
+
+def run_policy(form: Formulation, problem: Problem,
+               gate: Callable[[Attempt], tuple[bool, Any]]) -> SolveOutcome:
+    """Run the fallback policy on ``form`` (already loaded with ``problem``'s data).
+
+    ``gate(attempt)`` is called after every solve that returned a point; it extracts the
+    candidate, re-checks it independently and returns (passed, candidate).
+    """
+    first = problem.solver.name
+    second = "scs" if first == "clarabel" else "clarabel"
+    plan = [(first, False)]
+    if form.has_bounded_variant:
+        plan.append((first, True))
+    if problem.solver.fallback:
+        plan.append((second, False))
+    out = SolveOutcome("failed")
+    infeasible_by: Attempt | None = None
+    for solver, bounded in plan:
+        att = _call(form, solver, bounded, problem.solver.verbose)
+        out.attempts.append(att)
+        if att.status in ("optimal", "optimal_inaccurate"):
+            ok, cand = gate(att)
+            att.verified = ok
+            if ok:
+                out.verdict, out.accepted = "feasible", cand
+                out.message = f"feasible: {solver} returned a point that passed the check"
+                return out
+        elif att.status == "infeasible":
+            infeasible_by = att
+            break
+    if infeasible_by is not None:
+        out.verdict = "infeasible"
+        what = "the LMIs"
+        if infeasible_by.bounded:
+            what = (f"the LMIs with Y <= {problem.design.y_max:g} I (no certificate with "
+                    f"T >= I/{problem.design.y_max:g})")
+        out.message = f"infeasible: {infeasible_by.solver} proved {what} infeasible"
+        return out
+    tried = ", ".join(
+        f"{a.solver}{' (bounded)' if a.bounded else ''}: {a.status}"
+        + (" but failed the independent check" if a.verified is False else "")
+        for a in out.attempts
+    )
+    out.message = ("numerical failure, nothing trusted was produced (" + tried + "); try "
+                   "another solver (--solver), a smaller design.margin, or rescaling the data")
+    return out

@@ -17,6 +17,7 @@ from typing import Any
 __version__ = "0.1.0"
 
 __all__ = [
+    "sets",
     "CertificateRejected",
     "Infeasible",
     "InputError",
@@ -31,13 +32,14 @@ __all__ = [
     "verify_certificate",
 ]
 
-_LAZY = {
+_LAZY: dict[str, str | None] = {
     "Problem": "problem",
     "load_problem": "problem",
     "problem_from_dict": "problem",
     "design": "pipeline",
     "read_certificate": "certificate",
     "verify_certificate": "verify",
+    "sets": None,
     "InputError": "errors",
     "LmisafeError": "errors",
     "Infeasible": "errors",
@@ -50,6 +52,9 @@ def __getattr__(name: str) -> Any:
     if name in _LAZY:
         import importlib
 
-        mod = importlib.import_module(f".{_LAZY[name]}", __name__)
+        target = _LAZY[name]
+        if target is None:  # a submodule
+            return importlib.import_module(f".{name}", __name__)
+        mod = importlib.import_module(f".{target}", __name__)
         return getattr(mod, name)
     raise AttributeError(f"module 'lmisafe' has no attribute {name!r}")

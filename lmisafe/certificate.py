@@ -15,6 +15,7 @@ writers never share a temporary file.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -66,9 +67,13 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
-        raise InputError("", source=str(path), field="--out",
-                         expected="a path in an existing directory",
-                         found=f"no directory {directory}")
+        raise InputError(
+            "",
+            source=str(path),
+            field="--out",
+            expected="a path in an existing directory",
+            found=f"no directory {directory}",
+        )
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
@@ -77,10 +82,8 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
             os.fsync(fh.fileno())
         os.replace(tmp, target)
     except BaseException:
-        try:
+        with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
-        except FileNotFoundError:
-            pass
         raise
 
 
@@ -108,8 +111,9 @@ def read_certificate(path: str | os.PathLike[str]) -> dict[str, Any]:
     except IsADirectoryError:
         raise InputError("is a directory, expected a certificate file", source=src) from None
     except UnicodeDecodeError:
-        raise InputError("expected UTF-8 JSON text but found undecodable bytes",
-                         source=src) from None
+        raise InputError(
+            "expected UTF-8 JSON text but found undecodable bytes", source=src
+        ) from None
     except OSError as e:
         raise InputError(f"cannot read the file ({e.strerror})", source=src) from None
     return parse_certificate(text, src)
@@ -120,22 +124,33 @@ def parse_certificate(text: str, source: str = "<certificate>") -> dict[str, Any
     try:
         data = json.loads(text, parse_constant=_reject_constant)
     except json.JSONDecodeError as e:
-        raise InputError(f"not valid JSON at line {e.lineno}, column {e.colno}: {e.msg}",
-                         source=source) from None
+        raise InputError(
+            f"not valid JSON at line {e.lineno}, column {e.colno}: {e.msg}", source=source
+        ) from None
     except ValueError as e:
         raise InputError(f"{e}; expected finite numbers", source=source) from None
     except RecursionError:
         raise InputError("JSON nested too deeply", source=source) from None
     if not isinstance(data, dict):
-        raise InputError("", source=source, field="(top level)", expected="a JSON object",
-                         found=type(data).__name__)
+        raise InputError(
+            "",
+            source=source,
+            field="(top level)",
+            expected="a JSON object",
+            found=type(data).__name__,
+        )
     if data.get("format") != FORMAT:
-        raise InputError("", source=source, field="format", expected=repr(FORMAT),
-                         found=repr(data.get("format")))
+        raise InputError(
+            "", source=source, field="format", expected=repr(FORMAT), found=repr(data.get("format"))
+        )
     if data.get("version") != VERSION:
-        raise InputError("", source=source, field="version",
-                         expected=f"{VERSION} (supported versions: {VERSION})",
-                         found=repr(data.get("version")))
+        raise InputError(
+            "",
+            source=source,
+            field="version",
+            expected=f"{VERSION} (supported versions: {VERSION})",
+            found=repr(data.get("version")),
+        )
     return data
 
 

@@ -96,8 +96,9 @@ def lyapunov_block(A: np.ndarray, B: np.ndarray, K: np.ndarray, P: np.ndarray) -
     return Acl.T @ P + P @ Acl
 
 
-def sector_lmi(A: np.ndarray, B: np.ndarray, K: np.ndarray, P: np.ndarray, G: np.ndarray,
-               T: np.ndarray) -> np.ndarray:
+def sector_lmi(
+    A: np.ndarray, B: np.ndarray, K: np.ndarray, P: np.ndarray, G: np.ndarray, T: np.ndarray
+) -> np.ndarray:
     """Minus the matrix of (26) in P-coordinates (pre/post-multiplied by diag(P, T)):
 
     -[[A_cl'P + P A_cl, P B - G'T], [B'P - T G, -2T]], which must be > 0 (proof of Thm 4).
@@ -122,8 +123,9 @@ def containment_conditions(v: Values, P: np.ndarray, p: Any, tag: str = "") -> l
     ]
 
 
-def slab_conditions(v: Values, P: np.ndarray, p: Any, K: np.ndarray, G: np.ndarray
-                    ) -> list[Condition]:
+def slab_conditions(
+    v: Values, P: np.ndarray, p: Any, K: np.ndarray, G: np.ndarray
+) -> list[Condition]:
     """Semantic check B ⊆ D_u of (8): for each input j, max over E(P, p) of |(K-G)_j x| is at
     most mu_0(j), i.e. [[P/p, c_j'], [c_j, mu_0(j)^2]] >= 0 with c_j = (K - G)_(j)."""
     u = v["u_max"]
@@ -135,13 +137,11 @@ def slab_conditions(v: Values, P: np.ndarray, p: Any, K: np.ndarray, G: np.ndarr
         M = np.block([[P / p, c.T], [c, mu2]])
         if exact:
             M = M.astype(object)
-        out.append(Condition(f"B ⊆ D_u input {j + 1}", "B ⊆ D_u", "semantic", sym(M),
-                             strict=False))
+        out.append(Condition(f"B ⊆ D_u input {j + 1}", "B ⊆ D_u", "semantic", sym(M), strict=False))
     return out
 
 
-def set_conditions_p(v: Values, P: np.ndarray, p: Any, sigma1: Any, sigma2: Any
-                     ) -> list[Condition]:
+def set_conditions_p(v: Values, P: np.ndarray, p: Any, sigma1: Any, sigma2: Any) -> list[Condition]:
     """(22)-(25) of Theorem 4 (shared by Corollary 5) in P-coordinates.
 
     (22) p - sigma2 h > 0; (23) sigma1 s - p > 0; (24) <=> sigma2 H - P > 0 (Schur complement

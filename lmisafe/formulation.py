@@ -142,3 +142,10 @@ def inv_sym(W: np.ndarray) -> np.ndarray:
     """W^-1 for symmetric positive definite W, returned exactly symmetric."""
     Winv = np.linalg.solve(W, np.eye(W.shape[0]))
     return (Winv + Winv.T) / 2.0
+
+
+def scalar_value(v: Any) -> float:
+    """A scalar variable's value as a float (raises if the solver left it unset)."""
+    if v.value is None:
+        raise ValueError(f"variable {v.name()} has no value")
+    return float(np.asarray(v.value, dtype=float).reshape(()))

@@ -66,8 +66,9 @@ def build_formulation(problem: Problem) -> Formulation:
     return get_method(problem.method).formulate(problem)
 
 
-def _certificate(problem: Problem, parts: dict[str, Any], att: Attempt,
-                 form: Formulation) -> dict[str, Any]:
+def _certificate(
+    problem: Problem, parts: dict[str, Any], att: Attempt, form: Formulation
+) -> dict[str, Any]:
     cert: dict[str, Any] = {
         "format": FORMAT,
         "version": VERSION,
@@ -80,9 +81,15 @@ def _certificate(problem: Problem, parts: dict[str, Any], att: Attempt,
     }
     cert.update(jsonable(parts))
     cert["solver_margins"] = jsonable(form.solver_margins())
-    cert["solver"] = {"name": att.solver, "status": att.status, "bounded": att.bounded,
-                      "solve_time": att.solve_time, "compile_time": att.compile_time,
-                      "wall_time": att.wall_time, "iterations": att.iterations}
+    cert["solver"] = {
+        "name": att.solver,
+        "status": att.status,
+        "bounded": att.bounded,
+        "solve_time": att.solve_time,
+        "compile_time": att.compile_time,
+        "wall_time": att.wall_time,
+        "iterations": att.iterations,
+    }
     return cert
 
 

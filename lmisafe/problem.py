@@ -277,15 +277,16 @@ def read_problem_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise InputError("the file is empty; expected a YAML mapping of sections", source=src)
     if not isinstance(data, dict):
         raise InputError(
-            "", source=src, field="(top level)", expected="a mapping of sections",
+            "",
+            source=src,
+            field="(top level)",
+            expected="a mapping of sections",
             found=_describe(data),
         )
     return data
 
 
-def load_problem(
-    path: str | os.PathLike[str], overrides: Sequence[str] = ()
-) -> Problem:
+def load_problem(path: str | os.PathLike[str], overrides: Sequence[str] = ()) -> Problem:
     """Load, override and validate a problem file.
 
     Parameters
@@ -316,21 +317,36 @@ def _split_path(path: str) -> list[str | int]:
     parts: list[str | int] = []
     for piece in path.split("."):
         if not piece:
-            raise InputError("", source="--set", field=path, expected="a dotted path like initial.h",
-                             found=repr(path))
+            raise InputError(
+                "",
+                source="--set",
+                field=path,
+                expected="a dotted path like initial.h",
+                found=repr(path),
+            )
         name, _, rest = piece.partition("[")
         if name:
             parts.append(int(name) if name.isdigit() else name)
         while rest:
             idx, close, rest = rest.partition("]")
             if not close or not idx.strip().isdigit():
-                raise InputError("", source="--set", field=path,
-                                 expected="indices like u_max[0]", found=repr(piece))
+                raise InputError(
+                    "",
+                    source="--set",
+                    field=path,
+                    expected="indices like u_max[0]",
+                    found=repr(piece),
+                )
             parts.append(int(idx))
             rest = rest[1:] if rest.startswith("[") else rest
             if rest:
-                raise InputError("", source="--set", field=path,
-                                 expected="indices like u_max[0]", found=repr(piece))
+                raise InputError(
+                    "",
+                    source="--set",
+                    field=path,
+                    expected="indices like u_max[0]",
+                    found=repr(piece),
+                )
     return parts
 
 
@@ -350,8 +366,9 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[s
         try:
             value = yaml.safe_load(text) if text.strip() else None
         except yaml.YAMLError:
-            raise InputError("", source="--set", field=path, expected="a YAML scalar or list",
-                             found=repr(text)) from None
+            raise InputError(
+                "", source="--set", field=path, expected="a YAML scalar or list", found=repr(text)
+            ) from None
         set_path(out, path, value, source="--set")
     return out
 
@@ -366,9 +383,13 @@ def set_path(data: dict[str, Any], path: str, value: Any, source: str = "--set")
         here = ".".join(str(p) for p in parts[: k + 1])
         if isinstance(part, int):
             if not isinstance(node, list) or not -len(node) <= part < len(node):
-                raise InputError("", source=source, field=path,
-                                 expected=f"an existing list element at {here}",
-                                 found="no such element")
+                raise InputError(
+                    "",
+                    source=source,
+                    field=path,
+                    expected=f"an existing list element at {here}",
+                    found="no such element",
+                )
             if last:
                 node[part] = value
                 return
@@ -377,16 +398,30 @@ def set_path(data: dict[str, Any], path: str, value: Any, source: str = "--set")
             continue
         if isinstance(schema, dict):
             if part not in schema:
-                raise InputError("", source=source, field=path,
-                                 expected="one of " + ", ".join(sorted(schema)),
-                                 found=repr(part))
+                raise InputError(
+                    "",
+                    source=source,
+                    field=path,
+                    expected="one of " + ", ".join(sorted(schema)),
+                    found=repr(part),
+                )
             schema = schema[part]
         elif not isinstance(node, dict):
-            raise InputError("", source=source, field=path, expected="a mapping at " + here,
-                             found=_describe(node))
+            raise InputError(
+                "",
+                source=source,
+                field=path,
+                expected="a mapping at " + here,
+                found=_describe(node),
+            )
         if not isinstance(node, dict):
-            raise InputError("", source=source, field=path, expected="a mapping at " + here,
-                             found=_describe(node))
+            raise InputError(
+                "",
+                source=source,
+                field=path,
+                expected="a mapping at " + here,
+                found=_describe(node),
+            )
         if last:
             node[part] = value
             return
@@ -394,8 +429,13 @@ def set_path(data: dict[str, Any], path: str, value: Any, source: str = "--set")
             if isinstance(schema, dict):
                 node[part] = {}
             else:
-                raise InputError("", source=source, field=path,
-                                 expected=f"an existing field at {here}", found="nothing")
+                raise InputError(
+                    "",
+                    source=source,
+                    field=path,
+                    expected=f"an existing field at {here}",
+                    found="nothing",
+                )
         node = node[part]
 
 
@@ -431,8 +471,11 @@ class _Checker:
             raise self.fail(fld, "a mapping", _describe(value))
         for key in value:
             if key not in allowed:
-                raise self.fail(f"{fld}.{key}" if fld else str(key),
-                                "one of " + ", ".join(allowed), f"unknown key {key!r}")
+                raise self.fail(
+                    f"{fld}.{key}" if fld else str(key),
+                    "one of " + ", ".join(allowed),
+                    f"unknown key {key!r}",
+                )
         return value
 
     def number(self, value: Any, fld: str, *, positive: bool = False) -> float:
@@ -456,20 +499,23 @@ class _Checker:
             raise self.fail(fld, "a number > 0", repr(value))
         return x
 
-    def matrix(self, value: Any, fld: str, shape: tuple[int | None, int | None] = (None, None)
-               ) -> np.ndarray:
+    def matrix(
+        self, value: Any, fld: str, shape: tuple[int | None, int | None] = (None, None)
+    ) -> np.ndarray:
         if not isinstance(value, list) or not value:
             raise self.fail(fld, "a non-empty list of rows (a matrix)", _describe(value))
         rows = []
         for i, row in enumerate(value):
             if not isinstance(row, list) or not row:
-                raise self.fail(f"{fld}[{i}]", "a non-empty list of numbers (a row)",
-                                _describe(row))
+                raise self.fail(
+                    f"{fld}[{i}]", "a non-empty list of numbers (a row)", _describe(row)
+                )
             rows.append([self.number(x, f"{fld}[{i}][{j}]") for j, x in enumerate(row)])
         widths = {len(r) for r in rows}
         if len(widths) != 1:
-            raise self.fail(fld, "rows of equal length",
-                            "row lengths " + ", ".join(str(len(r)) for r in rows))
+            raise self.fail(
+                fld, "rows of equal length", "row lengths " + ", ".join(str(len(r)) for r in rows)
+            )
         arr = np.array(rows, dtype=float)
         exp = tuple("n" if d is None else d for d in shape)
         if any(d is not None and d != a for d, a in zip(shape, arr.shape, strict=True)):
@@ -483,8 +529,7 @@ class _Checker:
         M = (M + M.T) / 2
         lam = float(np.linalg.eigvalsh(M).min())
         if not lam > 0:
-            raise self.fail(fld, "a positive definite matrix",
-                            f"smallest eigenvalue {lam:.6g}")
+            raise self.fail(fld, "a positive definite matrix", f"smallest eigenvalue {lam:.6g}")
         return M
 
     def choice(self, value: Any, fld: str, options: Sequence[str]) -> str:
@@ -517,21 +562,25 @@ def _system(c: _Checker, raw: Any) -> tuple[list[np.ndarray], list[np.ndarray], 
     """Vertices of the polytope: explicit ``vertices``, a nominal ``A``/``B`` (Remark 4)."""
     sysd = c.mapping(raw, "system", list(SCHEMA["system"]))
     if "parameters" in sysd:
-        raise c.fail("system.parameters", "explicit vertices (parametric systems are not "
-                     "supported by this version)", "a parameters section")
+        raise c.fail(
+            "system.parameters",
+            "explicit vertices (parametric systems are not supported by this version)",
+            "a parameters section",
+        )
     if "vertices" in sysd:
         if "A" in sysd or "B" in sysd:
-            raise c.fail("system", "either vertices or a nominal A and B, not both",
-                         "both")
+            raise c.fail("system", "either vertices or a nominal A and B, not both", "both")
         verts = sysd["vertices"]
         if not isinstance(verts, list) or not verts:
-            raise c.fail("system.vertices", "a non-empty list of {A, B} vertices",
-                         _describe(verts))
+            raise c.fail("system.vertices", "a non-empty list of {A, B} vertices", _describe(verts))
         if len(verts) > LIMITS["vertices"]:
-            raise c.fail("system.vertices", f"at most {LIMITS['vertices']} vertices",
-                         f"{len(verts)}")
-        items = [(c.mapping(v, f"system.vertices[{i}]", VERTEX_KEYS), f"system.vertices[{i}]")
-                 for i, v in enumerate(verts)]
+            raise c.fail(
+                "system.vertices", f"at most {LIMITS['vertices']} vertices", f"{len(verts)}"
+            )
+        items = [
+            (c.mapping(v, f"system.vertices[{i}]", VERTEX_KEYS), f"system.vertices[{i}]")
+            for i, v in enumerate(verts)
+        ]
     else:
         items = [(sysd, "system")]
     As: list[np.ndarray] = []
@@ -571,8 +620,9 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<problem>") -> Pro
     """
     c = _Checker(source)
     if _depth(data, LIMITS["nesting"]) > LIMITS["nesting"]:
-        raise c.fail("(top level)", f"nesting at most {LIMITS['nesting']} levels deep",
-                     "deeper nesting")
+        raise c.fail(
+            "(top level)", f"nesting at most {LIMITS['nesting']} levels deep", "deeper nesting"
+        )
     top = c.mapping(data, "", list(SCHEMA))
     for section in ("system", "initial", "safe"):
         if section not in top:
@@ -602,15 +652,14 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<problem>") -> Pro
     if top.get("saturation") is not None:
         sat = c.mapping(top["saturation"], "saturation", list(SCHEMA["saturation"]))
         if "u_max" not in sat:
-            raise c.fail("saturation.u_max", "one limit mu_0(j) > 0 per input",
-                         "nothing (missing)")
+            raise c.fail("saturation.u_max", "one limit mu_0(j) > 0 per input", "nothing (missing)")
         um = sat["u_max"]
         if isinstance(um, list):
             if len(um) != nu:
-                raise c.fail("saturation.u_max", f"{nu} limits (one per input)",
-                             f"{len(um)}")
-            u_max = np.array([c.number(x, f"saturation.u_max[{j}]", positive=True)
-                              for j, x in enumerate(um)])
+                raise c.fail("saturation.u_max", f"{nu} limits (one per input)", f"{len(um)}")
+            u_max = np.array(
+                [c.number(x, f"saturation.u_max[{j}]", positive=True) for j, x in enumerate(um)]
+            )
         else:
             u_max = np.full(nu, c.number(um, "saturation.u_max", positive=True))
 
@@ -618,8 +667,7 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<problem>") -> Pro
     if top.get("controller") is not None:
         ctl = c.mapping(top["controller"], "controller", list(SCHEMA["controller"]))
         if "K" not in ctl:
-            raise c.fail("controller.K", f"a gain matrix of shape ({nu}, {n})",
-                         "nothing (missing)")
+            raise c.fail("controller.K", f"a gain matrix of shape ({nu}, {n})", "nothing (missing)")
         K = c.matrix(ctl["K"], "controller.K", (nu, n))
 
     dd = c.mapping(top.get("design") or {}, "design", list(SCHEMA["design"]))
@@ -631,14 +679,15 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<problem>") -> Pro
         method = None
     design = DesignOptions(
         method=method,
-        objective=c.choice(dd.get("objective", defaults.objective), "design.objective",
-                           OBJECTIVES),
-        formulation=c.choice(dd.get("formulation", defaults.formulation),
-                             "design.formulation", FORMULATIONS),
+        objective=c.choice(dd.get("objective", defaults.objective), "design.objective", OBJECTIVES),
+        formulation=c.choice(
+            dd.get("formulation", defaults.formulation), "design.formulation", FORMULATIONS
+        ),
         sigma1=c.number(dd.get("sigma1", defaults.sigma1), "design.sigma1", positive=True),
         margin=c.number(dd.get("margin", defaults.margin), "design.margin", positive=True),
-        input_bound=c.number(dd.get("input_bound", defaults.input_bound),
-                             "design.input_bound", positive=True),
+        input_bound=c.number(
+            dd.get("input_bound", defaults.input_bound), "design.input_bound", positive=True
+        ),
         y_max=c.number(dd.get("y_max", defaults.y_max), "design.y_max", positive=True),
     )
     sd = c.mapping(top.get("solver") or {}, "solver", list(SCHEMA["solver"]))
@@ -648,9 +697,21 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<problem>") -> Pro
         verbose=c.boolean(sd.get("verbose", False), "solver.verbose"),
     )
     prob = Problem(
-        name=name, A=tuple(As), B=tuple(Bs), H=H, h=h, S=S, s=s, u_max=u_max, K=K,
-        design=design, solver=solver, description=description, parameters=parameters,
-        vertex_params=vparams, source=source,
+        name=name,
+        A=tuple(As),
+        B=tuple(Bs),
+        H=H,
+        h=h,
+        S=S,
+        s=s,
+        u_max=u_max,
+        K=K,
+        design=design,
+        solver=solver,
+        description=description,
+        parameters=parameters,
+        vertex_params=vparams,
+        source=source,
     )
     _check_method(c, prob)
     return prob
@@ -660,10 +721,16 @@ def _check_method(c: _Checker, prob: Problem) -> None:
     """Usage errors that depend on the combination of method and problem."""
     m = prob.method
     if m in ("theorem4", "theorem4-analysis") and not prob.saturated:
-        raise c.fail("design.method", "a saturation section (mu_0) for " + m,
-                     "no saturation; use corollary5 (co-design) or theorem3 (given K)")
+        raise c.fail(
+            "design.method",
+            "a saturation section (mu_0) for " + m,
+            "no saturation; use corollary5 (co-design) or theorem3 (given K)",
+        )
     if m in ("theorem3", "theorem4-analysis") and prob.K is None:
         raise c.fail("controller.K", f"a given gain for {m} (problem P1)", "nothing (missing)")
     if m in ("theorem4", "corollary5") and prob.K is not None:
-        raise c.fail("controller.K", f"no given gain for {m} (it designs K)",
-                     "a gain; remove it or use theorem3 / theorem4-analysis")
+        raise c.fail(
+            "controller.K",
+            f"no given gain for {m} (it designs K)",
+            "a gain; remove it or use theorem3 / theorem4-analysis",
+        )

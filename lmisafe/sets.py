@@ -55,7 +55,7 @@ def volume(P: np.ndarray, p: float) -> float:
 
     n = P.shape[0]
     unit = pi ** (n / 2) / gamma(n / 2 + 1)
-    sign, logdet = np.linalg.slogdet(P)
+    _sign, logdet = np.linalg.slogdet(P)
     return float(unit * p ** (n / 2) * np.exp(-0.5 * logdet))
 
 
@@ -75,8 +75,7 @@ def ellipse_2d(P: np.ndarray, p: float, num: int = 200) -> np.ndarray:
     return np.linalg.solve(L.T, circle).T
 
 
-def boundary_points(P: np.ndarray, p: float, count: int, rng: np.random.Generator
-                    ) -> np.ndarray:
+def boundary_points(P: np.ndarray, p: float, count: int, rng: np.random.Generator) -> np.ndarray:
     """``count`` random points (count x n) on the boundary x'Px = p, uniform directions."""
     n = P.shape[0]
     d = rng.standard_normal((count, n))

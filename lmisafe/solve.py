@@ -27,8 +27,12 @@ from .problem import Problem
 
 __all__ = ["Attempt", "SolveOutcome", "run_policy"]
 
-SCS_SETTINGS: dict[str, Any] = {"warm_start": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
-                                "max_iters": 100_000}
+SCS_SETTINGS: dict[str, Any] = {
+    "warm_start": False,
+    "eps_abs": 1e-9,
+    "eps_rel": 1e-9,
+    "max_iters": 100_000,
+}
 
 
 @dataclass
@@ -46,10 +50,17 @@ class Attempt:
     verified: bool | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"solver": self.solver, "bounded": self.bounded, "status": self.status,
-                "wall_time": self.wall_time, "solve_time": self.solve_time,
-                "compile_time": self.compile_time, "iterations": self.iterations,
-                "message": self.message, "verified": self.verified}
+        return {
+            "solver": self.solver,
+            "bounded": self.bounded,
+            "status": self.status,
+            "wall_time": self.wall_time,
+            "solve_time": self.solve_time,
+            "compile_time": self.compile_time,
+            "iterations": self.iterations,
+            "message": self.message,
+            "verified": self.verified,
+        }
 
 
 @dataclass
@@ -92,8 +103,9 @@ def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attem
     return att
 
 
-def run_policy(form: Formulation, problem: Problem,
-               gate: Callable[[Attempt], tuple[bool, Any]]) -> SolveOutcome:
+def run_policy(
+    form: Formulation, problem: Problem, gate: Callable[[Attempt], tuple[bool, Any]]
+) -> SolveOutcome:
     """Run the fallback policy on ``form`` (already loaded with ``problem``'s data).
 
     ``gate(attempt)`` is called after every solve that returned a point; it extracts the
@@ -125,8 +137,10 @@ def run_policy(form: Formulation, problem: Problem,
         out.verdict = "infeasible"
         what = "the LMIs"
         if infeasible_by.bounded:
-            what = (f"the LMIs with Y <= {problem.design.y_max:g} I (no certificate with "
-                    f"T >= I/{problem.design.y_max:g})")
+            what = (
+                f"the LMIs with Y <= {problem.design.y_max:g} I (no certificate with "
+                f"T >= I/{problem.design.y_max:g})"
+            )
         out.message = f"infeasible: {infeasible_by.solver} proved {what} infeasible"
         return out
     tried = ", ".join(
@@ -134,6 +148,8 @@ def run_policy(form: Formulation, problem: Problem,
         + (" but failed the independent check" if a.verified is False else "")
         for a in out.attempts
     )
-    out.message = ("numerical failure, nothing trusted was produced (" + tried + "); try "
-                   "another solver (--solver), a smaller design.margin, or rescaling the data")
+    out.message = (
+        "numerical failure, nothing trusted was produced (" + tried + "); try "
+        "another solver (--solver), a smaller design.margin, or rescaling the data"
+    )
     return out

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from fractions import Fraction
 from typing import Any
 
 import numpy as np
@@ -36,8 +35,13 @@ from .linalg import exact_pd, exact_psd, float_min_eig, to_fractions
 from .methods import Method, get_method
 from .problem import Problem, problem_from_dict
 
-__all__ = ["ConditionResult", "Report", "certificate_values", "check_conditions",
-           "verify_certificate"]
+__all__ = [
+    "ConditionResult",
+    "Report",
+    "certificate_values",
+    "check_conditions",
+    "verify_certificate",
+]
 
 
 @dataclass(frozen=True)
@@ -63,10 +67,17 @@ class ConditionResult:
         return self.status in ("pass", "proved")
 
     def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "equation": self.equation, "kind": self.kind,
-                "strict": self.strict, "min_eig" if self.status in ("pass", "fail",
-                "inconclusive") else "min_pivot": self.value, "bound": self.bound,
-                "status": self.status}
+        return {
+            "name": self.name,
+            "equation": self.equation,
+            "kind": self.kind,
+            "strict": self.strict,
+            "min_eig"
+            if self.status in ("pass", "fail", "inconclusive")
+            else "min_pivot": self.value,
+            "bound": self.bound,
+            "status": self.status,
+        }
 
 
 @dataclass
@@ -111,9 +122,15 @@ class Report:
         return f"certificate rejected ({self.mode}): " + "; ".join(parts) + more + hint
 
     def to_dict(self) -> dict[str, Any]:
-        return {"method": self.method, "mode": self.mode, "status": self.status,
-                "valid": self.valid, "message": self.message, "certified": self.certified,
-                "conditions": [r.to_dict() for r in self.results]}
+        return {
+            "method": self.method,
+            "mode": self.mode,
+            "status": self.status,
+            "valid": self.valid,
+            "message": self.message,
+            "certified": self.certified,
+            "conditions": [r.to_dict() for r in self.results],
+        }
 
 
 # --------------------------------------------------------------------------- values
@@ -123,34 +140,45 @@ def _lookup(cert: Mapping[str, Any], path: str, source: str) -> Any:
     node: Any = cert
     for part in path.split("."):
         if not isinstance(node, Mapping) or part not in node:
-            raise InputError("", source=source, field=path, expected="a value",
-                             found="nothing (missing key)")
+            raise InputError(
+                "", source=source, field=path, expected="a value", found="nothing (missing key)"
+            )
         node = node[part]
     return node
 
 
 def _number(x: Any, source: str, path: str) -> float:
     if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
-        raise InputError("", source=source, field=path, expected="a finite number",
-                         found=repr(x)[:40])
+        raise InputError(
+            "", source=source, field=path, expected="a finite number", found=repr(x)[:40]
+        )
     return float(x)
 
 
 def _matrix(x: Any, shape: tuple[int, int], source: str, path: str) -> np.ndarray:
-    if not isinstance(x, list) or len(x) != shape[0] or not all(
-        isinstance(r, list) and len(r) == shape[1] for r in x
+    if (
+        not isinstance(x, list)
+        or len(x) != shape[0]
+        or not all(isinstance(r, list) and len(r) == shape[1] for r in x)
     ):
         found = "not a list of lists"
         if isinstance(x, list) and all(isinstance(r, list) for r in x):
             found = f"{len(x)} rows of lengths {sorted({len(r) for r in x})}"
-        raise InputError("", source=source, field=path, expected=f"a matrix of shape {shape}",
-                         found=found)
-    return np.array([[_number(v, source, f"{path}[{i}][{j}]") for j, v in enumerate(r)]
-                     for i, r in enumerate(x)], dtype=float)
+        raise InputError(
+            "", source=source, field=path, expected=f"a matrix of shape {shape}", found=found
+        )
+    return np.array(
+        [
+            [_number(v, source, f"{path}[{i}][{j}]") for j, v in enumerate(r)]
+            for i, r in enumerate(x)
+        ],
+        dtype=float,
+    )
 
 
-def certificate_values(cert: Mapping[str, Any], source: str = "<certificate>",
-                       exact: bool = False) -> tuple[Method, Problem, dict[str, Any]]:
+def certificate_values(
+    cert: Mapping[str, Any], source: str = "<certificate>", exact: bool = False
+) -> tuple[Method, Problem, dict[str, Any]]:
     """The method, the embedded problem and the numbers the method's conditions read.
 
     Raises InputError (exit 2) for a malformed certificate: missing keys, wrong shapes,
@@ -158,18 +186,29 @@ def certificate_values(cert: Mapping[str, Any], source: str = "<certificate>",
     """
     method_name = cert.get("method")
     if not isinstance(method_name, str):
-        raise InputError("", source=source, field="method", expected="a method name",
-                         found=repr(method_name))
+        raise InputError(
+            "", source=source, field="method", expected="a method name", found=repr(method_name)
+        )
     method = get_method(method_name, source=source)
     raw_problem = _lookup(cert, "problem", source)
     if not isinstance(raw_problem, Mapping):
-        raise InputError("", source=source, field="problem", expected="a mapping",
-                         found=type(raw_problem).__name__)
+        raise InputError(
+            "",
+            source=source,
+            field="problem",
+            expected="a mapping",
+            found=type(raw_problem).__name__,
+        )
     problem = problem_from_dict(raw_problem, source=f"{source}: problem")
     dims = {"nx": problem.n_x, "nu": problem.n_u, "N": problem.N}
     v: dict[str, Any] = {
-        "A": list(problem.A), "B": list(problem.B), "H": problem.H, "h": problem.h,
-        "S": problem.S, "s": problem.s, "u_max": problem.u_max,
+        "A": list(problem.A),
+        "B": list(problem.B),
+        "H": problem.H,
+        "h": problem.h,
+        "S": problem.S,
+        "s": problem.s,
+        "u_max": problem.u_max,
     }
     if problem.K is not None:
         v["K_given"] = problem.K
@@ -178,18 +217,29 @@ def certificate_values(cert: Mapping[str, Any], source: str = "<certificate>",
         shape = tuple(dims[d] if isinstance(d, str) else d for d in fld.shape)
         if fld.per_vertex:
             if not isinstance(raw, list) or len(raw) != problem.N:
-                raise InputError("", source=source, field=fld.path,
-                                 expected=f"a list of {problem.N} matrices (one per vertex)",
-                                 found=repr(type(raw).__name__))
-            v[name] = [_matrix(m, shape, source, f"{fld.path}[{i}]")  # type: ignore[arg-type]
-                       for i, m in enumerate(raw)]
+                raise InputError(
+                    "",
+                    source=source,
+                    field=fld.path,
+                    expected=f"a list of {problem.N} matrices (one per vertex)",
+                    found=repr(type(raw).__name__),
+                )
+            v[name] = [
+                _matrix(m, shape, source, f"{fld.path}[{i}]")  # type: ignore[arg-type]
+                for i, m in enumerate(raw)
+            ]
         elif shape == ():
             v[name] = _number(raw, source, fld.path)
         else:
             v[name] = _matrix(raw, shape, source, fld.path)  # type: ignore[arg-type]
     if method.name.startswith("theorem4") and problem.u_max is None:
-        raise InputError("", source=source, field="problem.saturation",
-                         expected=f"saturation limits for {method.name}", found="none")
+        raise InputError(
+            "",
+            source=source,
+            field="problem.saturation",
+            expected=f"saturation limits for {method.name}",
+            found="none",
+        )
     if exact:
         v = {k: to_fractions(x) for k, x in v.items()}
     return method, problem, v
@@ -211,9 +261,10 @@ def _decide_float(c: Condition) -> ConditionResult:
 
 def _decide_exact(c: Condition) -> ConditionResult:
     ok, piv = (exact_pd if c.strict else exact_psd)(c.matrix)
-    value = float(piv) if isinstance(piv, Fraction) else float(piv)
-    return ConditionResult(c.name, c.equation, c.kind, c.strict, value, 0.0,
-                           "proved" if ok else "violated")
+    value = float(piv)
+    return ConditionResult(
+        c.name, c.equation, c.kind, c.strict, value, 0.0, "proved" if ok else "violated"
+    )
 
 
 def check_conditions(conds: list[Condition], exact: bool) -> list[ConditionResult]:
@@ -222,8 +273,9 @@ def check_conditions(conds: list[Condition], exact: bool) -> list[ConditionResul
     return [decide(c) for c in conds]
 
 
-def verify_certificate(cert: Mapping[str, Any], *, exact: bool = False,
-                       source: str = "<certificate>") -> Report:
+def verify_certificate(
+    cert: Mapping[str, Any], *, exact: bool = False, source: str = "<certificate>"
+) -> Report:
     """Re-check a certificate (a parsed JSON mapping) without any solver.
 
     Parameters

@@ -84,8 +84,13 @@ def get_method(name: str, source: str = "", field: str = "method") -> Method:
     """The registered method ``name``, or an InputError listing the known ones."""
     _load_all()
     if name not in REGISTRY:
-        raise InputError("", source=source or None, field=field,
-                         expected="one of " + ", ".join(sorted(REGISTRY)), found=repr(name))
+        raise InputError(
+            "",
+            source=source or None,
+            field=field,
+            expected="one of " + ", ".join(sorted(REGISTRY)),
+            found=repr(name),
+        )
     return REGISTRY[name]
 
 

@@ -49,8 +49,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     P, p, K = v["P"], v["p"], v["K"]
     out = set_conditions_p(v, P, p, v["sigma1"], v["sigma2"])
     for i, (A, B) in enumerate(zip(v["A"], v["B"], strict=True)):
-        out.append(Condition(f"(29) vertex {i + 1}", "29", "lmi",
-                             -sym(lyapunov_block(A, B, K, P))))
+        out.append(Condition(f"(29) vertex {i + 1}", "29", "lmi", -sym(lyapunov_block(A, B, K, P))))
     out += containment_conditions(v, P, p)
     return out
 
@@ -59,7 +58,7 @@ def formulate(problem: Problem) -> Formulation:
     """Corollary 5's LMIs in cvxpy, with the documented input bound."""
     import cvxpy as cp
 
-    from ..formulation import Formulation, inv_sym, sym_value
+    from ..formulation import Formulation, inv_sym, scalar_value, sym_value
 
     n, nu = problem.n_x, problem.n_u
     f = Formulation("corollary5", problem)
@@ -81,8 +80,11 @@ def formulate(problem: Problem) -> Formulation:
         f.lmi(f"(29) vertex {i + 1}", -(W @ A.T + R.T @ B.T + A @ W + B @ R))
     for j in range(nu):
         r = R[j : j + 1, :]
-        f.lmi(f"input bound {j + 1}", cp.bmat([[W, r.T], [r, cp.reshape(kap2, (1, 1), order="F")]]),
-              strict=False)
+        f.lmi(
+            f"input bound {j + 1}",
+            cp.bmat([[W, r.T], [r, cp.reshape(kap2, (1, 1), order="F")]]),
+            strict=False,
+        )
     if problem.design.objective == "max-trace":
         f.objective = cp.Maximize(cp.trace(W))
 
@@ -98,8 +100,8 @@ def formulate(problem: Problem) -> Formulation:
         Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
         return {
             "controller": {"K": np.linalg.solve(Wv, Rv.T).T},
-            "barrier": {"P": inv_sym(Wv), "p": float(p.value)},
-            "multipliers": {"sigma1": pr.design.sigma1, "sigma2": float(sigma2.value)},
+            "barrier": {"P": inv_sym(Wv), "p": scalar_value(p)},
+            "multipliers": {"sigma1": pr.design.sigma1, "sigma2": scalar_value(sigma2)},
             "variables": {"W": Wv, "R": Rv},
         }
 
@@ -109,9 +111,14 @@ def formulate(problem: Problem) -> Formulation:
     return f
 
 
-register(Method(
-    "corollary5", "Corollary 5 (LMIs (22)-(25), (29)), objective OP2 (28)", FIELDS,
-    conditions, formulate,
-    "For every initial state in I = E(H, h) and every alpha in the simplex, the closed loop "
-    "(3) with u = Kx (no saturation) stays in B = E(P, p), and I ⊆ B ⊆ S.",
-))
+register(
+    Method(
+        "corollary5",
+        "Corollary 5 (LMIs (22)-(25), (29)), objective OP2 (28)",
+        FIELDS,
+        conditions,
+        formulate,
+        "For every initial state in I = E(H, h) and every alpha in the simplex, the closed loop "
+        "(3) with u = Kx (no saturation) stays in B = E(P, p), and I ⊆ B ⊆ S.",
+    )
+)

@@ -91,8 +91,9 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     if "K_given" in v:
         diff = v["K"] - v["K_given"]
         worst = max(abs(x) for x in np.asarray(diff).ravel())
-        out.append(Condition("K is the given K", "P1", "scalar",
-                             scalar(-worst if worst else 1 + 0 * p)))
+        out.append(
+            Condition("K is the given K", "P1", "scalar", scalar(-worst if worst else 1 + 0 * p))
+        )
     return out
 
 
@@ -100,7 +101,7 @@ def formulate(problem: Problem) -> Formulation:
     """Theorem 4's LMIs (22)-(27) in cvxpy (objective OP2 (28) or feasibility)."""
     import cvxpy as cp
 
-    from ..formulation import Formulation, inv_sym, sym_value
+    from ..formulation import Formulation, inv_sym, scalar_value, sym_value
 
     analysis = problem.method == "theorem4-analysis"
     n, nu = problem.n_x, problem.n_u
@@ -126,12 +127,13 @@ def formulate(problem: Problem) -> Formulation:
     f.lmi("(24)", cp.bmat([[W, I], [I, sigma2 * H]]))
     f.lmi("(25)", cp.bmat([[W, W @ s1S], [s1S @ W, s1S]]))
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
-        M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T],
-                     [Y @ B.T - Z, -2 * Y]])
+        M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T], [Y @ B.T - Z, -2 * Y]])
         f.lmi(f"(26) vertex {i + 1}", -M)
     for j in range(nu):
         d = R[j : j + 1, :] - Z[j : j + 1, :]
-        f.lmi(f"(27) input {j + 1}", cp.bmat([[W, d.T], [d, cp.reshape(mu2[j], (1, 1), order="F")]]))
+        f.lmi(
+            f"(27) input {j + 1}", cp.bmat([[W, d.T], [d, cp.reshape(mu2[j], (1, 1), order="F")]])
+        )
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)
     if problem.design.objective == "max-trace":
@@ -163,9 +165,13 @@ def formulate(problem: Problem) -> Formulation:
         G = np.linalg.solve(Wv, Zv.T).T
         return {
             "controller": {"K": K},
-            "barrier": {"P": P, "p": float(p.value)},
-            "multipliers": {"G": G, "T": np.diag(1.0 / yv), "sigma1": pr.design.sigma1,
-                            "sigma2": float(sigma2.value)},
+            "barrier": {"P": P, "p": scalar_value(p)},
+            "multipliers": {
+                "G": G,
+                "T": np.diag(1.0 / yv),
+                "sigma1": pr.design.sigma1,
+                "sigma2": scalar_value(sigma2),
+            },
             "variables": {"W": Wv, "Y": np.diag(yv), "Z": Zv, "R": Rv},
         }
 
@@ -181,8 +187,23 @@ CERTIFIED = (
     "where the sector condition (9) holds."
 )
 
-register(Method("theorem4", "Theorem 4 (LMIs (22)-(27)), objective OP2 (28)", FIELDS,
-                conditions, formulate, CERTIFIED))
-register(Method("theorem4-analysis",
-                "Theorem 4's LMIs with the gain K given (problem P1 under saturation)",
-                FIELDS, conditions, formulate, CERTIFIED))
+register(
+    Method(
+        "theorem4",
+        "Theorem 4 (LMIs (22)-(27)), objective OP2 (28)",
+        FIELDS,
+        conditions,
+        formulate,
+        CERTIFIED,
+    )
+)
+register(
+    Method(
+        "theorem4-analysis",
+        "Theorem 4's LMIs with the gain K given (problem P1 under saturation)",
+        FIELDS,
+        conditions,
+        formulate,
+        CERTIFIED,
+    )
+)

@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from . import __version__
 from .certificate import FORMAT, VERSION, jsonable
 from .methods import get_method
@@ -93,6 +95,33 @@ def _certificate(
     return cert
 
 
+def closed_loop_precheck(problem: Problem) -> str | None:
+    """For a given K: why no certificate can exist, or None.
+
+    Every vertex closed loop A_i + B_i K must be Hurwitz: it is necessary for (18) of
+    Theorem 3 (which implies A_cl,i'P_i + P_i A_cl,i < 0) and for (26) of Theorem 4 (whose
+    (1,1) block is A_cl,i'P + P A_cl,i < 0).  Eigenvalues only, no solver.  A real part
+    computed as >= 0 counts as not Hurwitz.
+    """
+    if problem.K is None:
+        return None
+    bad = []
+    for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
+        re = float(np.linalg.eigvals(A + B @ problem.K).real.max())
+        if not re < 0:
+            bad.append((re, i + 1))
+    if not bad:
+        return None
+    re, worst = max(bad)
+    listed = ", ".join(str(i) for _, i in bad[:10]) + (", ..." if len(bad) > 10 else "")
+    return (
+        f"infeasible: the closed loop A_i + B_i K with the given K is not Hurwitz at vertex "
+        f"{worst} (largest eigenvalue real part {re:.6g}); failing vertices: {listed} of "
+        f"{problem.N}. No barrier exists for this K (a Hurwitz A_i + B_i K at every vertex is "
+        f"necessary for {problem.method}); nothing was solved"
+    )
+
+
 def design(problem: Problem, formulation: Formulation | None = None) -> DesignResult:
     """Solve the problem's method and return a verified certificate, or say why not.
 
@@ -111,6 +140,9 @@ def design(problem: Problem, formulation: Formulation | None = None) -> DesignRe
     """
     from .solve import run_policy
 
+    why = closed_loop_precheck(problem)
+    if why is not None:
+        return DesignResult("infeasible", why, problem)
     form = formulation if formulation is not None else build_formulation(problem)
     if formulation is not None:
         form.set_data(problem)

@@ -12,6 +12,8 @@ theorem4               Theorem 4 with OP2 (28): co-design of K and E(P, p) under
 theorem4-analysis      Theorem 4's LMIs with K given (R = K W): barrier for a given K under
                        saturation (problem P1 for model (7))
 corollary5             Corollary 5: co-design without saturation
+theorem3               Theorem 3 with OP1 (21): barrier E(P(alpha), p) for a given K, no
+                       saturation (problem P1 for model (3))
 =====================  =====================================================================
 """
 
@@ -95,4 +97,4 @@ def get_method(name: str, source: str = "", field: str = "method") -> Method:
 
 
 def _load_all() -> None:
-    from . import corollary5, theorem4  # noqa: F401  (registration side effect)
+    from . import corollary5, theorem3, theorem4  # noqa: F401  (registration side effect)

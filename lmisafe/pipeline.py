@@ -112,7 +112,7 @@ def closed_loop_precheck(problem: Problem) -> str | None:
             bad.append((re, i + 1))
     if not bad:
         return None
-    re, worst = max(bad)
+    re, worst = max(bad, key=lambda b: b[0])  # the first of the worst
     listed = ", ".join(str(i) for _, i in bad[:10]) + (", ..." if len(bad) > 10 else "")
     return (
         f"infeasible: the closed loop A_i + B_i K with the given K is not Hurwitz at vertex "

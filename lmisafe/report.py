@@ -58,6 +58,13 @@ def print_design(console: Console, cert: dict[str, Any], report: Report, title: 
         console.print(f"p = {bar['p']:.6g}")
         axes, _ = semi_axes(P, float(bar["p"]))
         console.print("semi-axes of B = E(P, p): " + ", ".join(f"{a:.4f}" for a in axes))
+    if "V" in bar:  # Theorem 3: P(alpha) = sum alpha_i P_i and OP1's V (21)
+        for i, Pi in enumerate(bar["P_vertices"]):
+            console.print(f"P_{i + 1} =\n" + format_matrix(Pi))
+        console.print(f"p = {bar['p']:.6g}")
+        console.print("V (OP1, V >= P_i) =\n" + format_matrix(bar["V"]))
+        axes, _ = semi_axes(np.asarray(bar["V"], dtype=float), float(bar["p"]))
+        console.print("semi-axes of E(V, p): " + ", ".join(f"{a:.4f}" for a in axes))
     mult = cert.get("multipliers", {})
     if "G" in mult:
         console.print("G =\n" + format_matrix(mult["G"]))

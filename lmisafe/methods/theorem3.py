@@ -14,8 +14,9 @@ decision variable and ``design.sigma1`` is not used.
 
 Normalization (an addition of lmisafe, lossless): (14)-(18) are homogeneous of degree one
 in (P_i, X1, X2, sigma1, sigma2, p), and p > sigma2 h > 0, so any strict solution divided by
-p is one with p = 1.  We impose p = 1, which fixes the otherwise arbitrary scale of the
-solver's answer.  Objectives:
+p is one with p = 1 (and with a margin eps, the p = 1 program with margin eps / p).  We fix
+p = 1 (a constant of the program, stored as barrier.p = 1), which also fixes the otherwise
+arbitrary scale of the solver's answer.  Objectives:
 
 * ``feasibility`` (the paper's Theorem 3): any point with p = 1.
 * ``max-trace`` (an enlarging objective of lmisafe, the analogue of OP2 (28)): minimize
@@ -177,14 +178,13 @@ def formulate(problem: Problem) -> Formulation:
     X2 = f.var("X2", (n, n))
     sigma1 = f.var("sigma1")
     sigma2 = f.var("sigma2")
-    p = f.var("p")
+    p = 1.0  # normalization: the LMIs are homogeneous (module docstring), so p is fixed
     h = f.param("h", nonneg=True)
     H = f.param("H", (n, n), symmetric=True)
     s = f.param("s", nonneg=True)
     S = f.param("S", (n, n), symmetric=True)
     K = f.param("K", (nu, n))
 
-    f.constraints.append(p == 1)  # normalization: the LMIs are homogeneous (module doc)
     f.scalar("sigma1 > 0", sigma1)
     f.scalar("sigma2 > 0", sigma2)
     f.scalar("(15) p - sigma2 h", p - sigma2 * h)
@@ -214,7 +214,7 @@ def formulate(problem: Problem) -> Formulation:
         V, info = op1(Pv, pr.solver.name)
         return {
             "controller": {"K": np.array(pr.K, dtype=float)},
-            "barrier": {"P_vertices": Pv, "p": scalar_value(p), "V": V},
+            "barrier": {"P_vertices": Pv, "p": p, "V": V},
             "multipliers": {"sigma1": scalar_value(sigma1), "sigma2": scalar_value(sigma2)},
             "variables": {
                 "X1": np.asarray(X1.value, dtype=float).reshape(n, n),

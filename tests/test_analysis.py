@@ -273,3 +273,13 @@ def test_analysis_of_codesign_K_is_at_least_as_large(example2_cert, problems_dir
     assert res.certificate["controller"]["K"] == K
     tr_an = np.trace(res.certificate["variables"]["W"])
     assert tr_an >= tr_co * (1 - 1e-6), (tr_an, tr_co)
+
+
+def test_theorem3_solver_proved_infeasible(problems_dir):
+    """Past the boundary (measured: feasible at h = 0.6887, infeasible at 0.6889 for the
+    paper's K), with every vertex Hurwitz, the solver proves infeasibility: exit 1."""
+    prob = lmisafe.load_problem(problems_dir / "example2-theorem3.yaml", ["initial.h=0.9"])
+    res = lmisafe.design(prob)
+    assert res.status == "infeasible" and res.return_code == 1, res.message
+    assert res.attempts and res.certificate is None
+    assert "proved" in res.message

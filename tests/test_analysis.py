@@ -26,20 +26,24 @@ PAPER_K = [[-0.1231, -1.0461]]
 PAPER_P_EX2 = np.array([[1.5953, 0.4833], [0.4833, 1.3924]])
 
 
-@pytest.fixture(scope="module", params=["feasibility", "max-trace"])
-def t3(request, problems_dir_module):
-    """A Theorem 3 certificate for Example 2 with the paper's K, for each objective."""
-    prob = lmisafe.load_problem(
-        problems_dir_module / "example2-theorem3.yaml", [f"design.objective={request.param}"]
-    )
-    res = lmisafe.design(prob)
-    assert res.status == "feasible", res.message
-    return res.certificate
-
-
 @pytest.fixture(scope="module")
-def problems_dir_module():
-    return Path(__file__).resolve().parent.parent / "problems"
+def t3_certs():
+    """Theorem 3 certificates for Example 2 with the paper's K, for each objective."""
+    problems = Path(__file__).resolve().parent.parent / "problems"
+    out = {}
+    for obj in ("feasibility", "max-trace"):
+        prob = lmisafe.load_problem(
+            problems / "example2-theorem3.yaml", [f"design.objective={obj}"]
+        )
+        res = lmisafe.design(prob)
+        assert res.status == "feasible", res.message
+        out[obj] = res.certificate
+    return out
+
+
+@pytest.fixture(params=["feasibility", "max-trace"])
+def t3(request, t3_certs):
+    return t3_certs[request.param]
 
 
 def arrays(cert):
@@ -69,17 +73,13 @@ def test_theorem3_example2_paper_K_feasible_and_verifies(t3):
     assert {f"OP1 V - P_i >= 0 vertex {i}" for i in range(1, 9)} <= names
 
 
-def test_max_trace_enlarges_the_barrier(problems_dir):
+def test_max_trace_enlarges_the_barrier(t3_certs):
     """The enlarging objective (p = 1, min sum tr P_i) gives a smaller sum of traces, hence
     larger E(P_i, 1), than the paper's feasibility problem."""
-    tr = {}
-    for obj in ("feasibility", "max-trace"):
-        prob = lmisafe.load_problem(
-            problems_dir / "example2-theorem3.yaml", [f"design.objective={obj}"]
-        )
-        res = lmisafe.design(prob)
-        assert res.status == "feasible"
-        tr[obj] = sum(np.trace(P) for P in np.array(res.certificate["barrier"]["P_vertices"]))
+    tr = {
+        obj: sum(np.trace(P) for P in np.array(c["barrier"]["P_vertices"]))
+        for obj, c in t3_certs.items()
+    }
     assert tr["max-trace"] < tr["feasibility"]
     # bounded below by (16)-(17): P_i > sigma1 S with sigma1 s > p = 1, so tr P_i > tr S / s
     assert tr["max-trace"] > 8 * 2.0
@@ -124,7 +124,7 @@ def test_theorem3_independent_check_at_random_alpha(t3):
 
 def test_theorem3_simulation_stays_in_barrier(t3):
     """x(t) = expm(A_cl(alpha) t) x0 for 12 random alpha, x0 on the boundary of I and of
-    E(V, p): x(t)'P(alpha)x(t) never exceeds its start (rel. 1e-9) nor p, x'Sx <= s."""
+    E(V, p): x(t)'P(alpha)x(t) is non-increasing (rel. 1e-9) and <= p, x'Sx <= s."""
     Ps, p, V, Acls = arrays(t3)
     prob = t3["problem"]
     H, h = np.array(prob["initial"]["H"]), prob["initial"]["h"]
@@ -136,20 +136,22 @@ def test_theorem3_simulation_stays_in_barrier(t3):
         Pa = np.tensordot(a, Ps, 1)
         Acl = np.tensordot(a, Acls, 1)
         Phi = scipy.linalg.expm(Acl * (ts[1] - ts[0]))
-        x0s = np.vstack(
+        X = np.vstack(
             [
                 lmisafe.sets.boundary_points(H, h, 4, rng),
                 lmisafe.sets.boundary_points(V, p, 4, rng),
             ]
-        )
-        for x in x0s:
-            b0 = x @ Pa @ x
-            assert b0 <= p * (1 + 1e-9)
-            for _t in ts[1:]:
-                x = Phi @ x
-                assert x @ Pa @ x <= b0 * (1 + 1e-9)
-                assert x @ S @ x <= s * (1 + 1e-9)
-            assert x @ Pa @ x < 1e-3 * b0  # and it converges
+        ).T  # columns: initial states
+        b0 = np.einsum("ik,ij,jk->k", X, Pa, X)
+        assert (b0 <= p * (1 + 1e-9)).all()
+        b = b0
+        for _t in ts[1:]:
+            X = Phi @ X
+            b_next = np.einsum("ik,ij,jk->k", X, Pa, X)
+            assert (b_next <= b * (1 + 1e-9)).all()  # x'P(alpha)x never increases
+            assert (np.einsum("ik,ij,jk->k", X, S, X) <= s * (1 + 1e-9)).all()
+            b = b_next
+        assert (b < 1e-3 * b0).all()  # and it converges
 
 
 def test_theorem3_tampered_certificates_rejected(t3):
@@ -168,6 +170,11 @@ def test_theorem3_tampered_certificates_rejected(t3):
     bad["barrier"]["V"] = (0.5 * Ps[0]).tolist()  # V no longer dominates
     rep = lmisafe.verify_certificate(bad)
     assert not rep.valid and any(r.equation == "21" for r in rep.failures)
+
+    bad = copy.deepcopy(t3)
+    bad["barrier"]["P_vertices"][2][0][1] += 1e-3  # (18) uses P_i itself: must be symmetric
+    rep = lmisafe.verify_certificate(bad, exact=True)
+    assert not rep.valid and "P_i symmetric vertex 3" in {r.name for r in rep.failures}
 
     bad = copy.deepcopy(t3)
     bad["barrier"]["P_vertices"] = bad["barrier"]["P_vertices"][:7]

@@ -30,7 +30,7 @@ part of this method's extraction (a tiny second SDP, :func:`op1`); at its optimu
 V - P_i is singular, so V is lifted by a small multiple of I (recorded) to make V - P_i >= 0
 decidable in floating point and exactly.
 
-Verification (solver-free, float and exact): P_i > 0, sigma1, sigma2, p > 0, (14)-(18) at
+Verification (solver-free, float and exact): P_i = P_i' > 0, sigma1, sigma2, p > 0, (14)-(18) at
 every vertex with the stored X1, X2 (a vertex-wise Lyapunov inequality A_cl,i'P_i +
 P_i A_cl,i < 0 is not enough for the parameter-dependent P(alpha): the common slack
 variables are what proves (20) for every alpha), V - P_i >= 0 (OP1's claim), the per-vertex
@@ -90,6 +90,16 @@ def given_gain_condition(K: np.ndarray, K_given: np.ndarray, one: Any) -> Condit
     return Condition("K is the given K", "P1", "scalar", scalar(-worst if worst else one))
 
 
+def symmetric_condition(name: str, M: np.ndarray, one: Any) -> Condition:
+    """M must be exactly symmetric (1x1 matrix: minus the largest |M - M'| entry, else 1).
+
+    Needed because (18) uses P_i itself, not its symmetric part: with P_i != P_i' the
+    congruence of the proof bounds x'A_cl'P_i x, which is not the derivative of x'P_i x / 2.
+    """
+    worst = max(abs(x) for x in np.asarray(M - M.T).ravel())
+    return Condition(name, "14", "scalar", scalar(-worst if worst else one))
+
+
 def conditions(v: Mapping[str, Any]) -> list[Condition]:
     """Theorem 3's conditions (14)-(18) at every vertex, OP1's V >= P_i, containments."""
     Ps, p, K, X1, X2 = v["P_vertices"], v["p"], v["K"], v["X1"], v["X2"]
@@ -105,6 +115,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     ]
     for i, (A, B, P) in enumerate(zip(v["A"], v["B"], Ps, strict=True)):
         tag = f"vertex {i + 1}"
+        out.append(symmetric_condition(f"P_i symmetric {tag}", P, one))
         out.append(Condition(f"P_i > 0 {tag}", "14", "lmi", sym(P)))
         out.append(Condition(f"(14) sigma2 H - P_i > 0 {tag}", "14", "lmi", sym(s2 * H - P)))
         out.append(Condition(f"(16) P_i - sigma1 S > 0 {tag}", "16", "lmi", sym(P - s1 * S)))

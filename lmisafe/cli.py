@@ -17,6 +17,7 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from .errors import LmisafeError
 
@@ -46,7 +47,7 @@ def guarded() -> Iterator[None]:
     try:
         yield
     except LmisafeError as e:
-        err.print(f"[red]error:[/] {e}", markup=True)
+        err.print(f"[red]error:[/] {escape(str(e))}", markup=True)
         raise typer.Exit(e.exit_code) from None
     except typer.Exit:
         raise
@@ -73,6 +74,24 @@ SetOpt = Annotated[
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Machine-readable JSON on stdout.")]
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print only errors.")]
+StrictOpt = Annotated[
+    bool,
+    typer.Option(
+        "--strict",
+        help="Refuse (exit 2) a parametric system whose entries are not multi-affine in the "
+        "parameters, instead of warning that its vertices may not cover them.",
+    ),
+]
+
+
+def print_problem_diagnostics(problem: Any, quiet: bool = False) -> None:
+    """A loaded problem's coverage warnings (always, even with --quiet: they qualify the
+    result) and notes (unless quiet), on stderr."""
+    for w in problem.warnings:
+        err.print(f"[yellow]warning:[/] {escape(problem.source)}: {escape(w)}", markup=True)
+    if not quiet:
+        for n in problem.notes:
+            err.print(f"note: {escape(problem.source)}: {escape(n)}", markup=True)
 
 
 def overrides_from(sets: list[str] | None, **named: str | None) -> list[str]:
@@ -107,6 +126,7 @@ def design(
     ] = None,
     objective: Annotated[str | None, typer.Option(help="max-trace or feasibility.")] = None,
     solver: Annotated[str | None, typer.Option(help="clarabel or scs (first solver).")] = None,
+    strict: StrictOpt = False,
 ) -> None:
     """Co-design a gain and a barrier (or a barrier for a given gain) and verify it.
 
@@ -121,7 +141,8 @@ def design(
         ov = overrides_from(
             sets, **{"design.method": method, "design.objective": objective, "solver.name": solver}
         )
-        problem = load_problem(file, ov)
+        problem = load_problem(file, ov, strict=strict)
+        print_problem_diagnostics(problem, quiet)
         result = run_design(problem)
         if result.status != "feasible" or result.certificate is None:
             if json_out:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from . import uncertainty
 from .errors import InputError
 
 __all__ = [
@@ -138,7 +139,9 @@ class Problem:
     vertex_params : tuple of dict or None
         For a parametric system, each vertex's parameter values.
     parameters : dict or None
-        For a parametric system, the declared intervals and the A/B expressions.
+        For a parametric system (see :mod:`lmisafe.uncertainty`): ``intervals`` (name ->
+        [lo, hi], as declared), ``A`` and ``B`` (the entries as written), ``warnings`` and
+        ``notes`` (what the multi-affinity check found).
     """
 
     name: str
@@ -177,6 +180,17 @@ class Problem:
         return self.u_max is not None
 
     @property
+    def warnings(self) -> tuple[str, ...]:
+        """Coverage warnings of a parametric system: entries not affine in a parameter, so
+        the vertices may not cover the parameter box (``--strict`` makes them errors)."""
+        return tuple(self.parameters.get("warnings", ())) if self.parameters else ()
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """Facts the multi-affinity check proved (e.g. m entering only through 1/m)."""
+        return tuple(self.parameters.get("notes", ())) if self.parameters else ()
+
+    @property
     def method(self) -> str:
         """The method to run: the explicit one, else the default for this problem.
 
@@ -191,16 +205,21 @@ class Problem:
         return "theorem4" if self.saturated else "corollary5"
 
     def to_dict(self) -> dict[str, Any]:
-        """The problem in the YAML file's shape, vertices listed explicitly (plain lists)."""
-        system: dict[str, Any] = {
-            "vertices": [
-                {"A": a.tolist(), "B": b.tolist()}
-                | ({"params": dict(self.vertex_params[i])} if self.vertex_params else {})
-                for i, (a, b) in enumerate(zip(self.A, self.B, strict=True))
-            ]
-        }
+        """The problem in the YAML file's shape, vertices listed explicitly (plain lists).
+
+        A parametric system also keeps its declaration (``parameters``, the ``A``/``B``
+        expressions) and each vertex's ``params``; :func:`problem_from_dict` re-loads that
+        form, using the listed vertices after checking that the parameters generate them.
+        """
+        system: dict[str, Any] = {}
         if self.parameters is not None:
-            system["parameters"] = copy.deepcopy(self.parameters)
+            for key, src in (("parameters", "intervals"), ("A", "A"), ("B", "B")):
+                system[key] = copy.deepcopy(self.parameters[src])
+        system["vertices"] = [
+            {"A": a.tolist(), "B": b.tolist()}
+            | ({"params": dict(self.vertex_params[i])} if self.vertex_params else {})
+            for i, (a, b) in enumerate(zip(self.A, self.B, strict=True))
+        ]
         out: dict[str, Any] = {"name": self.name}
         if self.description:
             out["description"] = self.description
@@ -286,7 +305,9 @@ def read_problem_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
     return data
 
 
-def load_problem(path: str | os.PathLike[str], overrides: Sequence[str] = ()) -> Problem:
+def load_problem(
+    path: str | os.PathLike[str], overrides: Sequence[str] = (), *, strict: bool = False
+) -> Problem:
     """Load, override and validate a problem file.
 
     Parameters
@@ -295,6 +316,9 @@ def load_problem(path: str | os.PathLike[str], overrides: Sequence[str] = ()) ->
         The YAML problem file.
     overrides : sequence of str
         ``PATH=VALUE`` strings as given to ``--set``; VALUE is parsed as a YAML scalar.
+    strict : bool
+        Refuse a parametric system whose entries are not multi-affine (``--strict``) instead
+        of recording a warning in :attr:`Problem.warnings`.
 
     Returns
     -------
@@ -307,7 +331,7 @@ def load_problem(path: str | os.PathLike[str], overrides: Sequence[str] = ()) ->
     """
     data = read_problem_dict(path)
     data = apply_overrides(data, overrides)
-    return problem_from_dict(data, source=str(path))
+    return problem_from_dict(data, source=str(path), strict=strict)
 
 
 # --------------------------------------------------------------------------- overrides
@@ -558,15 +582,14 @@ def _depth(value: Any, limit: int) -> int:
     return deepest
 
 
-def _system(c: _Checker, raw: Any) -> tuple[list[np.ndarray], list[np.ndarray], Any, Any]:
-    """Vertices of the polytope: explicit ``vertices``, a nominal ``A``/``B`` (Remark 4)."""
+def _system(
+    c: _Checker, raw: Any, strict: bool = False
+) -> tuple[list[np.ndarray], list[np.ndarray], Any, Any]:
+    """Vertices of the polytope: explicit ``vertices``, a nominal ``A``/``B`` (Remark 4), or
+    interval ``parameters`` with A/B expressions (:func:`_parametric_system`)."""
     sysd = c.mapping(raw, "system", list(SCHEMA["system"]))
     if "parameters" in sysd:
-        raise c.fail(
-            "system.parameters",
-            "explicit vertices (parametric systems are not supported by this version)",
-            "a parameters section",
-        )
+        return _parametric_system(c, sysd, strict)
     if "vertices" in sysd:
         if "A" in sysd or "B" in sysd:
             raise c.fail("system", "either vertices or a nominal A and B, not both", "both")
@@ -610,8 +633,125 @@ def _system(c: _Checker, raw: Any) -> tuple[list[np.ndarray], list[np.ndarray], 
     return As, Bs, vparams, None
 
 
-def problem_from_dict(data: Mapping[str, Any], source: str = "<problem>") -> Problem:
+def _entry_rows(c: _Checker, value: Any, fld: str) -> list[list[Any]]:
+    """A matrix of raw entries (numbers or expression strings): non-empty equal rows."""
+    if not isinstance(value, list) or not value:
+        raise c.fail(fld, "a non-empty list of rows (a matrix)", _describe(value))
+    for i, row in enumerate(value):
+        if not isinstance(row, list) or not row:
+            raise c.fail(
+                f"{fld}[{i}]", "a non-empty list of numbers or expressions (a row)", _describe(row)
+            )
+    if len({len(r) for r in value}) != 1:
+        raise c.fail(
+            fld, "rows of equal length", "row lengths " + ", ".join(str(len(r)) for r in value)
+        )
+    return value
+
+
+def _parametric_system(
+    c: _Checker, sysd: dict[str, Any], strict: bool
+) -> tuple[list[np.ndarray], list[np.ndarray], Any, Any]:
+    """Vertices from interval ``parameters`` and A/B entries over them (lmisafe.uncertainty).
+
+    With ``vertices`` as well (the form a certificate embeds, see :meth:`Problem.to_dict`),
+    the listed vertices are used as stored, after checking that the parameters generate them.
+    """
+    for key in ("A", "B"):
+        if key not in sysd:
+            raise c.fail(
+                f"system.{key}",
+                "a matrix of numbers or expressions over system.parameters",
+                "nothing (missing)",
+            )
+    intervals = uncertainty.parse_intervals(
+        sysd["parameters"], source=c.source, fld="system.parameters"
+    )
+    rows_a = _entry_rows(c, sysd["A"], "system.A")
+    n = len(rows_a)
+    if len(rows_a[0]) != n:
+        raise c.fail("system.A", "a square matrix", f"shape ({n}, {len(rows_a[0])})")
+    if n > LIMITS["states"]:
+        raise c.fail("system.A", f"at most {LIMITS['states']} states", f"{n}")
+    rows_b = _entry_rows(c, sysd["B"], "system.B")
+    if len(rows_b) != n:
+        raise c.fail("system.B", f"shape ({n}, n)", f"shape ({len(rows_b)}, {len(rows_b[0])})")
+    if len(rows_b[0]) > LIMITS["inputs"]:
+        raise c.fail("system.B", f"at most {LIMITS['inputs']} inputs", f"{len(rows_b[0])}")
+    gen = uncertainty.expand(intervals, {"A": rows_a, "B": rows_b}, source=c.source)
+    if strict and gen.offending:
+        fld, _, body = gen.offending[0]
+        raise InputError(
+            body + " (--strict refuses vertices that may not cover the parameters)",
+            source=c.source,
+            field=fld,
+        )
+    As, Bs, vparams = list(gen.A), list(gen.B), gen.vertex_params
+    if "vertices" in sysd:
+        As, Bs, stored_params, _ = _system(c, {"vertices": sysd["vertices"]})
+        _check_generated(c, gen, As, Bs, stored_params)
+        vparams = stored_params or vparams
+    meta = {
+        "intervals": {iv.name: [iv.lo, iv.hi] for iv in gen.intervals},
+        "A": copy.deepcopy(rows_a),
+        "B": copy.deepcopy(rows_b),
+        "warnings": list(gen.warnings),
+        "notes": list(gen.notes),
+    }
+    return As, Bs, vparams, meta
+
+
+def _check_generated(
+    c: _Checker,
+    gen: uncertainty.ParametricSystem,
+    As: list[np.ndarray],
+    Bs: list[np.ndarray],
+    stored_params: Any,
+) -> None:
+    """Listed vertices must be those the parameters generate, to rounding: matched by their
+    recorded ``params`` when every vertex has them (so key order does not matter), else by
+    position in the documented order."""
+    if len(As) != len(gen.A):
+        raise c.fail(
+            "system.vertices",
+            f"the {len(gen.A)} vertices that system.parameters generate",
+            f"{len(As)} vertices",
+        )
+    names = [iv.name for iv in gen.intervals]
+
+    def key(p: Mapping[str, float]) -> tuple[float, ...] | None:
+        return tuple(p[n] for n in names) if set(p) == set(names) else None
+
+    index = {key(p): j for j, p in enumerate(gen.vertex_params)}
+    for i in range(len(As)):
+        j = i
+        if stored_params is not None:
+            k = key(stored_params[i])
+            if k not in index:
+                raise c.fail(
+                    f"system.vertices[{i}].params",
+                    "a corner of the box declared in system.parameters",
+                    f"{stored_params[i]}",
+                )
+            j = index[k]
+        for name, mine, theirs in (("A", As[i], gen.A[j]), ("B", Bs[i], gen.B[j])):
+            if mine.shape != theirs.shape or not np.allclose(mine, theirs, rtol=1e-9, atol=1e-12):
+                raise c.fail(
+                    f"system.vertices[{i}].{name}",
+                    f"the vertex that system.parameters give at {gen.vertex_params[j]}"
+                    " (remove system.vertices to regenerate them)",
+                    "a different matrix",
+                )
+    if stored_params is not None and len({key(p) for p in stored_params}) != len(As):
+        raise c.fail("system.vertices", "each corner of the parameter box once", "a repeat")
+
+
+def problem_from_dict(
+    data: Mapping[str, Any], source: str = "<problem>", *, strict: bool = False
+) -> Problem:
     """Validate a raw problem mapping (as read from YAML or a certificate) into a Problem.
+
+    ``strict``: a parametric system whose entries are not multi-affine is an error.
 
     Raises
     ------
@@ -634,7 +774,7 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<problem>") -> Pro
     if description is not None and not isinstance(description, str):
         raise c.fail("description", "a string", _describe(description))
 
-    As, Bs, vparams, parameters = _system(c, top["system"])
+    As, Bs, vparams, parameters = _system(c, top["system"], strict)
     n, nu = As[0].shape[0], Bs[0].shape[1]
 
     init = c.mapping(top["initial"], "initial", list(SCHEMA["initial"]))

@@ -175,14 +175,17 @@ class Expression:
             return None
 
 
-def _nodes_depth(tree: ast.AST) -> int:
-    deepest, stack = 0, [(tree, 1)]
+def _nodes_depth(tree: ast.Expression) -> int:
+    """Nesting depth of the sub-expressions (``m`` is 1, ``-m`` 2, ``-(m + 1)`` 3)."""
+    deepest, stack = 0, [(tree.body, 1)]
     while stack:
         node, d = stack.pop()
         deepest = max(deepest, d)
         if deepest > EXPR_LIMITS["depth"]:
             return deepest
-        stack.extend((child, d + 1) for child in ast.iter_child_nodes(node))
+        stack.extend(
+            (child, d + 1) for child in ast.iter_child_nodes(node) if isinstance(child, ast.expr)
+        )
     return deepest
 
 
@@ -227,6 +230,8 @@ def _check_tree(node: ast.AST, names: Sequence[str], used: set[str]) -> None:
         func = node.func
         if not isinstance(func, ast.Name) or func.id not in FUNCTIONS:
             what = func.id if isinstance(func, ast.Name) else "this expression"
+            if isinstance(func, ast.Attribute):
+                what = "a method (a.b(...))"
             raise _Refused(
                 f"calling {what} is not allowed (the only function is "
                 + ", ".join(f"{f}(...)" for f in FUNCTIONS)
@@ -454,7 +459,12 @@ def _laurent(node: ast.expr, constants: Mapping[str, float]) -> _Laurent:
             for _ in range(abs(e)):
                 out = _lmul(out, base)
             return out
-    raise _GiveUp  # sqrt(...)
+    if isinstance(node, ast.Call):  # sqrt: only of a constant (taken at float precision)
+        x = _laurent(node.args[0], constants)
+        if set(x) <= {()} and x.get((), 0) >= 0:
+            c = Fraction(math.sqrt(x.get((), Fraction(0))))
+            return {(): c} if c else {}
+    raise _GiveUp  # sqrt of a parameter: not a Laurent polynomial
 
 
 def _linverse(p: _Laurent) -> _Laurent:

@@ -100,6 +100,23 @@ def test_example2_parametric_reproduces_paper_and_explicit_P(param_cert, example
     np.testing.assert_allclose(P, np.array(example2_cert["barrier"]["P"]), atol=1e-6)
 
 
+def test_explicit_q_equals_one_over_m_gives_the_same_P(param_cert, problems_dir):
+    """Independent form of the note's claim: with q = 1/m declared as the parameter (affine
+    entries, corners [2/3, 2], vertices in another order) the design gives the same P."""
+    d = yaml.safe_load((problems_dir / "example2-parametric.yaml").read_text())
+    d["system"] = {
+        "parameters": {"q": ["1/1.5", "1/0.5"], "Ke": [0.5, 1.5], "Kv": [0.5, 1.5]},
+        "A": [[0, 1], ["-Ke*q", "-Kv*q"]],
+        "B": [[0], ["q"]],
+    }
+    p = lmisafe.problem_from_dict(d)
+    assert p.warnings == () and p.notes == () and p.vertex_params[0]["q"] == 1 / 1.5
+    res = lmisafe.design(p)
+    assert res.status == "feasible", res.message
+    P = np.array(res.certificate["barrier"]["P"])
+    np.testing.assert_allclose(P, np.array(param_cert["barrier"]["P"]), atol=1e-5)
+
+
 def test_parametric_certificate_records_parameters_and_verifies(param_cert):
     cert = json.loads(certificate_to_json(param_cert))  # as written to disk
     system = cert["problem"]["system"]

@@ -297,7 +297,15 @@ def compile_expression(
         elif isinstance(entry, list | dict):
             kind = "a list" if isinstance(entry, list) else "a mapping"
         raise refuse(f"expected a number or an expression string but found {kind}")
-    text = entry if isinstance(entry, str) else repr(entry)
+    if not isinstance(entry, str):  # a YAML number: no parsing needed
+        try:
+            x = float(entry)
+        except OverflowError:
+            raise refuse("expected a finite number but found a number too large") from None
+        if not math.isfinite(x):
+            raise refuse(f"expected a finite number but found {entry!r}")
+        return Expression(text=repr(entry), tree=ast.Constant(x), names=frozenset())
+    text = entry
     if len(text) > EXPR_LIMITS["length"]:
         raise refuse(
             f"the expression is {len(text)} characters long, over the limit of "

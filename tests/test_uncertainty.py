@@ -389,11 +389,28 @@ def test_hostile_expressions_refused_exit_2(tmp_path, monkeypatch, entry, needle
     assert not (tmp_path / "c.json").exists() and not (tmp_path / "pwned.txt").exists()
 
 
-@pytest.mark.parametrize("entry", [None, [1], {"a": 1}, True])
-def test_non_scalar_entries_refused(entry):
+@pytest.mark.parametrize(
+    "entry,needle",
+    [
+        (None, "nothing"),
+        ([1], "a list"),
+        ({"a": 1}, "a mapping"),
+        (True, "a boolean"),
+        (float("inf"), "finite number"),
+        (float("nan"), "finite number"),
+        (10**400, "too large"),
+    ],
+)
+def test_non_expression_entries_refused(entry, needle):
     with pytest.raises(InputError) as ei:
         lmisafe.problem_from_dict(parametric({"m": [0.5, 1.5]}, [[0, 1], [entry, -1]]))
-    assert ei.value.field == "system.A[1][0]"
+    assert ei.value.field == "system.A[1][0]" and needle in str(ei.value)
+
+
+def test_unused_parameter_is_noted():
+    p = lmisafe.problem_from_dict(parametric({"m": [0.5, 1.5], "z": [0, 1]}, [[0, 1], ["-m", -1]]))
+    assert p.N == 4 and p.warnings == ()
+    assert any("z" in n and "no entry" in n for n in p.notes)
 
 
 def test_expression_limits_are_documented_values():

@@ -111,6 +111,10 @@ def design(problem: Problem, formulation: Formulation | None = None) -> DesignRe
     """
     from .solve import run_policy
 
+    if formulation is None and _searched(problem):  # paper max-h, sigma1 auto: lmisafe.search
+        from .search import design_searched
+
+        return design_searched(problem)
     form = formulation if formulation is not None else build_formulation(problem)
     if formulation is not None:
         form.set_data(problem)
@@ -119,7 +123,9 @@ def design(problem: Problem, formulation: Formulation | None = None) -> DesignRe
     def gate(att: Attempt) -> tuple[bool, Any]:
         try:
             parts = form.extract()
-            cert = _certificate(problem, parts, att, form)
+            changes = parts.pop("problem_changes", None)  # exact max-h: the certified h
+            certified = problem.with_changes(**changes) if changes else problem
+            cert = _certificate(certified, parts, att, form)
             report = verify_certificate(cert, source="candidate")
         except (ValueError, ArithmeticError, TypeError) as e:  # singular W, NaN, ...
             att.message = (att.message + f" candidate unusable: {e}").strip()
@@ -128,6 +134,7 @@ def design(problem: Problem, formulation: Formulation | None = None) -> DesignRe
             att.message = (att.message + " " + report.message).strip()
             return False, None
         holder["report"] = report
+        holder["problem"] = certified
         return True, cert
 
     outcome = run_policy(form, problem, gate)
@@ -139,4 +146,11 @@ def design(problem: Problem, formulation: Formulation | None = None) -> DesignRe
         cert["solver"]["attempts"] = [a.to_dict() for a in outcome.attempts]
         res.certificate = cert
         res.report = report
+        res.problem = holder["problem"]
     return res
+
+
+def _searched(problem: Problem) -> bool:
+    """Whether the problem needs a sequence of solves (:mod:`lmisafe.search`)."""
+    d = problem.design
+    return d.formulation == "paper" and (d.sigma1_auto or d.objective == "max-h")

@@ -46,8 +46,8 @@ LIMITS = {
 }
 
 METHODS = ("theorem4", "corollary5", "theorem3", "theorem4-analysis")
-OBJECTIVES = ("max-trace", "feasibility")
-FORMULATIONS = ("paper",)
+OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")
+FORMULATIONS = ("paper", "exact")
 SOLVERS = ("clarabel", "scs")
 
 # The allowed keys of each section: anything else is a typo and an error.
@@ -83,11 +83,16 @@ class DesignOptions:
         ``theorem4``, ``corollary5``, ``theorem3`` or ``theorem4-analysis``; ``None`` picks the
         default from the problem (see :attr:`Problem.method`).
     objective : str
-        ``max-trace`` (OP2, eq. 28) or ``feasibility``.
+        ``max-trace`` (OP2, eq. 28), ``max-logdet`` (log det W), ``max-h`` (the largest
+        certifiable initial level h) or ``feasibility``.
     formulation : str
-        ``paper`` (the paper's LMIs as printed).
+        ``paper`` (the paper's LMIs as printed) or ``exact`` (sigma-free, lossless
+        containments, p = 1; see :mod:`lmisafe.methods.theorem4`).
     sigma1 : float
         The fixed S-procedure multiplier of (23) and (25) (Remark 2: the paper uses 1).
+    sigma1_auto : bool
+        ``design.sigma1: auto``: search sigma1 > 0 (paper formulation only), see
+        :mod:`lmisafe.search`; ``sigma1`` is then the search's starting point.
     margin : float
         Every strict LMI ``M > 0`` is imposed as ``M >= margin * I`` (recorded in the certificate).
     input_bound : float
@@ -107,6 +112,7 @@ class DesignOptions:
     margin: float = 1e-6
     input_bound: float = 10.0
     y_max: float = 1e3
+    sigma1_auto: bool = False
 
 
 @dataclass(frozen=True)
@@ -216,7 +222,7 @@ class Problem:
             "method": self.method,
             "objective": d.objective,
             "formulation": d.formulation,
-            "sigma1": d.sigma1,
+            "sigma1": "auto" if d.sigma1_auto else d.sigma1,
             "margin": d.margin,
             "input_bound": d.input_bound,
             "y_max": d.y_max,
@@ -683,7 +689,10 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<problem>") -> Pro
         formulation=c.choice(
             dd.get("formulation", defaults.formulation), "design.formulation", FORMULATIONS
         ),
-        sigma1=c.number(dd.get("sigma1", defaults.sigma1), "design.sigma1", positive=True),
+        sigma1=defaults.sigma1
+        if dd.get("sigma1") == "auto"
+        else c.number(dd.get("sigma1", defaults.sigma1), "design.sigma1", positive=True),
+        sigma1_auto=dd.get("sigma1") == "auto",
         margin=c.number(dd.get("margin", defaults.margin), "design.margin", positive=True),
         input_bound=c.number(
             dd.get("input_bound", defaults.input_bound), "design.input_bound", positive=True
@@ -728,9 +737,37 @@ def _check_method(c: _Checker, prob: Problem) -> None:
         )
     if m in ("theorem3", "theorem4-analysis") and prob.K is None:
         raise c.fail("controller.K", f"a given gain for {m} (problem P1)", "nothing (missing)")
+    _check_formulation(c, prob)
     if m in ("theorem4", "corollary5") and prob.K is not None:
         raise c.fail(
             "controller.K",
             f"no given gain for {m} (it designs K)",
             "a gain; remove it or use theorem3 / theorem4-analysis",
+        )
+
+
+def _check_formulation(c: _Checker, prob: Problem) -> None:
+    """Objective / formulation / sigma1 combinations the method cannot do (exit 2)."""
+    from .methods import REGISTRY, _load_all
+
+    _load_all()
+    d, m = prob.design, prob.method
+    method = REGISTRY.get(m)
+    if method is not None and d.objective not in method.objectives:
+        raise c.fail(
+            "design.objective",
+            f"one of {', '.join(method.objectives)} for {m}",
+            repr(d.objective),
+        )
+    if method is not None and d.formulation not in method.formulations:
+        raise c.fail(
+            "design.formulation",
+            f"one of {', '.join(method.formulations)} for {m}",
+            repr(d.formulation),
+        )
+    if d.sigma1_auto and d.formulation != "paper":
+        raise c.fail(
+            "design.sigma1",
+            "a number (ignored) or auto only with design.formulation: paper",
+            "auto with the exact formulation, which has no sigma1",
         )

@@ -212,7 +212,17 @@ def certificate_values(
     }
     if problem.K is not None:
         v["K_given"] = problem.K
-    for name, fld in method.fields.items():
+    formulation = cert.get("formulation", "paper")
+    if formulation not in method.formulations or formulation != problem.design.formulation:
+        raise InputError(
+            "",
+            source=source,
+            field="formulation",
+            expected=f"one of {', '.join(method.formulations)} for {method.name}, the same "
+            f"as problem.design.formulation ({problem.design.formulation!r})",
+            found=repr(formulation),
+        )
+    for name, fld in method.fields_for(formulation).items():
         raw = _lookup(cert, fld.path, source)
         shape = tuple(dims[d] if isinstance(d, str) else d for d in fld.shape)
         if fld.per_vertex:
@@ -242,6 +252,7 @@ def certificate_values(
         )
     if exact:
         v = {k: to_fractions(x) for k, x in v.items()}
+    v["formulation"] = formulation
     return method, problem, v
 
 

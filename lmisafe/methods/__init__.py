@@ -62,6 +62,15 @@ class Method:
         Problem -> :class:`~lmisafe.formulation.Formulation` (imports cvxpy when called).
     certified : str
         What a valid certificate of this method proves, in words.
+    objectives : tuple of str
+        The ``design.objective`` values the formulation implements.
+    formulations : tuple of str
+        The ``design.formulation`` values; a certificate's ``formulation`` key selects the
+        fields (``fields_by_formulation``, else ``fields``) and is passed to ``conditions``
+        as ``values["formulation"]``.
+    fields_by_formulation : mapping or None
+        Formulation -> fields, for formulations whose certificates carry other numbers
+        (the exact formulation has no sigma1, sigma2).
     """
 
     name: str
@@ -70,6 +79,15 @@ class Method:
     conditions: Callable[[Mapping[str, Any]], list[Condition]]
     formulate: Callable[[Problem], Formulation]
     certified: str
+    objectives: tuple[str, ...] = ("max-trace", "feasibility")
+    formulations: tuple[str, ...] = ("paper",)
+    fields_by_formulation: Mapping[str, Mapping[str, Field]] | None = None
+
+    def fields_for(self, formulation: str) -> Mapping[str, Field]:
+        """The certificate fields the conditions read for ``formulation``."""
+        if self.fields_by_formulation and formulation in self.fields_by_formulation:
+            return self.fields_by_formulation[formulation]
+        return self.fields
 
 
 REGISTRY: dict[str, Method] = {}

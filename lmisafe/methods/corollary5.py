@@ -16,6 +16,12 @@ solutions, so every certificate is still one of Corollary 5.
 Verification in P-coordinates: (22)-(25) as in Theorem 4, (29) as
 -(A_cl,i' P + P A_cl,i) > 0, and I ⊆ B ⊆ S directly.
 
+Exact formulation (``design.formulation: exact``): (22)-(25) replaced by the lossless
+containments I ⊆ B: [[W, I], [I, H/h]] ⪰ 0 and B ⊆ S: [[W, W S/s], [S W/s, S/s]] ⪰ 0 with
+p = 1 (derivation and the proof that nothing is lost in :mod:`lmisafe.methods.theorem4`;
+(29) is homogeneous in (W, R) like (26)).  Its certificates are checked by P > 0, p > 0,
+(29) and the semantic I ⊆ B ⊆ S; they carry no sigma1, sigma2.
+
 References
 ----------
 Lacerda & Silva, Corollary 5, eqs. (22)-(25), (29); Remark 4 for N = 1.
@@ -28,7 +34,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..conditions import Condition, containment_conditions, lyapunov_block, set_conditions_p, sym
+from ..conditions import (
+    Condition,
+    containment_conditions,
+    lyapunov_block,
+    scalar,
+    set_conditions_p,
+    sym,
+)
 from . import Field, Method, register
 
 if TYPE_CHECKING:
@@ -42,12 +55,19 @@ FIELDS = {
     "sigma1": Field("multipliers.sigma1", ()),
     "sigma2": Field("multipliers.sigma2", ()),
 }
+EXACT_FIELDS = {k: v for k, v in FIELDS.items() if not k.startswith("sigma")}
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:
     """(22)-(25) and (29) in P-coordinates, then I ⊆ B ⊆ S."""
     P, p, K = v["P"], v["p"], v["K"]
-    out = set_conditions_p(v, P, p, v["sigma1"], v["sigma2"])
+    if v.get("formulation") == "exact":
+        out = [
+            Condition("P > 0", "12", "lmi", sym(P)),
+            Condition("p > 0", "12", "scalar", scalar(p)),
+        ]
+    else:
+        out = set_conditions_p(v, P, p, v["sigma1"], v["sigma2"])
     for i, (A, B) in enumerate(zip(v["A"], v["B"], strict=True)):
         out.append(Condition(f"(29) vertex {i + 1}", "29", "lmi", -sym(lyapunov_block(A, B, K, P))))
     out += containment_conditions(v, P, p)
@@ -55,27 +75,20 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
 
 
 def formulate(problem: Problem) -> Formulation:
-    """Corollary 5's LMIs in cvxpy, with the documented input bound."""
+    """Corollary 5's LMIs in cvxpy ((22)-(25) or the exact containments, (29)), with the
+    documented input bound; objective from ``design.objective``."""
     import cvxpy as cp
 
-    from ..formulation import Formulation, inv_sym, scalar_value, sym_value
+    from ..formulation import Formulation, inv_sym, sym_value
+    from ..objectives import set_objective
+    from .containment import add_containment
 
     n, nu = problem.n_x, problem.n_u
     f = Formulation("corollary5", problem)
     W = f.var("W", (n, n), symmetric=True)
     R = f.var("R", (nu, n))
-    sigma2 = f.var("sigma2")
-    p = f.var("p")
-    h = f.param("h", nonneg=True)
-    H = f.param("H", (n, n), symmetric=True)
-    s1s = f.param("sigma1_s", nonneg=True)
-    s1S = f.param("sigma1_S", (n, n), symmetric=True)
     kap2 = f.param("input_bound2", nonneg=True)
-    I = np.eye(n)
-    f.scalar("(22) p - sigma2 h", p - sigma2 * h)
-    f.scalar("(23) sigma1 s - p", s1s - p)
-    f.lmi("(24)", cp.bmat([[W, I], [I, sigma2 * H]]))
-    f.lmi("(25)", cp.bmat([[W, W @ s1S], [s1S @ W, s1S]]))
+    sets = add_containment(f, problem, W)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
         f.lmi(f"(29) vertex {i + 1}", -(W @ A.T + R.T @ B.T + A @ W + B @ R))
     for j in range(nu):
@@ -85,25 +98,25 @@ def formulate(problem: Problem) -> Formulation:
             cp.bmat([[W, r.T], [r, cp.reshape(kap2, (1, 1), order="F")]]),
             strict=False,
         )
-    if problem.design.objective == "max-trace":
-        f.objective = cp.Maximize(cp.trace(W))
+    set_objective(f, problem, W, sets.g)
 
     def set_data(pr: Problem) -> None:
-        h.value = pr.h
-        H.value = pr.H
-        s1s.value = pr.design.sigma1 * pr.s
-        s1S.value = pr.design.sigma1 * pr.S
+        sets.set_data(pr)
         kap2.value = pr.design.input_bound**2
 
     def extract(pr: Problem) -> dict[str, Any]:
         Wv = sym_value(W.value)
         Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
-        return {
+        out: dict[str, Any] = {
             "controller": {"K": np.linalg.solve(Wv, Rv.T).T},
-            "barrier": {"P": inv_sym(Wv), "p": scalar_value(p)},
-            "multipliers": {"sigma1": pr.design.sigma1, "sigma2": scalar_value(sigma2)},
+            "barrier": {"P": inv_sym(Wv), "p": sets.level()},
+            "multipliers": sets.multipliers(pr),
             "variables": {"W": Wv, "R": Rv},
         }
+        changes = sets.problem_changes()
+        if changes:
+            out["problem_changes"] = changes
+        return out
 
     f.on_set_data(set_data)
     f.on_extract(extract)
@@ -120,5 +133,8 @@ register(
         formulate,
         "For every initial state in I = E(H, h) and every alpha in the simplex, the closed loop "
         "(3) with u = Kx (no saturation) stays in B = E(P, p), and I ⊆ B ⊆ S.",
+        objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
+        formulations=("paper", "exact"),
+        fields_by_formulation={"exact": EXACT_FIELDS},
     )
 )

@@ -20,10 +20,40 @@ sigma2 H - P > 0 (24), P - sigma1 S > 0 (25), the sector LMI of the proof (26),
 [[P, (K-G)_(j)'], [(K-G)_(j), mu_0(j)^2]] > 0 (27), T diagonal > 0, and the semantic checks
 I ⊆ B, B ⊆ S and B ⊆ D_u.
 
+Exact formulation (``design.formulation: exact``, beyond the paper)
+--------------------------------------------------------------------
+(22)-(25) are S-procedure certificates of I ⊆ B and B ⊆ S with multipliers sigma2, sigma1;
+with sigma1 fixed (Remark 2) they are conservative.  For centred ellipsoids the S-procedure
+is lossless (E(H, h) ⊆ E(P, p) iff P/p ⪯ H/h; E(P, p) ⊆ E(S, s) iff P/p ⪰ S/s), and B depends
+on P/p only, so the barrier's scale is fixed to p = 1 and (22)-(25) are replaced by
+(:mod:`lmisafe.methods.containment`):
+
+* (22) + (24) -> I ⊆ B: [[W, I], [I, H/h]] ⪰ 0, i.e. W ⪰ h H^-1 ((24) with sigma2 = 1/h);
+* (23) + (25) -> B ⊆ S: [[W, W S/s], [S W/s, S/s]] ⪰ 0, i.e. W ⪯ s S^-1 ((25) with
+  sigma1 = 1/s);
+* p < 1 -> p = 1: (27) is then B = E(P, 1) ⊆ D_u directly;
+* (26), (27) unchanged.
+
+No sigma1, sigma2 or p remain and nothing is bilinear.  Nothing is lost: for any point
+(W, R, Z, Y, sigma1, sigma2, p) of the paper's LMIs, (p W, p R, p Z, p Y) satisfies the
+exact LMIs with the same K = R W^-1, G = Z W^-1 and the same barrier set
+E(P, p) = E(P/p, 1): (26) is homogeneous and is multiplied by p > 0; (27) becomes
+[[p W, p d'], [p d, mu^2]] ⪰ 0 iff W ⪰ p d'd / mu^2, implied by (27) and p < 1; I ⊆ B and
+B ⊆ S are what (22)-(25) imply.  Hence the exact formulation is feasible whenever the paper's
+is (for any sigma1), and its optimum of any measure of B (trace or log det of (P/p)^-1, the
+largest h) is at least the paper's.  (Up to the numerical margin: strict LMIs are imposed as
+M ⪰ margin I in both, and the margin scales with p in the map above.)
+
+Verification of an exact certificate (``formulation: exact``, p = 1 stored in barrier.p):
+P > 0, p > 0, T diagonal > 0, (26) per vertex, (27) per input at the level p
+([[P/p, c_j'], [c_j, mu_0(j)^2]] > 0, the paper's (27) for p = 1), and the semantic
+I ⊆ B, B ⊆ S, B ⊆ D_u.  No multiplier is read.
+
 References
 ----------
 M. J. Lacerda and F. A. Silva, "Safe control design for uncertain linear systems under input
-saturation using Lyapunov barrier functions", Theorem 4, eqs. (22)-(28), Lemma 1 (9).
+saturation using Lyapunov barrier functions", Theorem 4, eqs. (22)-(28), Lemma 1 (9),
+Remark 2.  Boyd et al., *LMIs in System and Control Theory* (1994), sec. 2.6.3.
 """
 
 from __future__ import annotations
@@ -58,6 +88,7 @@ FIELDS = {
     "sigma1": Field("multipliers.sigma1", ()),
     "sigma2": Field("multipliers.sigma2", ()),
 }
+EXACT_FIELDS = {k: v for k, v in FIELDS.items() if not k.startswith("sigma")}
 
 
 def diagonal_condition(T: np.ndarray) -> Condition:
@@ -71,10 +102,18 @@ def diagonal_condition(T: np.ndarray) -> Condition:
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:
-    """The conditions of Theorem 4 in P-coordinates, then the semantic checks."""
+    """The conditions of Theorem 4 in P-coordinates, then the semantic checks (for an exact
+    certificate: no (22)-(25), no multipliers, (27) at the level p; see the module doc)."""
     P, p, K, G, T = v["P"], v["p"], v["K"], v["G"], v["T"]
-    out = set_conditions_p(v, P, p, v["sigma1"], v["sigma2"])
-    out.append(Condition("p < 1", "22", "scalar", scalar(1 - p)))
+    exact = v.get("formulation") == "exact"
+    if exact:
+        out = [
+            Condition("P > 0", "12", "lmi", sym(P)),
+            Condition("p > 0", "12", "scalar", scalar(p)),
+        ]
+    else:
+        out = set_conditions_p(v, P, p, v["sigma1"], v["sigma2"])
+        out.append(Condition("p < 1", "22", "scalar", scalar(1 - p)))
     out.append(diagonal_condition(T))
     out.append(Condition("T > 0", "9", "lmi", sym(T)))
     for i, (A, B) in enumerate(zip(v["A"], v["B"], strict=True)):
@@ -82,7 +121,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     u = v["u_max"]
     for j in range(K.shape[0]):
         c = (K - G)[j : j + 1, :]
-        M = np.block([[P, c.T], [c, scalar(u[j] * u[j])]])
+        M = np.block([[P / p if exact else P, c.T], [c, scalar(u[j] * u[j])]])
         if is_exact(P):
             M = M.astype(object)
         out.append(Condition(f"(27) input {j + 1}", "27", "lmi", sym(M)))
@@ -98,10 +137,13 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
 
 
 def formulate(problem: Problem) -> Formulation:
-    """Theorem 4's LMIs (22)-(27) in cvxpy (objective OP2 (28) or feasibility)."""
+    """Theorem 4's LMIs in cvxpy: (22)-(25) or their exact replacement (``formulation``),
+    (26), (27); objective from ``design.objective`` (:mod:`lmisafe.objectives`)."""
     import cvxpy as cp
 
-    from ..formulation import Formulation, inv_sym, scalar_value, sym_value
+    from ..formulation import Formulation, inv_sym, sym_value
+    from ..objectives import set_objective
+    from .containment import add_containment
 
     analysis = problem.method == "theorem4-analysis"
     n, nu = problem.n_x, problem.n_u
@@ -110,22 +152,13 @@ def formulate(problem: Problem) -> Formulation:
     y = f.var("y", (nu,))
     Y = cp.diag(y)
     Z = f.var("Z", (nu, n))
-    sigma2 = f.var("sigma2")
-    p = f.var("p")
-    h = f.param("h", nonneg=True)
-    H = f.param("H", (n, n), symmetric=True)
-    s1s = f.param("sigma1_s", nonneg=True)
-    s1S = f.param("sigma1_S", (n, n), symmetric=True)
     mu2 = f.param("mu2", (nu,), nonneg=True)
     Ks = f.param("K", (nu, n)) if analysis else None
     R = Ks @ W if Ks is not None else f.var("R", (nu, n))
-    I = np.eye(n)
 
-    f.scalar("(22) p - sigma2 h", p - sigma2 * h)
-    f.scalar("(23) sigma1 s - p", s1s - p)
-    f.scalar("p < 1", 1 - p)
-    f.lmi("(24)", cp.bmat([[W, I], [I, sigma2 * H]]))
-    f.lmi("(25)", cp.bmat([[W, W @ s1S], [s1S @ W, s1S]]))
+    sets = add_containment(f, problem, W)
+    if not sets.exact:
+        f.scalar("p < 1", 1 - sets.p)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
         M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T], [Y @ B.T - Z, -2 * Y]])
         f.lmi(f"(26) vertex {i + 1}", -M)
@@ -136,15 +169,11 @@ def formulate(problem: Problem) -> Formulation:
         )
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)
-    if problem.design.objective == "max-trace":
-        f.objective = cp.Maximize(cp.trace(W))
+    set_objective(f, problem, W, sets.g)
 
     def set_data(pr: Problem) -> None:
         assert pr.u_max is not None
-        h.value = pr.h
-        H.value = pr.H
-        s1s.value = pr.design.sigma1 * pr.s
-        s1S.value = pr.design.sigma1 * pr.S
+        sets.set_data(pr)
         mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
         if Ks is not None:
             assert pr.K is not None
@@ -163,23 +192,25 @@ def formulate(problem: Problem) -> Formulation:
             Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
             K = np.linalg.solve(Wv, Rv.T).T
         G = np.linalg.solve(Wv, Zv.T).T
-        return {
+        out: dict[str, Any] = {
             "controller": {"K": K},
-            "barrier": {"P": P, "p": scalar_value(p)},
-            "multipliers": {
-                "G": G,
-                "T": np.diag(1.0 / yv),
-                "sigma1": pr.design.sigma1,
-                "sigma2": scalar_value(sigma2),
-            },
+            "barrier": {"P": P, "p": sets.level()},
+            "multipliers": {"G": G, "T": np.diag(1.0 / yv), **sets.multipliers(pr)},
             "variables": {"W": Wv, "Y": np.diag(yv), "Z": Zv, "R": Rv},
         }
+        changes = sets.problem_changes()
+        if changes:
+            out["problem_changes"] = changes
+        return out
 
     f.on_set_data(set_data)
     f.on_extract(extract)
     f.set_data(problem)
     return f
 
+
+OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")
+FORMULATIONS = ("paper", "exact")
 
 CERTIFIED = (
     "For every initial state in I = E(H, h) and every alpha in the simplex, the saturated "
@@ -195,6 +226,9 @@ register(
         conditions,
         formulate,
         CERTIFIED,
+        objectives=OBJECTIVES,
+        formulations=FORMULATIONS,
+        fields_by_formulation={"exact": EXACT_FIELDS},
     )
 )
 register(
@@ -205,5 +239,8 @@ register(
         conditions,
         formulate,
         CERTIFIED,
+        objectives=OBJECTIVES,
+        formulations=FORMULATIONS,
+        fields_by_formulation={"exact": EXACT_FIELDS},
     )
 )

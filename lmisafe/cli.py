@@ -183,6 +183,42 @@ def verify(
         raise typer.Exit(report.return_code)
 
 
+@app.command()
+def compare(
+    file: Annotated[Path, typer.Argument(help="YAML problem file.")],
+    objective: Annotated[
+        str | None,
+        typer.Option(help="Objective of the main runs: max-trace, max-logdet, max-h, feasibility."),
+    ] = None,
+    json_out: JsonOpt = False,
+    markdown: Annotated[
+        bool, typer.Option("--markdown", help="A markdown table on stdout.")
+    ] = False,
+    sets: SetOpt = None,
+) -> None:
+    """Paper (sigma1 fixed / auto) vs exact formulation, with vs without saturation.
+
+    Every number is from a verified certificate. Exit 0 when the comparison ran (whatever
+    each variant's status), 2 bad input.
+    """
+    with guarded():
+        from .compare import compare as run_compare
+        from .compare import to_markdown
+        from .problem import load_problem
+
+        ov = overrides_from(sets, **{"design.objective": objective})
+        problem = load_problem(file, ov)
+        rows = run_compare(problem, problem.design.objective)
+        if json_out:
+            emit_json({"problem": problem.name, "rows": [r.to_dict() for r in rows]})
+        elif markdown:
+            sys.stdout.write(to_markdown(rows, problem.name))
+        else:
+            from .report import print_compare
+
+            print_compare(out_console(), rows, problem.name)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point."""
     app(args=argv, prog_name="lmisafe")

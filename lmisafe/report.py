@@ -81,3 +81,23 @@ def print_design(console: Console, cert: dict[str, Any], report: Report, title: 
     console.print(margins_table(report, "independent check (P-coordinates)"))
     console.print(f"[green]{report.message}[/]")
     console.print(f"certified: {report.certified}")
+
+
+def print_compare(console: Console, rows: list[Any], title: str) -> None:
+    """The ``lmisafe compare`` table (rows from :func:`lmisafe.compare.compare`)."""
+    from .compare import table_rows
+
+    header, cells = table_rows(rows)
+    t = Table(title=f"{title}: objective {rows[0].objective if rows else ''}", title_justify="left")
+    for i, h in enumerate(header):
+        width = max(len(h), *(len(c[i]) for c in cells)) if cells else len(h)
+        t.add_column(h, justify="left" if i < 4 else "right", no_wrap=True, min_width=width)
+    for c in cells:
+        style = "green" if c[3] == "feasible" else "red"
+        t.add_row(*c[:3], f"[{style}]{c[3]}[/]", *c[4:])
+    wide = Console(file=console.file, width=max(console.width, 140), highlight=False)
+    wide.print(t)
+    console.print(
+        "Barrier measured as a set B = E(P, p): trace / log det of (P/p)^-1 = p W. "
+        "largest h: a max-h run of the same variant."
+    )

@@ -1,0 +1,203 @@
+"""``lmisafe compare``: one problem under the paper's formulation (sigma1 fixed, sigma1
+searched) and the exact one, with and without saturation.
+
+For a co-design problem under saturation (Theorem 4) the same three variants are also run
+with the saturation removed (Corollary 5): the difference is the price of saturation.  Every
+number comes from a verified certificate (:func:`lmisafe.pipeline.design`); a variant that
+does not certify shows its status.  The barrier is measured as a set
+(:func:`lmisafe.objectives.barrier_measures`): trace and log det of (P/p)^-1, vol(B)/vol(S),
+and the largest certifiable h (a separate ``max-h`` run of the same variant).
+
+References
+----------
+Lacerda & Silva, Theorem 4, Corollary 5, Remark 2, OP2 (28).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+from .errors import InputError
+from .objectives import barrier_measures
+from .problem import Problem
+
+__all__ = ["CompareRow", "compare", "to_markdown"]
+
+SUPPORTED = ("theorem4", "theorem4-analysis", "corollary5")
+
+
+@dataclass
+class CompareRow:
+    """One variant: what was run and what its verified certificate measures."""
+
+    variant: str
+    method: str
+    formulation: str
+    sigma1: float | str | None
+    objective: str
+    status: str
+    trace_W: float | None = None
+    trace_B: float | None = None
+    logdet_B: float | None = None
+    volume_ratio: float | None = None
+    largest_h: float | None = None
+    largest_h_status: str = ""
+    time: float = 0.0
+    time_largest_h: float = 0.0
+    message: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _variants(problem: Problem) -> list[tuple[str, Problem]]:
+    d = problem.design
+    sigma1 = d.sigma1
+    out = []
+    bases = [("", problem)]
+    if problem.method == "theorem4":
+        nosat = problem.with_changes(
+            u_max=None, design=replace(d, method="corollary5"), source=problem.source
+        )
+        bases.append(("no saturation, ", nosat))
+    for tag, base in bases:
+        bd = base.design
+        out.append(
+            (
+                f"{tag}paper, σ1 = {sigma1:g}",
+                base.with_changes(
+                    design=replace(bd, formulation="paper", sigma1=sigma1, sigma1_auto=False)
+                ),
+            )
+        )
+        out.append(
+            (
+                f"{tag}paper, σ1 auto",
+                base.with_changes(design=replace(bd, formulation="paper", sigma1_auto=True)),
+            )
+        )
+        out.append(
+            (
+                f"{tag}exact",
+                base.with_changes(design=replace(bd, formulation="exact", sigma1_auto=False)),
+            )
+        )
+    return out
+
+
+def _with_objective(problem: Problem, objective: str) -> Problem:
+    return problem.with_changes(design=replace(problem.design, objective=objective))
+
+
+def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
+    """Run every variant of ``problem`` (see the module docstring).
+
+    Parameters
+    ----------
+    problem : Problem
+    objective : str, optional
+        Objective of the main runs (default: the problem's, ``max-trace`` in the examples).
+    """
+    import cvxpy  # noqa: F401  (its import time stays out of the first row's timing)
+
+    from .pipeline import design
+
+    if problem.method not in SUPPORTED:
+        raise InputError(
+            "",
+            source=problem.source,
+            field="design.method",
+            expected="one of " + ", ".join(SUPPORTED) + " for compare",
+            found=repr(problem.method),
+        )
+    objective = objective or problem.design.objective
+    rows = []
+    for label, pr in _variants(problem):
+        main = _with_objective(pr, objective)
+        t0 = time.perf_counter()
+        res = design(main)
+        elapsed = time.perf_counter() - t0
+        cert = res.certificate
+        row = CompareRow(
+            label,
+            main.method,
+            main.design.formulation,
+            "auto" if main.design.sigma1_auto else main.design.sigma1,
+            objective,
+            res.status,
+            time=elapsed,
+            message=res.message,
+        )
+        if main.design.formulation == "exact":
+            row.sigma1 = None
+        if cert is not None:
+            m = barrier_measures(cert)
+            row.trace_W, row.trace_B = m["trace_W"], m["trace_B"]
+            row.logdet_B, row.volume_ratio = m["logdet_B"], m["volume_ratio"]
+            if main.design.sigma1_auto:
+                row.sigma1 = cert["search"]["sigma1"]
+        if objective == "max-h":
+            row.largest_h = float(cert["problem"]["initial"]["h"]) if cert else None
+            row.largest_h_status, row.time_largest_h = res.status, elapsed
+        else:
+            t0 = time.perf_counter()
+            hres = design(_with_objective(pr, "max-h"))
+            row.time_largest_h = time.perf_counter() - t0
+            row.largest_h_status = hres.status
+            if hres.certificate is not None:
+                row.largest_h = float(hres.certificate["problem"]["initial"]["h"])
+        rows.append(row)
+    return rows
+
+
+def _fmt(x: float | None, digits: int = 4) -> str:
+    return "—" if x is None else f"{x:.{digits}g}"
+
+
+def table_rows(rows: list[CompareRow]) -> tuple[list[str], list[list[str]]]:
+    """Header and cells of the comparison table (shared by the rich and markdown output)."""
+    header = [
+        "method",
+        "formulation",
+        "σ1",
+        "status",
+        "tr (P/p)⁻¹",
+        "log det (P/p)⁻¹",
+        "largest h",
+        "vol B / vol S",
+        "time (s)",
+    ]
+    cells = []
+    for r in rows:
+        if r.sigma1 is None:
+            s1 = "—"
+        elif r.formulation == "paper" and r.variant.endswith("auto"):
+            s1 = "auto" if isinstance(r.sigma1, str) else f"auto: {r.sigma1:.3g}"
+        else:
+            s1 = f"{r.sigma1:g}" if not isinstance(r.sigma1, str) else r.sigma1
+        cells.append(
+            [
+                r.method,
+                r.formulation,
+                s1,
+                r.status,
+                _fmt(r.trace_B),
+                _fmt(r.logdet_B),
+                _fmt(r.largest_h),
+                _fmt(r.volume_ratio, 3),
+                f"{r.time:.2f}",
+            ]
+        )
+    return header, cells
+
+
+def to_markdown(rows: list[CompareRow], title: str = "") -> str:
+    """The comparison as a GitHub markdown table."""
+    header, cells = table_rows(rows)
+    lines = [f"**{title}**", ""] if title else []
+    lines.append("| " + " | ".join(header) + " |")
+    lines.append("| " + " | ".join("---" for _ in header) + " |")
+    lines += ["| " + " | ".join(c) + " |" for c in cells]
+    return "\n".join(lines) + "\n"

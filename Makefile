@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint format bench figures clean
+.PHONY: run test lint format bench figures clean compare-table
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -27,6 +27,10 @@ lint: $(STAMP)
 format: $(STAMP)
 	$(BIN)/ruff format lmisafe tests bench
 	$(BIN)/ruff check --fix lmisafe tests bench
+
+# Regenerate the README's `lmisafe compare` table for the bundled examples.
+compare-table: $(STAMP)
+	$(BIN)/python bench/readme_compare.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache example2.cert.json

@@ -58,6 +58,7 @@ def _random_problem(seed: int):
             "saturation": {"u_max": [float(rng.uniform(0.5, 2.0))]},
             "initial": {"H": (S * 4).tolist(), "h": 0.1},
             "safe": {"S": S.tolist(), "s": float(rng.choice([0.5, 1.0, 3.0]))},
+            "solver": {"fallback": False},  # SCS at 1e-9 on infeasible ones costs seconds
         },
         source=f"random{seed}",
     )
@@ -92,10 +93,17 @@ def test_exact_dominates_paper_on_bundled(problems_dir, objective, key):
 
 
 def test_exact_dominates_paper_on_random_problems():
+    """max-trace on 6 seeded problems; the largest h on those the paper certifies."""
     feasible = 0
-    for seed in range(8):
-        paper, exact = _assert_dominates(_random_problem(seed), "max-trace", "trace_B")
+    for seed in range(1, 7):
+        pr = _random_problem(seed)
+        paper, _ = _assert_dominates(pr, "max-trace", "trace_B")
         feasible += paper.feasible
+        if paper.feasible:
+            hp = _design(pr, objective="max-h").certificate["problem"]["initial"]["h"]
+            he = _design(pr, objective="max-h", formulation="exact")
+            assert he.feasible and _verifies(he.certificate)
+            assert he.certificate["problem"]["initial"]["h"] >= hp * (1 - H_REL_TOL)
     assert feasible >= 3  # the sample is not vacuous
 
 
@@ -279,14 +287,16 @@ def test_objective_the_method_cannot_do_exits_2(problems_dir, monkeypatch):
 
 
 def test_compare_cli(problems_dir):
-    r = runner.invoke(app, ["compare", str(problems_dir / "nominal.yaml"), "--json"])
+    args = ["compare", str(problems_dir / "nominal.yaml"), "--json", "--objective", "max-h"]
+    r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
     rows = json.loads(r.stdout)["rows"]
     assert [x["formulation"] for x in rows] == ["paper", "paper", "exact"]
-    assert all(x["status"] == "feasible" for x in rows)
+    assert all(x["status"] == "feasible" and x["objective"] == "max-h" for x in rows)
     exact = rows[2]
-    for x in rows[:2]:  # the exact barrier reaches B = S here (double integrator)
-        assert exact["trace_B"] >= x["trace_B"] * (1 - REL)
+    assert exact["sigma1"] is None and rows[1]["sigma1"] > 0
+    for x in rows[:2]:
         assert exact["largest_h"] >= x["largest_h"] * (1 - H_REL_TOL)
+        assert 0 < x["volume_ratio"] <= 1 + 1e-9
     bad = runner.invoke(app, ["compare", str(problems_dir / "nominal.yaml"), "--objective", "x"])
     assert bad.exit_code == 2

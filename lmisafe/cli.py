@@ -105,7 +105,9 @@ def design(
             help="theorem4, corollary5, theorem3, theorem4-analysis (default: from the problem)."
         ),
     ] = None,
-    objective: Annotated[str | None, typer.Option(help="max-trace or feasibility.")] = None,
+    objective: Annotated[
+        str | None, typer.Option(help="max-trace, max-logdet, max-h or feasibility.")
+    ] = None,
     solver: Annotated[str | None, typer.Option(help="clarabel or scs (first solver).")] = None,
 ) -> None:
     """Co-design a gain and a barrier (or a barrier for a given gain) and verify it.

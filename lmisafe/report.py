@@ -47,8 +47,15 @@ def print_design(console: Console, cert: dict[str, Any], report: Report, title: 
     prob = cert["problem"]
     console.print(
         f"[bold]{prob['name']}[/]: {title}  (objective {cert['objective']}, "
-        f"margin {cert['margin']:g})"
+        f"formulation {cert.get('formulation', 'paper')}, margin {cert['margin']:g})"
     )
+    if cert["objective"] == "max-h" or "search" in cert:
+        s1 = cert.get("search", {}).get("sigma1")
+        console.print(
+            f"initial level h = {prob['initial']['h']:.6g}"
+            + (" (the largest certified)" if cert["objective"] == "max-h" else "")
+            + (f", sigma1 = {s1:.4g} (searched)" if s1 is not None else "")
+        )
     K = cert["controller"]["K"]
     console.print("K =\n" + format_matrix(K))
     bar = cert["barrier"]

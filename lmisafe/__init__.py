@@ -8,6 +8,7 @@ The API (heavy modules load on first use, so ``import lmisafe`` stays cheap)::
     prob = lmisafe.load_problem("problems/example1.yaml", overrides=["initial.h=0.5"])
     res = lmisafe.design(prob)            # DesignResult: status, certificate, report
     rep = lmisafe.verify_certificate(res.certificate, exact=True)
+    grid = lmisafe.sweep_grid(prob, "initial.h", [0.5, 0.6, 0.7])   # SweepResult: rows
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ from typing import Any
 __version__ = "0.1.0"
 
 __all__ = [
-    "sets",
     "CertificateRejected",
     "Infeasible",
     "InputError",
@@ -25,10 +25,13 @@ __all__ = [
     "Problem",
     "SolverFailure",
     "__version__",
+    "bisect",
     "design",
     "load_problem",
     "problem_from_dict",
     "read_certificate",
+    "sets",
+    "sweep_grid",
     "verify_certificate",
 ]
 
@@ -40,6 +43,8 @@ _LAZY: dict[str, str | None] = {
     "read_certificate": "certificate",
     "verify_certificate": "verify",
     "sets": None,
+    "sweep_grid": "sweep",
+    "bisect": "sweep",
     "InputError": "errors",
     "LmisafeError": "errors",
     "Infeasible": "errors",

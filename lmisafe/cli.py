@@ -183,6 +183,191 @@ def verify(
         raise typer.Exit(report.return_code)
 
 
+@app.command()
+def sweep(
+    file: Annotated[Path, typer.Argument(help="YAML problem file.")],
+    param: Annotated[
+        str,
+        typer.Option(
+            "--param", "-p", help="Field to sweep, as for --set: initial.h, saturation.u_max[1]."
+        ),
+    ],
+    values: Annotated[
+        str | None,
+        typer.Option(
+            "--values", help="START:STOP:STEP (STOP included within rounding) or v1,v2,..."
+        ),
+    ] = None,
+    bisect_range: Annotated[
+        str | None,
+        typer.Option(
+            "--bisect",
+            help="LO:HI: bisection for the feasibility boundary. Assumes feasibility is "
+            "monotone in the field on [LO, HI]; a contradiction with a known monotonicity "
+            "is reported (exit 3).",
+        ),
+    ] = None,
+    tol: Annotated[float, typer.Option(help="Bisection: width of the final bracket.")] = 1e-4,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help="Write the results to a .csv or .json file."),
+    ] = None,
+    certs: Annotated[
+        Path | None,
+        typer.Option("--certs", help="Write each feasible point's certificate in this directory."),
+    ] = None,
+    no_implied: Annotated[
+        bool,
+        typer.Option(
+            "--no-implied",
+            help="Solve every value, even those implied infeasible by monotonicity.",
+        ),
+    ] = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    sets: SetOpt = None,
+) -> None:
+    """Sweep one numeric field over a grid, or bisect for the feasibility boundary.
+
+    One process and one compiled problem: where the field enters the LMIs only as cvxpy
+    Parameters (initial.h, safe.s, saturation.u_max, design.sigma1) the program is built once
+    and re-solved; otherwise (design.margin, vertex entries, design.y_max) it is rebuilt per
+    point; the output says which. Every feasible row passed the independent check. Feasibility
+    is monotone in initial.h and design.margin (decreasing) and in safe.s and saturation.u_max
+    (increasing): values harder than one proved infeasible are reported infeasible with
+    `implied` set, not solved (--no-implied solves them).
+
+    Exit 0 when it ran (whatever the verdicts), 2 bad input, 3 if a point failed numerically.
+    """
+    with guarded():
+        from .certificate import atomic_write_text, certificate_to_json
+        from .errors import InputError
+        from .problem import apply_overrides, read_problem_dict
+        from .sweep import bisect, parse_bisect, parse_values, sweep_grid
+
+        if (values is None) == (bisect_range is None):
+            raise InputError(
+                "",
+                source="sweep",
+                expected="exactly one of --values or --bisect",
+                found=("both" if values is not None else "neither"),
+            )
+        if out is not None and out.suffix.lower() not in (".csv", ".json"):
+            raise InputError(
+                "",
+                source=str(out),
+                field="--out",
+                expected="a .csv or .json file",
+                found=repr(out.suffix or out.name),
+            )
+        data = apply_overrides(read_problem_dict(file), list(sets or []))
+        grid = parse_values(values) if values is not None else None
+        brk = parse_bisect(bisect_range, tol) if bisect_range is not None else None
+        show = not (json_out or quiet)
+        table = show and out_console().is_terminal
+        with _sweep_progress(show and err.is_terminal, len(grid) if grid else None) as tick:
+            if grid is not None:
+                result: Any = sweep_grid(
+                    data,
+                    param,
+                    grid,
+                    source=str(file),
+                    implied=not no_implied,
+                    certs_dir=certs,
+                    on_row=tick,
+                )
+            else:
+                assert brk is not None
+                result = bisect(
+                    data,
+                    param,
+                    brk[0],
+                    brk[1],
+                    brk[2],
+                    source=str(file),
+                    certs_dir=certs,
+                    on_probe=tick,
+                )
+        if out is not None:
+            text = (
+                certificate_to_json(result.to_dict())
+                if out.suffix.lower() == ".json"
+                else result.to_csv()
+            )
+            atomic_write_text(out, text)
+        if json_out:
+            emit_json(result.to_dict())
+        elif table:
+            _print_sweep(out_console(), result)
+        elif not quiet:
+            sys.stdout.write(result.to_csv())
+        if not quiet:
+            err.print(f"{param}: {_sweep_summary(result)}")
+            if out is not None:
+                err.print(f"results written to {out}")
+        raise typer.Exit(result.return_code)
+
+
+@contextmanager
+def _sweep_progress(enabled: bool, total: int | None) -> Iterator[Callable[[Any], None]]:
+    """A rich progress bar on stderr (a terminal only); yields the per-point callback."""
+    if not enabled:
+        yield lambda row: None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    cols = [TextColumn("{task.description}"), BarColumn()]
+    if total is not None:
+        cols.append(MofNCompleteColumn())
+    with Progress(*cols, console=err, transient=True) as prog:
+        task = prog.add_task("sweep" if total else "bisect", total=total)
+
+        def tick(row: Any) -> None:
+            prog.update(task, advance=1, description=f"{row.value:.6g} {row.status}")
+
+        yield tick
+
+
+def _sweep_summary(result: Any) -> str:
+    if hasattr(result, "rows"):
+        d = result.to_dict()["counts"]
+        last, first = result.boundary
+        text = (
+            f"{d['feasible']} feasible, {d['infeasible']} infeasible ({d['implied']} implied), "
+            f"{d['failed']} failed; path {result.path} ({result.path_reason})"
+        )
+        if last is not None or first is not None:
+            text += f"; last feasible {last}, first infeasible {first}"
+        return text
+    return f"{result.message}; lower {result.lower}, upper {result.upper}; path {result.path}"
+
+
+def _print_sweep(console: Console, result: Any) -> None:
+    from rich.table import Table
+
+    rows = result.rows if hasattr(result, "rows") else result.probes
+    t = Table(title=f"{result.param} ({result.path})", title_justify="left")
+    for col in ("value", "status", "objective", "min margin", "solve ms", "wall ms", "solver"):
+        t.add_column(col, justify="right" if col not in ("status", "solver") else "left")
+    styles = {"feasible": "green", "infeasible": "red", "failed": "yellow"}
+
+    def num(x: float | None, fmt: str) -> str:
+        return "" if x is None else format(x, fmt)
+
+    for r in rows:
+        status = r.status + (" (implied)" if r.implied else "")
+        t.add_row(
+            f"{r.value:.6g}",
+            f"[{styles[r.status]}]{status}[/]",
+            num(r.objective, ".5g"),
+            num(r.min_margin, ".3g"),
+            num(r.solve_ms, ".2f"),
+            num(r.wall_ms, ".1f"),
+            r.solver,
+        )
+    console.print(t)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point."""
     app(args=argv, prog_name="lmisafe")

@@ -67,7 +67,11 @@ def build_formulation(problem: Problem) -> Formulation:
 
 
 def _certificate(
-    problem: Problem, parts: dict[str, Any], att: Attempt, form: Formulation
+    problem: Problem,
+    parts: dict[str, Any],
+    att: Attempt,
+    form: Formulation,
+    solver_margins: bool = True,
 ) -> dict[str, Any]:
     cert: dict[str, Any] = {
         "format": FORMAT,
@@ -80,7 +84,8 @@ def _certificate(
         "problem": problem.to_dict(),
     }
     cert.update(jsonable(parts))
-    cert["solver_margins"] = jsonable(form.solver_margins())
+    if solver_margins:  # for the record only (the check never reads them)
+        cert["solver_margins"] = jsonable(form.solver_margins())
     cert["solver"] = {
         "name": att.solver,
         "status": att.status,
@@ -93,7 +98,12 @@ def _certificate(
     return cert
 
 
-def design(problem: Problem, formulation: Formulation | None = None) -> DesignResult:
+def design(
+    problem: Problem,
+    formulation: Formulation | None = None,
+    *,
+    solver_margins: bool = True,
+) -> DesignResult:
     """Solve the problem's method and return a verified certificate, or say why not.
 
     Parameters
@@ -103,6 +113,11 @@ def design(problem: Problem, formulation: Formulation | None = None) -> DesignRe
     formulation : Formulation, optional
         A formulation built earlier for a problem of the same structure (a sweep re-uses
         it); its data are reset to ``problem``'s.
+    solver_margins : bool
+        Record each LMI's smallest eigenvalue in the solver's coordinates
+        (``solver_margins``).  Evaluating them through cvxpy costs more than the solve on
+        small problems, and the independent check does not read them, so a sweep that
+        keeps no certificate turns them off.
 
     Returns
     -------
@@ -119,7 +134,7 @@ def design(problem: Problem, formulation: Formulation | None = None) -> DesignRe
     def gate(att: Attempt) -> tuple[bool, Any]:
         try:
             parts = form.extract()
-            cert = _certificate(problem, parts, att, form)
+            cert = _certificate(problem, parts, att, form, solver_margins)
             report = verify_certificate(cert, source="candidate")
         except (ValueError, ArithmeticError, TypeError) as e:  # singular W, NaN, ...
             att.message = (att.message + f" candidate unusable: {e}").strip()

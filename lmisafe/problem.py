@@ -338,8 +338,9 @@ def _split_path(path: str) -> list[str | int]:
                     found=repr(piece),
                 )
             parts.append(int(idx))
-            rest = rest[1:] if rest.startswith("[") else rest
-            if rest:
+            if rest.startswith("[") and len(rest) > 1:  # a further index: A[1][0]
+                rest = rest[1:]
+            elif rest:
                 raise InputError(
                     "",
                     source="--set",

@@ -347,24 +347,26 @@ def _print_sweep(console: Console, result: Any) -> None:
 
     rows = result.rows if hasattr(result, "rows") else result.probes
     t = Table(title=f"{result.param} ({result.path})", title_justify="left")
-    for col in ("value", "status", "objective", "min margin", "solve ms", "wall ms", "solver"):
-        t.add_column(col, justify="right" if col not in ("status", "solver") else "left")
+    for col in ("value", "status", "objective", "margin", "solve ms", "wall ms", "solver"):
+        t.add_column(col, justify="left" if col in ("status", "solver") else "right")
     styles = {"feasible": "green", "infeasible": "red", "failed": "yellow"}
 
     def num(x: float | None, fmt: str) -> str:
         return "" if x is None else format(x, fmt)
 
     for r in rows:
-        status = r.status + (" (implied)" if r.implied else "")
         t.add_row(
             f"{r.value:.6g}",
-            f"[{styles[r.status]}]{status}[/]",
+            f"[{styles[r.status]}]{r.status}{'*' if r.implied else ''}[/]",
             num(r.objective, ".5g"),
-            num(r.min_margin, ".3g"),
+            num(r.min_margin, ".2g"),
             num(r.solve_ms, ".2f"),
             num(r.wall_ms, ".1f"),
-            r.solver,
+            r.solver.replace("+ybound", "+Y"),
         )
+    if any(r.implied for r in rows):
+        t.caption = "* implied by monotonicity from a value proved infeasible (not solved)"
+        t.caption_justify = "left"
     console.print(t)
 
 

@@ -183,7 +183,23 @@ def verify(
         raise typer.Exit(report.return_code)
 
 
-@app.command()
+SWEEP_HELP = (
+    "Sweep one numeric field over a grid, or bisect for the feasibility boundary.\n\n"
+    "One process and one compiled problem: where the field enters the LMIs only as cvxpy "
+    "Parameters (initial.h, safe.s, saturation.u_max, design.sigma1) the program is built "
+    "once and re-solved; otherwise (design.margin, vertex entries, design.y_max) it is "
+    "rebuilt per point; the output says which. Every feasible row passed the independent "
+    "check.\n\n"
+    "Feasibility is monotone in initial.h and design.margin (decreasing) and in safe.s and "
+    "saturation.u_max (increasing): values harder than one proved infeasible are reported "
+    "infeasible with `implied` set, not solved (--no-implied solves them). Bisection "
+    "assumes feasibility is monotone in the field.\n\n"
+    "Exit 0 when it ran (whatever the verdicts), 2 bad input, 3 if a point failed "
+    "numerically or the verdicts contradict a known monotonicity."
+)
+
+
+@app.command(help=SWEEP_HELP)
 def sweep(
     file: Annotated[Path, typer.Argument(help="YAML problem file.")],
     param: Annotated[
@@ -227,18 +243,7 @@ def sweep(
     quiet: QuietOpt = False,
     sets: SetOpt = None,
 ) -> None:
-    """Sweep one numeric field over a grid, or bisect for the feasibility boundary.
-
-    One process and one compiled problem: where the field enters the LMIs only as cvxpy
-    Parameters (initial.h, safe.s, saturation.u_max, design.sigma1) the program is built once
-    and re-solved; otherwise (design.margin, vertex entries, design.y_max) it is rebuilt per
-    point; the output says which. Every feasible row passed the independent check. Feasibility
-    is monotone in initial.h and design.margin (decreasing) and in safe.s and saturation.u_max
-    (increasing): values harder than one proved infeasible are reported infeasible with
-    `implied` set, not solved (--no-implied solves them).
-
-    Exit 0 when it ran (whatever the verdicts), 2 bad input, 3 if a point failed numerically.
-    """
+    """Sweep one numeric field over a grid, or bisect for the feasibility boundary."""
     with guarded():
         from .certificate import atomic_write_text, certificate_to_json
         from .errors import InputError
@@ -338,6 +343,8 @@ def _sweep_summary(result: Any) -> str:
         )
         if last is not None or first is not None:
             text += f"; last feasible {last}, first infeasible {first}"
+        for c in result.contradictions:
+            text += f"; CONTRADICTION: {c}"
         return text
     return f"{result.message}; lower {result.lower}, upper {result.upper}; path {result.path}"
 

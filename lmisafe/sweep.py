@@ -372,11 +372,13 @@ class SweepResult:
     monotone: str | None
     monotone_reason: str
     rows: list[SweepRow] = field(default_factory=list)
+    contradictions: list[str] = field(default_factory=list)
 
     @property
     def return_code(self) -> int:
-        """0 when it ran (whatever the verdicts), 3 if any point failed numerically."""
-        return _return_code(self.rows)
+        """0 when it ran (whatever the verdicts), 3 if any point failed numerically or the
+        verdicts contradict a known monotonicity (a verdict is then numerically wrong)."""
+        return 3 if self.contradictions else _return_code(self.rows)
 
     @property
     def boundary(self) -> tuple[float | None, float | None]:
@@ -398,6 +400,7 @@ class SweepResult:
             "path_reason": self.path_reason,
             "monotone": self.monotone,
             "monotone_reason": self.monotone_reason,
+            "contradictions": list(self.contradictions),
             "counts": {
                 s: sum(r.status == s for r in self.rows)
                 for s in ("feasible", "infeasible", "failed")
@@ -683,7 +686,7 @@ def sweep_grid(
         rows[i] = row
         if on_row is not None:
             on_row(row)
-    return SweepResult(
+    result = SweepResult(
         sw.param,
         sw.path,
         sw.path_reason,
@@ -691,6 +694,17 @@ def sweep_grid(
         sw.monotone_reason,
         [r for r in rows if r is not None],
     )
+    # solved verdicts must respect a known monotonicity (only possible with implied=False)
+    for r in result.rows:
+        if r.status != "feasible":
+            continue
+        by = next((p for p in proved if p != r.value and sw.harder(r.value, p)), None)
+        if by is not None:
+            result.contradictions.append(
+                f"feasible at {r.value!r} but proved infeasible at the easier {by!r} "
+                f"({sw.monotone_reason})"
+            )
+    return result
 
 
 def bisect(

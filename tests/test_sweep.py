@@ -269,6 +269,22 @@ def test_bisect_contradiction_and_direction(ex1, monkeypatch):
     assert b.lower == 0.9 and b.upper is None and "not in" in b.message
 
 
+def test_grid_contradiction_is_reported(ex1, monkeypatch):
+    """A solved feasible value harder than a proved infeasible one (only possible with
+    implied=False) is a contradiction: exit 3."""
+
+    def solve(self, value, problem=None):
+        ok = value != 0.3  # infeasible at 0.3, "feasible" at the harder 0.5
+        return SweepRow(value, "feasible" if ok else "infeasible", path=self.path)
+
+    monkeypatch.setattr(Sweeper, "prepare", lambda self, a, b: _prep(self, a))
+    monkeypatch.setattr(Sweeper, "solve", solve)
+    r = sweep_grid(ex1, "initial.h", [0.1, 0.3, 0.5], implied=False)
+    assert r.return_code == 3 and len(r.contradictions) == 1 and "0.5" in r.contradictions[0]
+    r = sweep_grid(ex1, "initial.h", [0.1, 0.3, 0.5])
+    assert r.return_code == 0 and r.rows[2].implied
+
+
 def _prep(sw, first):
     sw.monotone, sw.monotone_reason = monotonicity(sw.param, first)
     sw.form = object()

@@ -279,6 +279,7 @@ def sweep(
                     source=str(file),
                     implied=not no_implied,
                     certs_dir=certs,
+                    keep_certificates=False,
                     on_row=tick,
                 )
             else:
@@ -291,6 +292,7 @@ def sweep(
                     brk[2],
                     source=str(file),
                     certs_dir=certs,
+                    keep_certificates=False,
                     on_probe=tick,
                 )
         if out is not None:
@@ -306,7 +308,7 @@ def sweep(
             _print_sweep(out_console(), result)
         elif not quiet:
             sys.stdout.write(result.to_csv())
-        if not quiet:
+        if not quiet or result.return_code:
             err.print(f"{param}: {_sweep_summary(result)}")
             if out is not None:
                 err.print(f"results written to {out}")

@@ -512,6 +512,8 @@ class Sweeper:
         Name used in error messages (the file).
     certs_dir : path, optional
         Write each feasible point's certificate there (atomically).
+    keep_certificates : bool
+        Keep each feasible point's certificate in its row (``SweepRow.certificate``).
     """
 
     def __init__(
@@ -521,7 +523,9 @@ class Sweeper:
         *,
         source: str | None = None,
         certs_dir: str | Path | None = None,
+        keep_certificates: bool = True,
     ) -> None:
+        self.keep_certificates = keep_certificates
         if isinstance(base, Problem):
             self.base: dict[str, Any] = base.to_dict()
             self.source = source or base.source
@@ -616,7 +620,8 @@ class Sweeper:
             row.min_margin = res.report.min_margin
             obj = form.cvx_problem(last.bounded).value
             row.objective = float(obj) if obj is not None else None
-            row.certificate = res.certificate
+            if self.keep_certificates:
+                row.certificate = res.certificate
             if self.certs_dir is not None:
                 from .certificate import atomic_write_text, certificate_to_json
 
@@ -646,6 +651,7 @@ def sweep_grid(
     source: str | None = None,
     implied: bool = True,
     certs_dir: str | Path | None = None,
+    keep_certificates: bool = True,
     on_row: Callable[[SweepRow], None] | None = None,
 ) -> SweepResult:
     """Solve ``base`` at every value of ``param``.
@@ -662,7 +668,9 @@ def sweep_grid(
     """
     if not values:
         raise InputError("", source="--values", expected="at least one value", found="none")
-    sw = Sweeper(base, param, source=source, certs_dir=certs_dir)
+    sw = Sweeper(
+        base, param, source=source, certs_dir=certs_dir, keep_certificates=keep_certificates
+    )
     problems = [sw.problem(float(v)) for v in values]
     _check_certs_dir(certs_dir)
     order = list(range(len(values)))
@@ -716,6 +724,7 @@ def bisect(
     *,
     source: str | None = None,
     certs_dir: str | Path | None = None,
+    keep_certificates: bool = True,
     on_probe: Callable[[SweepRow], None] | None = None,
     max_probes: int = 200,
 ) -> BisectResult:
@@ -733,7 +742,9 @@ def bisect(
         ``lower``/``upper`` bracket the boundary (see :class:`BisectResult`).
     """
     lo, hi, tol = parse_bisect(f"{lo!r}:{hi!r}", tol)
-    sw = Sweeper(base, param, source=source, certs_dir=certs_dir)
+    sw = Sweeper(
+        base, param, source=source, certs_dir=certs_dir, keep_certificates=keep_certificates
+    )
     p_lo, p_hi = sw.problem(lo), sw.problem(hi)
     _check_certs_dir(certs_dir)
     sw.prepare(p_lo, p_hi)

@@ -69,7 +69,11 @@ def build_formulation(problem: Problem) -> Formulation:
 
 
 def _certificate(
-    problem: Problem, parts: dict[str, Any], att: Attempt, form: Formulation
+    problem: Problem,
+    parts: dict[str, Any],
+    att: Attempt,
+    form: Formulation,
+    solver_margins: bool = True,
 ) -> dict[str, Any]:
     cert: dict[str, Any] = {
         "format": FORMAT,
@@ -82,7 +86,8 @@ def _certificate(
         "problem": problem.to_dict(),
     }
     cert.update(jsonable(parts))
-    cert["solver_margins"] = jsonable(form.solver_margins())
+    if solver_margins:  # for the record only (the check never reads them)
+        cert["solver_margins"] = jsonable(form.solver_margins())
     cert["solver"] = {
         "name": att.solver,
         "status": att.status,
@@ -122,7 +127,12 @@ def closed_loop_precheck(problem: Problem) -> str | None:
     )
 
 
-def design(problem: Problem, formulation: Formulation | None = None) -> DesignResult:
+def design(
+    problem: Problem,
+    formulation: Formulation | None = None,
+    *,
+    solver_margins: bool = True,
+) -> DesignResult:
     """Solve the problem's method and return a verified certificate, or say why not.
 
     Parameters
@@ -132,6 +142,11 @@ def design(problem: Problem, formulation: Formulation | None = None) -> DesignRe
     formulation : Formulation, optional
         A formulation built earlier for a problem of the same structure (a sweep re-uses
         it); its data are reset to ``problem``'s.
+    solver_margins : bool
+        Record each LMI's smallest eigenvalue in the solver's coordinates
+        (``solver_margins``).  Evaluating them through cvxpy costs more than the solve on
+        small problems, and the independent check does not read them, so a sweep that
+        keeps no certificate turns them off.
 
     Returns
     -------
@@ -157,7 +172,7 @@ def design(problem: Problem, formulation: Formulation | None = None) -> DesignRe
             parts = form.extract()
             changes = parts.pop("problem_changes", None)  # exact max-h: the certified h
             certified = problem.with_changes(**changes) if changes else problem
-            cert = _certificate(certified, parts, att, form)
+            cert = _certificate(certified, parts, att, form, solver_margins)
             report = verify_certificate(cert, source="candidate")
         except (ValueError, ArithmeticError, TypeError) as e:  # singular W, NaN, ...
             att.message = (att.message + f" candidate unusable: {e}").strip()

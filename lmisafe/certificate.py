@@ -32,6 +32,7 @@ __all__ = [
     "VERSION",
     "atomic_write_text",
     "certificate_to_json",
+    "check_header",
     "jsonable",
     "read_certificate",
 ]
@@ -139,11 +140,18 @@ def parse_certificate(text: str, source: str = "<certificate>") -> dict[str, Any
             expected="a JSON object",
             found=type(data).__name__,
         )
+    check_header(data, source)
+    return data
+
+
+def check_header(data: dict[str, Any], source: str = "<certificate>") -> None:
+    """Raise InputError unless ``data`` declares this format and a supported version."""
     if data.get("format") != FORMAT:
         raise InputError(
             "", source=source, field="format", expected=repr(FORMAT), found=repr(data.get("format"))
         )
-    if data.get("version") != VERSION:
+    version = data.get("version")
+    if isinstance(version, bool) or not isinstance(version, int) or version != VERSION:
         raise InputError(
             "",
             source=source,
@@ -151,7 +159,6 @@ def parse_certificate(text: str, source: str = "<certificate>") -> dict[str, Any
             expected=f"{VERSION} (supported versions: {VERSION})",
             found=repr(data.get("version")),
         )
-    return data
 
 
 def finite_float(x: Any) -> bool:

@@ -156,7 +156,8 @@ def verify(
         bool,
         typer.Option(
             "--exact",
-            help="Prove each condition in exact rational arithmetic (LDL^T with fractions).",
+            help="Prove each condition in exact rational arithmetic (LDL^T with fractions) "
+            "for the numbers as stored in the file.",
         ),
     ] = False,
     json_out: JsonOpt = False,
@@ -164,23 +165,15 @@ def verify(
 ) -> None:
     """Re-check a certificate without any solver (numpy; exact rationals with --exact).
 
-    Exit 0 valid, 1 rejected, 2 malformed file.
+    Exit 0 valid, 1 rejected or inconclusive (the failing condition and its margin are
+    named), 2 malformed file (not JSON, truncated, missing keys, wrong shapes, non-finite
+    numbers, unknown method or version).
     """
     with guarded():
-        from .certificate import read_certificate
-        from .verify import verify_certificate
+        from .entry import run_verify
 
-        data = read_certificate(cert)
-        report = verify_certificate(data, exact=exact, source=str(cert))
-        if json_out:
-            emit_json(report.to_dict())
-        elif not quiet:
-            from .report import print_report
-
-            print_report(out_console(), report, str(cert))
-        elif not report.valid:
-            err.print(f"{cert}: {report.message}")
-        raise typer.Exit(report.return_code)
+        code = run_verify(cert, exact=exact, json_out=json_out, quiet=quiet)
+    raise typer.Exit(code)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -77,8 +77,8 @@ def zeros(shape: tuple[int, int], exact: bool) -> np.ndarray:
 
 
 def scalar(x: Any) -> np.ndarray:
-    """A scalar as a 1x1 matrix (keeps Fractions exact)."""
-    out = np.empty((1, 1), dtype=object if isinstance(x, Fraction) else float)
+    """A scalar as a 1x1 matrix (keeps Fractions exact and bounded floats bounded)."""
+    out = np.empty((1, 1), dtype=float if isinstance(x, float | np.floating) else object)
     out[0, 0] = x
     return out
 
@@ -113,28 +113,30 @@ def containment_conditions(v: Values, P: np.ndarray, p: Any, tag: str = "") -> l
     """Semantic checks I ⊆ B and B ⊆ S for B = E(P, p), each exactly what it says.
 
     E(H, h) ⊆ E(P, p) iff H/h - P/p >= 0 and E(P, p) ⊆ E(S, s) iff P/p - S/s >= 0 (lossless
-    S-procedure for centred ellipsoids).
+    S-procedure for centred ellipsoids).  Stated multiplied by h p > 0 and s p > 0 as
+    p H - h P >= 0 and s P - p S >= 0, which needs no division (and stays true to the sets
+    when p <= 0: then B is empty or {0}).
     """
     H, h, S, s = v["H"], v["h"], v["S"], v["s"]
     suffix = f" {tag}" if tag else ""
     return [
-        Condition(f"I ⊆ B{suffix}", "I ⊆ B", "semantic", sym(H / h - P / p), strict=False),
-        Condition(f"B ⊆ S{suffix}", "B ⊆ S", "semantic", sym(P / p - S / s), strict=False),
+        Condition(f"I ⊆ B{suffix}", "I ⊆ B", "semantic", sym(p * H - h * P), strict=False),
+        Condition(f"B ⊆ S{suffix}", "B ⊆ S", "semantic", sym(s * P - p * S), strict=False),
     ]
 
 
 def slab_conditions(
     v: Values, P: np.ndarray, p: Any, K: np.ndarray, G: np.ndarray
 ) -> list[Condition]:
-    """Semantic check B ⊆ D_u of (8): for each input j, max over E(P, p) of |(K-G)_j x| is at
-    most mu_0(j), i.e. [[P/p, c_j'], [c_j, mu_0(j)^2]] >= 0 with c_j = (K - G)_(j)."""
+    """Semantic check B ⊆ D_u of (8): for each input j, max over E(P, p) of |(K-G)_j x|, which
+    is sqrt(p c_j P^-1 c_j'), is at most mu_0(j), i.e. (Schur complement, congruence with
+    diag(I, p)) [[P, p c_j'], [p c_j, p mu_0(j)^2]] >= 0 with c_j = (K - G)_(j)."""
     u = v["u_max"]
     out = []
     exact = is_exact(P)
     for j in range(K.shape[0]):
-        c = (K - G)[j : j + 1, :]
-        mu2 = scalar(u[j] * u[j])
-        M = np.block([[P / p, c.T], [c, mu2]])
+        c = (K - G)[j : j + 1, :] * p
+        M = np.block([[P, c.T], [c, scalar(p * (u[j] * u[j]))]])
         if exact:
             M = M.astype(object)
         out.append(Condition(f"B ⊆ D_u input {j + 1}", "B ⊆ D_u", "semantic", sym(M), strict=False))

@@ -1,69 +1,271 @@
 """Definiteness tests shared by the float and the exact verifier.
 
-The same condition matrices are built once (``methods/*``) from either float64 arrays or
-object arrays of :class:`fractions.Fraction`; this module decides their sign.
+The condition matrices are built once (``methods/*`` with the builders of ``conditions.py``)
+from object arrays whose entries are either :class:`Bounded` floats (the float check) or
+:class:`fractions.Fraction` (the exact check); this module decides their sign.
 
-* Float: the smallest eigenvalue (``numpy.linalg.eigvalsh``) against a rounding bound, so a
-  value within rounding of zero is reported as *inconclusive*, never as a pass.
+* Float: every number of the certificate enters as a :class:`Bounded` float, a float64 value
+  together with a rigorous bound on its distance to the *exact* rational that the exact check
+  uses (the number's shortest decimal representation).  Each arithmetic operation is done in
+  float64 and widens the bound by the operation's own rounding (running error analysis,
+  Higham, ch. 3), so the condition matrix ``M`` comes out as a float matrix ``Mv`` and an
+  entrywise bound ``E`` with ``|M_exact - Mv| <= E``.  By Weyl's inequality the smallest
+  eigenvalue of ``M_exact`` lies within ``||E||_F + err_eig`` of the smallest eigenvalue that
+  ``numpy.linalg.eigvalsh`` computes for ``Mv``, where ``err_eig = 64 n eps ||Mv||_F`` covers
+  the backward error of the symmetric eigensolver.  A condition therefore *passes* only when
+  the computed eigenvalue is above that bound, *fails* only when it is below minus the bound,
+  and is *inconclusive* in between (then only the exact check decides).  So the float check
+  never contradicts the exact one: pass implies proved, fail implies violated.
 * Exact: symmetric Gaussian elimination (LDL^T) in rational arithmetic.  A symmetric matrix is
   positive definite iff every pivot of the elimination without pivoting is > 0 (Sylvester's
   criterion in another form); it is positive semidefinite iff elimination with the largest
-  remaining diagonal as pivot never meets a negative pivot, and stops at a zero pivot only
-  when the remaining block is zero.  Both are proofs, free of rounding.
+  remaining diagonal entry as pivot never meets a negative pivot, and stops at a zero pivot
+  only when the remaining block is zero.  Both are proofs, free of rounding.
+
+References
+----------
+N. J. Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., SIAM 2002: the
+model fl(a op b) = (a op b)(1 + d), |d| <= u (ch. 2) and running error bounds (sec. 3.3);
+Weyl's inequality for symmetric perturbations; LDL^T and Sylvester's criterion (ch. 10).
 """
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 from typing import Any
 
 import numpy as np
 
-__all__ = ["exact_pd", "exact_psd", "float_min_eig", "rounding_bound", "to_fractions"]
+__all__ = [
+    "Bounded",
+    "U",
+    "enclosure",
+    "exact_pd",
+    "exact_psd",
+    "float_min_eig",
+    "to_bounded",
+    "to_fractions",
+]
 
-EPS = float(np.finfo(float).eps)
+#: Unit roundoff of float64 (half the machine epsilon).
+U = 2.0**-53
+EPS = 2.0 * U
+#: Smallest positive subnormal: bounds the absolute error of an underflowing product/quotient.
+TINY = 2.0**-1074
+#: Backward-error factor of the symmetric eigensolver, ``err_eig = EIG_FACTOR n eps ||M||_F``.
+EIG_FACTOR = 64.0
+_INF = math.inf
 
 
-def to_fractions(x: Any) -> Any:
-    """Float (array) -> Fraction (object array) of each number's shortest decimal repr.
+def _const(x: Any) -> tuple[float, float]:
+    """(value, error bound) of an exact constant (int or Fraction) appearing in a builder."""
+    if isinstance(x, Bounded):
+        return x.v, x.e
+    if isinstance(x, int):
+        v = float(x)
+        return v, (0.0 if abs(x) <= 2**53 else U * abs(v))
+    if isinstance(x, Fraction):
+        v = float(x)
+        return v, (0.0 if Fraction(v) == x else U * abs(v) + TINY)
+    raise TypeError(
+        f"a condition builder mixed a {type(x).__name__} into bounded arithmetic; use "
+        "exact constants (int, Fraction) so the float and the exact checks build the same matrix"
+    )
 
-    ``repr`` of a float64 is the shortest decimal string that reads back to the same float,
-    which is also what a JSON file written by Python holds; the rational is exactly that
-    decimal.
+
+class Bounded:
+    """A float64 value ``v`` with a rigorous bound ``e`` on its distance to an exact rational.
+
+    Arithmetic with other :class:`Bounded` values, ints and Fractions is done in float64 and
+    the bound grows by the propagated input errors plus the operation's rounding error
+    ``u |result|`` (and ``2^-1074`` for a product or quotient that may underflow).  A
+    non-finite value or bound means "unknown" and makes the condition inconclusive.
     """
+
+    __slots__ = ("e", "v")
+
+    def __init__(self, v: float, e: float = 0.0) -> None:
+        self.v = v
+        self.e = e
+
+    @classmethod
+    def of(cls, x: float) -> Bounded:
+        """A stored number: exact rational = shortest decimal repr of the float ``x``.
+
+        That decimal rounds to ``x``, so it lies within half an ulp of ``x``: at most
+        ``u |x|`` (normal ``x``) or ``2^-1075`` (subnormal).  Integers are exact.
+        """
+        v = float(x)
+        if v.is_integer() and abs(v) <= 2.0**53:
+            return cls(v, 0.0)
+        return cls(v, U * abs(v) + TINY)
+
+    def __repr__(self) -> str:
+        return f"Bounded({self.v!r}, {self.e!r})"
+
+    def __float__(self) -> float:
+        return self.v
+
+    def __bool__(self) -> bool:
+        return self.v != 0.0
+
+    def __neg__(self) -> Bounded:
+        return Bounded(-self.v, self.e)
+
+    def __pos__(self) -> Bounded:
+        return self
+
+    def __abs__(self) -> Bounded:
+        return Bounded(abs(self.v), self.e)
+
+    def __add__(self, other: Any) -> Bounded:
+        if isinstance(other, np.ndarray):
+            return NotImplemented
+        ov, oe = _const(other)
+        s = self.v + ov
+        return Bounded(s, self.e + oe + U * abs(s))
+
+    __radd__ = __add__
+
+    def __sub__(self, other: Any) -> Bounded:
+        if isinstance(other, np.ndarray):
+            return NotImplemented
+        ov, oe = _const(other)
+        s = self.v - ov
+        return Bounded(s, self.e + oe + U * abs(s))
+
+    def __rsub__(self, other: Any) -> Bounded:
+        if isinstance(other, np.ndarray):
+            return NotImplemented
+        ov, oe = _const(other)
+        s = ov - self.v
+        return Bounded(s, self.e + oe + U * abs(s))
+
+    def __mul__(self, other: Any) -> Bounded:
+        if isinstance(other, np.ndarray):
+            return NotImplemented
+        ov, oe = _const(other)
+        s = self.v * ov
+        return Bounded(s, abs(self.v) * oe + abs(ov) * self.e + self.e * oe + U * abs(s) + TINY)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, other: Any) -> Bounded:
+        if isinstance(other, np.ndarray):
+            return NotImplemented
+        ov, oe = _const(other)
+        return _div(self.v, self.e, ov, oe)
+
+    def __rtruediv__(self, other: Any) -> Bounded:
+        if isinstance(other, np.ndarray):
+            return NotImplemented
+        ov, oe = _const(other)
+        return _div(ov, oe, self.v, self.e)
+
+    # Comparisons on the float value (used e.g. by max() in a builder; the bound travels on).
+    def __lt__(self, other: Any) -> bool:
+        return self.v < _const(other)[0]
+
+    def __le__(self, other: Any) -> bool:
+        return self.v <= _const(other)[0]
+
+    def __gt__(self, other: Any) -> bool:
+        return self.v > _const(other)[0]
+
+    def __ge__(self, other: Any) -> bool:
+        return self.v >= _const(other)[0]
+
+
+def _div(av: float, ae: float, bv: float, be: float) -> Bounded:
+    """a / b: |x_a/x_b - a/b| <= (|a| e_b + |b| e_a) / (|b| (|b| - e_b)) when e_b < |b|."""
+    b = abs(bv)
+    if not be < b:
+        return Bounded(av / bv if bv else _INF, _INF)
+    s = av / bv
+    return Bounded(s, (abs(av) * be + b * ae) / (b * (b - be)) + U * abs(s) + TINY)
+
+
+def _convert(x: Any, one: Any) -> Any:
     if isinstance(x, np.ndarray):
         out = np.empty(x.shape, dtype=object)
         for idx, v in np.ndenumerate(x):
-            out[idx] = Fraction(repr(float(v)))
+            out[idx] = one(v)
         return out
     if isinstance(x, list | tuple):
-        return type(x)(to_fractions(v) for v in x)
-    if isinstance(x, float | int | np.floating | np.integer):
-        return Fraction(repr(float(x)))
+        return type(x)(_convert(v, one) for v in x)
+    if isinstance(x, float | int | np.floating | np.integer) and not isinstance(x, bool):
+        return one(x)
     return x
 
 
-def rounding_bound(M: np.ndarray, lam: np.ndarray) -> float:
-    """A bound below which the sign of an eigenvalue computed in float64 is not trusted.
+def to_fractions(x: Any) -> Any:
+    """Float (array, list) -> Fraction (object array, list) of each number's shortest decimal.
 
-    Symmetric eigensolvers are backward stable (error ~ n eps ||M||); the matrix itself was
-    formed from products of the certificate's matrices, so the entries' magnitude enters too.
+    ``repr`` of a float64 is the shortest decimal string that reads back to the same float,
+    which is also what a JSON file written by Python (or by hand, with up to 15 significant
+    digits) holds; the rational is exactly that decimal.
     """
-    n = M.shape[0]
-    scale = max(float(np.max(np.abs(lam))), float(np.max(np.abs(M))), 1e-300)
-    return 64.0 * n * EPS * scale
+    return _convert(x, lambda v: Fraction(repr(float(v))))
 
 
-def float_min_eig(M: np.ndarray) -> tuple[float, float]:
-    """(smallest eigenvalue, rounding bound) of the symmetric part of a float matrix."""
-    M = np.asarray(M, dtype=float)
-    Ms = (M + M.T) / 2.0
-    lam = np.linalg.eigvalsh(Ms)
-    return float(lam.min()), rounding_bound(Ms, lam)
+def to_bounded(x: Any) -> Any:
+    """Float (array, list) -> :class:`Bounded` (object array, list), see :meth:`Bounded.of`."""
+    return _convert(x, Bounded.of)
+
+
+def enclosure(M: Any) -> tuple[np.ndarray, np.ndarray]:
+    """(values, entrywise error bounds) of a matrix of Bounded / exact entries.
+
+    A plain float matrix has no known error and is refused: the float check is only
+    rigorous when every entry was computed in :class:`Bounded` arithmetic.
+    """
+    M = np.asarray(M)
+    if M.dtype != object:
+        raise TypeError("enclosure needs an object matrix of Bounded entries, not float64")
+    vals = np.empty(M.shape, dtype=float)
+    errs = np.empty(M.shape, dtype=float)
+    for idx, x in np.ndenumerate(M):
+        vals[idx], errs[idx] = _const(x)
+    return vals, errs
+
+
+def float_min_eig(M: Any) -> tuple[float, float]:
+    """(smallest eigenvalue, rigorous bound) for a symmetric matrix of :class:`Bounded` entries.
+
+    The smallest eigenvalue of the exact matrix lies within ``bound`` of the returned value
+    (``bound = inf`` when overflow made anything non-finite).
+    """
+    vals, errs = enclosure(M)
+    if not (np.all(np.isfinite(vals)) and np.all(np.isfinite(errs))):
+        return math.nan, _INF
+    n = vals.shape[0]
+    lam = float(np.linalg.eigvalsh(vals).min())
+    data = float(np.linalg.norm(errs))
+    # A 1x1 "eigenvalue" is the entry itself; otherwise the solver's backward error.
+    eig = 0.0 if n == 1 else EIG_FACTOR * n * EPS * float(np.linalg.norm(vals))
+    # The bound itself is computed in float: widen it by far more than its own rounding.
+    return lam, (data + eig) * (1.0 + 2.0**-40) + TINY
 
 
 def _rows(M: Any) -> list[list[Fraction]]:
-    return [[Fraction(v) for v in row] for row in np.asarray(M, dtype=object).tolist()]
+    rows = np.asarray(M, dtype=object).tolist()
+    for row in rows:
+        for v in row:
+            if not isinstance(v, Fraction | int) or isinstance(v, bool):
+                raise TypeError(
+                    f"exact test given a {type(v).__name__} entry: a condition builder left "
+                    "rational arithmetic"
+                )
+    return [[Fraction(v) for v in row] for row in rows]
+
+
+def _check_symmetric(a: list[list[Fraction]], what: str) -> None:
+    n = len(a)
+    for i in range(n):
+        for j in range(i):
+            if a[i][j] != a[j][i]:
+                raise ValueError(f"{what} needs a symmetric matrix")
 
 
 def exact_pd(M: Any) -> tuple[bool, Fraction]:
@@ -75,11 +277,8 @@ def exact_pd(M: Any) -> tuple[bool, Fraction]:
     the verdict is False).
     """
     a = _rows(M)
+    _check_symmetric(a, "exact_pd")
     n = len(a)
-    for i in range(n):
-        for j in range(i):
-            if a[i][j] != a[j][i]:
-                raise ValueError("exact_pd needs a symmetric matrix")
     smallest: Fraction | None = None
     for k in range(n):
         piv = a[k][k]
@@ -101,14 +300,13 @@ def exact_psd(M: Any) -> tuple[bool, Fraction]:
     """Exact test that the symmetric rational matrix M is positive semidefinite.
 
     Elimination with the largest remaining diagonal entry as pivot; returns the verdict and
-    the smallest pivot used (0 when the remaining block vanished, negative when violated).
+    the smallest pivot used (0 when the remaining block vanished, negative when violated; a
+    zero diagonal with a nonzero off-diagonal entry in its row is a violation, reported as
+    pivot -1).
     """
     a = _rows(M)
+    _check_symmetric(a, "exact_psd")
     n = len(a)
-    for i in range(n):
-        for j in range(i):
-            if a[i][j] != a[j][i]:
-                raise ValueError("exact_psd needs a symmetric matrix")
     active = list(range(n))
     smallest: Fraction | None = None
     while active:

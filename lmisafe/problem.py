@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from .errors import InputError
 
@@ -262,6 +261,8 @@ def read_problem_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise InputError("expected UTF-8 text but found undecodable bytes", source=src) from None
+    import yaml  # here, not at the top: verify reads JSON and should not pay for PyYAML
+
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
@@ -357,6 +358,8 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[s
     existing list element (``saturation.u_max[1]``, ``system.vertices[0].A[1][0]``). A section
     that the file omits is created. An unknown path is an :class:`InputError`.
     """
+    import yaml
+
     out = copy.deepcopy(dict(data))
     for item in overrides:
         if "=" not in item:

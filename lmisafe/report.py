@@ -6,14 +6,17 @@ Presentation only: takes results and certificates, computes nothing but display 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from rich.console import Console
-from rich.table import Table
 
 from .sets import semi_axes
-from .verify import Report
+
+if TYPE_CHECKING:
+    from rich.console import Console
+    from rich.table import Table
+
+    from .verify import Report
 
 __all__ = ["format_matrix", "print_design", "print_report"]
 
@@ -24,20 +27,57 @@ def format_matrix(M: Any, digits: int = 4) -> str:
 
 
 def margins_table(report: Report, title: str) -> Table:
+    """One row per condition: name, equation, smallest eigenvalue (and, in exact mode, the
+    smallest LDL^T pivot), verdict."""
+    from rich.table import Table
+
+    exact = report.mode == "exact"
     t = Table(title=title, title_justify="left")
     t.add_column("condition")
     t.add_column("eq.", justify="right")
-    t.add_column("min eig" if report.mode == "float" else "min pivot", justify="right")
+    t.add_column("min eig", justify="right")
+    t.add_column("min pivot" if exact else "± bound", justify="right")
     t.add_column("verdict")
     for r in report.results:
         style = "green" if r.ok else ("yellow" if r.status == "inconclusive" else "red")
-        t.add_row(r.name, r.equation, f"{r.value:.4g}", f"[{style}]{r.status}[/]")
+        extra = r.pivot if exact else r.bound
+        t.add_row(
+            r.name,
+            r.equation,
+            f"{r.min_eig:.4g}",
+            "" if extra is None else f"{extra:.2g}",
+            f"[{style}]{r.status}[/]",
+        )
+    return t
+
+
+def slacks_table(report: Report) -> Table:
+    """The semantic slacks (float estimates, information only)."""
+    from rich.table import Table
+
+    t = Table(title="slacks (float, information only)", title_justify="left")
+    t.add_column("check")
+    t.add_column("quantity")
+    t.add_column("value", justify="right")
+    t.add_column("limit", justify="right")
+    for sl in report.slacks:
+        v = sl["value"]
+        style = {True: "green", False: "red"}.get(sl["holds"], "yellow")
+        t.add_row(
+            sl["check"],
+            sl["quantity"],
+            f"[{style}]{'n/a' if v is None else format(v, '.4g')}[/]",
+            f"{sl['relation']} {sl['limit']:g}",
+        )
     return t
 
 
 def print_report(console: Console, report: Report, source: str) -> None:
+    """The verification report of ``lmisafe verify``: conditions, slacks, verdict."""
     console.print(margins_table(report, f"{source}: {report.method} ({report.mode})"))
-    style = "green" if report.valid else "red"
+    if report.slacks:
+        console.print(slacks_table(report))
+    style = {"valid": "green", "inconclusive": "yellow"}.get(report.status, "red")
     console.print(f"[{style}]{report.message}[/]")
     if report.valid:
         console.print(f"certified: {report.certified}")

@@ -1,23 +1,44 @@
-"""Solver-free re-check of a certificate: float eigenvalues or an exact rational proof.
+"""Solver-free re-check of a certificate: rigorous float bounds or an exact rational proof.
 
 :func:`verify_certificate` rebuilds every condition of the certificate's method (the
-registry in ``methods/``) from the certificate's own ``problem`` and matrices, and decides
-each one:
+registry in ``methods/``: a method cannot exist without its conditions) from the
+certificate's own ``problem`` and matrices, and decides each one.  Every condition is a
+symmetric matrix that must be positive definite (the theorem's strict LMIs and scalar
+inequalities) or positive semidefinite (the semantic checks I ⊆ B, B ⊆ S, B ⊆ D_u).
 
-* ``float`` mode: smallest eigenvalue of each condition matrix (``numpy.linalg.eigvalsh``)
-  against a rounding bound. A condition passes only when its eigenvalue is above the bound;
-  within the bound it is *inconclusive* (not a pass: run the exact mode).
-* ``exact`` mode: every stored number is read as the rational of its shortest decimal
-  representation and each condition is decided by LDL^T elimination in
-  :class:`fractions.Fraction` arithmetic: *proved* or *violated*.
+* ``float`` mode: the matrix is evaluated in float64 with a running bound on its distance to
+  the exact matrix (``linalg.Bounded``), and its smallest eigenvalue (``eigvalsh``) is compared
+  with the resulting rigorous bound: ``pass`` above it, ``fail`` below minus it,
+  ``inconclusive`` within it.  ``pass`` implies that the exact check proves the condition and
+  ``fail`` that it is violated; the two modes never contradict each other.
+* ``exact`` mode (``--exact``): every stored number is read as the rational of its shortest
+  decimal representation (``0.16`` is 16/100, not the nearest binary float) and each
+  condition is decided by LDL^T elimination in :class:`fractions.Fraction` arithmetic:
+  ``proved`` or ``violated``.
 
-What the exact mode proves: the matrices *as stored in the file* satisfy the method's
-conditions for the problem data *as stored in the file* (its vertices, H, h, S, s, mu_0),
-hence, by the paper's theorem, the safety statement in ``Report.certified``.  It does not
-prove that the stored vertices describe the physical plant, nor that a rounding of the data
-(e.g. a parametric system expanded in floating point) is the intended data.
+What ``--exact`` proves: that the numbers *as stored in the file* (K, P, p, G, T, sigma1,
+sigma2, ...) satisfy every condition of the method, exactly, for the problem data *as stored
+in the file* (the listed vertices A_i, B_i, H, h, S, s, mu_0); hence, by the paper's theorem
+(whose proof is taken as correct), the statement in ``Report.certified``.  It proves it for
+the symmetric P stored (an asymmetric one is refused) and the decimal numbers as Python reads
+them: a literal with more than 17 significant digits is first rounded to float64.
 
-This module imports neither cvxpy nor any solver.
+What it does not prove: that the stored vertices are the plant (a parametric system expanded
+in floating point, e.g. 1/3 stored as 0.3333333333333333, is a slightly different polytope);
+that the model (polytopic, time-invariant alpha, saturation of the form sat(Kx)) fits the
+physical system; anything about a controller implemented in finite precision; or anything
+about numbers not in the file.  H and S are symmetrized on load when asymmetric within 1e-12.
+
+Besides the verdicts, the report lists *slacks* in float (information only, the verdict is
+the matrix test): max over I of x'Px/p (I ⊆ B iff <= 1), max over B of x'Sx/s (B ⊆ S iff
+<= 1), max over B of |(K-G)_(j) x| against mu_0(j) (B ⊆ D_u), and the largest decay of x'Px
+along the unsaturated closed loop over the vertices.
+
+This module imports neither cvxpy nor scipy nor any solver: numpy and the standard library.
+
+References
+----------
+Lacerda & Silva, Theorem 4 (22)-(27), Corollary 5 (29), Lemma 1 (8)-(9), sets (10)-(12).
 """
 
 from __future__ import annotations
@@ -29,9 +50,10 @@ from typing import Any
 
 import numpy as np
 
+from .certificate import check_header
 from .conditions import Condition
 from .errors import InputError
-from .linalg import exact_pd, exact_psd, float_min_eig, to_fractions
+from .linalg import exact_pd, exact_psd, float_min_eig, to_bounded, to_fractions
 from .methods import Method, get_method
 from .problem import Problem, problem_from_dict
 
@@ -40,54 +62,93 @@ __all__ = [
     "Report",
     "certificate_values",
     "check_conditions",
+    "semantic_slacks",
     "verify_certificate",
 ]
+
+PASSING = ("pass", "proved")
+
+
+def _finite(x: float | None) -> float | None:
+    return x if x is not None and math.isfinite(x) else None
 
 
 @dataclass(frozen=True)
 class ConditionResult:
-    """The verdict on one condition.
+    """The verdict on one condition ``M > 0`` (``strict``) or ``M >= 0``.
 
-    ``value`` is the smallest eigenvalue (float mode) or the smallest LDL^T pivot (exact
-    mode; same sign as the smallest eigenvalue), ``bound`` the rounding bound of the float
-    mode, ``status`` one of ``pass``, ``fail``, ``inconclusive`` (float) or ``proved``,
-    ``violated`` (exact).
+    Attributes
+    ----------
+    status : str
+        ``pass``, ``fail``, ``inconclusive`` (float mode) or ``proved``, ``violated`` (exact).
+    min_eig : float
+        The smallest eigenvalue of M computed in float64 (in exact mode, of M rounded to
+        float64: an estimate shown next to the proof).
+    bound : float
+        Float mode: the rigorous bound on |min_eig - exact smallest eigenvalue|; 0 in exact
+        mode.
+    pivot : float or None
+        Exact mode: the smallest LDL^T pivot (the first non-positive one when violated),
+        rounded to float for display; ``None`` in float mode.
     """
 
     name: str
     equation: str
     kind: str
     strict: bool
-    value: float
-    bound: float
     status: str
+    min_eig: float
+    bound: float
+    pivot: float | None = None
 
     @property
     def ok(self) -> bool:
-        return self.status in ("pass", "proved")
+        return self.status in PASSING
+
+    @property
+    def margin(self) -> float:
+        """The smallest eigenvalue (the condition's margin) as computed in float64."""
+        return self.min_eig
+
+    def describe(self) -> str:
+        """One line for messages, e.g. ``(26) vertex 3 fail (min eig -0.0012, bound 4e-16)``."""
+        if self.pivot is not None:
+            return (
+                f"{self.name} {self.status} (min pivot {self.pivot:.3g}, "
+                f"min eig {self.min_eig:.3g})"
+            )
+        return f"{self.name} {self.status} (min eig {self.min_eig:.3g}, bound {self.bound:.2g})"
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out: dict[str, Any] = {
             "name": self.name,
             "equation": self.equation,
             "kind": self.kind,
             "strict": self.strict,
-            "min_eig"
-            if self.status in ("pass", "fail", "inconclusive")
-            else "min_pivot": self.value,
-            "bound": self.bound,
+            "min_eig": _finite(self.min_eig),
+            "bound": _finite(self.bound),
             "status": self.status,
         }
+        if self.pivot is not None:
+            out["min_pivot"] = _finite(self.pivot)
+        return out
 
 
 @dataclass
 class Report:
-    """Result of a verification: per-condition verdicts and the overall one."""
+    """Result of a verification: per-condition verdicts, the overall one and the slacks.
+
+    ``status`` is ``valid`` (every condition passed / was proved), ``rejected`` (some
+    condition failed / was violated) or ``inconclusive`` (float mode only: nothing failed, but
+    some condition is within rounding of its boundary; run the exact mode).  Only ``valid``
+    has return code 0; the other two have 1.
+    """
 
     method: str
     mode: str
     results: list[ConditionResult] = field(default_factory=list)
     certified: str = ""
+    slacks: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def valid(self) -> bool:
@@ -95,7 +156,11 @@ class Report:
 
     @property
     def status(self) -> str:
-        return "valid" if self.valid else "rejected"
+        if self.valid:
+            return "valid"
+        if any(r.status in ("fail", "violated") for r in self.results) or not self.results:
+            return "rejected"
+        return "inconclusive"
 
     @property
     def return_code(self) -> int:
@@ -103,23 +168,31 @@ class Report:
 
     @property
     def failures(self) -> list[ConditionResult]:
-        return [r for r in self.results if not r.ok]
+        """The conditions that did not pass, failed ones first."""
+        bad = [r for r in self.results if not r.ok]
+        return sorted(bad, key=lambda r: r.status == "inconclusive")
 
     @property
     def min_margin(self) -> float:
-        return min((r.value for r in self.results), default=float("nan"))
+        return min((r.min_eig for r in self.results), default=math.nan)
 
     @property
     def message(self) -> str:
+        n = len(self.results)
         if self.valid:
-            return f"certificate valid ({self.mode}): all {len(self.results)} conditions hold"
-        worst = self.failures
-        parts = [f"{r.name} {r.status} (margin {r.value:.3g})" for r in worst[:5]]
-        more = f" and {len(worst) - 5} more" if len(worst) > 5 else ""
-        hint = ""
-        if any(r.status == "inconclusive" for r in worst):
-            hint = "; within float rounding: run with --exact for a proof either way"
-        return f"certificate rejected ({self.mode}): " + "; ".join(parts) + more + hint
+            verb = "proved exactly" if self.mode == "exact" else "hold"
+            return f"certificate valid ({self.mode}): all {n} conditions {verb}"
+        if not self.results:
+            return f"certificate rejected ({self.mode}): the method has no conditions"
+        bad = self.failures
+        parts = [r.describe() for r in bad[:5]]
+        more = f" and {len(bad) - 5} more" if len(bad) > 5 else ""
+        if self.status == "inconclusive":
+            return (
+                f"certificate not confirmed ({self.mode}): " + "; ".join(parts) + more + "; "
+                "within float rounding of the boundary: run with --exact for a proof either way"
+            )
+        return f"certificate rejected ({self.mode}): " + "; ".join(parts) + more
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -128,8 +201,9 @@ class Report:
             "status": self.status,
             "valid": self.valid,
             "message": self.message,
-            "certified": self.certified,
+            "certified": self.certified if self.valid else "",
             "conditions": [r.to_dict() for r in self.results],
+            "slacks": self.slacks,
         }
 
 
@@ -148,20 +222,32 @@ def _lookup(cert: Mapping[str, Any], path: str, source: str) -> Any:
 
 
 def _number(x: Any, source: str, path: str) -> float:
-    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, bool) or not isinstance(x, int | float):
         raise InputError(
             "", source=source, field=path, expected="a finite number", found=repr(x)[:40]
         )
-    return float(x)
+    try:
+        v = float(x)
+    except OverflowError:
+        v = math.inf
+    if not math.isfinite(v):
+        raise InputError(
+            "", source=source, field=path, expected="a finite number", found=repr(x)[:40]
+        )
+    return v
 
 
 def _matrix(x: Any, shape: tuple[int, int], source: str, path: str) -> np.ndarray:
+    if isinstance(x, np.ndarray):
+        x = x.tolist()
     if (
         not isinstance(x, list)
         or len(x) != shape[0]
         or not all(isinstance(r, list) and len(r) == shape[1] for r in x)
     ):
-        found = "not a list of lists"
+        found = f"{type(x).__name__}, not a list of lists"
         if isinstance(x, list) and all(isinstance(r, list) for r in x):
             found = f"{len(x)} rows of lengths {sorted({len(r) for r in x})}"
         raise InputError(
@@ -176,30 +262,80 @@ def _matrix(x: Any, shape: tuple[int, int], source: str, path: str) -> np.ndarra
     )
 
 
-def certificate_values(
-    cert: Mapping[str, Any], source: str = "<certificate>", exact: bool = False
-) -> tuple[Method, Problem, dict[str, Any]]:
-    """The method, the embedded problem and the numbers the method's conditions read.
+def _check_symmetric(M: np.ndarray, source: str, path: str) -> None:
+    bad = np.argwhere(M != M.T)
+    if bad.size:
+        i, j = (int(k) for k in bad[0])
+        raise InputError(
+            "",
+            source=source,
+            field=path,
+            expected="a symmetric matrix",
+            found=f"[{i}][{j}] = {M[i, j]!r} but [{j}][{i}] = {M[j, i]!r}",
+        )
 
-    Raises InputError (exit 2) for a malformed certificate: missing keys, wrong shapes,
-    non-finite numbers, an unknown method.
+
+def _problem_for(cert: Mapping[str, Any], method: Method, source: str) -> Problem:
+    """The embedded problem, validated for the certificate's method."""
+    raw = _lookup(cert, "problem", source)
+    if not isinstance(raw, Mapping):
+        raise InputError(
+            "", source=source, field="problem", expected="a mapping", found=type(raw).__name__
+        )
+    design = raw.get("design")
+    if design is None:
+        design = {}
+    if not isinstance(design, Mapping):
+        raise InputError(
+            "",
+            source=source,
+            field="problem.design",
+            expected="a mapping",
+            found=type(design).__name__,
+        )
+    stated = design.get("method")
+    if stated not in (None, "auto", method.name):
+        raise InputError(
+            "",
+            source=source,
+            field="problem.design.method",
+            expected=f"{method.name!r} (the certificate's method) or nothing",
+            found=repr(stated),
+        )
+    data = dict(raw)
+    data["design"] = {**design, "method": method.name}
+    return problem_from_dict(data, source=f"{source}: problem")
+
+
+def certificate_values(
+    cert: Mapping[str, Any], source: str = "<certificate>"
+) -> tuple[Method, Problem, dict[str, Any]]:
+    """The method, the embedded problem and the numbers (float64) the conditions read.
+
+    The values mapping has the problem data (``A``, ``B`` lists of vertex arrays, ``H``,
+    ``h``, ``S``, ``s``, ``u_max``, ``K_given`` for a given gain) and one entry per
+    :class:`~lmisafe.methods.Field` of the method.
+
+    Raises
+    ------
+    InputError
+        (exit 2) The certificate is malformed: wrong format or version, unknown method,
+        missing keys, wrong shapes, non-finite numbers, an asymmetric P, a problem that does
+        not validate for the method.
     """
+    if not isinstance(cert, Mapping):
+        raise InputError(
+            "", source=source, field="(top level)", expected="a mapping",
+            found=type(cert).__name__,
+        )  # fmt: skip
+    check_header(dict(cert), source)
     method_name = cert.get("method")
     if not isinstance(method_name, str):
         raise InputError(
             "", source=source, field="method", expected="a method name", found=repr(method_name)
         )
     method = get_method(method_name, source=source)
-    raw_problem = _lookup(cert, "problem", source)
-    if not isinstance(raw_problem, Mapping):
-        raise InputError(
-            "",
-            source=source,
-            field="problem",
-            expected="a mapping",
-            found=type(raw_problem).__name__,
-        )
-    problem = problem_from_dict(raw_problem, source=f"{source}: problem")
+    problem = _problem_for(cert, method, source)
     dims = {"nx": problem.n_x, "nu": problem.n_u, "N": problem.N}
     v: dict[str, Any] = {
         "A": list(problem.A),
@@ -217,31 +353,26 @@ def certificate_values(
         shape = tuple(dims[d] if isinstance(d, str) else d for d in fld.shape)
         if fld.per_vertex:
             if not isinstance(raw, list) or len(raw) != problem.N:
+                found = f"{len(raw)} items" if isinstance(raw, list) else type(raw).__name__
                 raise InputError(
                     "",
                     source=source,
                     field=fld.path,
                     expected=f"a list of {problem.N} matrices (one per vertex)",
-                    found=repr(type(raw).__name__),
+                    found=found,
                 )
-            v[name] = [
-                _matrix(m, shape, source, f"{fld.path}[{i}]")  # type: ignore[arg-type]
-                for i, m in enumerate(raw)
-            ]
+            mats = [_matrix(m, shape, source, f"{fld.path}[{i}]") for i, m in enumerate(raw)]  # type: ignore[arg-type]
+            if fld.symmetric:
+                for i, m in enumerate(mats):
+                    _check_symmetric(m, source, f"{fld.path}[{i}]")
+            v[name] = mats
         elif shape == ():
             v[name] = _number(raw, source, fld.path)
         else:
-            v[name] = _matrix(raw, shape, source, fld.path)  # type: ignore[arg-type]
-    if method.name.startswith("theorem4") and problem.u_max is None:
-        raise InputError(
-            "",
-            source=source,
-            field="problem.saturation",
-            expected=f"saturation limits for {method.name}",
-            found="none",
-        )
-    if exact:
-        v = {k: to_fractions(x) for k, x in v.items()}
+            m = _matrix(raw, shape, source, fld.path)  # type: ignore[arg-type]
+            if fld.symmetric:
+                _check_symmetric(m, source, fld.path)
+            v[name] = m
     return method, problem, v
 
 
@@ -249,28 +380,137 @@ def certificate_values(
 
 
 def _decide_float(c: Condition) -> ConditionResult:
-    lam, bound = float_min_eig(np.asarray(c.matrix, dtype=float))
+    lam, bound = float_min_eig(c.matrix)
     if lam > bound:
         status = "pass"
-    elif lam < -bound or (c.strict and lam <= 0 and lam < -bound):
+    elif lam < -bound:
         status = "fail"
-    else:
+    else:  # within rounding of the boundary (or non-finite): only the exact check decides
         status = "inconclusive"
-    return ConditionResult(c.name, c.equation, c.kind, c.strict, lam, bound, status)
+    return ConditionResult(c.name, c.equation, c.kind, c.strict, status, lam, bound)
+
+
+def _float_estimate(M: np.ndarray) -> float:
+    try:
+        Mf = np.array([[float(x) for x in row] for row in M.tolist()], dtype=float)
+    except OverflowError:
+        return math.nan
+    if not np.all(np.isfinite(Mf)):
+        return math.nan
+    return float(np.linalg.eigvalsh(Mf).min())
 
 
 def _decide_exact(c: Condition) -> ConditionResult:
     ok, piv = (exact_pd if c.strict else exact_psd)(c.matrix)
-    value = float(piv)
+    try:
+        pivot = float(piv)
+    except OverflowError:
+        pivot = math.copysign(math.inf, piv)
     return ConditionResult(
-        c.name, c.equation, c.kind, c.strict, value, 0.0, "proved" if ok else "violated"
+        c.name,
+        c.equation,
+        c.kind,
+        c.strict,
+        "proved" if ok else "violated",
+        _float_estimate(c.matrix),
+        0.0,
+        pivot,
     )
 
 
 def check_conditions(conds: list[Condition], exact: bool) -> list[ConditionResult]:
-    """Decide each condition in float or exactly."""
+    """Decide each condition: exactly (Fraction matrices) or in bounded float arithmetic."""
     decide = _decide_exact if exact else _decide_float
     return [decide(c) for c in conds]
+
+
+# --------------------------------------------------------------------------- slacks
+
+
+def _slack(check: str, quantity: str, value: float | None, rel: str, limit: float) -> dict:
+    holds = None
+    if value is not None and math.isfinite(value):
+        holds = bool(value <= limit if rel == "<=" else value < limit)
+    return {
+        "check": check,
+        "quantity": quantity,
+        "value": _finite(value),
+        "relation": rel,
+        "limit": limit,
+        "holds": holds,
+    }
+
+
+def semantic_slacks(v: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """What the certificate's sets mean, in float (information only; not the verdict).
+
+    * ``I ⊆ B``: max over I = E(H, h) of x'Px/p (the largest generalized eigenvalue of
+      (P/p, H/h)); contained iff <= 1.
+    * ``B ⊆ S``: max over B = E(P, p) of x'Sx/s; contained iff <= 1.
+    * ``B ⊆ D_u input j``: max over B of |(K-G)_(j) x| = sqrt(p c P^-1 c'), against mu_0(j).
+    * ``closed-loop decrease``: max over the vertices and over x'Px = 1 of d/dt x'Px along
+      x' = (A_i + B_i K) x, i.e. the largest eigenvalue of L^-1 (A_cl'P + P A_cl) L^-T with
+      P = L L'; < 0 means x'Px decreases on the unsaturated closed loop at every vertex.
+
+    A slack that cannot be computed (P not positive definite, p <= 0) is reported as None.
+    """
+    from .sets import containment_ratio, max_linear
+
+    P, p = v.get("P"), v.get("p")
+    if not (isinstance(P, np.ndarray) and P.ndim == 2 and isinstance(p, float)):
+        return []
+    H, h, S, s = v["H"], v["h"], v["S"], v["s"]
+    out: list[dict[str, Any]] = []
+
+    def attempt(f: Any) -> float | None:
+        if not p > 0:
+            return None
+        try:
+            with np.errstate(all="ignore"):
+                return float(f())
+        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+            return None
+
+    out.append(
+        _slack("I ⊆ B", "max over I of x'Px/p", attempt(lambda: containment_ratio(H, h, P, p)),
+               "<=", 1.0)
+    )  # fmt: skip
+    out.append(
+        _slack("B ⊆ S", "max over B of x'Sx/s", attempt(lambda: containment_ratio(P, p, S, s)),
+               "<=", 1.0)
+    )  # fmt: skip
+    K, G, u = v.get("K"), v.get("G"), v.get("u_max")
+    if isinstance(K, np.ndarray) and isinstance(G, np.ndarray) and u is not None:
+        for j in range(K.shape[0]):
+            c = (K - G)[j : j + 1, :]
+            out.append(
+                _slack(
+                    f"B ⊆ D_u input {j + 1}",
+                    f"max over B of |(K-G)_({j + 1}) x|",
+                    attempt(lambda c=c: max_linear(c, P, p)),
+                    "<=",
+                    float(u[j]),
+                )
+            )
+    if isinstance(K, np.ndarray):
+
+        def decrease() -> float:
+            Li = np.linalg.inv(np.linalg.cholesky(P))
+            worst = -math.inf
+            for A, B in zip(v["A"], v["B"], strict=True):
+                Acl = A + B @ K
+                C = Li @ (Acl.T @ P + P @ Acl) @ Li.T
+                worst = max(worst, float(np.linalg.eigvalsh((C + C.T) / 2).max()))
+            return worst
+
+        out.append(
+            _slack("closed-loop decrease", "max over vertices, x'Px = 1 of d/dt x'Px (u = Kx)",
+                   attempt(decrease), "<", 0.0)
+        )  # fmt: skip
+    return out
+
+
+# --------------------------------------------------------------------------- entry point
 
 
 def verify_certificate(
@@ -283,22 +523,30 @@ def verify_certificate(
     cert : mapping
         The certificate, e.g. from :func:`lmisafe.certificate.read_certificate`.
     exact : bool
-        Decide every condition in exact rational arithmetic (a proof) instead of float.
+        Decide every condition in exact rational arithmetic (a proof for the numbers as
+        stored) instead of bounded float arithmetic.
     source : str
         Name used in error messages (the file).
 
     Returns
     -------
     Report
-        ``valid`` / ``return_code`` and the verdict on each condition.
+        ``valid`` / ``status`` / ``return_code``, the verdict on each condition and the
+        semantic slacks.
 
     Raises
     ------
     InputError
         The certificate is malformed (exit 2).
+
+    References
+    ----------
+    Lacerda & Silva, Theorem 4 and Corollary 5 (the method's conditions, in P-coordinates).
     """
-    method, _problem, values = certificate_values(cert, source, exact=exact)
-    conds = method.conditions(values)
+    method, _problem, values = certificate_values(cert, source)
+    convert = to_fractions if exact else to_bounded
+    conds = method.conditions({k: convert(x) for k, x in values.items()})
     report = Report(method.name, "exact" if exact else "float", certified=method.certified)
     report.results = check_conditions(conds, exact)
+    report.slacks = semantic_slacks(values)
     return report

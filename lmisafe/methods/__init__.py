@@ -36,12 +36,15 @@ class Field:
     """A numeric certificate field that a method's conditions read.
 
     ``path`` is dotted (``barrier.P``); ``shape`` uses the symbols ``nx``, ``nu``, ``N`` or
-    integers, ``()`` for a scalar; ``per_vertex`` means a list of N such matrices.
+    integers, ``()`` for a scalar; ``per_vertex`` means a list of N such matrices;
+    ``symmetric`` means the stored matrix must be exactly symmetric (else the certificate is
+    malformed: the conditions are stated for symmetric P).
     """
 
     path: str
     shape: tuple[str | int, ...]
     per_vertex: bool = False
+    symmetric: bool = False
 
 
 @dataclass(frozen=True)

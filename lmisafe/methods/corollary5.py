@@ -37,7 +37,7 @@ if TYPE_CHECKING:
 
 FIELDS = {
     "K": Field("controller.K", ("nu", "nx")),
-    "P": Field("barrier.P", ("nx", "nx")),
+    "P": Field("barrier.P", ("nx", "nx"), symmetric=True),
     "p": Field("barrier.p", ()),
     "sigma1": Field("multipliers.sigma1", ()),
     "sigma2": Field("multipliers.sigma2", ()),

@@ -51,7 +51,7 @@ if TYPE_CHECKING:
 
 FIELDS = {
     "K": Field("controller.K", ("nu", "nx")),
-    "P": Field("barrier.P", ("nx", "nx")),
+    "P": Field("barrier.P", ("nx", "nx"), symmetric=True),
     "p": Field("barrier.p", ()),
     "G": Field("multipliers.G", ("nu", "nx")),
     "T": Field("multipliers.T", ("nu", "nu")),

@@ -1,0 +1,121 @@
+"""The ``lmisafe`` console-script entry point, with a Typer-free path for ``verify``.
+
+``lmisafe verify CERT`` must start fast and run where only numpy is installed: Typer (and
+the pydantic machinery recent Typer versions build for every option) costs more than numpy's
+own import.  So :func:`main` recognizes exactly the plain forms
+``verify CERT [--exact] [--json] [--quiet|-q]`` and runs :func:`run_verify` directly;
+anything else (``--help``, an unknown option, a missing argument, every other verb) goes to
+the Typer app in ``cli.py``, which calls the same :func:`run_verify`.  One implementation,
+two ways in; ``tests/test_verify_cli.py`` checks that both give the same output and exit code.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+__all__ = ["main", "run_verify"]
+
+VERIFY_FLAGS = {"--exact": "exact", "--json": "json_out", "--quiet": "quiet", "-q": "quiet"}
+
+
+def _emit_json(payload: Any) -> None:
+    from .certificate import certificate_to_json
+
+    sys.stdout.write(certificate_to_json(payload))
+    sys.stdout.flush()
+
+
+def run_verify(
+    cert: Path, *, exact: bool = False, json_out: bool = False, quiet: bool = False
+) -> int:
+    """The ``verify`` command: read, re-check, print; returns the exit code (0 valid, 1 not).
+
+    A malformed certificate raises :class:`~lmisafe.errors.InputError` (exit 2) for the
+    caller to report; with ``json_out`` a ``{"status": "malformed", ...}`` report is written
+    to stdout first, so a script reading stdout always gets JSON.
+    """
+    from .certificate import read_certificate
+    from .errors import InputError
+    from .verify import verify_certificate
+
+    try:
+        data = read_certificate(cert)
+        report = verify_certificate(data, exact=exact, source=str(cert))
+    except InputError as e:
+        if json_out:
+            _emit_json(
+                {
+                    "status": "malformed",
+                    "valid": False,
+                    "message": str(e),
+                    "source": e.source,
+                    "field": e.field,
+                    "expected": e.expected,
+                    "found": e.found,
+                }
+            )
+        raise
+    if json_out:
+        _emit_json(report.to_dict())
+    elif not quiet:
+        from rich.console import Console
+
+        from .report import print_report
+
+        print_report(Console(highlight=False, soft_wrap=True), report, str(cert))
+    elif not report.valid:
+        sys.stderr.write(f"{cert}: {report.message}\n")
+    return report.return_code
+
+
+def _parse_verify(args: list[str]) -> tuple[Path, dict[str, bool]] | None:
+    """``verify CERT [flags]`` -> (CERT, flags), or None for anything else."""
+    if not args or args[0] != "verify":
+        return None
+    flags: dict[str, bool] = {}
+    paths = []
+    for a in args[1:]:
+        if a in VERIFY_FLAGS:
+            flags[VERIFY_FLAGS[a]] = True
+        elif a.startswith("-"):
+            return None
+        else:
+            paths.append(a)
+    if len(paths) != 1:
+        return None
+    return Path(paths[0]), flags
+
+
+def _run_fast(cert: Path, flags: dict[str, bool]) -> int:
+    from .errors import LmisafeError
+
+    try:
+        return run_verify(cert, **flags)
+    except LmisafeError as e:
+        sys.stderr.write(f"error: {e}\n")
+        return e.exit_code
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        return 130
+    except Exception as e:  # pragma: no cover - a bug, reported like cli.guarded() does
+        if os.environ.get("LMISAFE_DEBUG"):
+            raise
+        sys.stderr.write(
+            f"internal error: {type(e).__name__}: {e} (set LMISAFE_DEBUG=1 for the traceback)\n"
+        )
+        return 3
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console-script entry point: the fast ``verify`` path, else the Typer app."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    parsed = _parse_verify(args)
+    if parsed is None:
+        from .cli import main as cli_main
+
+        cli_main(args)
+        return
+    sys.exit(_run_fast(*parsed))

@@ -325,9 +325,12 @@ def certificate_values(
     """
     if not isinstance(cert, Mapping):
         raise InputError(
-            "", source=source, field="(top level)", expected="a mapping",
+            "",
+            source=source,
+            field="(top level)",
+            expected="a mapping",
             found=type(cert).__name__,
-        )  # fmt: skip
+        )
     check_header(dict(cert), source)
     method_name = cert.get("method")
     if not isinstance(method_name, str):
@@ -472,13 +475,23 @@ def semantic_slacks(v: Mapping[str, Any]) -> list[dict[str, Any]]:
             return None
 
     out.append(
-        _slack("I ⊆ B", "max over I of x'Px/p", attempt(lambda: containment_ratio(H, h, P, p)),
-               "<=", 1.0)
-    )  # fmt: skip
+        _slack(
+            "I ⊆ B",
+            "max over I of x'Px/p",
+            attempt(lambda: containment_ratio(H, h, P, p)),
+            "<=",
+            1.0,
+        )
+    )
     out.append(
-        _slack("B ⊆ S", "max over B of x'Sx/s", attempt(lambda: containment_ratio(P, p, S, s)),
-               "<=", 1.0)
-    )  # fmt: skip
+        _slack(
+            "B ⊆ S",
+            "max over B of x'Sx/s",
+            attempt(lambda: containment_ratio(P, p, S, s)),
+            "<=",
+            1.0,
+        )
+    )
     K, G, u = v.get("K"), v.get("G"), v.get("u_max")
     if isinstance(K, np.ndarray) and isinstance(G, np.ndarray) and u is not None:
         for j in range(K.shape[0]):
@@ -504,9 +517,14 @@ def semantic_slacks(v: Mapping[str, Any]) -> list[dict[str, Any]]:
             return worst
 
         out.append(
-            _slack("closed-loop decrease", "max over vertices, x'Px = 1 of d/dt x'Px (u = Kx)",
-                   attempt(decrease), "<", 0.0)
-        )  # fmt: skip
+            _slack(
+                "closed-loop decrease",
+                "max over vertices, x'Px = 1 of d/dt x'Px (u = Kx)",
+                attempt(decrease),
+                "<",
+                0.0,
+            )
+        )
     return out
 
 

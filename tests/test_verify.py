@@ -1,0 +1,404 @@
+"""Independent verification (issue 3): valid certificates pass both modes, every tampering is
+caught, float and exact never contradict, slacks agree with independent sampling, the
+published schema matches what is produced, and verify stays solver-free."""
+
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import sys
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lmisafe
+from lmisafe.conditions import lyapunov_block, sym
+from lmisafe.errors import InputError
+from lmisafe.linalg import (
+    Bounded,
+    exact_pd,
+    exact_psd,
+    float_min_eig,
+    to_bounded,
+    to_fractions,
+)
+from lmisafe.methods import REGISTRY, _load_all
+from lmisafe.schemas import CERTIFICATE_SCHEMA, certificate_schema
+from lmisafe.verify import verify_certificate
+
+ROOT = Path(__file__).resolve().parent.parent
+MINIMAL = ROOT / "examples" / "example2-minimal.cert.json"
+
+
+def minimal() -> dict:
+    return json.loads(MINIMAL.read_text())
+
+
+def both(cert: dict) -> tuple[lmisafe.verify.Report, lmisafe.verify.Report]:
+    return verify_certificate(cert), verify_certificate(cert, exact=True)
+
+
+def json_round_trip(cert: dict) -> dict:
+    return json.loads(json.dumps(cert))
+
+
+# --------------------------------------------------------------------------- valid ones
+
+
+@pytest.mark.parametrize("name", ["example1_cert", "example2_cert"])
+def test_valid_certificates_pass_both_modes(name, request):
+    cert = json_round_trip(request.getfixturevalue(name))
+    fl, ex = both(cert)
+    assert fl.valid and fl.status == "valid" and fl.return_code == 0, fl.message
+    assert ex.valid and ex.status == "valid" and ex.return_code == 0, ex.message
+    assert all(r.status == "pass" for r in fl.results)
+    assert all(r.status == "proved" for r in ex.results)
+    # The float verdicts are conclusive: every margin is far above its rounding bound.
+    assert all(r.min_eig > 100 * r.bound for r in fl.results)
+    names = {r.name for r in fl.results}
+    assert {"I ⊆ B", "B ⊆ S", "B ⊆ D_u input 1", "(22) p - sigma2 h > 0", "(27) input 1"} <= names
+
+
+def test_hand_written_minimal_certificate_verifies_both_modes():
+    cert = minimal()
+    assert set(cert) == {
+        "format",
+        "version",
+        "method",
+        "problem",
+        "controller",
+        "barrier",
+        "multipliers",
+    }
+    fl, ex = both(cert)
+    assert fl.valid, fl.message
+    assert ex.valid, ex.message
+    # Hand-rounded from Example 2 (margin 0.01 design): close to the paper's P.
+    P = np.array(cert["barrier"]["P"])
+    assert np.allclose(P, [[1.5953, 0.4833], [0.4833, 1.3924]], atol=0.2)
+
+
+# --------------------------------------------------------------------------- tampering
+
+
+def _set(cert: dict, path: str, value) -> dict:
+    c = copy.deepcopy(cert)
+    node = c
+    *head, last = path.split(".")
+    for k in head:
+        node = node[int(k)] if isinstance(node, list) else node[k]
+    node[int(last) if isinstance(node, list) else last] = value
+    return c
+
+
+def k_zeroed(c: dict) -> dict:
+    return _set(c, "controller.K", [[0.0, 0.0], [0.0, 0.0]])
+
+
+def p_halved(c: dict) -> dict:
+    P = (np.array(c["barrier"]["P"]) / 2).tolist()
+    return _set(c, "barrier.P", P)
+
+
+def h_raised(c: dict) -> dict:
+    return _set(c, "problem.initial.h", 0.5)
+
+
+def u_max_shrunk(c: dict) -> dict:
+    u = [x / 2 for x in c["problem"]["saturation"]["u_max"]]
+    return _set(c, "problem.saturation.u_max", u)
+
+
+def vertex_a_changed(c: dict) -> dict:
+    # Less damping at the vertex whose decrease condition is tightest.
+    v = copy.deepcopy(c)
+    verts = v["problem"]["system"]["vertices"]
+    verts[2 if len(verts) > 2 else 0]["A"][1][1] += 0.5
+    return v
+
+
+TAMPER = [
+    ("example1_cert", k_zeroed, "(26) vertex 1"),
+    ("example2_cert", p_halved, "(25) P - sigma1 S > 0"),
+    ("example2_cert", h_raised, "(22) p - sigma2 h > 0"),
+    ("example2_cert", u_max_shrunk, "(27) input 1"),
+    ("example2_cert", vertex_a_changed, "(26) vertex 3"),
+    ("example1_cert", vertex_a_changed, "(26) vertex 1"),
+]
+
+
+@pytest.mark.parametrize(
+    ("fixture", "tamper", "culprit"), TAMPER, ids=[f"{f}-{t.__name__}" for f, t, _ in TAMPER]
+)
+def test_tampering_is_rejected_in_both_modes(fixture, tamper, culprit, request):
+    cert = tamper(json_round_trip(request.getfixturevalue(fixture)))
+    fl, ex = both(cert)
+    assert fl.status == "rejected" and fl.return_code == 1
+    assert ex.status == "rejected" and ex.return_code == 1
+    failed_fl = {r.name for r in fl.results if r.status == "fail"}
+    failed_ex = {r.name for r in ex.results if r.status == "violated"}
+    assert culprit in failed_fl and culprit in failed_ex
+    # The message names the failing condition and its margin.
+    assert culprit in fl.message and "min eig -" in fl.message
+    assert culprit in ex.message and "min pivot" in ex.message
+    assert fl.to_dict()["certified"] == ""
+
+
+def test_semantic_checks_catch_what_they_say():
+    """Each semantic check on its own: h raised breaks I ⊆ B, u_max shrunk breaks B ⊆ D_u,
+    a larger safe-set matrix breaks B ⊆ S."""
+    c = minimal()
+    bad = {r.name for r in verify_certificate(h_raised(c)).results if r.status == "fail"}
+    assert "I ⊆ B" in bad
+    bad = {r.name for r in verify_certificate(u_max_shrunk(c)).results if r.status == "fail"}
+    assert "B ⊆ D_u input 1" in bad
+    bad = {
+        r.name
+        for r in verify_certificate(_set(c, "problem.safe.s", 0.5)).results
+        if r.status == "fail"
+    }
+    assert "B ⊆ S" in bad
+
+
+def _malformed(cert: dict, *, exact: bool = False) -> InputError:
+    with pytest.raises(InputError) as ei:
+        verify_certificate(cert, exact=exact)
+    assert ei.value.exit_code == 2
+    return ei.value
+
+
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (lambda c: _set(c, "barrier.p", float("nan")), "barrier.p"),
+        (lambda c: _set(c, "multipliers.G", [[float("inf"), 0.0]]), "multipliers.G[0][0]"),
+        (lambda c: {k: v for k, v in c.items() if k != "multipliers"}, "multipliers.G"),
+        (lambda c: _set(c, "controller.K", [[1.0, 2.0, 3.0]]), "controller.K"),
+        (lambda c: _set(c, "barrier.P", [[1.7, 0.558], [0.5581, 1.478]]), "barrier.P"),
+        (lambda c: _set(c, "barrier.p", "0.69"), "barrier.p"),
+        (lambda c: _set(c, "barrier.p", True), "barrier.p"),
+        (lambda c: _set(c, "method", "theorem9"), "method"),
+        (lambda c: _set(c, "version", 2), "version"),
+        (lambda c: _set(c, "version", True), "version"),
+        (lambda c: _set(c, "format", "something-else"), "format"),
+        (lambda c: _set(c, "problem.design", {"method": "corollary5"}), "problem.design.method"),
+        (lambda c: {k: v for k, v in c.items() if k != "problem"}, "problem"),
+        (lambda c: _set(c, "problem.initial.h", -1), "initial.h"),
+    ],
+    ids=[
+        "nan",
+        "inf",
+        "missing-key",
+        "wrong-shape",
+        "asymmetric-P",
+        "string-number",
+        "bool",
+        "unknown-method",
+        "unknown-version",
+        "bool-version",
+        "format",
+        "method-mismatch",
+        "no-problem",
+        "bad-problem",
+    ],
+)
+def test_malformed_certificates_are_input_errors(change, field):
+    for exact in (False, True):
+        e = _malformed(change(minimal()), exact=exact)
+        assert field in str(e), str(e)
+
+
+# --------------------------------------------------------------------------- float vs exact
+
+
+def test_float_never_contradicts_exact_on_a_tight_scalar():
+    """h = 0.3, sigma2 = 3, p = 0.9: in float, p - fl(3 * 0.3) = 1.1e-16 > 0, but exactly
+    0.9 - 3 * 3/10 = 0, so the strict (22) is violated.  A bound that ignores the data's
+    rounding would say pass; ours must say inconclusive."""
+    c = minimal()
+    c = _set(_set(_set(c, "problem.initial.h", 0.3), "multipliers.sigma2", 3), "barrier.p", 0.9)
+    fl, ex = both(c)
+    r_fl = next(r for r in fl.results if r.name.startswith("(22)"))
+    r_ex = next(r for r in ex.results if r.name.startswith("(22)"))
+    assert 0 < r_fl.min_eig <= r_fl.bound
+    assert r_fl.status == "inconclusive"
+    assert r_ex.status == "violated" and r_ex.pivot == 0.0
+    # p a hair above: exactly positive (1e-16), float still cannot tell.
+    c2 = _set(c, "barrier.p", 0.9000000000000001)
+    r = next(r for r in verify_certificate(c2, exact=True).results if r.name.startswith("(22)"))
+    assert r.status == "proved"
+
+
+def test_inconclusive_overall_status_and_message():
+    c = _set(minimal(), "barrier.p", 0.5168)  # = 3.23 * 0.16 exactly: (22) on the boundary
+    fl, ex = both(c)
+    assert fl.status == "inconclusive" and fl.return_code == 1
+    assert "--exact" in fl.message and "(22)" in fl.message
+    assert ex.status == "rejected"
+
+
+def _random_decimal_matrix(rng: np.random.Generator, shape, digits: int) -> np.ndarray:
+    return np.round(rng.standard_normal(shape) * 3, digits)
+
+
+def test_float_and_exact_agree_near_the_boundary():
+    """Random Lyapunov blocks -(A_cl'P + P A_cl) shifted so that their smallest eigenvalue is
+    within 1e-17..1e-11 (relative) of zero: pass => proved and fail => violated, always; and
+    the float test is conclusive away from the boundary."""
+    rng = np.random.default_rng(3)
+    seen = {"pass": 0, "fail": 0, "inconclusive": 0}
+    for trial in range(90):
+        n = 2 + trial % 3
+        A = _random_decimal_matrix(rng, (n, n), 17)
+        B = _random_decimal_matrix(rng, (n, 1), 3)
+        K = _random_decimal_matrix(rng, (1, n), 17)
+        L = _random_decimal_matrix(rng, (n, n), 3)
+        P = L @ L.T + np.eye(n)
+        M = -sym(lyapunov_block(A, B, K, P))
+        lam = float(np.linalg.eigvalsh(M).min())
+        scale = float(np.abs(M).max())
+        offset = rng.choice([-1, 1]) * 10 ** rng.uniform(-17, -11) * scale
+        shift = float(lam + offset)
+        if trial % 10 == 0:
+            shift = float(lam - 1e-6 * scale)  # clearly inside
+        vals = {"A": A, "B": B, "K": K, "P": P, "c": shift}
+
+        def build(v, n=n):
+            Mx = -sym(lyapunov_block(v["A"], v["B"], v["K"], v["P"]))
+            return Mx - v["c"] * np.diag([1] * n).astype(object)
+
+        lam_b, bound = float_min_eig(build({k: to_bounded(x) for k, x in vals.items()}))
+        status = "pass" if lam_b > bound else "fail" if lam_b < -bound else "inconclusive"
+        proved, _ = exact_pd(build({k: to_fractions(x) for k, x in vals.items()}))
+        seen[status] += 1
+        if status == "pass":
+            assert proved, (trial, lam_b, bound)
+        if status == "fail":
+            assert not proved, (trial, lam_b, bound)
+    assert seen["pass"] >= 10 and seen["fail"] >= 10 and seen["inconclusive"] >= 10, seen
+
+
+def test_bounded_arithmetic_encloses_the_exact_value():
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        xs = [float(x) for x in rng.standard_normal(4) * 10.0 ** rng.integers(-5, 6, 4)]
+        b = [Bounded.of(x) for x in xs]
+        q = [Fraction(repr(x)) for x in xs]
+        for got, exact in [
+            (b[0] * b[1] - b[2] / b[3] + 3 * b[0], q[0] * q[1] - q[2] / q[3] + 3 * q[0]),
+            ((b[0] + b[1]) * (b[2] - b[3]) * Fraction(1, 2), (q[0] + q[1]) * (q[2] - q[3]) / 2),
+            (1 - b[0] / b[1], 1 - q[0] / q[1]),
+        ]:
+            assert abs(Fraction(got.v) - exact) <= Fraction(got.e), (got, float(exact))
+    with pytest.raises(TypeError):
+        Bounded.of(0.1) + 0.5  # a float constant would make the two modes build different M
+
+
+def test_exact_ldl_tests():
+    F = Fraction
+    assert exact_pd([[F(2), F(1)], [F(1), F(2)]]) == (True, F(3, 2))
+    assert exact_pd([[F(1), F(1)], [F(1), F(1)]])[0] is False  # singular: not PD ...
+    assert exact_psd([[F(1), F(1)], [F(1), F(1)]])[0] is True  # ... but PSD
+    assert exact_psd([[F(0), F(1)], [F(1), F(0)]])[0] is False
+    assert exact_psd([[F(0), F(0)], [F(0), F(0)]]) == (True, F(0))
+    with pytest.raises(TypeError):
+        exact_pd([[0.5]])  # a float in the exact path is a builder bug, not a proof
+    with pytest.raises(ValueError):
+        exact_pd([[F(1), F(1)], [F(0), F(1)]])
+
+
+# --------------------------------------------------------------------------- slacks
+
+
+def test_slacks_agree_with_sampling(example2_cert):
+    cert = json_round_trip(example2_cert)
+    rep = verify_certificate(cert)
+    sl = {s["check"]: s for s in rep.slacks}
+    assert all(s["holds"] is True for s in rep.slacks), rep.slacks
+    P = np.array(cert["barrier"]["P"])
+    p = cert["barrier"]["p"]
+    rng = np.random.default_rng(0)
+    # B ⊆ D_u: max over the boundary of B of |(K - G) x|, sampled, is at most the slack.
+    c = np.array(cert["controller"]["K"]) - np.array(cert["multipliers"]["G"])
+    pts = lmisafe.sets.boundary_points(P, p, 20000, rng)
+    sampled = float(np.abs(pts @ c.T).max())
+    assert sampled <= sl["B ⊆ D_u input 1"]["value"] + 1e-12
+    assert sampled >= sl["B ⊆ D_u input 1"]["value"] - 1e-3
+    assert sl["B ⊆ D_u input 1"]["limit"] == 0.5
+    # B ⊆ S: max over B of x'Sx / s.
+    sampled = float(np.max(np.sum(pts**2, axis=1)))  # S = I, s = 1
+    assert abs(sampled - sl["B ⊆ S"]["value"]) < 1e-3
+    # I ⊆ B: max over the boundary of I (circle of radius 0.4) of x'Px / p.
+    t = np.linspace(0, 2 * np.pi, 20001)
+    circle = 0.4 * np.vstack([np.cos(t), np.sin(t)])
+    sampled = float(np.max(np.einsum("ik,ij,jk->k", circle, P, circle)) / p)
+    assert abs(sampled - sl["I ⊆ B"]["value"]) < 1e-6
+    # Decrease: negative, and equal to the largest P-weighted Lyapunov derivative.
+    assert sl["closed-loop decrease"]["value"] < 0
+
+
+# --------------------------------------------------------------------------- schema
+
+
+def test_schema_is_shipped_and_lists_every_registered_method():
+    assert CERTIFICATE_SCHEMA.is_file()
+    schema = certificate_schema()
+    _load_all()
+    assert sorted(schema["properties"]["method"]["enum"]) == sorted(REGISTRY)
+    # For each method, the schema requires exactly the fields its conditions read.
+    for name, method in REGISTRY.items():
+        required: set[str] = set()
+        for rule in schema["allOf"]:
+            cond = rule["if"]["properties"]["method"]
+            if name in cond.get("enum", [cond.get("const")]):
+                for sec, sub in rule["then"]["properties"].items():
+                    if sec != "problem":
+                        required |= {f"{sec}.{k}" for k in sub["required"]}
+        assert required == {f.path for f in method.fields.values()}, name
+
+
+def test_produced_and_hand_written_certificates_match_the_schema(example1_cert, example2_cert):
+    jsonschema = pytest.importorskip("jsonschema")
+    schema = certificate_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    validator = jsonschema.Draft202012Validator(schema)
+    for cert in (example1_cert, example2_cert, minimal()):
+        errors = list(validator.iter_errors(json_round_trip(cert)))
+        assert not errors, [e.message for e in errors]
+    # ... and it refuses what verify refuses structurally.
+    for bad in (
+        {k: v for k, v in minimal().items() if k != "barrier"},
+        _set(minimal(), "version", 2),
+        _set(minimal(), "problem.bogus", 1),
+        _set(minimal(), "multipliers.T", "3.58"),
+    ):
+        assert list(validator.iter_errors(bad))
+
+
+# --------------------------------------------------------------------------- no solver
+
+
+def test_verify_imports_no_solver_and_runs_without_one():
+    """In a fresh interpreter where cvxpy, scipy and the solvers cannot be imported, the CLI
+    verify path runs (float and exact) and loads neither them nor Typer nor PyYAML."""
+    code = f"""
+import sys
+for m in ("cvxpy", "scipy", "clarabel", "scs", "matplotlib"):
+    sys.modules[m] = None  # any import of these now raises ImportError
+from lmisafe.entry import main
+codes = []
+for extra in ([], ["--exact"], ["--json"]):
+    try:
+        main(["verify", {str(MINIMAL)!r}, "-q", *extra])
+    except SystemExit as e:
+        codes.append(e.code)
+heavy = ("cvxpy", "scipy", "clarabel", "scs", "matplotlib", "typer", "yaml", "pydantic")
+print(codes, [m for m in heavy if sys.modules.get(m) is not None])
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
+    )
+    assert out.stdout.strip().splitlines()[-1] == "[0, 0, 0] []", out.stdout + out.stderr

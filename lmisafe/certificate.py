@@ -15,11 +15,9 @@ writers never share a temporary file.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -65,6 +63,9 @@ def certificate_to_json(cert: dict[str, Any]) -> str:
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` atomically (temp file in the same directory + rename)."""
+    import contextlib
+    import tempfile  # here: reading a certificate (verify) should not pay for it
+
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():

@@ -65,7 +65,7 @@ def run_verify(
 
         from .report import print_report
 
-        print_report(Console(highlight=False, soft_wrap=True), report, str(cert))
+        print_report(Console(highlight=False, soft_wrap=True, emoji=False), report, str(cert))
     elif not report.valid:
         sys.stderr.write(f"{cert}: {report.message}\n")
     return report.return_code

@@ -33,11 +33,11 @@ def margins_table(report: Report, title: str) -> Table:
 
     exact = report.mode == "exact"
     t = Table(title=title, title_justify="left")
-    t.add_column("condition")
-    t.add_column("eq.", justify="right")
-    t.add_column("min eig", justify="right")
-    t.add_column("min pivot" if exact else "± bound", justify="right")
-    t.add_column("verdict")
+    t.add_column("condition", no_wrap=True)
+    t.add_column("eq.", justify="right", no_wrap=True)
+    t.add_column("min eig", justify="right", no_wrap=True)
+    t.add_column("min pivot" if exact else "± bound", justify="right", no_wrap=True)
+    t.add_column("verdict", no_wrap=True)
     for r in report.results:
         style = "green" if r.ok else ("yellow" if r.status == "inconclusive" else "red")
         extra = r.pivot if exact else r.bound
@@ -56,10 +56,10 @@ def slacks_table(report: Report) -> Table:
     from rich.table import Table
 
     t = Table(title="slacks (float, information only)", title_justify="left")
-    t.add_column("check")
+    t.add_column("check", no_wrap=True)
     t.add_column("quantity")
-    t.add_column("value", justify="right")
-    t.add_column("limit", justify="right")
+    t.add_column("value", justify="right", no_wrap=True)
+    t.add_column("limit", justify="right", no_wrap=True)
     for sl in report.slacks:
         v = sl["value"]
         style = {True: "green", False: "red"}.get(sl["holds"], "yellow")

@@ -114,8 +114,9 @@ def containment_conditions(v: Values, P: np.ndarray, p: Any, tag: str = "") -> l
 
     E(H, h) ⊆ E(P, p) iff H/h - P/p >= 0 and E(P, p) ⊆ E(S, s) iff P/p - S/s >= 0 (lossless
     S-procedure for centred ellipsoids).  Stated multiplied by h p > 0 and s p > 0 as
-    p H - h P >= 0 and s P - p S >= 0, which needs no division (and stays true to the sets
-    when p <= 0: then B is empty or {0}).
+    p H - h P >= 0 and s P - p S >= 0, which needs no division, so a certificate with p = 0
+    is rejected instead of crashing the exact check.  The equivalence needs p > 0, which
+    (22) and sigma2 > 0 give; the verdict requires every condition.
     """
     H, h, S, s = v["H"], v["h"], v["S"], v["s"]
     suffix = f" {tag}" if tag else ""

@@ -402,3 +402,32 @@ print(codes, [m for m in heavy if sys.modules.get(m) is not None])
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60
     )
     assert out.stdout.strip().splitlines()[-1] == "[0, 0, 0] []", out.stdout + out.stderr
+
+
+# --------------------------------------------------------------------------- other methods
+
+
+def test_corollary5_certificate_both_modes_and_tampering(problems_dir):
+    res = lmisafe.design(lmisafe.load_problem(problems_dir / "nominal.yaml"))
+    assert res.status == "feasible" and res.certificate["method"] == "corollary5"
+    cert = json_round_trip(res.certificate)
+    fl, ex = both(cert)
+    assert fl.valid and ex.valid, (fl.message, ex.message)
+    assert "B ⊆ D_u input 1" not in {r.name for r in fl.results}  # no saturation
+    bad = _set(cert, "controller.K", [[0.0, 0.0]])  # the double integrator is not stable
+    fl, ex = both(bad)
+    assert fl.status == ex.status == "rejected"
+    assert "(29) vertex 1" in {r.name for r in ex.results if r.status == "violated"}
+
+
+def test_theorem4_analysis_checks_the_given_gain():
+    c = _set(minimal(), "method", "theorem4-analysis")
+    c["problem"]["controller"] = {"K": [[-0.146, -1.015]]}
+    fl, ex = both(c)
+    assert fl.valid and ex.valid, fl.message
+    c["problem"]["controller"] = {"K": [[-0.146, -1.016]]}
+    fl, ex = both(c)
+    assert "K is the given K" in {r.name for r in fl.results if r.status == "fail"}
+    assert "K is the given K" in {r.name for r in ex.results if r.status == "violated"}
+    # theorem4-analysis without a given gain is malformed for that method.
+    _malformed(_set(minimal(), "method", "theorem4-analysis"))

@@ -16,8 +16,8 @@ from object arrays whose entries are either :class:`Bounded` floats (the float c
   p(n) "a modestly growing function of n"; taking p(n) = 64 n is the one assumption, and a
   generous one for the sizes here; a 1x1 matrix needs none).  A condition therefore *passes*
   only when the computed eigenvalue is above that bound, *fails* only when it is below minus
-  the bound, and is *inconclusive* in between (then only the exact check decides).  So the float check
-  never contradicts the exact one: pass implies proved, fail implies violated.
+  the bound, and is *inconclusive* in between (then only the exact check decides).  So the
+  float check never contradicts the exact one: pass implies proved, fail implies violated.
 * Exact: symmetric Gaussian elimination (LDL^T) in rational arithmetic.  A symmetric matrix is
   positive definite iff every pivot of the elimination without pivoting is > 0 (Sylvester's
   criterion in another form); it is positive semidefinite iff elimination with the largest

@@ -15,11 +15,9 @@ writers never share a temporary file.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +30,7 @@ __all__ = [
     "VERSION",
     "atomic_write_text",
     "certificate_to_json",
+    "check_header",
     "jsonable",
     "read_certificate",
 ]
@@ -64,6 +63,9 @@ def certificate_to_json(cert: dict[str, Any]) -> str:
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` atomically (temp file in the same directory + rename)."""
+    import contextlib
+    import tempfile  # here: reading a certificate (verify) should not pay for it
+
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
@@ -139,11 +141,18 @@ def parse_certificate(text: str, source: str = "<certificate>") -> dict[str, Any
             expected="a JSON object",
             found=type(data).__name__,
         )
+    check_header(data, source)
+    return data
+
+
+def check_header(data: dict[str, Any], source: str = "<certificate>") -> None:
+    """Raise InputError unless ``data`` declares this format and a supported version."""
     if data.get("format") != FORMAT:
         raise InputError(
             "", source=source, field="format", expected=repr(FORMAT), found=repr(data.get("format"))
         )
-    if data.get("version") != VERSION:
+    version = data.get("version")
+    if isinstance(version, bool) or not isinstance(version, int) or version != VERSION:
         raise InputError(
             "",
             source=source,
@@ -151,7 +160,6 @@ def parse_certificate(text: str, source: str = "<certificate>") -> dict[str, Any
             expected=f"{VERSION} (supported versions: {VERSION})",
             found=repr(data.get("version")),
         )
-    return data
 
 
 def finite_float(x: Any) -> bool:

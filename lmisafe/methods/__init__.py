@@ -38,12 +38,15 @@ class Field:
     """A numeric certificate field that a method's conditions read.
 
     ``path`` is dotted (``barrier.P``); ``shape`` uses the symbols ``nx``, ``nu``, ``N`` or
-    integers, ``()`` for a scalar; ``per_vertex`` means a list of N such matrices.
+    integers, ``()`` for a scalar; ``per_vertex`` means a list of N such matrices;
+    ``symmetric`` means the stored matrix must be exactly symmetric (else the certificate is
+    malformed: the conditions are stated for symmetric P).
     """
 
     path: str
     shape: tuple[str | int, ...]
     per_vertex: bool = False
+    symmetric: bool = False
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,9 @@ class Method:
     fields_by_formulation : mapping or None
         Formulation -> fields, for formulations whose certificates carry other numbers
         (the exact formulation has no sigma1, sigma2).
+    problem_requires : tuple of str
+        Sections the embedded problem must have (``saturation`` for Theorem 4,
+        ``controller`` for a given gain); used by the published JSON Schema.
     """
 
     name: str
@@ -84,6 +90,7 @@ class Method:
     objectives: tuple[str, ...] = ("max-trace", "feasibility")
     formulations: tuple[str, ...] = ("paper",)
     fields_by_formulation: Mapping[str, Mapping[str, Field]] | None = None
+    problem_requires: tuple[str, ...] = ()
 
     def fields_for(self, formulation: str) -> Mapping[str, Field]:
         """The certificate fields the conditions read for ``formulation``."""

@@ -257,5 +257,6 @@ register(
         conditions,
         formulate,
         CERTIFIED,
+        problem_requires=("controller",),
     )
 )

@@ -81,7 +81,7 @@ if TYPE_CHECKING:
 
 FIELDS = {
     "K": Field("controller.K", ("nu", "nx")),
-    "P": Field("barrier.P", ("nx", "nx")),
+    "P": Field("barrier.P", ("nx", "nx"), symmetric=True),
     "p": Field("barrier.p", ()),
     "G": Field("multipliers.G", ("nu", "nx")),
     "T": Field("multipliers.T", ("nu", "nu")),
@@ -229,6 +229,7 @@ register(
         objectives=OBJECTIVES,
         formulations=FORMULATIONS,
         fields_by_formulation={"exact": EXACT_FIELDS},
+        problem_requires=("saturation",),
     )
 )
 register(
@@ -242,5 +243,6 @@ register(
         objectives=OBJECTIVES,
         formulations=FORMULATIONS,
         fields_by_formulation={"exact": EXACT_FIELDS},
+        problem_requires=("saturation", "controller"),
     )
 )

@@ -22,6 +22,7 @@ __all__ = [
     "Condition",
     "containment_conditions",
     "eye",
+    "given_gain_condition",
     "lyapunov_block",
     "scalar",
     "sector_lmi",
@@ -160,3 +161,9 @@ def set_conditions_p(v: Values, P: np.ndarray, p: Any, sigma1: Any, sigma2: Any)
         Condition("(24) sigma2 H - P > 0", "24", "lmi", sym(sigma2 * H - P)),
         Condition("(25) P - sigma1 S > 0", "25", "lmi", sym(P - sigma1 * S)),
     ]
+
+
+def given_gain_condition(K: np.ndarray, K_given: np.ndarray, one: Any) -> Condition:
+    """The certificate's K must be the problem's K exactly (problem P1)."""
+    worst = max(abs(x) for x in np.asarray(K - K_given).ravel())
+    return Condition("K is the given K", "P1", "scalar", scalar(-worst if worst else one))

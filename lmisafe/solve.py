@@ -18,6 +18,7 @@ attempt produced a verified point.  Anything else is a numerical *failure*.
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -82,17 +83,24 @@ def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attem
     if solver == "scs":
         kwargs.update(SCS_SETTINGS)
     t0 = time.perf_counter()
-    try:
-        prob.solve(solver=cp.CLARABEL if solver == "clarabel" else cp.SCS, **kwargs)
-        status = str(prob.status)
-        msg = ""
-    except cp.error.SolverError as e:
-        status = "solver_error"
-        msg = str(e).splitlines()[0][:200]
-    except (ValueError, ArithmeticError) as e:  # numerical trouble inside the solver
-        status = "solver_error"
-        msg = f"{type(e).__name__}: {e}"[:200]
+    # cvxpy's warnings ("Solution may be inaccurate", DPP notes) are hints about this one
+    # attempt: keep them in its record instead of printing them on the user's stderr.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            prob.solve(solver=cp.CLARABEL if solver == "clarabel" else cp.SCS, **kwargs)
+            status = str(prob.status)
+            msg = ""
+        except cp.error.SolverError as e:
+            status = "solver_error"
+            msg = str(e).splitlines()[0][:200]
+        except (ValueError, ArithmeticError) as e:  # numerical trouble inside the solver
+            status = "solver_error"
+            msg = f"{type(e).__name__}: {e}"[:200]
     wall = time.perf_counter() - t0
+    notes = sorted({str(w.message).split(".")[0] for w in caught})
+    if notes:
+        msg = "; ".join(([msg] if msg else []) + [f"cvxpy: {n}" for n in notes])
     att = Attempt(solver, bounded, status, wall_time=wall, message=msg)
     stats = getattr(prob, "solver_stats", None)
     if stats is not None and status != "solver_error":

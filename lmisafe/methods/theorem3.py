@@ -49,7 +49,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..conditions import Condition, containment_conditions, scalar, sym
+from ..conditions import Condition, containment_conditions, given_gain_condition, scalar, sym
 from . import Field, Method, register
 
 if TYPE_CHECKING:
@@ -82,12 +82,6 @@ def slack_lmi(Acl: np.ndarray, P: np.ndarray, X1: np.ndarray, X2: np.ndarray) ->
     off = -P - X1 @ Acl + X2.T
     M = np.block([[X1 + X1.T, off], [off.T, -X2 @ Acl - Acl.T @ X2.T]])
     return sym(M)
-
-
-def given_gain_condition(K: np.ndarray, K_given: np.ndarray, one: Any) -> Condition:
-    """The certificate's K must be the problem's K exactly (problem P1)."""
-    worst = max(abs(x) for x in np.asarray(K - K_given).ravel())
-    return Condition("K is the given K", "P1", "scalar", scalar(-worst if worst else one))
 
 
 def symmetric_condition(name: str, M: np.ndarray, one: Any) -> Condition:

@@ -66,6 +66,7 @@ import numpy as np
 from ..conditions import (
     Condition,
     containment_conditions,
+    given_gain_condition,
     is_exact,
     scalar,
     sector_lmi,
@@ -128,11 +129,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     out += containment_conditions(v, P, p)
     out += slab_conditions(v, P, p, K, G)
     if "K_given" in v:
-        diff = v["K"] - v["K_given"]
-        worst = max(abs(x) for x in np.asarray(diff).ravel())
-        out.append(
-            Condition("K is the given K", "P1", "scalar", scalar(-worst if worst else 1 + 0 * p))
-        )
+        out.append(given_gain_condition(v["K"], v["K_given"], 1 + 0 * p))
     return out
 
 

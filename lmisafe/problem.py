@@ -604,7 +604,10 @@ def _system(c: _Checker, raw: Any) -> tuple[list[np.ndarray], list[np.ndarray], 
         As.append(A)
         Bs.append(B)
         if "params" in v:
-            pv = c.mapping(v["params"], f"{where}.params", list(v["params"] or {}))
+            raw_pv = v["params"]
+            pv = c.mapping(
+                raw_pv, f"{where}.params", list(raw_pv) if isinstance(raw_pv, dict) else []
+            )
             params.append({str(k): c.number(x, f"{where}.params.{k}") for k, x in pv.items()})
     vparams = tuple(params) if params and len(params) == len(As) else None
     return As, Bs, vparams, None

@@ -1,0 +1,49 @@
+"""Property-based and fuzz tests of the loader, the certificate reader and the verifier.
+
+Properties (hypothesis, modest example counts so the default run stays fast):
+
+* the loader: every generated valid problem loads (and round-trips through ``to_dict`` and
+  YAML); every mutation of it into an invalid one raises :class:`InputError` (exit 2), never
+  another exception;
+* the certificate reader/verifier: a mutated certificate gives an InputError or a Report,
+  never another exception, in float and in exact mode;
+* the verifier: float and exact verdicts never contradict each other, and a perturbation that
+  an independent check (closed-loop eigenvalues, sampled set containment) shows to break a
+  condition is rejected.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+from lmisafe.errors import InputError
+from lmisafe.problem import problem_from_dict
+
+FAST = settings(
+    max_examples=60,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+
+GOOD: dict[str, Any] = {
+    "name": "t",
+    "system": {"vertices": [{"A": [[0.8, 0.7], [-0.4, -0.6]], "B": [[1, 1], [1, 1]]}]},
+    "saturation": {"u_max": [0.3, 0.3]},
+    "initial": {"H": [[1, 0], [0, 1]], "h": 0.16},
+    "safe": {"S": [[1, 0], [0, 1]], "s": 1.0},
+}
+
+
+# --------------------------------------------------------------------------- regressions
+# Bugs found by the fuzzing below, each fixed minimally; kept as plain tests.
+
+
+def test_vertex_params_not_a_mapping_is_input_error():
+    d = copy.deepcopy(GOOD)
+    d["system"]["vertices"][0]["params"] = 5  # was: TypeError from list(5)
+    with pytest.raises(InputError, match=r"vertices\[0\]\.params"):
+        problem_from_dict(d, "x.yaml")

@@ -148,7 +148,13 @@ def _lookup(cert: Mapping[str, Any], path: str, source: str) -> Any:
 
 
 def _number(x: Any, source: str, path: str) -> float:
-    if isinstance(x, bool) or not isinstance(x, int | float) or not math.isfinite(x):
+    bad = isinstance(x, bool) or not isinstance(x, int | float)
+    if not bad:
+        try:
+            x = float(x)  # a huge JSON integer overflows here
+        except OverflowError:
+            bad = True
+    if bad or not math.isfinite(x):
         raise InputError(
             "", source=source, field=path, expected="a finite number", found=repr(x)[:40]
         )

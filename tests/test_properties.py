@@ -15,13 +15,21 @@ Properties (hypothesis, modest example counts so the default run stays fast):
 from __future__ import annotations
 
 import copy
+import json
+import math
 from typing import Any
 
+import numpy as np
 import pytest
-from hypothesis import HealthCheck, settings
+import yaml
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
+import lmisafe
+from lmisafe.certificate import certificate_to_json, parse_certificate
 from lmisafe.errors import InputError
-from lmisafe.problem import problem_from_dict
+from lmisafe.problem import LIMITS, load_problem, problem_from_dict
+from lmisafe.verify import Report, verify_certificate
 
 FAST = settings(
     max_examples=60,
@@ -47,3 +55,10 @@ def test_vertex_params_not_a_mapping_is_input_error():
     d["system"]["vertices"][0]["params"] = 5  # was: TypeError from list(5)
     with pytest.raises(InputError, match=r"vertices\[0\]\.params"):
         problem_from_dict(d, "x.yaml")
+
+
+def test_certificate_huge_integer_is_input_error(example1_cert):
+    cert = copy.deepcopy(example1_cert)
+    cert["barrier"]["p"] = 10**400  # JSON allows it; was: OverflowError in math.isfinite
+    with pytest.raises(InputError, match=r"barrier\.p"):
+        verify_certificate(cert)

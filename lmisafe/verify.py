@@ -255,7 +255,11 @@ def certificate_values(
 
 
 def _decide_float(c: Condition) -> ConditionResult:
-    lam, bound = float_min_eig(np.asarray(c.matrix, dtype=float))
+    M = np.asarray(c.matrix, dtype=float)
+    if not np.all(np.isfinite(M)):
+        # float overflow while forming the condition: float cannot decide, the exact mode can
+        return ConditionResult(c.name, c.equation, c.kind, c.strict, 0.0, 0.0, "inconclusive")
+    lam, bound = float_min_eig(M)
     if lam > bound:
         status = "pass"
     elif lam < -bound or (c.strict and lam <= 0 and lam < -bound):

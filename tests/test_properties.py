@@ -62,3 +62,13 @@ def test_certificate_huge_integer_is_input_error(example1_cert):
     cert["barrier"]["p"] = 10**400  # JSON allows it; was: OverflowError in math.isfinite
     with pytest.raises(InputError, match=r"barrier\.p"):
         verify_certificate(cert)
+
+
+def test_float_overflow_is_inconclusive_not_a_crash(example1_cert):
+    cert = copy.deepcopy(example1_cert)
+    cert["barrier"]["P"] = [[1e308, 0.0], [0.0, 1e308]]  # was: LinAlgError from eigvalsh
+    with np.errstate(all="ignore"):
+        rep = verify_certificate(cert)
+    assert not rep.valid
+    assert any(r.status == "inconclusive" for r in rep.results)
+    json.dumps(rep.to_dict(), allow_nan=False)  # still valid JSON output

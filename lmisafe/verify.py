@@ -23,6 +23,7 @@ This module imports neither cvxpy nor any solver.
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -271,7 +272,10 @@ def _decide_float(c: Condition) -> ConditionResult:
 
 def _decide_exact(c: Condition) -> ConditionResult:
     ok, piv = (exact_pd if c.strict else exact_psd)(c.matrix)
-    value = float(piv)
+    try:
+        value = float(piv)
+    except OverflowError:  # a pivot beyond the float range: keep its sign
+        value = sys.float_info.max if piv > 0 else -sys.float_info.max
     return ConditionResult(
         c.name, c.equation, c.kind, c.strict, value, 0.0, "proved" if ok else "violated"
     )

@@ -72,3 +72,12 @@ def test_float_overflow_is_inconclusive_not_a_crash(example1_cert):
     assert not rep.valid
     assert any(r.status == "inconclusive" for r in rep.results)
     json.dumps(rep.to_dict(), allow_nan=False)  # still valid JSON output
+
+
+def test_exact_pivot_beyond_float_range(example1_cert):
+    cert = copy.deepcopy(example1_cert)
+    cert["controller"]["K"] = [[1e200, 1e200], [1e200, 1e200]]  # was: OverflowError
+    with np.errstate(all="ignore"):
+        rep = verify_certificate(cert, exact=True)
+    assert not rep.valid
+    assert all(math.isfinite(r.value) for r in rep.results)

@@ -17,22 +17,25 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 from typing import Any
 
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import lmisafe
 from lmisafe.certificate import certificate_to_json, parse_certificate
 from lmisafe.errors import InputError
-from lmisafe.problem import LIMITS, load_problem, problem_from_dict
+from lmisafe.problem import LIMITS, problem_from_dict
 from lmisafe.verify import Report, verify_certificate
 
+#: Examples per property; raise it for a longer fuzzing run: LMISAFE_FUZZ=2000 pytest ...
+EXAMPLES = int(os.environ.get("LMISAFE_FUZZ", "60"))
 FAST = settings(
-    max_examples=60,
+    max_examples=EXAMPLES,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
@@ -81,3 +84,419 @@ def test_exact_pivot_beyond_float_range(example1_cert):
         rep = verify_certificate(cert, exact=True)
     assert not rep.valid
     assert all(math.isfinite(r.value) for r in rep.results)
+
+
+# --------------------------------------------------------------------------- strategies
+
+coef = st.floats(-3.0, 3.0, allow_nan=False, allow_infinity=False, width=64)
+
+
+@st.composite
+def matrices(draw, rows: int, cols: int) -> list[list[float]]:
+    return [[draw(coef) for _ in range(cols)] for _ in range(rows)]
+
+
+@st.composite
+def spd(draw, n: int) -> list[list[float]]:
+    """G G' + c I, exactly symmetric as a list of lists."""
+    G = np.array(draw(matrices(n, n)))
+    c = draw(st.floats(0.1, 5.0))
+    M = G @ G.T + c * np.eye(n)
+    M = (M + M.T) / 2
+    return M.tolist()
+
+
+@st.composite
+def valid_problems(draw) -> dict[str, Any]:
+    """A valid problem mapping: n_x 1-5, n_u 1-3, N 1-4, nominal or polytopic, with or
+    without saturation, numbers sometimes as ints or numeric strings."""
+    n = draw(st.integers(1, 5))
+    nu = draw(st.integers(1, 3))
+    N = draw(st.integers(1, 4))
+    verts = [{"A": draw(matrices(n, n)), "B": draw(matrices(n, nu))} for _ in range(N)]
+    nominal = N == 1 and draw(st.booleans())
+    d: dict[str, Any] = {
+        "name": draw(st.text("abcxyz-_0123", min_size=1, max_size=8)),
+        "system": dict(verts[0]) if nominal else {"vertices": verts},
+        "initial": {"H": draw(spd(n)), "h": draw(st.floats(0.01, 1.0))},
+        "safe": {"S": draw(spd(n)), "s": draw(st.sampled_from([1, 1.0, "2.5", 0.5]))},
+    }
+    saturated = draw(st.booleans())
+    if saturated:
+        if draw(st.booleans()):
+            d["saturation"] = {"u_max": [draw(st.floats(0.05, 5.0)) for _ in range(nu)]}
+        else:
+            d["saturation"] = {"u_max": draw(st.sampled_from([1, 0.3, "0.5"]))}
+    if draw(st.booleans()):
+        d["design"] = {
+            "objective": draw(st.sampled_from(["max-trace", "feasibility"])),
+            "margin": draw(st.sampled_from([1e-6, "1e-7", 1e-5])),
+            "sigma1": draw(st.sampled_from([1, 1.0, 2.0])),
+        }
+        if draw(st.booleans()):
+            d["design"]["method"] = "theorem4" if saturated else "corollary5"
+    if draw(st.booleans()):
+        d["solver"] = {"name": draw(st.sampled_from(["clarabel", "scs"])), "fallback": True}
+    return d
+
+
+def _numeric_leaves(d: Any, path: tuple = ()) -> list[tuple]:
+    """Paths (tuples of keys/indices) of every number in a raw problem mapping."""
+    out: list[tuple] = []
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out += _numeric_leaves(v, (*path, k))
+    elif isinstance(d, list):
+        for i, v in enumerate(d):
+            out += _numeric_leaves(v, (*path, i))
+    elif isinstance(d, int | float) and not isinstance(d, bool):
+        out.append(path)
+    return out
+
+
+def _get(d: Any, path: tuple) -> Any:
+    for k in path:
+        d = d[k]
+    return d
+
+
+def _set(d: Any, path: tuple, value: Any) -> None:
+    _get(d, path[:-1])[path[-1]] = value
+
+
+def _matrix_paths(d: dict[str, Any]) -> list[tuple]:
+    sysd = d["system"]
+    vs = (
+        [("system", "vertices", i) for i in range(len(sysd["vertices"]))]
+        if "vertices" in sysd
+        else [("system",)]
+    )
+    out = [(*v, k) for v in vs for k in ("A", "B")]
+    return [*out, ("initial", "H"), ("safe", "S")]
+
+
+MUTATIONS = (
+    "shape",
+    "nonfinite",
+    "asymmetric",
+    "indefinite",
+    "type",
+    "unknown_key",
+    "deep",
+    "missing",
+    "nonpositive",
+)
+
+
+@st.composite
+def invalid_problems(draw) -> tuple[str, dict[str, Any]]:
+    """A valid problem with one mutation that makes it invalid (and the mutation's name)."""
+    d = copy.deepcopy(draw(valid_problems()))
+    kind = draw(st.sampled_from(MUTATIONS))
+    if kind == "shape":
+        path = draw(st.sampled_from(_matrix_paths(d)))
+        M = _get(d, path)
+        ways = ["add_col", "add_row", "drop_row", "ragged", "empty"]
+        if path[-1] == "B" and len(_matrix_paths(d)) == 4:
+            ways.remove("add_col")  # the only B with one more column is just one more input
+        how = draw(st.sampled_from(ways))
+        if how == "add_col":
+            M = [[*r, 1.0] for r in M]
+        elif how == "add_row":
+            M = [*M, list(M[0])]
+        elif how == "drop_row":
+            M = M[1:] if len(M) > 1 else []
+        elif how == "ragged":
+            M = [list(r) for r in M] + [[1.0] * (len(M[0]) + 1)]
+        else:
+            M = []
+        _set(d, path, M)
+    elif kind == "nonfinite":
+        path = draw(st.sampled_from(_numeric_leaves(d)))
+        _set(d, path, draw(st.sampled_from([math.nan, math.inf, -math.inf, "nan", "inf", 1e400])))
+    elif kind == "asymmetric":
+        path = draw(st.sampled_from([("initial", "H"), ("safe", "S")]))
+        M = _get(d, path)
+        if len(M) == 1:
+            M[0][0] = -abs(M[0][0])  # n = 1: no off-diagonal; make it indefinite instead
+        else:
+            M[0][1] = M[0][1] + draw(st.sampled_from([1e-3, 0.5, -2.0]))
+    elif kind == "indefinite":
+        path = draw(st.sampled_from([("initial", "H"), ("safe", "S")]))
+        M = np.array(_get(d, path))
+        how = draw(st.sampled_from(["neg", "zero", "shift"]))
+        if how == "neg":
+            M = -M
+        elif how == "zero":
+            M = np.zeros_like(M)
+        else:
+            M = M - (np.linalg.eigvalsh(M).min() + draw(st.floats(0.01, 1.0))) * np.eye(len(M))
+            M = (M + M.T) / 2
+        _set(d, path, M.tolist())
+    elif kind == "type":
+        bad = draw(st.sampled_from(["abc", True, None, {"a": 1}, [1, 2], [[1], [2, 3]]]))
+        target = draw(st.sampled_from(["leaf", "section", "matrix"]))
+        if target == "leaf":
+            path = draw(st.sampled_from(_numeric_leaves(d)))
+            if path[0] == "safe" and path[1] == "s" and bad == [1, 2]:
+                bad = "abc"
+        elif target == "section":
+            path = (draw(st.sampled_from(["system", "initial", "safe"])),)
+            bad = draw(st.sampled_from(["abc", 5, [1, 2], True]))
+        else:
+            path = draw(st.sampled_from(_matrix_paths(d)))
+            bad = draw(st.sampled_from(["abc", 5, {"a": 1}, [1.0, 2.0], True]))
+        _set(d, path, bad)
+    elif kind == "unknown_key":
+        where = draw(st.sampled_from(["top", "initial", "safe", "system", "design", "solver"]))
+        key = draw(st.sampled_from(["zzz", "initail", "Hh", "A ", "1"]))
+        if where == "top":
+            d[key] = 1
+        else:
+            d.setdefault(where, {})[key] = 1
+    elif kind == "deep":
+        depth = draw(st.integers(LIMITS["nesting"] + 1, LIMITS["nesting"] + 60))
+        v: Any = 1.0
+        for _ in range(depth):
+            v = [v]
+        where = draw(st.sampled_from([("initial", "h"), ("name",), ("description",)]))
+        _set(d, where, v) if where[0] != "description" else d.__setitem__("description", v)
+    elif kind == "missing":
+        path = draw(
+            st.sampled_from(
+                [
+                    ("system",),
+                    ("initial",),
+                    ("safe",),
+                    ("initial", "h"),
+                    ("initial", "H"),
+                    ("safe", "S"),
+                    ("safe", "s"),
+                ]
+            )
+        )
+        del _get(d, path[:-1])[path[-1]]
+    else:  # nonpositive
+        what = draw(st.sampled_from(["h", "s", "u", "margin"]))
+        val = draw(st.sampled_from([0, -1.0, "-0.5", 0.0]))
+        if what == "h":
+            d["initial"]["h"] = val
+        elif what == "s":
+            d["safe"]["s"] = val
+        elif what == "u":
+            d["saturation"] = {"u_max": val}
+        else:
+            d.setdefault("design", {})["margin"] = val
+    return kind, d
+
+
+# --------------------------------------------------------------------------- the loader
+
+
+@FAST
+@given(valid_problems())
+def test_valid_problems_load_and_round_trip(d):
+    p = problem_from_dict(copy.deepcopy(d), "gen.yaml")
+    verts = d["system"].get("vertices", [d["system"]])
+    assert len(verts) == p.N
+    assert p.n_x == len(verts[0]["A"]) and p.n_u == len(verts[0]["B"][0])
+    assert p.saturated == ("saturation" in d)
+    assert p.method == ("theorem4" if p.saturated else "corollary5")
+    # round trip: to_dict -> problem_from_dict, and through YAML text
+    for again in (
+        problem_from_dict(p.to_dict(), "again"),
+        problem_from_dict(yaml.safe_load(yaml.safe_dump(p.to_dict())), "yaml"),
+    ):
+        assert again.N == p.N and again.method == p.method
+        for a, b in zip(p.A + p.B, again.A + again.B, strict=True):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(p.H, again.H)
+        np.testing.assert_array_equal(p.S, again.S)
+        assert (p.h, p.s) == (again.h, again.s)
+
+
+@FAST
+@given(invalid_problems())
+def test_invalid_problems_raise_only_input_error(case):
+    kind, d = case
+    with pytest.raises(InputError) as ei:
+        problem_from_dict(d, "bad.yaml")
+    assert "bad.yaml" in str(ei.value), kind
+
+
+@settings(max_examples=25, deadline=None)
+@given(invalid_problems())
+def test_invalid_problem_files_exit_2(tmp_path_factory, case):
+    """The same mutations written as YAML files through the CLI: exit 2, no traceback, no
+    certificate written."""
+    from typer.testing import CliRunner
+
+    from lmisafe.cli import app
+
+    kind, d = case
+    tmp = tmp_path_factory.mktemp("inv")
+    f = tmp / "p.yaml"
+    try:
+        f.write_text(yaml.safe_dump(d))
+    except yaml.representer.RepresenterError:
+        return
+    out = tmp / "c.json"
+    r = CliRunner().invoke(app, ["design", str(f), "--out", str(out)])
+    assert r.exit_code == 2, (kind, r.output)
+    assert "Traceback" not in r.output and "internal error" not in r.output
+    assert not out.exists()
+
+
+yaml_scalars = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**30), 10**30),
+    st.floats(),
+    st.text(max_size=6),
+)
+yaml_values = st.recursive(
+    yaml_scalars,
+    lambda kids: (
+        st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=5), kids, max_size=4)
+    ),
+    max_leaves=20,
+)
+
+
+@FAST
+@given(
+    st.dictionaries(
+        st.sampled_from([*list(GOOD), "design", "solver", "controller", "x"]),
+        yaml_values,
+        max_size=6,
+    )
+)
+def test_arbitrary_mappings_raise_only_input_error(d):
+    """Random junk in the problem's shape: the loader either accepts it or says why."""
+    try:
+        p = problem_from_dict(d, "junk.yaml")
+    except InputError as e:
+        assert "junk.yaml" in str(e)
+    else:
+        assert p.n_x >= 1 and p.N >= 1
+
+
+@FAST
+@given(
+    valid_problems(),
+    st.sampled_from(["system", "initial", "safe", "design", "saturation"]),
+    yaml_values,
+)
+def test_replaced_section_raises_only_input_error(d, section, junk):
+    d = copy.deepcopy(d)
+    d[section] = junk
+    try:
+        p = problem_from_dict(d, "junk.yaml")
+    except InputError as e:
+        assert "junk.yaml" in str(e)
+    else:
+        assert p.n_x >= 1 and p.N >= 1
+
+
+# --------------------------------------------------------------------------- certificates
+
+
+@pytest.fixture(scope="module")
+def certs(example1_cert, example2_cert) -> list[dict[str, Any]]:
+    nominal = lmisafe.design(lmisafe.load_problem(lmisafe_root() / "problems" / "nominal.yaml"))
+    assert nominal.status == "feasible"
+    return [example1_cert, example2_cert, nominal.certificate]
+
+
+def lmisafe_root():
+    from pathlib import Path
+
+    return Path(__file__).resolve().parent.parent
+
+
+def _all_paths(d: Any, path: tuple = ()) -> list[tuple]:
+    out = [path] if path else []
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out += _all_paths(v, (*path, k))
+    elif isinstance(d, list):
+        for i, v in enumerate(d):
+            out += _all_paths(v, (*path, i))
+    return out
+
+
+json_values = st.recursive(
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**400), 10**400)
+    | st.floats(allow_nan=False, allow_infinity=False)
+    | st.text(max_size=5),
+    lambda kids: (
+        st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=4), kids, max_size=3)
+    ),
+    max_leaves=12,
+)
+
+
+def _verify_both(cert: Any) -> None:
+    """Both modes: an InputError or a Report, nothing else."""
+    for exact in (False, True):
+        try:
+            with np.errstate(all="ignore"):
+                rep = verify_certificate(cert, exact=exact, source="fuzz.json")
+        except InputError:
+            continue
+        assert isinstance(rep, Report)
+        json.dumps(rep.to_dict(), allow_nan=False)
+
+
+@FAST
+@given(st.data())
+def test_mutated_certificate_structure(certs, data):
+    cert = copy.deepcopy(data.draw(st.sampled_from(certs)))
+    for _ in range(data.draw(st.integers(1, 3))):
+        paths = _all_paths(cert)
+        path = data.draw(st.sampled_from(paths))
+        how = data.draw(st.sampled_from(["replace", "delete", "scale", "wrap", "transpose"]))
+        parent, key = _get(cert, path[:-1]), path[-1]
+        if how == "delete":
+            del parent[key]
+        elif how == "replace":
+            parent[key] = data.draw(json_values)
+        elif how == "wrap":
+            parent[key] = [parent[key]]
+        elif how == "transpose" and isinstance(parent[key], list):
+            try:
+                parent[key] = [list(r) for r in zip(*parent[key], strict=True)]
+            except (TypeError, ValueError):
+                parent[key] = []
+        else:
+            for leaf in (
+                _numeric_leaves(parent[key], ()) if isinstance(parent[key], dict | list) else []
+            ):
+                v = _get(parent[key], leaf)
+                _set(
+                    parent[key], leaf, v * data.draw(st.sampled_from([-1, 0, 0.5, 1 + 1e-9, 1e300]))
+                )
+    _verify_both(cert)
+
+
+@FAST
+@given(st.data())
+def test_mutated_certificate_text(certs, data):
+    """Byte-level damage to the JSON text: truncation, a replaced or inserted character."""
+    text = certificate_to_json(data.draw(st.sampled_from(certs)))
+    i = data.draw(st.integers(0, len(text) - 1))
+    how = data.draw(st.sampled_from(["truncate", "replace", "insert"]))
+    ch = data.draw(st.sampled_from([*'0123456789.-e"[]{},:nN', "NaN", "Infinity", "1e999"]))
+    if how == "truncate":
+        text = text[:i]
+    elif how == "replace":
+        text = text[:i] + ch + text[i + 1 :]
+    else:
+        text = text[:i] + ch + text[i:]
+    try:
+        cert = parse_certificate(text, "fuzz.json")
+    except InputError:
+        return
+    _verify_both(cert)

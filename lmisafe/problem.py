@@ -43,6 +43,7 @@ LIMITS = {
     "inputs": 16,
     "vertices": 4096,
     "nesting": 32,
+    "values": 1_000_000,
 }
 
 METHODS = ("theorem4", "corollary5", "theorem3", "theorem4-analysis")
@@ -543,18 +544,27 @@ class _Checker:
         return value
 
 
-def _depth(value: Any, limit: int) -> int:
+def _depth(value: Any, limit: int, max_nodes: int | None = None) -> int:
+    """Nesting depth (at most ``limit + 1``: the walk stops there).
+
+    With ``max_nodes`` it also stops after that many nodes, returning ``-1``: YAML aliases
+    can make a small file expand to billions of nodes ("billion laughs").
+    """
     stack = [(value, 1)]
     deepest = 0
+    nodes = 1
     while stack:
         v, d = stack.pop()
         deepest = max(deepest, d)
         if deepest > limit:
             return deepest
-        if isinstance(v, dict):
-            stack.extend((x, d + 1) for x in v.values())
-        elif isinstance(v, list):
-            stack.extend((x, d + 1) for x in v)
+        kids = v.values() if isinstance(v, dict) else v if isinstance(v, list) else ()
+        if kids:
+            nodes += len(kids)
+            if max_nodes is not None and nodes > max_nodes:
+                return -1
+            deepest = max(deepest, d + 1)
+            stack.extend((x, d + 1) for x in kids if isinstance(x, dict | list))
     return deepest
 
 
@@ -622,9 +632,16 @@ def problem_from_dict(data: Mapping[str, Any], source: str = "<problem>") -> Pro
         Naming ``source``, the field, what was expected and what was found.
     """
     c = _Checker(source)
-    if _depth(data, LIMITS["nesting"]) > LIMITS["nesting"]:
+    depth = _depth(data, LIMITS["nesting"], LIMITS["values"])
+    if depth > LIMITS["nesting"]:
         raise c.fail(
             "(top level)", f"nesting at most {LIMITS['nesting']} levels deep", "deeper nesting"
+        )
+    if depth < 0:
+        raise c.fail(
+            "(top level)",
+            f"at most {LIMITS['values']} values in total (YAML aliases count each use)",
+            "more",
         )
     top = c.mapping(data, "", list(SCHEMA))
     for section in ("system", "initial", "safe"):

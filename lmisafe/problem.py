@@ -73,6 +73,10 @@ SCHEMA: dict[str, Any] = {
 }
 VERTEX_KEYS = ("A", "B", "params")
 
+#: libyaml's safe loader when PyYAML has it (the same safe constructor, ~100x faster on large
+#: files: pure-Python PyYAML needs seconds per megabyte of numbers), else the pure-Python one.
+SAFE_LOADER: Any = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 
 @dataclass(frozen=True)
 class DesignOptions:
@@ -264,7 +268,7 @@ def read_problem_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
     except UnicodeDecodeError:
         raise InputError("expected UTF-8 text but found undecodable bytes", source=src) from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=SAFE_LOADER)
     except yaml.YAMLError as e:
         where = ""
         mark = getattr(e, "problem_mark", None)

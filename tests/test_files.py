@@ -336,3 +336,31 @@ def test_oversized_certificate_refused(tmp_path):
         fh.truncate(64 * 1024 * 1024 + 1)
     r = runner.invoke(app, ["verify", str(f)])
     assert r.exit_code == 2 and "64 MiB" in r.output
+
+
+def test_large_valid_problem_loads(tmp_path):
+    """A few megabytes of numbers at the state and input limits load (with libyaml's safe
+    loader this takes about a second; pure-Python PyYAML needed minutes for 10 MB)."""
+    import numpy as np
+
+    n, nu, N = LIMITS["states"], LIMITS["inputs"], 24
+    rng = np.random.default_rng(0)
+    d = {
+        "system": {
+            "vertices": [
+                {
+                    "A": rng.standard_normal((n, n)).tolist(),
+                    "B": rng.standard_normal((n, nu)).tolist(),
+                }
+                for _ in range(N)
+            ]
+        },
+        "initial": {"H": _identity(n), "h": 0.1},
+        "safe": {"S": _identity(n), "s": 1.0},
+    }
+    f = tmp_path / "large.yaml"
+    f.write_text(json.dumps(d))  # JSON is YAML
+    assert f.stat().st_size > 2_000_000
+    p = lmisafe.load_problem(f)
+    assert (p.n_x, p.n_u, p.N) == (n, nu, N)
+    np.testing.assert_array_equal(p.A[3], np.array(d["system"]["vertices"][3]["A"]))

@@ -108,7 +108,7 @@ def test_sigkill_mid_write_leaves_old_file(tmp_path, example2_cert):
         _wait_half(proc)
         # mid-write: the half-written temp file exists, the target is still the old one
         (tmp,) = _temps(tmp_path, "cert.json")
-        assert 0 < tmp.stat().st_size
+        assert tmp.stat().st_size > 0
         assert target.read_text() == old
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=30)
@@ -191,7 +191,7 @@ def test_concurrent_writers_do_not_clobber_temp_files(tmp_path):
         assert target.read_text() == text_b
         assert _temps(tmp_path, "cert.json") == [tmp_a]  # B did not touch A's temp file
         go.touch()
-        out, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -209,8 +209,9 @@ def test_many_concurrent_writers(tmp_path):
         "import sys, json\n"
         "from lmisafe.certificate import atomic_write_text\n"
         "w = sys.argv[1]\n"
+        f"t = {str(target)!r}\n"
         "for i in range(20):\n"
-        f"    atomic_write_text({str(target)!r}, json.dumps({{'w': w, 'i': i, 'pad': w * 20000}}))\n"
+        "    atomic_write_text(t, json.dumps({'w': w, 'i': i, 'pad': w * 20000}))\n"
     )
     procs = [
         subprocess.Popen([sys.executable, "-c", code, w], cwd=ROOT, stderr=subprocess.PIPE)
@@ -273,7 +274,8 @@ def test_too_many_vertices(tmp_path):
     d["system"] = {"vertices": [v] * (LIMITS["vertices"] + 1)}
     _refused(tmp_path, yaml.safe_dump(d), f"at most {LIMITS['vertices']} vertices")
     d["system"] = {"vertices": [v] * LIMITS["vertices"]}
-    assert problem_from_dict(d).N == LIMITS["vertices"]
+    p = problem_from_dict(d)
+    assert len(p.A) == LIMITS["vertices"]
 
 
 def _identity(n: int) -> list[list[float]]:

@@ -5,8 +5,9 @@ registry in ``methods/``) from the certificate's own ``problem`` and matrices, a
 each one:
 
 * ``float`` mode: smallest eigenvalue of each condition matrix (``numpy.linalg.eigvalsh``)
-  against a rounding bound. A condition passes only when its eigenvalue is above the bound;
-  within the bound it is *inconclusive* (not a pass: run the exact mode).
+  against a rounding bound (the eigensolver's, plus the estimated rounding error of forming
+  the matrix, :func:`forming_errors`). A condition passes only when its eigenvalue is above
+  the bound; within the bound it is *inconclusive* (not a pass: run the exact mode).
 * ``exact`` mode: every stored number is read as the rational of its shortest decimal
   representation and each condition is decided by LDL^T elimination in
   :class:`fractions.Fraction` arithmetic: *proved* or *violated*.
@@ -32,7 +33,7 @@ import numpy as np
 
 from .conditions import Condition
 from .errors import InputError
-from .linalg import exact_pd, exact_psd, float_min_eig, to_fractions
+from .linalg import EPS, exact_pd, exact_psd, float_min_eig, to_fractions
 from .methods import Method, get_method
 from .problem import Problem, problem_from_dict
 
@@ -255,12 +256,50 @@ def certificate_values(
 # --------------------------------------------------------------------------- checking
 
 
-def _decide_float(c: Condition) -> ConditionResult:
+def _perturbed(values: Mapping[str, Any], rng: np.random.Generator) -> dict[str, Any]:
+    """Every float of ``values`` times (1 + u eps), u uniform in [-1, 1]."""
+
+    def one(x: Any) -> Any:
+        if isinstance(x, np.ndarray) and x.dtype.kind == "f":
+            return x * (1 + EPS * rng.uniform(-1, 1, x.shape))
+        if isinstance(x, float):
+            return x * (1 + EPS * rng.uniform(-1, 1))
+        if isinstance(x, list):
+            return [one(y) for y in x]
+        return x
+
+    return {k: one(x) for k, x in values.items()}
+
+
+def forming_errors(
+    method: Method, values: Mapping[str, Any], conds: list[Condition], samples: int = 2
+) -> list[float]:
+    """Estimated rounding error made while *forming* each float condition matrix.
+
+    A condition like H/h - P/p or A_cl'P + P A_cl can be tiny while its terms are not
+    (cancellation); the rounding error of forming it is then ~eps times the terms, far above
+    eps times the result.  Estimated (deterministically seeded) as the largest entry change
+    when every input number is perturbed by one rounding, over ``samples`` perturbations.
+    """
+    rng = np.random.default_rng(0)
+    err = [0.0] * len(conds)
+    with np.errstate(all="ignore"):
+        for _ in range(samples):
+            other = method.conditions(_perturbed(values, rng))
+            for i, (a, b) in enumerate(zip(conds, other, strict=True)):
+                d = np.abs(np.asarray(a.matrix, dtype=float) - np.asarray(b.matrix, dtype=float))
+                if d.size and np.all(np.isfinite(d)):
+                    err[i] = max(err[i], float(d.max()))
+    return err
+
+
+def _decide_float(c: Condition, forming: float = 0.0) -> ConditionResult:
     M = np.asarray(c.matrix, dtype=float)
     if not np.all(np.isfinite(M)):
         # float overflow while forming the condition: float cannot decide, the exact mode can
         return ConditionResult(c.name, c.equation, c.kind, c.strict, 0.0, 0.0, "inconclusive")
     lam, bound = float_min_eig(M)
+    bound += 64.0 * M.shape[0] * forming
     if lam > bound:
         status = "pass"
     elif lam < -bound or (c.strict and lam <= 0 and lam < -bound):
@@ -281,10 +320,13 @@ def _decide_exact(c: Condition) -> ConditionResult:
     )
 
 
-def check_conditions(conds: list[Condition], exact: bool) -> list[ConditionResult]:
-    """Decide each condition in float or exactly."""
-    decide = _decide_exact if exact else _decide_float
-    return [decide(c) for c in conds]
+def check_conditions(
+    conds: list[Condition], exact: bool, forming: list[float] | None = None
+) -> list[ConditionResult]:
+    """Decide each condition in float (``forming``: see :func:`forming_errors`) or exactly."""
+    if exact:
+        return [_decide_exact(c) for c in conds]
+    return [_decide_float(c, f) for c, f in zip(conds, forming or [0.0] * len(conds), strict=True)]
 
 
 def verify_certificate(
@@ -314,5 +356,6 @@ def verify_certificate(
     method, _problem, values = certificate_values(cert, source, exact=exact)
     conds = method.conditions(values)
     report = Report(method.name, "exact" if exact else "float", certified=method.certified)
-    report.results = check_conditions(conds, exact)
+    forming = None if exact else forming_errors(method, values, conds)
+    report.results = check_conditions(conds, exact, forming)
     return report

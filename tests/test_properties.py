@@ -500,3 +500,85 @@ def test_mutated_certificate_text(certs, data):
     except InputError:
         return
     _verify_both(cert)
+
+
+# --------------------------------------------------------------------------- the verifier
+
+
+def _contradictions(cert: dict[str, Any]) -> list[tuple]:
+    """Conditions on which float and exact disagree (float 'inconclusive' never does)."""
+    with np.errstate(all="ignore"):
+        f = verify_certificate(cert)
+        e = verify_certificate(cert, exact=True)
+    assert [r.name for r in f.results] == [r.name for r in e.results]
+    return [
+        (a.name, a.status, a.value, a.bound, b.status)
+        for a, b in zip(f.results, e.results, strict=True)
+        if (a.status == "pass" and b.status != "proved")
+        or (a.status == "fail" and b.status != "violated")
+    ]
+
+
+def _with_P(cert: dict[str, Any], P: np.ndarray) -> dict[str, Any]:
+    c = copy.deepcopy(cert)
+    c["barrier"]["P"] = P.tolist()
+    return c
+
+
+def test_float_never_contradicts_exact_at_containment_boundary(certs):
+    """P scaled to the boundary of I ⊆ B and of B ⊆ S, then by a few ulps either way.
+
+    Regression: at the I ⊆ B boundary of the nominal certificate the float mode said 'fail'
+    (min eig -1.4e-17, bound 1.1e-19) where the exact mode proved it: the float bound ignored
+    the rounding made while forming H/h - P/p (cancellation). Fixed by
+    :func:`lmisafe.verify.forming_errors`.
+    """
+    for cert in certs:
+        P = np.array(cert["barrier"]["P"])
+        p = cert["barrier"]["p"]
+        pr = cert["problem"]
+        Li = np.linalg.inv(np.linalg.cholesky(P))
+        H_h = np.array(pr["initial"]["H"]) / pr["initial"]["h"]
+        S_s = np.array(pr["safe"]["S"]) / pr["safe"]["s"]
+        for cstar in (
+            p * np.linalg.eigvalsh(Li @ H_h @ Li.T).min(),  # I ⊆ B becomes singular
+            p * np.linalg.eigvalsh(Li @ S_s @ Li.T).max(),  # B ⊆ S becomes singular
+        ):
+            for k in range(-6, 7):
+                c = _with_P(cert, cstar * (1 + k * 2.2e-16) * P)
+                assert _contradictions(c) == [], k
+
+
+@FAST
+@given(st.data())
+def test_float_and_exact_never_contradict(certs, data):
+    """Random perturbations of real certificates, from far away to within rounding of the
+    original numbers: a float 'pass' is always proved, a float 'fail' always violated."""
+    cert = copy.deepcopy(data.draw(st.sampled_from(certs)))
+    scale = st.sampled_from([1e-15, 1e-12, 1e-9, 1e-6, 1e-3, 0.1, 1.0])
+    for section, key in data.draw(
+        st.lists(
+            st.sampled_from(
+                [
+                    ("barrier", "P"),
+                    ("barrier", "p"),
+                    ("controller", "K"),
+                    ("multipliers", "G"),
+                    ("multipliers", "T"),
+                    ("multipliers", "sigma2"),
+                ]
+            ),
+            min_size=1,
+            max_size=3,
+        )
+    ):
+        if key not in cert.get(section, {}):
+            continue
+        x = np.array(cert[section][key], dtype=float)
+        seed = data.draw(st.integers(0, 2**32 - 1))
+        delta = np.random.default_rng(seed).standard_normal(x.shape) * data.draw(scale)
+        if key in ("P", "T"):
+            delta = (delta + delta.T) / 2 if x.ndim == 2 else delta
+        y = x * (1 + delta) if data.draw(st.booleans()) else x + delta
+        cert[section][key] = y.tolist()
+    assert _contradictions(cert) == []

@@ -354,8 +354,15 @@ def verify_certificate(
         The certificate is malformed (exit 2).
     """
     method, _problem, values = certificate_values(cert, source, exact=exact)
-    conds = method.conditions(values)
     report = Report(method.name, "exact" if exact else "float", certified=method.certified)
+    try:
+        conds = method.conditions(values)
+    except ZeroDivisionError:
+        # only the barrier level p divides (h, s > 0 are checked on input): p = 0 is an
+        # empty-interior barrier E(P, 0) = {0}, which cannot contain I = E(H, h), h > 0
+        status = "violated" if exact else "fail"
+        report.results = [ConditionResult("p > 0", "12", "scalar", True, 0.0, 0.0, status)]
+        return report
     forming = None if exact else forming_errors(method, values, conds)
     report.results = check_conditions(conds, exact, forming)
     return report

@@ -582,3 +582,86 @@ def test_float_and_exact_never_contradict(certs, data):
         y = x * (1 + delta) if data.draw(st.booleans()) else x + delta
         cert[section][key] = y.tolist()
     assert _contradictions(cert) == []
+
+
+def _vertices(cert: dict[str, Any]) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(np.array(v["A"]), np.array(v["B"])) for v in cert["problem"]["system"]["vertices"]]
+
+
+def _rejected(cert: dict[str, Any], exact: bool = False) -> bool:
+    with np.errstate(all="ignore"):
+        return not verify_certificate(cert, exact=exact).valid
+
+
+def test_open_loop_gain_is_rejected(certs):
+    """K = 0: Example 1 and the double integrator are open-loop unstable (independently: an
+    eigenvalue of some A_i with real part >= 0), so no barrier can be certified."""
+    for cert in certs:
+        c = copy.deepcopy(cert)
+        K = np.zeros_like(np.array(c["controller"]["K"]))
+        if max(np.linalg.eigvals(A).real.max() for A, _ in _vertices(c)) >= 0:
+            c["controller"]["K"] = K.tolist()
+            assert _rejected(c) and _rejected(c, exact=True)
+
+
+@FAST
+@given(st.data())
+def test_gain_making_a_vertex_unstable_is_rejected(certs, data):
+    """K' = c K + t D: whenever some vertex closed loop A_i + B_i K' has an eigenvalue with
+    real part >= 0 (numpy, independently of the verifier), the certificate is rejected."""
+    cert = copy.deepcopy(data.draw(st.sampled_from(certs)))
+    K = np.array(cert["controller"]["K"])
+    c = data.draw(st.floats(-2.0, 3.0))
+    t = data.draw(st.sampled_from([0.0, 0.1, 1.0, 5.0]))
+    D = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1))).standard_normal(K.shape)
+    K2 = c * K + t * D
+    cert["controller"]["K"] = K2.tolist()
+    worst = max(np.linalg.eigvals(A + B @ K2).real.max() for A, B in _vertices(cert))
+    if worst >= 0:
+        assert _rejected(cert)
+    elif not _rejected(cert):
+        assert worst < 0  # the contrapositive, stated: a valid certificate is Hurwitz
+
+
+def _boundary_points(M: np.ndarray, level: float, k: int, seed: int) -> np.ndarray:
+    """k points on the boundary of E(M, level) = {x : x'Mx = level} (rows)."""
+    z = np.random.default_rng(seed).standard_normal((k, M.shape[0]))
+    z /= np.linalg.norm(z, axis=1, keepdims=True)
+    L = np.linalg.cholesky(M)
+    return np.sqrt(level) * np.linalg.solve(L.T, z.T).T
+
+
+@FAST
+@given(st.data())
+def test_resized_barrier_breaking_containment_is_rejected(certs, data):
+    """Scale the barrier E(P, p) by changing p: when sampling finds a point of I outside B,
+    a point of B outside S, or (saturated) a point of B outside the slab D_u, the verifier
+    rejects the certificate."""
+    cert = copy.deepcopy(data.draw(st.sampled_from(certs)))
+    P = np.array(cert["barrier"]["P"])
+    p = cert["barrier"]["p"] * data.draw(st.floats(0.05, 3.0))
+    cert["barrier"]["p"] = p
+    pr = cert["problem"]
+    H, h = np.array(pr["initial"]["H"]), pr["initial"]["h"]
+    S, s = np.array(pr["safe"]["S"]), pr["safe"]["s"]
+    seed = data.draw(st.integers(0, 2**32 - 1))
+    xI = _boundary_points(H, h, 200, seed)
+    xB = _boundary_points(P, p, 200, seed + 1)
+    broken = bool(
+        (np.einsum("ki,ij,kj->k", xI, P, xI) > p * (1 + 1e-9)).any()
+        or (np.einsum("ki,ij,kj->k", xB, S, xB) > s * (1 + 1e-9)).any()
+    )
+    if "G" in cert.get("multipliers", {}):
+        KG = np.array(cert["controller"]["K"]) - np.array(cert["multipliers"]["G"])
+        u = np.array(pr["saturation"]["u_max"])
+        broken |= bool((np.abs(xB @ KG.T) > u * (1 + 1e-9)).any())
+    if broken:
+        assert _rejected(cert)
+
+
+def test_zero_barrier_level_rejected_in_both_modes(example1_cert):
+    """Regression (found by the structure fuzzer): p = 0 made the exact mode raise
+    ZeroDivisionError (P / p in Fraction arithmetic)."""
+    cert = copy.deepcopy(example1_cert)
+    cert["barrier"]["p"] = 0
+    assert _rejected(cert) and _rejected(cert, exact=True)

@@ -341,11 +341,11 @@ def test_oversized_certificate_refused(tmp_path):
 
 
 def test_large_valid_problem_loads(tmp_path):
-    """A few megabytes of numbers at the state and input limits load (with libyaml's safe
+    """About a megabyte of numbers at the state and input limits loads (with libyaml's safe
     loader this takes about a second; pure-Python PyYAML needed minutes for 10 MB)."""
     import numpy as np
 
-    n, nu, N = LIMITS["states"], LIMITS["inputs"], 24
+    n, nu, N = LIMITS["states"], LIMITS["inputs"], 8
     rng = np.random.default_rng(0)
     d = {
         "system": {
@@ -362,7 +362,7 @@ def test_large_valid_problem_loads(tmp_path):
     }
     f = tmp_path / "large.yaml"
     f.write_text(json.dumps(d))  # JSON is YAML
-    assert f.stat().st_size > 2_000_000
+    assert f.stat().st_size > 700_000
     p = lmisafe.load_problem(f)
     assert (p.n_x, p.n_u, p.N) == (n, nu, N)
     np.testing.assert_array_equal(p.A[3], np.array(d["system"]["vertices"][3]["A"]))

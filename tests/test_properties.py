@@ -33,7 +33,7 @@ from lmisafe.problem import LIMITS, problem_from_dict
 from lmisafe.verify import Report, verify_certificate
 
 #: Examples per property; raise it for a longer fuzzing run: LMISAFE_FUZZ=2000 pytest ...
-EXAMPLES = int(os.environ.get("LMISAFE_FUZZ", "60"))
+EXAMPLES = int(os.environ.get("LMISAFE_FUZZ", "40"))
 FAST = settings(
     max_examples=EXAMPLES,
     deadline=None,

@@ -20,18 +20,8 @@ def test_design_summary_and_out(tmp_path, problems_dir):
     assert "P = W^-1" in r.output and "1.5953" in r.output
     cert = json.loads(out.read_text())
     assert cert["format"] == "lmisafe-certificate" and cert["version"] == 1
-    for key in (
-        "method",
-        "objective",
-        "problem",
-        "controller",
-        "barrier",
-        "multipliers",
-        "variables",
-        "margins",
-        "solver",
-        "lmisafe_version",
-    ):
+    for key in ("method", "objective", "problem", "controller", "barrier", "multipliers",
+                "variables", "margins", "solver", "lmisafe_version"):
         assert key in cert
     assert {"G", "T", "sigma1", "sigma2"} <= set(cert["multipliers"])
     assert {"W", "Y", "Z", "R"} <= set(cert["variables"])
@@ -48,18 +38,8 @@ def test_design_json_only_on_stdout(problems_dir):
 
 def test_infeasible_exit_1_no_file(tmp_path, problems_dir):
     out = tmp_path / "c.json"
-    r = runner.invoke(
-        app,
-        [
-            "design",
-            str(problems_dir / "example1.yaml"),
-            "--set",
-            "initial.h=0.70",
-            "--out",
-            str(out),
-            "--quiet",
-        ],
-    )
+    r = runner.invoke(app, ["design", str(problems_dir / "example1.yaml"), "--set",
+                            "initial.h=0.70", "--out", str(out), "--quiet"])
     assert r.exit_code == 1
     assert not out.exists()
 
@@ -78,18 +58,8 @@ def test_certificate_round_trip(tmp_path, problems_dir, example1_cert):
 
 
 def test_method_and_solver_options(problems_dir):
-    r = runner.invoke(
-        app,
-        [
-            "design",
-            str(problems_dir / "example2.yaml"),
-            "--method",
-            "corollary5",
-            "--objective",
-            "feasibility",
-            "--json",
-        ],
-    )
+    r = runner.invoke(app, ["design", str(problems_dir / "example2.yaml"), "--method",
+                            "corollary5", "--objective", "feasibility", "--json"])
     assert r.exit_code == 0, r.output
     assert json.loads(r.stdout)["method"] == "corollary5"
     r = runner.invoke(app, ["design", str(problems_dir / "example2.yaml"), "--method", "x"])
@@ -97,17 +67,15 @@ def test_method_and_solver_options(problems_dir):
 
 
 def test_help_does_not_import_cvxpy():
-    code = (
-        "import sys; from lmisafe.cli import app; "
-        "from typer.testing import CliRunner; CliRunner().invoke(app, ['--help']); "
-        "import lmisafe.verify; print('cvxpy' in sys.modules)"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    code = ("import sys; from lmisafe.cli import app; "
+            "from typer.testing import CliRunner; CliRunner().invoke(app, ['--help']); "
+            "import lmisafe.verify; print('cvxpy' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
     assert out.stdout.strip() == "False"
 
 
 def test_python_dash_m(problems_dir):
-    out = subprocess.run(
-        [sys.executable, "-m", "lmisafe", "--help"], capture_output=True, text=True
-    )
+    out = subprocess.run([sys.executable, "-m", "lmisafe", "--help"], capture_output=True,
+                         text=True)
     assert out.returncode == 0 and "design" in out.stdout

@@ -53,28 +53,15 @@ CASES = [
     ("missing section", lambda: mutate("safe", DELETE), "safe"),
     ("non-numeric entry", lambda: mutate("initial.h", "abc"), "initial.h"),
     ("non-finite entry", lambda: mutate("initial.h", float("inf")), "initial.h"),
-    (
-        "nan in matrix",
-        lambda: mutate("system.vertices.0.A", [[float("nan"), 0], [0, 1]]),
-        "system.vertices[0].A[0][0]",
-    ),
-    (
-        "A not square",
-        lambda: mutate("system.vertices.0.A", [[1, 2, 3], [4, 5, 6]]),
-        "system.vertices[0].A",
-    ),
+    ("nan in matrix", lambda: mutate("system.vertices.0.A", [[float("nan"), 0], [0, 1]]),
+     "system.vertices[0].A[0][0]"),
+    ("A not square", lambda: mutate("system.vertices.0.A", [[1, 2, 3], [4, 5, 6]]),
+     "system.vertices[0].A"),
     ("B rows != n", lambda: mutate("system.vertices.0.B", [[1, 1]]), "system.vertices[0].B"),
-    (
-        "vertices of different sizes",
-        lambda: mutate(
-            "system.vertices",
-            [
-                {"A": [[1, 0], [0, 1]], "B": [[1], [1]]},
-                {"A": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "B": [[1], [1], [1]]},
-            ],
-        ),
-        "system.vertices[1].A",
-    ),
+    ("vertices of different sizes", lambda: mutate("system.vertices", [
+        {"A": [[1, 0], [0, 1]], "B": [[1], [1]]},
+        {"A": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "B": [[1], [1], [1]]}]),
+     "system.vertices[1].A"),
     ("u_max length", lambda: mutate("saturation.u_max", [0.3]), "saturation.u_max"),
     ("u_max <= 0", lambda: mutate("saturation.u_max", [0.3, 0]), "saturation.u_max[1]"),
     ("H not symmetric", lambda: mutate("initial.H", [[1, 0.5], [0, 1]]), "initial.H"),
@@ -85,11 +72,8 @@ CASES = [
     ("margin <= 0", lambda: {**GOOD, "design": {"margin": 0}}, "design.margin"),
     ("unknown method", lambda: {**GOOD, "design": {"method": "theorem9"}}, "design.method"),
     ("unknown solver", lambda: {**GOOD, "solver": {"name": "gurobi"}}, "solver.name"),
-    (
-        "theorem4 without saturation",
-        lambda: {**mutate("saturation", DELETE), "design": {"method": "theorem4"}},
-        "design.method",
-    ),
+    ("theorem4 without saturation", lambda: {**mutate("saturation", DELETE),
+                                             "design": {"method": "theorem4"}}, "design.method"),
     ("boolean as number", lambda: mutate("initial.h", True), "initial.h"),
     ("K wrong shape", lambda: {**GOOD, "controller": {"K": [[1, 2]]}}, "controller.K"),
 ]
@@ -164,9 +148,8 @@ def test_bad_set(tmp_path, opt, field):
 
 def test_set_numeric_string_and_new_section(tmp_path):
     f = write(tmp_path, GOOD)
-    p = lmisafe.load_problem(
-        f, ["design.margin=1e-7", "solver.name=scs", "saturation.u_max[1]=0.4"]
-    )
+    p = lmisafe.load_problem(f, ["design.margin=1e-7", "solver.name=scs",
+                                 "saturation.u_max[1]=0.4"])
     assert p.design.margin == 1e-7  # YAML 1.1 reads 1e-7 as a string: accepted as a number
     assert p.solver.name == "scs"
     assert list(p.u_max) == [0.3, 0.4]

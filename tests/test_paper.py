@@ -45,7 +45,8 @@ def test_example2_barrier_inside_saturation_slab(example2_cert):
 
 @pytest.mark.parametrize("h", [0.16, 0.68])
 def test_example1_feasible(h, problems_dir):
-    res = lmisafe.design(lmisafe.load_problem(problems_dir / "example1.yaml", [f"initial.h={h}"]))
+    res = lmisafe.design(lmisafe.load_problem(problems_dir / "example1.yaml",
+                                              [f"initial.h={h}"]))
     assert res.status == "feasible", res.message
     assert res.report.valid
     assert res.certificate["problem"]["initial"]["h"] == h
@@ -53,7 +54,8 @@ def test_example1_feasible(h, problems_dir):
 
 
 def test_example1_infeasible_at_070(problems_dir):
-    res = lmisafe.design(lmisafe.load_problem(problems_dir / "example1.yaml", ["initial.h=0.70"]))
+    res = lmisafe.design(lmisafe.load_problem(problems_dir / "example1.yaml",
+                                              ["initial.h=0.70"]))
     assert res.status == "infeasible", res.message
     assert res.return_code == 1
     assert res.certificate is None
@@ -86,7 +88,8 @@ def test_nominal_problem_remark4(problems_dir):
 
 
 def test_scs_first_also_verifies(problems_dir):
-    res = lmisafe.design(lmisafe.load_problem(problems_dir / "example2.yaml", ["solver.name=scs"]))
+    res = lmisafe.design(lmisafe.load_problem(problems_dir / "example2.yaml",
+                                              ["solver.name=scs"]))
     assert res.status == "feasible", res.message
     # SCS is less accurate: the paper's P to 1e-2 when SCS's point is the one accepted.
     P = np.array(res.certificate["barrier"]["P"])

@@ -43,6 +43,7 @@ LIMITS = {
     "inputs": 16,
     "vertices": 4096,
     "nesting": 32,
+    "values": 1_000_000,
 }
 
 METHODS = ("theorem4", "corollary5", "theorem3", "theorem4-analysis")
@@ -71,6 +72,15 @@ SCHEMA: dict[str, Any] = {
     "solver": {"name": None, "fallback": None, "verbose": None},
 }
 VERTEX_KEYS = ("A", "B", "params")
+
+
+#: libyaml's safe loader when PyYAML has it (the same safe constructor, ~100x faster on large
+#: files: pure-Python PyYAML needs seconds per megabyte of numbers), else the pure-Python one.
+def safe_loader() -> Any:
+    """The YAML loader to use (yaml is imported here: the verify path never needs it)."""
+    import yaml
+
+    return getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
 @dataclass(frozen=True)
@@ -289,7 +299,7 @@ def read_problem_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
     import yaml  # here, not at the top: verify reads JSON and should not pay for PyYAML
 
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=safe_loader())
     except yaml.YAMLError as e:
         where = ""
         mark = getattr(e, "problem_mark", None)
@@ -577,18 +587,27 @@ class _Checker:
         return value
 
 
-def _depth(value: Any, limit: int) -> int:
+def _depth(value: Any, limit: int, max_nodes: int | None = None) -> int:
+    """Nesting depth (at most ``limit + 1``: the walk stops there).
+
+    With ``max_nodes`` it also stops after that many nodes, returning ``-1``: YAML aliases
+    can make a small file expand to billions of nodes ("billion laughs").
+    """
     stack = [(value, 1)]
     deepest = 0
+    nodes = 1
     while stack:
         v, d = stack.pop()
         deepest = max(deepest, d)
         if deepest > limit:
             return deepest
-        if isinstance(v, dict):
-            stack.extend((x, d + 1) for x in v.values())
-        elif isinstance(v, list):
-            stack.extend((x, d + 1) for x in v)
+        kids = v.values() if isinstance(v, dict) else v if isinstance(v, list) else ()
+        if kids:
+            nodes += len(kids)
+            if max_nodes is not None and nodes > max_nodes:
+                return -1
+            deepest = max(deepest, d + 1)
+            stack.extend((x, d + 1) for x in kids if isinstance(x, dict | list))
     return deepest
 
 
@@ -637,7 +656,10 @@ def _system(
         As.append(A)
         Bs.append(B)
         if "params" in v:
-            pv = c.mapping(v["params"], f"{where}.params", list(v["params"] or {}))
+            raw_pv = v["params"]
+            pv = c.mapping(
+                raw_pv, f"{where}.params", list(raw_pv) if isinstance(raw_pv, dict) else []
+            )
             params.append({str(k): c.number(x, f"{where}.params.{k}") for k, x in pv.items()})
     vparams = tuple(params) if params and len(params) == len(As) else None
     return As, Bs, vparams, None
@@ -769,9 +791,16 @@ def problem_from_dict(
         Naming ``source``, the field, what was expected and what was found.
     """
     c = _Checker(source)
-    if _depth(data, LIMITS["nesting"]) > LIMITS["nesting"]:
+    depth = _depth(data, LIMITS["nesting"], LIMITS["values"])
+    if depth > LIMITS["nesting"]:
         raise c.fail(
             "(top level)", f"nesting at most {LIMITS['nesting']} levels deep", "deeper nesting"
+        )
+    if depth < 0:
+        raise c.fail(
+            "(top level)",
+            f"at most {LIMITS['values']} values in total (YAML aliases count each use)",
+            "more",
         )
     top = c.mapping(data, "", list(SCHEMA))
     for section in ("system", "initial", "safe"):

@@ -44,6 +44,7 @@ Lacerda & Silva, Theorem 4 (22)-(27), Corollary 5 (29), Lemma 1 (8)-(9), sets (1
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -426,8 +427,8 @@ def _decide_exact(c: Condition) -> ConditionResult:
     ok, piv = (exact_pd if c.strict else exact_psd)(c.matrix)
     try:
         pivot = float(piv)
-    except OverflowError:
-        pivot = math.copysign(math.inf, piv)
+    except OverflowError:  # a pivot beyond the float range: keep its sign (JSON has no inf)
+        pivot = sys.float_info.max if piv > 0 else -sys.float_info.max
     return ConditionResult(
         c.name,
         c.equation,
@@ -582,8 +583,15 @@ def verify_certificate(
     """
     method, _problem, values = certificate_values(cert, source)
     convert = to_fractions if exact else to_bounded
-    conds = method.conditions({k: convert(x) for k, x in values.items()})
     report = Report(method.name, "exact" if exact else "float", certified=method.certified)
+    try:
+        conds = method.conditions({k: convert(x) for k, x in values.items()})
+    except ZeroDivisionError:
+        # only the barrier level p can divide (h, s > 0 are checked on input): p = 0 is the
+        # empty-interior barrier E(P, 0) = {0}, which cannot contain I = E(H, h), h > 0
+        status = "violated" if exact else "fail"
+        report.results = [ConditionResult("p > 0", "12", "scalar", True, status, 0.0, 0.0)]
+        return report
     report.results = check_conditions(conds, exact)
     report.slacks = semantic_slacks(values)
     return report

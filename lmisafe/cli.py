@@ -183,6 +183,91 @@ def verify(
         raise typer.Exit(report.return_code)
 
 
+@app.command()
+def simulate(
+    cert: Annotated[Path, typer.Argument(help="Certificate JSON file (verified or not).")],
+    samples: Annotated[
+        int, typer.Option(help="Initial points on the boundary of B, and as many on that of I.")
+    ] = 10,
+    alpha: Annotated[
+        str, typer.Option(help="vertices (α = e_i), random (uniform on the simplex) or both.")
+    ] = "both",
+    t_final: Annotated[float, typer.Option("--t-final", help="Horizon T of each run.")] = 20.0,
+    seed: Annotated[int, typer.Option(help="Seed of the initial points and random α.")] = 0,
+    out: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Write the JSON report here (atomically).")
+    ] = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Simulate the saturated closed loop x' = A(α)x + B(α) sat(Kx) from the boundaries of B and
+    I: a falsification test that runs on any certificate.
+
+    Exit 0 no trajectory left S, 1 one did (printed), 2 bad input, 3 integration failure.
+    """
+    with guarded():
+        from .certificate import atomic_write_text, certificate_to_json, read_certificate
+        from .simulate import closed_loop_from_certificate
+        from .simulate import simulate as run_simulation
+
+        loop = closed_loop_from_certificate(read_certificate(cert), source=str(cert))
+        rep = run_simulation(loop, samples=samples, alpha=alpha, t_final=t_final, seed=seed)
+        if out is not None:
+            atomic_write_text(out, certificate_to_json(rep.to_dict()))
+        if json_out:
+            emit_json(rep.to_dict())
+        elif not quiet:
+            from .report import print_simulation
+
+            print_simulation(out_console(), rep, str(cert))
+        if not rep.safe:
+            err.print(f"{cert}: {rep.message}")
+        elif rep.barrier_exceeded and not quiet:
+            err.print(
+                f"{cert}: warning: {len(rep.barrier_exceeded)} runs exceeded the barrier "
+                f"(max x'Px/p = {rep.max_barrier_level:.6g}) without leaving S"
+            )
+        raise typer.Exit(rep.return_code)
+
+
+@app.command()
+def plot(
+    certs: Annotated[list[Path], typer.Argument(help="Certificate JSON file(s) to overlay.")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Figure file: .png, .svg or .pdf.")],
+    trajectories: Annotated[
+        int, typer.Option(help="Trajectories from the boundary of each B (random α).")
+    ] = 0,
+    dims: Annotated[
+        str, typer.Option(help="States to show, 1-based 'i,j' (a projection when n_x > 2).")
+    ] = "1,2",
+    title: Annotated[str | None, typer.Option(help="Title (default: problem and method).")] = None,
+    t_final: Annotated[float, typer.Option("--t-final", help="Trajectory horizon.")] = 20.0,
+    seed: Annotated[int, typer.Option(help="Seed of the trajectories.")] = 0,
+    quiet: QuietOpt = False,
+) -> None:
+    """Draw I, S, each certificate's barrier B, the slab D_u and trajectories (Figures 1-5).
+
+    Exit 0 written, 2 bad input.
+    """
+    with guarded():
+        from .certificate import read_certificate
+        from .plot import parse_dims, plot_certificates
+        from .simulate import closed_loop_from_certificate
+
+        loops = [closed_loop_from_certificate(read_certificate(c), source=str(c)) for c in certs]
+        plot_certificates(
+            loops,
+            out,
+            trajectories=trajectories,
+            dims=parse_dims(dims, loops[0].problem.n_x),
+            title=title,
+            t_final=t_final,
+            seed=seed,
+        )
+        if not quiet:
+            err.print(f"figure written to {out}")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point."""
     app(args=argv, prog_name="lmisafe")

@@ -15,7 +15,7 @@ from rich.table import Table
 from .sets import semi_axes
 from .verify import Report
 
-__all__ = ["format_matrix", "print_design", "print_report"]
+__all__ = ["format_matrix", "print_design", "print_report", "print_simulation"]
 
 
 def format_matrix(M: Any, digits: int = 4) -> str:
@@ -81,3 +81,45 @@ def print_design(console: Console, cert: dict[str, Any], report: Report, title: 
     console.print(margins_table(report, "independent check (P-coordinates)"))
     console.print(f"[green]{report.message}[/]")
     console.print(f"certified: {report.certified}")
+
+
+def print_simulation(console: Console, rep: Any, source: str) -> None:
+    """A :class:`~lmisafe.simulate.SimulationReport`: one row per α, then the totals."""
+    t = Table(
+        title=f"{source}: {rep.problem}, {rep.method}; simulation to t = {rep.t_final:g} "
+        f"({rep.samples} points on each of ∂B, ∂I per α, seed {rep.seed})",
+        title_justify="left",
+    )
+    for col in ("α", "runs", "max x'Sx/s", "max x'Px/p", "max final |x|", "saturated", "left S"):
+        t.add_column(col, justify="left" if col == "α" else "right")
+    groups: dict[str, list[Any]] = {}
+    for r in rep.runs:
+        groups.setdefault(r.label, []).append(r)
+    for label, runs in groups.items():
+        bad = sum(r.violates for r in runs)
+        tt = sum(r.t_end for r in runs)
+        sat = sum(r.saturation_fraction * r.t_end for r in runs) / tt if tt > 0 else 0.0
+        t.add_row(
+            label,
+            str(len(runs)),
+            f"{max(r.max_safe_level for r in runs):.6f}",
+            f"{max(r.max_barrier_level for r in runs):.6f}",
+            f"{max(r.final_distance for r in runs):.3g}",
+            f"{100 * sat:.1f}%",
+            f"[{'red' if bad else 'green'}]{bad}[/]",
+        )
+    console.print(t)
+    tot = rep.totals()
+    console.print(
+        f"total: {tot['runs']} runs, max x'Sx/s = {tot['max_safe_level']:.6f}, "
+        f"max x'Px/p = {tot['max_barrier_level']:.6f}, max final |x| = "
+        f"{tot['max_final_distance']:.3g}, saturated {100 * tot['saturation_fraction']:.1f}% "
+        "of the time"
+    )
+    w = rep.worst
+    console.print(
+        f"worst initial point: x0 = [{', '.join(f'{v:.6g}' for v in w.x0)}] ({w.label}, "
+        f"∂{w.start}), max x'Sx/s = {w.max_safe_level:.6f}"
+    )
+    style = "green" if rep.safe else "red"
+    console.print(f"[{style}]{rep.message}[/]")

@@ -17,7 +17,6 @@ from typing import Any
 __version__ = "0.1.0"
 
 __all__ = [
-    "sets",
     "CertificateRejected",
     "Infeasible",
     "InputError",
@@ -29,6 +28,7 @@ __all__ = [
     "load_problem",
     "problem_from_dict",
     "read_certificate",
+    "sets",
     "verify_certificate",
 ]
 

@@ -334,7 +334,7 @@ def integrate(
     ts: list[np.ndarray] = [np.array([0.0])]
     xs: list[np.ndarray] = [x[None, :]]
     sat_time = 0.0
-    exit_time: float | None = float(0.0) if x @ Sn @ x > 1.0 else None
+    exit_time: float | None = 0.0 if x @ Sn @ x > 1.0 else None
     escaped = False
     segments = 0
     tangent = 0
@@ -497,9 +497,7 @@ class SimulationReport:
     def message(self) -> str:
         n = len(self.runs)
         if self.safe:
-            return (
-                f"no trajectory left S: {n} runs, max x'Sx/s = {self.max_safe_level:.6g} <= 1"
-            )
+            return f"no trajectory left S: {n} runs, max x'Sx/s = {self.max_safe_level:.6g} <= 1"
         w = self.worst
         return (
             f"{len(self.violations)} of {n} runs left S: max x'Sx/s = {w.max_safe_level:.6g} "
@@ -654,9 +652,7 @@ def sample_trajectories(
     rng = np.random.default_rng(seed)
     out: list[tuple[np.ndarray, Trajectory]] = []
     N = loop.problem.N
-    draws: Sequence[np.ndarray] = (
-        rng.dirichlet(np.ones(N), size=count) if N > 1 else [np.ones(1)] * count
-    )
+    draws = rng.dirichlet(np.ones(N), size=count) if N > 1 else np.ones((count, 1))
     for k, a in enumerate(draws):
         P = loop.barrier_matrix(a)
         x0 = boundary_points(P, loop.p, 1, np.random.default_rng([seed, 2, k]))[0]

@@ -1,0 +1,334 @@
+"""The paper's figures: I, S, the barrier(s) B, the slab D_u and closed-loop trajectories.
+
+Draws in the state plane (Figures 1-5 of the paper): the initial set I = E(H, h) (10), the
+safe set S = E(S, s) (11), the barrier B = E(P, p) (12) of each certificate given (overlaying
+Theorem 4 with objective feasibility and OP2 (28), as in Figures 1 and 4, labels the OP2 one
+B_Opt), the lines |(K - G)_(j) x| = mu_0(j) bounding D_u (8), and trajectories of the saturated
+closed loop (4)-(5) from points on the boundary of B (Figures 2, 3 and 5).  For a Theorem 3
+certificate (``barrier.P_vertices``), each E(P_i, p) and the OP1 (21) ellipse E(V, p).
+
+With n_x > 2 the figure shows the projection onto two chosen coordinates: the projection of
+E(M, m) is the ellipse of the corresponding 2x2 block of M^-1 (:func:`lmisafe.sets.projection`),
+and trajectories are projected likewise.  D_u is drawn only where it is a slab of the plane
+(rows of K - G vanishing off the chosen coordinates); otherwise its projection is the whole
+plane and the legend says so.
+
+matplotlib with the non-interactive Agg backend; this module is imported only by the ``plot``
+command.  The figure is written atomically (temporary file in the target directory + rename).
+
+References
+----------
+M. J. Lacerda and F. A. Silva, "Safe control design for uncertain linear systems under input
+saturation using Lyapunov barrier functions", Figures 1-5, eqs. (8), (10)-(12), (21), (28).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import InputError
+from .sets import ellipse_2d, projection
+from .simulate import ClosedLoop, sample_trajectories
+
+__all__ = ["FORMATS", "parse_dims", "plot_certificates"]
+
+FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
+METHOD_NAMES = {
+    "theorem4": "Theorem 4",
+    "theorem4-analysis": "Theorem 4, K given",
+    "corollary5": "Corollary 5",
+    "theorem3": "Theorem 3",
+}
+OBJECTIVE_NAMES = {"max-trace": "OP2 (28)", "feasibility": "feasibility"}
+COLORS = ["tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:cyan", "tab:olive"]
+
+
+def parse_dims(text: str, n_x: int) -> tuple[int, int]:
+    """``"i,j"`` (1-based state indices, distinct, <= n_x) -> 0-based (i-1, j-1)."""
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        i, j = (int(p) for p in parts)
+    except ValueError:
+        raise InputError(
+            "", field="--dims", expected="two state indices 'i,j' (1-based)", found=repr(text)
+        ) from None
+    if n_x < 2:
+        raise InputError("", field="--dims", expected="a problem with n_x >= 2", found=f"{n_x}")
+    if i == j or not (1 <= i <= n_x and 1 <= j <= n_x):
+        raise InputError(
+            "",
+            field="--dims",
+            expected=f"two distinct indices in 1..{n_x}",
+            found=repr(text),
+        )
+    return i - 1, j - 1
+
+
+def _plane(M: np.ndarray, m: float, dims: tuple[int, int]) -> np.ndarray:
+    """Boundary points of E(M, m) in the plane of ``dims`` (its projection when n > 2)."""
+    if M.shape[0] == 2 and dims == (0, 1):
+        return ellipse_2d(M, m)
+    Q, q = projection(M, m, dims)
+    return ellipse_2d(Q, q)
+
+
+def _label_method(loop: ClosedLoop) -> str:
+    name = METHOD_NAMES.get(loop.method, loop.method or "certificate")
+    obj = OBJECTIVE_NAMES.get(loop.objective, loop.objective)
+    return f"{name}, {obj}" if obj else name
+
+
+def _default_title(loops: Sequence[ClosedLoop], projected: bool, dims: tuple[int, int]) -> str:
+    names = list(dict.fromkeys(lp.problem.name for lp in loops))
+    hs = list(dict.fromkeys(lp.problem.h for lp in loops))
+    head = ", ".join(names) + (f" (h = {hs[0]:g})" if len(hs) == 1 else "")
+    body = " vs ".join(dict.fromkeys(_label_method(lp) for lp in loops))
+    title = f"{head}: {body}"
+    if projected:
+        title += f"\nprojection onto (x{dims[0] + 1}, x{dims[1] + 1})"
+    return title
+
+
+def _save(fig: object, out: Path, fmt: str) -> None:
+    directory = out.parent if str(out.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fig.savefig(fh, format=fmt, dpi=150, bbox_inches="tight")  # type: ignore[attr-defined]
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def plot_certificates(
+    loops: Sequence[ClosedLoop],
+    out: str | os.PathLike[str],
+    *,
+    trajectories: int = 0,
+    dims: tuple[int, int] = (0, 1),
+    title: str | None = None,
+    t_final: float = 20.0,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Draw the sets of one or more certificates (and trajectories) into ``out``.
+
+    Parameters
+    ----------
+    loops : sequence of ClosedLoop
+        From :func:`lmisafe.simulate.closed_loop_from_certificate`; all with the same n_x.
+    out : path
+        ``.png``, ``.svg`` or ``.pdf`` (the format follows the suffix).
+    trajectories : int
+        Number of trajectories of each certificate's closed loop, from random points on the
+        boundary of its B with α random on the unit simplex.
+    dims : (int, int)
+        0-based state indices shown (a projection when n_x > 2).
+
+    Returns
+    -------
+    dict
+        What was drawn: file, format, title, legend labels, axis limits, trajectory count.
+
+    Raises
+    ------
+    InputError
+        Unknown suffix, missing directory, mixed state dimensions, bad ``dims`` (exit 2).
+    """
+    out = Path(out)
+    fmt = FORMATS.get(out.suffix.lower())
+    if fmt is None:
+        raise InputError(
+            "",
+            source=str(out),
+            field="--out",
+            expected="a file name ending in " + ", ".join(FORMATS),
+            found=repr(out.suffix or "no suffix"),
+        )
+    directory = out.parent if str(out.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError(
+            "",
+            source=str(out),
+            field="--out",
+            expected="a path in an existing directory",
+            found=f"no directory {directory}",
+        )
+    if not loops:
+        raise InputError("", field="CERT", expected="at least one certificate", found="none")
+    n_x = loops[0].problem.n_x
+    if any(lp.problem.n_x != n_x for lp in loops):
+        raise InputError(
+            "",
+            field="CERT",
+            expected="certificates with the same number of states",
+            found=", ".join(str(lp.problem.n_x) for lp in loops),
+        )
+    if trajectories < 0:
+        raise InputError("", field="--trajectories", expected="N >= 0", found=str(trajectories))
+    if n_x < 2 or not (0 <= dims[0] < n_x and 0 <= dims[1] < n_x) or dims[0] == dims[1]:
+        raise InputError(
+            "", field="--dims", expected=f"two distinct indices in 1..{n_x}", found=str(dims)
+        )
+    projected = n_x > 2
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    extent: list[np.ndarray] = []
+    i0, j0 = dims
+    pre = "proj. " if projected else ""
+
+    def ellipse(M: np.ndarray, m: float, **kw: object) -> None:
+        pts = _plane(M, m, dims)
+        extent.append(pts)
+        ax.plot(pts[:, 0], pts[:, 1], **kw)  # type: ignore[arg-type]
+
+    # I and S: one of each distinct set among the certificates.
+    seen_i: list[tuple[bytes, float]] = []
+    seen_s: list[tuple[bytes, float]] = []
+    for lp in loops:
+        pr = lp.problem
+        key_i = (pr.H.tobytes(), pr.h)
+        if key_i not in seen_i:
+            seen_i.append(key_i)
+            lab = rf"{pre}$\mathcal{{I}}$ = E(H, h)"
+            if len({lq.problem.h for lq in loops}) > 1:
+                lab += f", h = {pr.h:g}"
+            ellipse(pr.H, pr.h, color="tab:green", lw=2.0, label=lab)
+        key_s = (pr.S.tobytes(), pr.s)
+        if key_s not in seen_s:
+            seen_s.append(key_s)
+            ellipse(pr.S, pr.s, color="black", lw=2.0, label=rf"{pre}$\mathcal{{S}}$ = E(S, s)")
+
+    multi = len(loops) > 1
+    traj_pts: list[np.ndarray] = []
+    for k, lp in enumerate(loops):
+        color = COLORS[k % len(COLORS)]
+        sub = r"_{Opt}" if multi and lp.objective == "max-trace" else ""
+        what = _label_method(lp)
+        if lp.P is not None:
+            ellipse(
+                lp.P,
+                lp.p,
+                color=color,
+                lw=2.0,
+                label=rf"{pre}$\mathcal{{B}}{sub}$ = E(P, p): {what}",
+            )
+        else:
+            assert lp.P_vertices is not None
+            for i, Pi in enumerate(lp.P_vertices):
+                ellipse(
+                    Pi,
+                    lp.p,
+                    color=color,
+                    lw=0.9,
+                    ls=":",
+                    label=f"{pre}E(P_i, p), i = 1..{len(lp.P_vertices)}: {what}"
+                    if i == 0
+                    else None,
+                )
+            if lp.V is not None:
+                ellipse(lp.V, lp.p, color=color, lw=2.2, label=f"{pre}E(V, p): OP1 (21)")
+        if trajectories:
+            for n, (_a, tr) in enumerate(
+                sample_trajectories(lp, trajectories, t_final, seed=seed + k)
+            ):
+                xy = tr.x[:, [i0, j0]]
+                traj_pts.append(xy)
+                ax.plot(
+                    xy[:, 0],
+                    xy[:, 1],
+                    color="tab:red" if not multi else color,
+                    lw=0.8,
+                    alpha=0.85,
+                    label=(
+                        f"trajectories from ∂B{' (α random)' if lp.problem.N > 1 else ''}"
+                        if n == 0
+                        else None
+                    ),
+                )
+                ax.plot(xy[0, 0], xy[0, 1], "o", color="tab:red", ms=2.5)
+
+    # Limits from the sets (trajectories widen them at most to twice that size).
+    pts = np.concatenate(extent)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    if traj_pts:
+        tp = np.concatenate(traj_pts)
+        tp = tp[np.isfinite(tp).all(axis=1)]
+        span = hi - lo
+        lo = np.maximum(np.minimum(lo, tp.min(axis=0)), lo - span / 2)
+        hi = np.minimum(np.maximum(hi, tp.max(axis=0)), hi + span / 2)
+    pad = 0.08 * (hi - lo)
+    lo, hi = lo - pad, hi + pad
+
+    # D_u of (8): the lines (K - G)_(j) x = ±mu_0(j) in the plane.
+    hidden = False
+    for k, lp in enumerate(loops):
+        if lp.problem.u_max is None:
+            continue
+        C = lp.K - (lp.G if lp.G is not None else 0.0)
+        what = "D_u: |(K - G)_(j) x| = μ0(j)" if lp.G is not None else "|K_(j) x| = μ0(j) (G = 0)"
+        if multi:
+            what += f" [{_label_method(lp)}]"
+        first = True
+        for j, row in enumerate(C):
+            off = np.delete(row, [i0, j0])
+            c = row[[i0, j0]]
+            if off.size and np.abs(off).max() > 1e-12 * max(1.0, np.abs(row).max()):
+                hidden = True
+                continue
+            if np.linalg.norm(c) == 0:
+                continue
+            for sgn in (1.0, -1.0):
+                x1 = sgn * lp.problem.u_max[j] * c / float(c @ c)
+                ax.axline(
+                    tuple(x1),
+                    tuple(x1 + np.array([-c[1], c[0]])),
+                    color=COLORS[k % len(COLORS)] if multi else "tab:gray",
+                    ls="--",
+                    lw=1.0,
+                    label=what if first else None,
+                )
+                first = False
+    if hidden:
+        ax.plot([], [], " ", label="D_u: projects onto the whole plane (not drawn)")
+
+    ax.plot(0, 0, "k+", ms=6)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel(f"$x_{{{i0 + 1}}}$")
+    ax.set_ylabel(f"$x_{{{j0 + 1}}}$")
+    ax.grid(True, lw=0.3, alpha=0.5)
+    ax.set_title(
+        title if title is not None else _default_title(loops, projected, dims), fontsize=10
+    )
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, frameon=False)
+    summary = {
+        "file": str(out),
+        "format": fmt,
+        "title": ax.get_title(),
+        "labels": [str(h) for h in ax.get_legend_handles_labels()[1]],
+        "xlim": [float(v) for v in ax.get_xlim()],
+        "ylim": [float(v) for v in ax.get_ylim()],
+        "trajectories": len(traj_pts),
+    }
+    try:
+        _save(fig, out, fmt)
+    finally:
+        plt.close(fig)
+    return summary

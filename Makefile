@@ -30,3 +30,26 @@ format: $(STAMP)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache example2.cert.json
+
+# The paper's Figures 1-5 for the bundled examples (certificates in a scratch directory).
+FIG := docs/figures
+FIGTMP := $(FIG)/.certs
+figures: $(STAMP)
+	mkdir -p $(FIGTMP)
+	$(BIN)/lmisafe design problems/example1.yaml -q --objective feasibility --out $(FIGTMP)/ex1-feas.json
+	$(BIN)/lmisafe design problems/example1.yaml -q --out $(FIGTMP)/ex1-opt.json
+	$(BIN)/lmisafe design problems/example1.yaml -q --set initial.h=0.68 --out $(FIGTMP)/ex1-h068.json
+	$(BIN)/lmisafe design problems/example2.yaml -q --objective feasibility --out $(FIGTMP)/ex2-feas.json
+	$(BIN)/lmisafe design problems/example2.yaml -q --out $(FIGTMP)/ex2-opt.json
+	$(BIN)/lmisafe plot $(FIGTMP)/ex1-feas.json $(FIGTMP)/ex1-opt.json -o $(FIG)/fig1-example1-overlay.png \
+	  --title "Fig. 1 - Example 1: B (Theorem 4, feasibility) vs B_Opt (OP2), h = 0.16"
+	$(BIN)/lmisafe plot $(FIGTMP)/ex1-opt.json -o $(FIG)/fig2-example1-h016.png --trajectories 20 \
+	  --title "Fig. 2 - Example 1, OP2, h = 0.16: trajectories from the boundary of B"
+	$(BIN)/lmisafe plot $(FIGTMP)/ex1-h068.json -o $(FIG)/fig3-example1-h068.png --trajectories 20 \
+	  --title "Fig. 3 - Example 1, OP2, h = 0.68: trajectories from the boundary of B"
+	$(BIN)/lmisafe plot $(FIGTMP)/ex2-feas.json $(FIGTMP)/ex2-opt.json -o $(FIG)/fig4-example2-overlay.png \
+	  --title "Fig. 4 - Example 2 (8 vertices): B (Theorem 4, feasibility) vs B_Opt (OP2)"
+	$(BIN)/lmisafe plot $(FIGTMP)/ex2-opt.json -o $(FIG)/fig5-example2.png --trajectories 20 \
+	  --title "Fig. 5 - Example 2, OP2: 20 trajectories from the boundary of B (random α)"
+	for c in $(FIGTMP)/*.json; do $(BIN)/lmisafe simulate $$c -q || exit 1; done
+	rm -rf $(FIGTMP)

@@ -104,6 +104,9 @@ def _save(fig: object, out: Path, fmt: str) -> None:
             fig.savefig(fh, format=fmt, dpi=150, bbox_inches="tight")  # type: ignore[attr-defined]
             fh.flush()
             os.fsync(fh.fileno())
+        mask = os.umask(0o022)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp creates 0600; a figure is for sharing
         os.replace(tmp, out)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

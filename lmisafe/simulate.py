@@ -250,7 +250,7 @@ def _frozen_field(
     """x' = F x + c with the saturation pattern ``mode`` frozen."""
     lin = (mode == 0).astype(float)
     F = A + B @ (lin[:, None] * K)
-    c = B @ (mode * mu)
+    c = B @ (mode * np.where(mode != 0, mu, 0.0))
     return F, c
 
 
@@ -271,6 +271,8 @@ def _events(
         return g
 
     for j, m in enumerate(mode):
+        if not np.isfinite(mu[j]):  # no saturation on this input: no switching surface
+            continue
         if m == 0:
             evs += [make(j, mu[j], +1), make(j, -mu[j], -1)]
             targets += [(j, 1), (j, -1)]

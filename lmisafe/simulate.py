@@ -22,7 +22,11 @@ mode's region (directional events, so the restart point on a surface does not re
 event the pattern of the crossed component switches to the region being entered and the
 integration restarts from the event state.  Every step is therefore taken on a smooth field,
 and the frozen field agrees with the true one on the mode's closed region, so the computed
-solution is the true one up to the integrator's tolerance.  A tangential touch of a surface can
+solution is the true one up to the integrator's tolerance.  A double crossing within one step
+(a graze: no sign change at the step ends) is caught when the dense grid samples it (the segment
+is then cut at the bisected crossing); one that falls between grid points is shallower than the
+curvature over one grid interval, and since sat is 1-Lipschitz its effect on x is bounded by
+||B|| x depth x duration of the excursion, negligible at these tolerances.  A tangential touch can
 make a restart fire again immediately; after a few zero-length segments the run takes one short
 step on the true field with a small ``max_step`` and counts it in ``tangent_steps``.
 
@@ -297,6 +301,49 @@ def _events(
     return [*evs, esc, cross], [*targets, None, None]
 
 
+def _first_excursion(
+    dense: Callable[[float], np.ndarray],
+    tt: np.ndarray,
+    X: np.ndarray,
+    K: np.ndarray,
+    mu: np.ndarray,
+    mode: np.ndarray,
+) -> tuple[float, tuple[int, int]] | None:
+    """The first time the sampled trajectory leaves the frozen mode's region (beyond a
+    relative 1e-9), located by bisection on the dense output, and the pattern it enters."""
+    from scipy.optimize import brentq
+
+    Z = X @ K.T
+    tol = 1e-9 * np.maximum(np.where(np.isfinite(mu), mu, 1.0), 1.0)
+    best: tuple[float, tuple[int, int]] | None = None
+    for j, m in enumerate(mode):
+        if not np.isfinite(mu[j]):
+            continue
+        z = Z[:, j]
+        sides: list[tuple[np.ndarray, float, int]] = []
+        if m == 0:
+            sides = [(z - mu[j], mu[j], 1), (-mu[j] - z, -mu[j], -1)]
+        else:
+            sides = [(m * (m * mu[j] - z), m * mu[j], 0)]
+        for g, level, enter in sides:
+            bad = np.nonzero(g > tol[j])[0]
+            if not len(bad) or bad[0] == 0:
+                continue
+            k = int(bad[0])
+            a, b = float(tt[k - 1]), float(tt[k])
+            fa = float(K[j] @ dense(a) - level)
+            fb = float(K[j] @ dense(b) - level)
+            if fa * fb < 0:
+                t_root = float(
+                    brentq(lambda tau, c=K[j], lv=level: float(c @ dense(tau) - lv), a, b)
+                )
+            else:
+                t_root = a
+            if best is None or t_root < best[0]:
+                best = (t_root, (j, enter))
+    return best
+
+
 def integrate(
     A: np.ndarray,
     B: np.ndarray,
@@ -388,26 +435,41 @@ def integrate(
         t_end = float(sol.t[-1])
         grid = np.linspace(t, t_end, max(8, 4 * len(sol.t)))
         tt = np.unique(np.concatenate([sol.t, grid]))
+        X = sol.sol(tt).T if len(tt) > 1 else x[None, :]
+        # A double crossing inside one step has no sign change at the step ends, so the
+        # directional events miss it; the dense grid catches any excursion it samples.
+        graze = _first_excursion(sol.sol, tt, X, K, mu, mode)
+        switched: list[tuple[int, int]] = []
+        if graze is not None:
+            t_end, switched = graze[0], [graze[1]]
+            keep = tt < t_end
+            tt = np.append(tt[keep], t_end)
+            X = np.vstack([X[keep], sol.sol(t_end)[None, :]])
         ts.append(tt[1:])
-        xs.append(sol.sol(tt[1:]).T if len(tt) > 1 else np.empty((0, x.size)))
-        cross_t = sol.t_events[-1]
-        if exit_time is None and len(cross_t):
+        xs.append(X[1:])
+        cross_t = [tc for tc in sol.t_events[-1] if tc <= t_end]
+        if exit_time is None and cross_t:
             exit_time = float(cross_t[0])
         if mode.any():
             sat_time += t_end - t
         idle = idle + 1 if t_end - t <= tiny else 0
-        x = sol.y[:, -1].copy()
+        x = X[-1].copy()
         t = t_end
-        if sol.status == 1:  # a terminal event
+        if graze is None and sol.status == 1:  # a terminal event
             if len(sol.t_events[-2]):
                 escaped = True
                 break
+            switched = [
+                tgt
+                for k, tgt in enumerate(targets)
+                if tgt is not None and len(sol.t_events[k]) and sol.t_events[k][-1] >= t_end - tiny
+            ]
+        if switched:
             z = K @ x
             on = np.abs(np.abs(z) - mu) <= 1e-9 * np.maximum(mu, 1.0)
             new = np.where(on, mode, _mode_of(z, mu))
-            for k, tgt in enumerate(targets):
-                if tgt is not None and len(sol.t_events[k]) and sol.t_events[k][-1] >= t_end - tiny:
-                    new[tgt[0]] = tgt[1]
+            for j, m in switched:
+                new[j] = m
             mode = new
     return Trajectory(
         t=np.concatenate(ts),

@@ -189,3 +189,31 @@ def test_bad_certificates_exit_2(tmp_path, example1_cert):
     del c["barrier"]["P"]
     r = runner.invoke(app, ["simulate", str(write(tmp_path, c))])
     assert r.exit_code == 2 and "P_vertices" in r.output
+
+
+def test_switching_both_signs_against_closed_form():
+    # x' = [[0, 1], [-1, 0]] x (B = 0: the input does not act), u = x1, mu0 = 1, x0 = (0, r):
+    # x1 = r sin t is saturated (|x1| > 1) for 2 (pi - 2 asin(1/r)) over one period: 4 switches.
+    r = 1.5
+    A, B, K = np.array([[0.0, 1.0], [-1.0, 0.0]]), np.zeros((2, 1)), np.array([[1.0, 0.0]])
+    tr = integrate(A, B, K, np.array([1.0]), np.array([0.0, r]), 2 * math.pi, np.eye(2) / 4)
+    assert tr.segments == 5 and tr.tangent_steps == 0
+    assert tr.saturated_time == pytest.approx(2 * (math.pi - 2 * math.asin(1 / r)), rel=1e-9)
+    assert np.allclose(tr.x[-1], [0.0, r], atol=1e-8)
+
+
+def test_graze_inside_one_step_is_found_on_the_grid():
+    """A double crossing between two step ends (no sign change there) is located on the dense
+    grid and bisected to the true crossing time."""
+    from lmisafe.simulate import _first_excursion
+
+    def dense(t):
+        return np.array([1.2 * np.sin(t), np.cos(t)])
+
+    tt = np.linspace(0.0, math.pi, 9)  # both ends below the surface x1 = 1
+    X = np.array([dense(t) for t in tt])
+    K, mu = np.array([[1.0, 0.0]]), np.array([1.0])
+    t_hit, (j, entered) = _first_excursion(dense, tt, X, K, mu, np.array([0]))
+    assert (j, entered) == (0, 1)
+    assert t_hit == pytest.approx(math.asin(1 / 1.2), abs=1e-10)
+    assert _first_excursion(dense, tt, X, K, np.array([1.3]), np.array([0])) is None

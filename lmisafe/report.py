@@ -18,7 +18,7 @@ if TYPE_CHECKING:
 
     from .verify import Report
 
-__all__ = ["format_matrix", "print_design", "print_report"]
+__all__ = ["format_matrix", "print_design", "print_report", "print_simulation"]
 
 
 def format_matrix(M: Any, digits: int = 4) -> str:
@@ -144,6 +144,9 @@ def print_design(console: Console, cert: dict[str, Any], report: Report, title: 
 
 def print_compare(console: Console, rows: list[Any], title: str) -> None:
     """The ``lmisafe compare`` table (rows from :func:`lmisafe.compare.compare`)."""
+    from rich.console import Console
+    from rich.table import Table
+
     from .compare import table_rows
 
     header, cells = table_rows(rows)
@@ -160,3 +163,47 @@ def print_compare(console: Console, rows: list[Any], title: str) -> None:
         "Barrier measured as a set B = E(P, p): trace / log det of (P/p)^-1 = p W. "
         "largest h: a max-h run of the same variant."
     )
+
+
+def print_simulation(console: Console, rep: Any, source: str) -> None:
+    """A :class:`~lmisafe.simulate.SimulationReport`: one row per α, then the totals."""
+    from rich.table import Table
+
+    t = Table(
+        title=f"{source}: {rep.problem}, {rep.method}; simulation to t = {rep.t_final:g} "
+        f"({rep.samples} points on each of ∂B, ∂I per α, seed {rep.seed})",
+        title_justify="left",
+    )
+    for col in ("α", "runs", "max x'Sx/s", "max x'Px/p", "max final |x|", "saturated", "left S"):
+        t.add_column(col, justify="left" if col == "α" else "right")
+    groups: dict[str, list[Any]] = {}
+    for r in rep.runs:
+        groups.setdefault(r.label, []).append(r)
+    for label, runs in groups.items():
+        bad = sum(r.violates for r in runs)
+        tt = sum(r.t_end for r in runs)
+        sat = sum(r.saturation_fraction * r.t_end for r in runs) / tt if tt > 0 else 0.0
+        t.add_row(
+            label,
+            str(len(runs)),
+            f"{max(r.max_safe_level for r in runs):.6f}",
+            f"{max(r.max_barrier_level for r in runs):.6f}",
+            f"{max(r.final_distance for r in runs):.3g}",
+            f"{100 * sat:.1f}%",
+            f"[{'red' if bad else 'green'}]{bad}[/]",
+        )
+    console.print(t)
+    tot = rep.totals()
+    console.print(
+        f"total: {tot['runs']} runs, max x'Sx/s = {tot['max_safe_level']:.6f}, "
+        f"max x'Px/p = {tot['max_barrier_level']:.6f}, max final |x| = "
+        f"{tot['max_final_distance']:.3g}, saturated {100 * tot['saturation_fraction']:.1f}% "
+        "of the time"
+    )
+    w = rep.worst
+    console.print(
+        f"worst initial point: x0 = [{', '.join(f'{v:.6g}' for v in w.x0)}] ({w.label}, "
+        f"∂{w.start}), max x'Sx/s = {w.max_safe_level:.6f}"
+    )
+    style = "green" if rep.safe else "red"
+    console.print(f"[{style}]{rep.message}[/]")

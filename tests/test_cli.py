@@ -111,3 +111,10 @@ def test_python_dash_m(problems_dir):
         [sys.executable, "-m", "lmisafe", "--help"], capture_output=True, text=True
     )
     assert out.returncode == 0 and "design" in out.stdout
+
+
+def test_compare_prints_a_table(problems_dir):
+    # the rich (non-JSON) rendering of compare: every variant appears with a verdict
+    r = runner.invoke(app, ["compare", str(problems_dir / "nominal.yaml")])
+    assert r.exit_code == 0, r.output
+    assert "corollary5" in r.output and "exact" in r.output and "feasible" in r.output

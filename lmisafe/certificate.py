@@ -18,8 +18,9 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -28,6 +29,7 @@ from .errors import InputError
 __all__ = [
     "FORMAT",
     "VERSION",
+    "atomic_write",
     "atomic_write_text",
     "certificate_to_json",
     "check_header",
@@ -62,7 +64,17 @@ def certificate_to_json(cert: dict[str, Any]) -> str:
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temp file in the same directory + rename)."""
+    """Write ``text`` (UTF-8) to ``path`` atomically: see :func:`atomic_write`."""
+    data = text.encode("utf-8")
+    atomic_write(path, lambda fh: fh.write(data))
+
+
+def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], object]) -> None:
+    """Write a file atomically: ``write(fh)`` fills a unique temporary file in the target's
+    directory, which is flushed, fsynced, given the usual permissions (0666 less the umask;
+    ``mkstemp`` creates 0600) and renamed over ``path``.  On any error the temporary file is
+    removed and ``path`` is untouched.
+    """
     import contextlib
     import tempfile  # here: reading a certificate (verify) should not pay for it
 
@@ -78,10 +90,13 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
         )
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
+        mask = os.umask(0o022)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

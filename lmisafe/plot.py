@@ -24,9 +24,7 @@ saturation using Lyapunov barrier functions", Figures 1-5, eqs. (8), (10)-(12), 
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -97,21 +95,9 @@ def _default_title(loops: Sequence[ClosedLoop], projected: bool, dims: tuple[int
 
 
 def _save(fig: object, out: Path, fmt: str) -> None:
-    directory = out.parent if str(out.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format=fmt, dpi=150, bbox_inches="tight")  # type: ignore[attr-defined]
-            fh.flush()
-            os.fsync(fh.fileno())
-        mask = os.umask(0o022)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp creates 0600; a figure is for sharing
-        os.replace(tmp, out)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    from .certificate import atomic_write
+
+    atomic_write(out, lambda fh: fig.savefig(fh, format=fmt, dpi=150, bbox_inches="tight"))  # type: ignore[attr-defined]
 
 
 def plot_certificates(

@@ -366,3 +366,17 @@ def test_large_valid_problem_loads(tmp_path):
     p = lmisafe.load_problem(f)
     assert (p.n_x, p.n_u, p.N) == (n, nu, N)
     np.testing.assert_array_equal(p.A[3], np.array(d["system"]["vertices"][3]["A"]))
+
+
+def test_written_files_have_the_usual_permissions(tmp_path):
+    """mkstemp creates 0600; a certificate is for sharing: 0666 less the umask."""
+    import os
+
+    from lmisafe.certificate import atomic_write_text
+
+    f = tmp_path / "c.json"
+    atomic_write_text(f, "{}\n")
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert (f.stat().st_mode & 0o777) == (0o666 & ~mask)
+    assert f.read_text() == "{}\n"

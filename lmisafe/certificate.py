@@ -33,6 +33,7 @@ __all__ = [
     "atomic_write_text",
     "certificate_to_json",
     "check_header",
+    "check_output_dir",
     "jsonable",
     "read_certificate",
 ]
@@ -69,15 +70,8 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     atomic_write(path, lambda fh: fh.write(data))
 
 
-def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], object]) -> None:
-    """Write a file atomically: ``write(fh)`` fills a unique temporary file in the target's
-    directory, which is flushed, fsynced, given the usual permissions (0666 less the umask;
-    ``mkstemp`` creates 0600) and renamed over ``path``.  On any error the temporary file is
-    removed and ``path`` is untouched.
-    """
-    import contextlib
-    import tempfile  # here: reading a certificate (verify) should not pay for it
-
+def check_output_dir(path: str | os.PathLike[str]) -> Path:
+    """The directory an output file goes to; InputError (exit 2) if it does not exist."""
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
@@ -88,6 +82,20 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], objec
             expected="a path in an existing directory",
             found=f"no directory {directory}",
         )
+    return directory
+
+
+def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], object]) -> None:
+    """Write a file atomically: ``write(fh)`` fills a unique temporary file in the target's
+    directory, which is flushed, fsynced, given the usual permissions (0666 less the umask;
+    ``mkstemp`` creates 0600) and renamed over ``path``.  On any error the temporary file is
+    removed and ``path`` is untouched.
+    """
+    import contextlib
+    import tempfile  # here: reading a certificate (verify) should not pay for it
+
+    target = Path(path)
+    directory = check_output_dir(target)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
     try:
         with os.fdopen(fd, "wb") as fh:

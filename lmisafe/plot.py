@@ -144,15 +144,9 @@ def plot_certificates(
             expected="a file name ending in " + ", ".join(FORMATS),
             found=repr(out.suffix or "no suffix"),
         )
-    directory = out.parent if str(out.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputError(
-            "",
-            source=str(out),
-            field="--out",
-            expected="a path in an existing directory",
-            found=f"no directory {directory}",
-        )
+    from .certificate import check_output_dir
+
+    check_output_dir(out)
     if not loops:
         raise InputError("", field="CERT", expected="at least one certificate", found="none")
     n_x = loops[0].problem.n_x

@@ -215,31 +215,25 @@ CERTIFIED = (
     "where the sector condition (9) holds."
 )
 
-register(
-    Method(
-        "theorem4",
-        "Theorem 4 (LMIs (22)-(27)), objective OP2 (28)",
-        FIELDS,
-        conditions,
-        formulate,
-        CERTIFIED,
-        objectives=OBJECTIVES,
-        formulations=FORMULATIONS,
-        fields_by_formulation={"exact": EXACT_FIELDS},
-        problem_requires=("saturation",),
-    )
-)
-register(
-    Method(
+for _name, _title, _requires in (
+    ("theorem4", "Theorem 4 (LMIs (22)-(27)), objective OP2 (28)", ("saturation",)),
+    (
         "theorem4-analysis",
         "Theorem 4's LMIs with the gain K given (problem P1 under saturation)",
-        FIELDS,
-        conditions,
-        formulate,
-        CERTIFIED,
-        objectives=OBJECTIVES,
-        formulations=FORMULATIONS,
-        fields_by_formulation={"exact": EXACT_FIELDS},
-        problem_requires=("saturation", "controller"),
+        ("saturation", "controller"),
+    ),
+):
+    register(
+        Method(
+            _name,
+            _title,
+            FIELDS,
+            conditions,
+            formulate,
+            CERTIFIED,
+            objectives=OBJECTIVES,
+            formulations=FORMULATIONS,
+            fields_by_formulation={"exact": EXACT_FIELDS},
+            problem_requires=_requires,
+        )
     )
-)

@@ -28,6 +28,11 @@ format: $(STAMP)
 	$(BIN)/ruff format lmisafe tests bench
 	$(BIN)/ruff check --fix lmisafe tests bench
 
+# The benchmark suite of issue 9 at a size that finishes in a few minutes (tables on stdout
+# and in bench/results.md; the curated before/after tables are in docs/benchmarks.md).
+bench: $(STAMP)
+	$(BIN)/python bench/bench_suite.py --grid quick --limit 20 --rounds 5 --out bench/results.md
+
 # Regenerate the README's `lmisafe compare` table for the bundled examples.
 compare-table: $(STAMP)
 	$(BIN)/python bench/readme_compare.py

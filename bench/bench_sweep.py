@@ -19,32 +19,24 @@ import argparse
 import cProfile
 import pstats
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _timing import ROOT, interleaved, load_average, median
+
 EX1 = ROOT / "problems" / "example1.yaml"
 LMISAFE = [sys.executable, "-m", "lmisafe"]
 GRID = "0.05:0.95:0.01"
 
 
-def wall(cmd: list[str]) -> float:
-    t0 = time.perf_counter()
-    subprocess.run(cmd, check=False, capture_output=True)
-    return time.perf_counter() - t0
-
-
 def process_level(runs: int) -> dict[str, float]:
     design = [*LMISAFE, "design", str(EX1), "--quiet"]
     sweep = [*LMISAFE, "sweep", str(EX1), "--param", "initial.h", "--values", GRID, "--quiet"]
-    wall(design)  # warm the file cache
-    d, s = [], []
-    for _ in range(runs):  # interleaved, so load changes hit both
-        d.append(wall(design))
-        s.append(wall(sweep))
-    return {"design_s": statistics.median(d), "sweep91_s": statistics.median(s)}
+    times = interleaved({"design": design, "sweep": sweep}, runs)  # load hits both alike
+    return {"design_s": median(times["design"]), "sweep91_s": median(times["sweep"])}
 
 
 def per_point() -> dict[str, float]:
@@ -118,7 +110,7 @@ def main() -> None:
         f"{pp['implied']} implied"
     )
     pl = process_level(args.runs)
-    print(f"process level (median of {args.runs}):")
+    print(f"process level (median of {args.runs}; {load_average()}):")
     print(f"  lmisafe design        {pl['design_s']:.3f} s")
     print(
         f"  lmisafe sweep (91)    {pl['sweep91_s']:.3f} s -> ratio "

@@ -16,25 +16,16 @@ problems/example2.yaml`` (not timed).  ``--check`` exits 1 when a target is miss
 from __future__ import annotations
 
 import argparse
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
-BIN = Path(sys.executable).parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _timing import BIN, ROOT, interleaved, load_average, median
+
 TARGETS = {"float": 2.0, "exact": 3.0}
-
-
-def wall(cmd: list[str]) -> float:
-    t0 = time.perf_counter()
-    r = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    dt = time.perf_counter() - t0
-    if r.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} exited {r.returncode}: {r.stderr.decode()[:400]}")
-    return dt
 
 
 def main() -> int:
@@ -66,15 +57,10 @@ def main() -> int:
             "verify --exact": [lmisafe, "verify", str(cert), "--exact"],
             "verify --exact --quiet": [lmisafe, "verify", str(cert), "--exact", "--quiet"],
         }
-        for cmd in cmds.values():  # warm the file cache and the .pyc files
-            wall(cmd)
-        times: dict[str, list[float]] = {k: [] for k in cmds}
-        for _ in range(args.rounds):
-            for name, cmd in cmds.items():
-                times[name].append(wall(cmd))
-    med = {k: statistics.median(v) for k, v in times.items()}
+        times = interleaved(cmds, args.rounds)
+    med = {k: median(v) for k, v in times.items()}
     ref = med["numpy import"]
-    print(f"median of {args.rounds} rounds, {sys.executable}")
+    print(f"median of {args.rounds} rounds, {sys.executable}, {load_average()}")
     missed = []
     for name, t in med.items():
         ratio = t / ref

@@ -50,6 +50,8 @@ GRIDS = {
         "nu": (1, 2),
         "solvers": ("clarabel", "scs"),
     },
+    # the target sizes only
+    "targets": {"cells": ((32, 1, 1), (32, 4, 1), (32, 16, 1), (16, 16, 1), (16, 64, 1))},
 }
 
 
@@ -241,43 +243,40 @@ def grid(which: str, limit: float) -> str:
     rows = []
     timed_out: list[tuple[int, int, int, str]] = []
     before = load_average()
-    for solver in g["solvers"]:
-        for nu in g["nu"]:
-            for n in g["n"]:
-                for N in g["N"]:
-                    if any(
-                        s == solver and a <= n and b <= N and c <= nu for a, b, c, s in timed_out
-                    ):
-                        rows.append([n, N, nu, solver, "skipped", f"> {limit:g}", "", "", ""])
-                        continue
-                    cmd = [sys.executable, __file__, "--cell", str(n), str(N), str(nu), solver]
-                    r = run_limited(cmd, limit)
-                    if r.timed_out:
-                        timed_out.append((n, N, nu, solver))
-                        rows.append([n, N, nu, solver, "timeout", f"> {limit:g}", "", "", ""])
-                        continue
-                    try:
-                        c = json.loads(r.stdout.strip().splitlines()[-1])
-                    except (IndexError, json.JSONDecodeError):
-                        rows.append([n, N, nu, solver, "error", "", "", "", r.stderr[-120:]])
-                        continue
-                    mr = c.get("margin_ratio")
-                    held = "" if mr is None else ("yes" if mr >= 1 - 1e-3 else f"no ({mr:.2g}x)")
-                    status = c["status"] if c["status"] == "feasible" else c["status"] + " *"
-                    rows.append(
-                        [
-                            n,
-                            N,
-                            nu,
-                            solver,
-                            status,
-                            f"{c['time']:.2f}",
-                            "/".join(str(i) for i in c["iterations"]),
-                            f"{c['peak_mb']:.0f}",
-                            held,
-                        ]
-                    )
-                    print(" ".join(str(x) for x in rows[-1]), file=sys.stderr, flush=True)
+    cells = g.get("cells") or [(n, N, nu) for nu in g["nu"] for n in g["n"] for N in g["N"]]
+    for solver in g.get("solvers", ("clarabel", "scs")):
+        for n, N, nu in cells:
+            if any(s == solver and a <= n and b <= N and c <= nu for a, b, c, s in timed_out):
+                rows.append([n, N, nu, solver, "skipped", f"> {limit:g}", "", "", ""])
+                continue
+            cmd = [sys.executable, __file__, "--cell", str(n), str(N), str(nu), solver]
+            r = run_limited(cmd, limit)
+            if r.timed_out:
+                timed_out.append((n, N, nu, solver))
+                rows.append([n, N, nu, solver, "timeout", f"> {limit:g}", "", "", ""])
+                continue
+            try:
+                c = json.loads(r.stdout.strip().splitlines()[-1])
+            except (IndexError, json.JSONDecodeError):
+                rows.append([n, N, nu, solver, "error", "", "", "", r.stderr[-120:]])
+                continue
+            mr = c.get("margin_ratio")
+            held = "" if mr is None else ("yes" if mr >= 1 - 1e-3 else f"no ({mr:.2g}x)")
+            status = c["status"] if c["status"] == "feasible" else c["status"] + " *"
+            rows.append(
+                [
+                    n,
+                    N,
+                    nu,
+                    solver,
+                    status,
+                    f"{c['time']:.2f}",
+                    "/".join(str(i) for i in c["iterations"]),
+                    f"{c['peak_mb']:.0f}",
+                    held,
+                ]
+            )
+            print(" ".join(str(x) for x in rows[-1]), file=sys.stderr, flush=True)
     header = ["n_x", "N", "n_u", "solver", "status", "s to verified", "iters", "peak MB", "margins"]
     return (
         f"### Scaling grid ({which}; limit {limit:g} s per cell; {before} before, "

@@ -100,7 +100,9 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
     objective : str, optional
         Objective of the main runs (default: the problem's, ``max-trace`` in the examples).
     """
-    import cvxpy  # noqa: F401  (its import time stays out of the first row's timing)
+    from ._cvxpy import import_cvxpy
+
+    import_cvxpy()  # (its import time stays out of the first row's timing)
 
     from .pipeline import design
 

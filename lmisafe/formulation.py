@@ -14,10 +14,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-import cvxpy as cp
 import numpy as np
 
+from ._cvxpy import import_cvxpy
 from .problem import Problem
+
+import_cvxpy()  # the first import of cvxpy, without scipy.stats (see lmisafe._cvxpy)
+import cvxpy as cp  # noqa: E402
 
 __all__ = ["Formulation"]
 

@@ -43,7 +43,9 @@ def set_objective(f: Any, problem: Any, W: Any, g: Any = None) -> None:
 
     Paper max-h builds a feasibility problem at the given h (the search varies h).
     """
-    import cvxpy as cp
+    from ._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
 
     obj = problem.design.objective
     if obj == "max-trace":

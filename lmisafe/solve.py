@@ -75,7 +75,9 @@ class SolveOutcome:
 
 
 def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
-    import cvxpy as cp
+    from ._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
 
     prob = form.cvx_problem(bounded)
     kwargs: dict[str, Any] = {"verbose": verbose}

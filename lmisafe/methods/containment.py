@@ -23,6 +23,31 @@ P/p ⪰ S/s.  B = E(P, p) depends on P/p only, so take p = 1:
 Both are imposed with the margin of every strict LMI (``M ⪰ margin I``), which keeps the
 independent (non-strict, semantic) checks I ⊆ B, B ⊆ S conclusive in floating point.
 
+Reduced form (the default, :data:`REDUCED`): n_x-blocks instead of 2n_x-blocks
+-----------------------------------------------------------------------------
+An interior-point solver's work grows with the size of the PSD blocks, and the 2n_x x 2n_x
+blocks of (24), (25) carry n_x x n_x identity and data blocks.  The same feasible set of W
+(hence of P, K, G) is described by n_x-blocks (Schur complements on the data blocks, which
+are positive definite: H, S > 0 and sigma1, sigma2 > 0):
+
+* paper, with tau = 1/sigma2 (a variable) and m = min(sigma1 s, 1) (``p < 1``, Theorem 4) or
+  m = sigma1 s (Corollary 5, no p < 1): there is a p with sigma2 h < p < m iff
+  sigma2 h < m iff tau > h / m, so p is eliminated and (22), (23), p < 1 become
+  ``tau - h/m > 0``; (24) [[W, I], [I, sigma2 H]] > 0 iff W - tau H^-1 > 0; (25) with sigma1
+  fixed iff P - sigma1 S > 0 iff W < S^-1 / sigma1.  All linear in (W, tau).  The certificate
+  is written in the paper's variables: sigma2 = 1/tau and p = m - margin (the largest level
+  with the margin on (23) / p < 1, so B = E(P, p) is the largest barrier set the solution
+  certifies), or the midpoint of (sigma2 h, m) when that interval is narrower than two
+  margins.  The independent check reads (22)-(25) in P-coordinates, unchanged.
+* exact, fixed h: [[W, I], [I, H/h]] ⪰ 0 iff W ⪰ h H^-1; [[W, W S/s], [S W/s, S/s]] ⪰ 0 iff
+  W ⪯ s S^-1.  (For ``max-h`` the I ⊆ B block keeps its 2n_x form, [[W, I], [I, g H]], which
+  is linear in g = 1/h; W ⪰ H^-1 / g is not.)
+
+H^-1 and S^-1 are computed in floating point when the data are set; an error there moves the
+solver's feasible set by rounding, never the certificate's validity (the check uses H and S
+as stored).  The full 2n_x-block form is kept (``REDUCED = False``) as the reference the
+tests compare against.
+
 References
 ----------
 Lacerda & Silva, Theorem 4, eqs. (22)-(25); Remark 2 (sigma1 fixed).  S. Boyd et al.,
@@ -40,7 +65,10 @@ if TYPE_CHECKING:
     from ..formulation import Formulation
     from ..problem import Problem
 
-__all__ = ["Containment", "add_containment", "round_down"]
+__all__ = ["REDUCED", "Containment", "add_containment", "round_down"]
+
+#: Build (22)-(25) in the reduced form (n_x-blocks; see the module docstring).
+REDUCED = True
 
 
 def round_down(x: float, digits: int = 6) -> float:
@@ -63,8 +91,12 @@ class Containment:
         The barrier level: a variable (paper) or 1.0 (exact).
     """
 
-    def __init__(self, f: Formulation, problem: Problem, W: Any) -> None:
-        import cvxpy as cp
+    def __init__(
+        self, f: Formulation, problem: Problem, W: Any, *, level_below_one: bool = False
+    ) -> None:
+        from .._cvxpy import import_cvxpy
+
+        cp = import_cvxpy()
 
         n = problem.n_x
         I = np.eye(n)
@@ -72,14 +104,41 @@ class Containment:
         self.max_h = problem.design.objective == "max-h"
         self.g: Any = None
         self.sigma2: Any = None
-        if self.exact:
-            self.p: Any = 1.0
+        self.tau: Any = None
+        self.reduced = REDUCED
+        self.level_below_one = level_below_one
+        self.margin = problem.design.margin
+        self.problem_data = problem
+        self.p: Any = 1.0  # a variable in the full paper form; a number otherwise
+        self._data: dict[str, Any] = {}
+        if self.exact and self.reduced:
+            sSinv = f.param("s_S_inv", (n, n), symmetric=True)
+            if self.max_h:
+                self.g = f.var("g", nonneg=True)  # g = 1/h
+                H = f.param("H", (n, n), symmetric=True)
+                f.lmi("I ⊆ B (24, sigma2 = 1/h)", cp.bmat([[W, I], [I, self.g * H]]))
+                self._data = {"H": H, "s_S_inv": sSinv}
+            else:
+                hHinv = f.param("h_H_inv", (n, n), symmetric=True)
+                f.lmi("I ⊆ B (24 reduced: W - h H^-1)", W - hHinv)
+                self._data = {"h_H_inv": hHinv, "s_S_inv": sSinv}
+            f.lmi("B ⊆ S (25 reduced: s S^-1 - W)", sSinv - W)
+        elif self.reduced:
+            self.tau = f.var("tau")  # tau = 1/sigma2
+            h_m = f.param("h_over_m", nonneg=True)
+            Hinv = f.param("H_inv", (n, n), symmetric=True)
+            Sinv = f.param("S_inv_over_sigma1", (n, n), symmetric=True)
+            f.scalar("(22)-(23) p eliminated: tau - h/m", self.tau - h_m)
+            f.lmi("(24) reduced: W - tau H^-1", W - self.tau * Hinv)
+            f.lmi("(25) reduced: S^-1/sigma1 - W", Sinv - W)
+            self._data = {"h_over_m": h_m, "H_inv": Hinv, "S_inv_over_sigma1": Sinv}
+        elif self.exact:
             S_s = f.param("S_over_s", (n, n), symmetric=True)
             if self.max_h:
                 self.g = f.var("g", nonneg=True)  # g = 1/h
                 H = f.param("H", (n, n), symmetric=True)
                 f.lmi("I ⊆ B (24, sigma2 = 1/h)", cp.bmat([[W, I], [I, self.g * H]]))
-                self._data: dict[str, Any] = {"H": H, "S_over_s": S_s}
+                self._data = {"H": H, "S_over_s": S_s}
             else:
                 H_h = f.param("H_over_h", (n, n), symmetric=True)
                 f.lmi("I ⊆ B (24, sigma2 = 1/h)", cp.bmat([[W, I], [I, H_h]]))
@@ -98,9 +157,27 @@ class Containment:
             f.lmi("(25)", cp.bmat([[W, W @ s1S], [s1S @ W, s1S]]))
             self._data = {"h": h, "H": H, "sigma1_s": s1s, "sigma1_S": s1S}
 
+    def _m(self, pr: Problem) -> float:
+        """m = min(sigma1 s, 1) (with p < 1) or sigma1 s: the upper end for p."""
+        m = pr.design.sigma1 * pr.s
+        return min(m, 1.0) if self.level_below_one else m
+
     def set_data(self, pr: Problem) -> None:
+        from ..formulation import inv_sym
+
         d = self._data
-        if self.exact:
+        self.problem_data = pr
+        if self.reduced and self.exact:
+            d["s_S_inv"].value = pr.s * inv_sym(pr.S)
+            if self.max_h:
+                d["H"].value = pr.H
+            else:
+                d["h_H_inv"].value = pr.h * inv_sym(pr.H)
+        elif self.reduced:
+            d["h_over_m"].value = pr.h / self._m(pr)
+            d["H_inv"].value = inv_sym(pr.H)
+            d["S_inv_over_sigma1"].value = inv_sym(pr.S) / pr.design.sigma1
+        elif self.exact:
             d["S_over_s"].value = pr.S / pr.s
             if self.max_h:
                 d["H"].value = pr.H
@@ -116,15 +193,34 @@ class Containment:
         """p (the solver's value; 1.0 in the exact formulation)."""
         from ..formulation import scalar_value
 
-        return 1.0 if self.exact else scalar_value(self.p)
+        if self.exact:
+            return 1.0
+        if self.reduced:
+            return self._reduced_p(self.problem_data)
+        return scalar_value(self.p)
+
+    def _sigma2(self) -> float:
+        from ..formulation import scalar_value
+
+        if self.reduced:
+            tau = scalar_value(self.tau)
+            if not tau > 0:
+                raise ValueError(f"tau = 1/sigma2 = {tau!r} is not positive")
+            return 1.0 / tau
+        return scalar_value(self.sigma2)
+
+    def _reduced_p(self, pr: Problem) -> float:
+        """A level p with sigma2 h < p < m (see the module docstring)."""
+        lo, hi = self._sigma2() * pr.h, self._m(pr)
+        if hi - lo > 2 * self.margin:
+            return hi - self.margin
+        return (lo + hi) / 2
 
     def multipliers(self, pr: Problem) -> dict[str, float]:
         """sigma1, sigma2 (paper); none in the exact formulation."""
-        from ..formulation import scalar_value
-
         if self.exact:
             return {}
-        return {"sigma1": pr.design.sigma1, "sigma2": scalar_value(self.sigma2)}
+        return {"sigma1": pr.design.sigma1, "sigma2": self._sigma2()}
 
     def problem_changes(self) -> dict[str, float]:
         """For exact max-h: the certified level h = 1/g (rounded down), which becomes the
@@ -136,6 +232,13 @@ class Containment:
         return {"h": round_down(1.0 / scalar_value(self.g))}
 
 
-def add_containment(f: Formulation, problem: Problem, W: Any) -> Containment:
-    """Add I ⊆ B ⊆ S to ``f`` in the problem's formulation (see the module docstring)."""
-    return Containment(f, problem, W)
+def add_containment(
+    f: Formulation, problem: Problem, W: Any, *, level_below_one: bool = False
+) -> Containment:
+    """Add I ⊆ B ⊆ S to ``f`` in the problem's formulation (see the module docstring).
+
+    ``level_below_one``: the method also requires p < 1 (Theorem 4); the reduced paper form
+    then folds it into m = min(sigma1 s, 1), and the method must not impose it again
+    (:attr:`Containment.p` is a number, not a variable, in the reduced form).
+    """
+    return Containment(f, problem, W, level_below_one=level_below_one)

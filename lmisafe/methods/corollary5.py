@@ -77,7 +77,9 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
 def formulate(problem: Problem) -> Formulation:
     """Corollary 5's LMIs in cvxpy ((22)-(25) or the exact containments, (29)), with the
     documented input bound; objective from ``design.objective``."""
-    import cvxpy as cp
+    from .._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
 
     from ..formulation import Formulation, inv_sym, sym_value
     from ..objectives import set_objective

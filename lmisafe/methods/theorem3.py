@@ -149,7 +149,9 @@ def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.
     ----------
     Lacerda & Silva, Remark 1 and OP1 (21).
     """
-    import cvxpy as cp
+    from .._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
 
     n = P_vertices[0].shape[0]
     Vv = cp.Variable((n, n), symmetric=True, name="V")
@@ -178,7 +180,9 @@ def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.
 
 def formulate(problem: Problem) -> Formulation:
     """Theorem 3's LMIs (14)-(18) in cvxpy, p = 1, objective feasibility or min sum tr P_i."""
-    import cvxpy as cp
+    from .._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
 
     from ..formulation import Formulation, scalar_value, sym_value
 

@@ -139,7 +139,9 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
 def formulate(problem: Problem) -> Formulation:
     """Theorem 4's LMIs in cvxpy: (22)-(25) or their exact replacement (``formulation``),
     (26), (27); objective from ``design.objective`` (:mod:`lmisafe.objectives`)."""
-    import cvxpy as cp
+    from .._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
 
     from ..formulation import Formulation, inv_sym, sym_value
     from ..objectives import set_objective
@@ -156,8 +158,8 @@ def formulate(problem: Problem) -> Formulation:
     Ks = f.param("K", (nu, n)) if analysis else None
     R = Ks @ W if Ks is not None else f.var("R", (nu, n))
 
-    sets = add_containment(f, problem, W)
-    if not sets.exact:
+    sets = add_containment(f, problem, W, level_below_one=True)
+    if not sets.exact and not sets.reduced:  # the reduced form folds p < 1 into tau > h/m
         f.scalar("p < 1", 1 - sets.p)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
         M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T], [Y @ B.T - Z, -2 * Y]])

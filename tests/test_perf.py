@@ -1,0 +1,153 @@
+"""Issue 9: the speed-ups leave the answers unchanged (no timing here: see bench/).
+
+* :mod:`lmisafe._cvxpy`: cvxpy imported with scipy.stats deferred; the real scipy.stats and
+  cvxpy's ``entropy`` work afterwards; the guards fall back to the plain import.
+* the reduced form of (22)-(25) (:data:`lmisafe.methods.containment.REDUCED`) against the
+  full 2n_x-block form: the same P (the paper's, for Example 2), the same h limit of
+  Example 1, verified certificates for every method and formulation that uses it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lmisafe
+from lmisafe.methods import containment
+from lmisafe.pipeline import DesignResult
+
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+
+DEFERRED = r"""
+import json, sys
+from lmisafe._cvxpy import import_cvxpy, stats_deferred
+cp = import_cvxpy()
+out = {"deferred": stats_deferred(), "stats_before": "scipy.stats" in sys.modules}
+import scipy.stats
+out["real_stats"] = hasattr(scipy.stats, "norm") and type(scipy.stats).__name__ == "module"
+out["cdf"] = float(scipy.stats.norm.cdf(0.0))
+ent = sys.modules["cvxpy.atoms.quantum_rel_entr"].entropy
+out["entropy"] = float(ent([0.5, 0.5]))
+x = cp.Variable()
+prob = cp.Problem(cp.Minimize(x), [x >= 2])
+prob.solve(solver=cp.CLARABEL)
+out["x"] = float(x.value)
+print(json.dumps(out))
+"""
+
+GUARDED = r"""
+import json, sys
+import scipy.stats
+from lmisafe._cvxpy import import_cvxpy, stats_deferred
+cp = import_cvxpy()
+print(json.dumps({"deferred": stats_deferred(), "same": sys.modules["scipy.stats"] is scipy.stats,
+                  "cvxpy": hasattr(cp, "Problem")}))
+"""
+
+
+def _run(code: str, **env: str) -> dict:
+    r = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, **env},
+        check=True,
+    )
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_cvxpy_import_defers_scipy_stats_and_everything_still_works() -> None:
+    out = _run(DEFERRED)
+    assert out["deferred"] is True
+    assert out["stats_before"] is False
+    assert out["real_stats"] is True
+    assert out["cdf"] == 0.5
+    assert out["entropy"] == pytest.approx(math.log(2), rel=1e-12)
+    assert out["x"] == pytest.approx(2.0, abs=1e-6)
+
+
+def test_cvxpy_import_guard_when_scipy_stats_is_already_imported() -> None:
+    out = _run(GUARDED)
+    assert out == {"deferred": False, "same": True, "cvxpy": True}
+
+
+def test_cvxpy_import_guard_by_environment() -> None:
+    out = _run(DEFERRED, LMISAFE_PLAIN_CVXPY_IMPORT="1")
+    assert out["deferred"] is False
+    assert out["stats_before"] is True
+    assert out["entropy"] == pytest.approx(math.log(2), rel=1e-12)
+
+
+def _design(reduced: bool, path: str, *overrides: str) -> DesignResult:
+    old = containment.REDUCED
+    containment.REDUCED = reduced
+    try:
+        return lmisafe.design(lmisafe.load_problem(PROBLEMS / path, list(overrides)))
+    finally:
+        containment.REDUCED = old
+
+
+def _P(res: DesignResult) -> np.ndarray:
+    assert res.status == "feasible", res.message
+    assert res.certificate is not None
+    assert lmisafe.verify_certificate(res.certificate).valid
+    return np.asarray(res.certificate["barrier"]["P"], dtype=float)
+
+
+def test_reduced_form_gives_the_papers_P_for_example2() -> None:
+    P_red, P_full = _P(_design(True, "example2.yaml")), _P(_design(False, "example2.yaml"))
+    paper = np.array([[1.5953, 0.4833], [0.4833, 1.3924]])
+    np.testing.assert_allclose(P_red, paper, atol=1e-4)
+    np.testing.assert_allclose(P_red, P_full, rtol=1e-4)
+
+
+@pytest.mark.parametrize(
+    ("path", "overrides"),
+    [
+        ("example1.yaml", ()),
+        ("example1.yaml", ("design.formulation=exact",)),
+        ("example1.yaml", ("design.sigma1=0.7",)),
+        ("example2.yaml", ("design.formulation=exact",)),
+        ("nominal.yaml", ()),
+        ("nominal.yaml", ("design.formulation=exact",)),
+        ("example1.yaml", ("design.objective=max-logdet",)),
+    ],
+)
+def test_reduced_and_full_forms_agree(path: str, overrides: tuple[str, ...]) -> None:
+    red, full = _design(True, path, *overrides), _design(False, path, *overrides)
+    P_red, P_full = _P(red), _P(full)
+    np.testing.assert_allclose(P_red, P_full, rtol=2e-3, atol=1e-5)
+    assert red.certificate is not None and full.certificate is not None
+    if red.certificate["formulation"] == "paper":
+        # the reduced form writes the largest level p the multipliers allow: p < min(sigma1 s, 1)
+        m = red.certificate["multipliers"]["sigma1"] * red.problem.s
+        if red.problem.method.startswith("theorem4"):
+            m = min(m, 1.0)
+        p = red.certificate["barrier"]["p"]
+        assert m - 2e-6 <= p < m
+        assert p >= full.certificate["barrier"]["p"]
+
+
+@pytest.mark.parametrize("reduced", [True, False])
+def test_reduced_form_keeps_the_h_limit_of_example1(reduced: bool) -> None:
+    assert _design(reduced, "example1.yaml", "initial.h=0.69").status == "feasible"
+    assert _design(reduced, "example1.yaml", "initial.h=0.70").status == "infeasible"
+
+
+def test_reduced_paper_form_has_only_nx_blocks() -> None:
+    from lmisafe.pipeline import build_formulation
+
+    prob = lmisafe.load_problem(PROBLEMS / "example2.yaml")
+    form = build_formulation(prob)
+    n = prob.n_x
+    sizes = {name: max(e.shape, default=1) for name, e in form.lmis.items()}
+    assert sizes["(24) reduced: W - tau H^-1"] == n
+    assert sizes["(25) reduced: S^-1/sigma1 - W"] == n
+    assert "p" not in form.variables and "p < 1" not in form.lmis

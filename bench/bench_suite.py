@@ -261,7 +261,7 @@ def grid(which: str, limit: float) -> str:
                 rows.append([n, N, nu, solver, "error", "", "", "", r.stderr[-120:]])
                 continue
             mr = c.get("margin_ratio")
-            held = "" if mr is None else ("yes" if mr >= 1 - 1e-3 else f"no ({mr:.2g}x)")
+            held = "" if mr is None else ("yes" if mr >= 1 - 1e-3 else f"no ({mr:.4g}x)")
             status = c["status"] if c["status"] == "feasible" else c["status"] + " *"
             rows.append(
                 [

@@ -54,7 +54,7 @@ class Formulation:
         self.objective: Any = cp.Minimize(0)
         self._extract: Callable[[Problem], dict[str, Any]] | None = None
         self._set_data: Callable[[Problem], None] | None = None
-        self._problems: dict[bool, cp.Problem] = {}
+        self._problems: dict[tuple[bool, str], cp.Problem] = {}
         self.problem_data = problem
 
     # -- building -----------------------------------------------------------------
@@ -95,17 +95,20 @@ class Formulation:
             self._set_data(problem)
         self.problem_data = problem
 
-    def cvx_problem(self, bounded: bool = False) -> cp.Problem:
+    def cvx_problem(self, bounded: bool = False, solver: str | None = None) -> cp.Problem:
         """The cvxpy Problem (cached, so cvxpy reuses its compilation across solves).
 
         ``bounded`` adds :attr:`bounded_constraints` (e.g. Y <= y_max I in Theorem 4), which
         lets an interior-point solver prove infeasibility where the plain problem is only
-        asymptotically infeasible.
+        asymptotically infeasible.  One Problem per (``bounded``, ``solver``): cvxpy caches
+        one compiled chain per Problem object, so a fallback to another solver does not throw
+        away the first solver's compilation (the next point of a sweep would recompile).
         """
-        if bounded not in self._problems:
+        key = (bounded, solver or "clarabel")
+        if key not in self._problems:
             cons = self.constraints + (self.bounded_constraints if bounded else [])
-            self._problems[bounded] = cp.Problem(self.objective, cons)
-        return self._problems[bounded]
+            self._problems[key] = cp.Problem(self.objective, cons)
+        return self._problems[key]
 
     @property
     def has_bounded_variant(self) -> bool:

@@ -35,6 +35,10 @@ SCS_SETTINGS: dict[str, Any] = {
 }
 
 
+#: Clarabel's settings for every call (its defaults otherwise).
+CLARABEL_SETTINGS: dict[str, Any] = {}
+
+
 @dataclass
 class Attempt:
     """One solver call and what became of it."""
@@ -76,13 +80,36 @@ class SolveOutcome:
 
 def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
     from ._cvxpy import import_cvxpy
+    from .clarabel_direct import DIRECT, solve_clarabel
 
     cp = import_cvxpy()
 
-    prob = form.cvx_problem(bounded)
+    prob = form.cvx_problem(bounded, solver)
     kwargs: dict[str, Any] = {"verbose": verbose}
     if solver == "scs":
         kwargs.update(SCS_SETTINGS)
+    if solver == "clarabel" and DIRECT:
+        t0 = time.perf_counter()
+        try:
+            run = solve_clarabel(prob, CLARABEL_SETTINGS, verbose)
+        except cp.error.SolverError as e:
+            wall = time.perf_counter() - t0
+            return Attempt(solver, bounded, "solver_error", wall, message=str(e)[:200])
+        except (ValueError, ArithmeticError) as e:  # numerical trouble inside the solver
+            wall = time.perf_counter() - t0
+            msg = f"{type(e).__name__}: {e}"[:200]
+            return Attempt(solver, bounded, "solver_error", wall, message=msg)
+        msg = "" if run.status != "solver_error" else "Clarabel: no solution (numerical error)"
+        return Attempt(
+            solver,
+            bounded,
+            run.status,
+            wall_time=run.wall_time,
+            solve_time=run.solve_time,
+            compile_time=run.compile_time,
+            iterations=run.iterations,
+            message=msg,
+        )
     t0 = time.perf_counter()
     try:
         prob.solve(solver=cp.CLARABEL if solver == "clarabel" else cp.SCS, **kwargs)

@@ -620,7 +620,7 @@ class Sweeper:
         if res.status == "feasible" and res.report is not None and res.certificate is not None:
             assert last is not None
             row.min_margin = res.report.min_margin
-            obj = form.cvx_problem(last.bounded).value
+            obj = form.cvx_problem(last.bounded, last.solver).value
             row.objective = float(obj) if obj is not None else None
             if self.keep_certificates:
                 row.certificate = res.certificate

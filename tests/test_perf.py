@@ -151,3 +151,67 @@ def test_reduced_paper_form_has_only_nx_blocks() -> None:
     assert sizes["(24) reduced: W - tau H^-1"] == n
     assert sizes["(25) reduced: S^-1/sigma1 - W"] == n
     assert "p" not in form.variables and "p < 1" not in form.lmis
+
+
+def _design_direct(direct: bool, path: str, *overrides: str) -> DesignResult:
+    from lmisafe import clarabel_direct
+
+    old = clarabel_direct.DIRECT
+    clarabel_direct.DIRECT = direct
+    try:
+        return lmisafe.design(lmisafe.load_problem(PROBLEMS / path, list(overrides)))
+    finally:
+        clarabel_direct.DIRECT = old
+
+
+@pytest.mark.parametrize(
+    ("path", "overrides"),
+    [
+        ("example1.yaml", ()),
+        ("example2.yaml", ()),
+        ("example2.yaml", ("design.formulation=exact",)),
+        ("nominal.yaml", ()),
+        ("example2-theorem3.yaml", ()),
+        ("example2-analysis.yaml", ()),
+    ],
+)
+def test_direct_clarabel_gives_the_same_certificate_as_cvxpy_solve(
+    path: str, overrides: tuple[str, ...]
+) -> None:
+    a, b = _design_direct(True, path, *overrides), _design_direct(False, path, *overrides)
+    assert a.status == b.status == "feasible", (a.message, b.message)
+    assert a.certificate is not None and b.certificate is not None
+    for sec in ("controller", "barrier", "multipliers"):
+        for key, val in b.certificate.get(sec, {}).items():
+            np.testing.assert_allclose(
+                np.asarray(a.certificate[sec][key], dtype=float),
+                np.asarray(val, dtype=float),
+                rtol=1e-7,
+                atol=1e-10,
+                err_msg=f"{path} {sec}.{key}",
+            )
+    assert a.certificate["solver"]["iterations"] == b.certificate["solver"]["iterations"]
+
+
+def test_direct_clarabel_reports_infeasibility_like_cvxpy() -> None:
+    a = _design_direct(True, "example1.yaml", "initial.h=0.70")
+    b = _design_direct(False, "example1.yaml", "initial.h=0.70")
+    assert a.status == b.status == "infeasible"
+    assert [(x.solver, x.bounded, x.status) for x in a.attempts] == [
+        (x.solver, x.bounded, x.status) for x in b.attempts
+    ]
+
+
+def test_fallback_keeps_one_compiled_program_per_solver() -> None:
+    from lmisafe.pipeline import build_formulation
+    from lmisafe.solve import _call
+
+    prob = lmisafe.load_problem(PROBLEMS / "example1.yaml")
+    form = build_formulation(prob)
+    _call(form, "clarabel", False, False)
+    clar = form.cvx_problem(False, "clarabel")
+    chain = clar._cache.solving_chain
+    _call(form, "scs", False, False)
+    assert form.cvx_problem(False, "scs") is not clar
+    _call(form, "clarabel", False, False)
+    assert clar._cache.solving_chain is chain  # not recompiled after the SCS attempt

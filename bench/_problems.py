@@ -2,9 +2,12 @@
 
 ``rand_problem(n, N, nu, seed)``: a mildly unstable A_0 (largest real part of an eigenvalue
 0.2), a Gaussian B_0 (generically controllable, so the system is stabilizable), and N
-vertices A_0 + 0.05 E_i / sqrt(n), B_0 + 0.02 F_i; I = E(I, h) with h = 1e-3, S = E(I, 1),
-mu_0 = 10 per input.  Small h and generous limits keep the problems feasible, so the grid
-measures time to a verified certificate.
+vertices A_0 + 0.05 E_i / n, B_0 + 0.02 F_i / sqrt(n) (E_i, F_i standard Gaussian: the
+uncertainty's spectral norm is about 0.1 / sqrt(n), so one gain can stabilize all vertices
+at every size; with 0.05 E_i / sqrt(n), an earlier version, most problems with n >= 8 and
+N >= 4 were numerically infeasible); I = E(I, h) with h = 1e-3, S = E(I, 1), mu_0 = 10 per
+input.  Small h and generous limits keep the problems feasible, so the grid measures time
+to a verified certificate.
 """
 
 from __future__ import annotations
@@ -26,8 +29,8 @@ def rand_problem(
     B0 = rng.standard_normal((n, nu))
     verts = []
     for _ in range(N):
-        A = A0 + 0.05 * rng.standard_normal((n, n)) / np.sqrt(n)
-        B = B0 + 0.02 * rng.standard_normal((n, nu))
+        A = A0 + 0.05 * rng.standard_normal((n, n)) / n
+        B = B0 + 0.02 * rng.standard_normal((n, nu)) / np.sqrt(n)
         verts.append({"A": A.tolist(), "B": B.tolist()})
     d: dict[str, Any] = {
         "name": f"rand-{n}-{N}-{nu}",

@@ -14,7 +14,9 @@ lmisafe reads a dual.
    Parameter values; a non-DPP program is recompiled, as ``solve`` would);
 2. ``clarabel.DefaultSolver(P, q, A, b, cones, settings)`` on exactly the data cvxpy would
    pass (the same construction as cvxpy's Clarabel interface), then ``solve()``;
-3. the status through cvxpy's own Clarabel status map; for a returned point, the primal
+3. the status through cvxpy's own Clarabel status map (with cvxpy's ``accept_unknown``
+   reading: InsufficientProgress with an iterate is ``optimal_inaccurate``, a hint that the
+   independent check then accepts or rejects, like every returned point); for a point, the primal
    vector is mapped back through the chain's inverse reductions (all but the solver's, which
    is where the duals are read) and loaded with ``Problem.unpack``.
 
@@ -87,6 +89,10 @@ def solve_clarabel(prob: Any, settings: dict[str, Any] | None = None, verbose: b
     conf = solver.parse_solver_opts(verbose, opts)
     result = clarabel.DefaultSolver(P, q, data[s.A], data[s.B], cones, conf).solve()
     status = solver.STATUS_MAP.get(str(result.status), s.SOLVER_ERROR)
+    if str(result.status) == solver.INSUFFICIENT_PROGRESS and len(result.x) == q.size:
+        # cvxpy's accept_unknown: the last iterate, as "inaccurate"; the independent check
+        # decides whether it is a certificate (it usually is not)
+        status = s.OPTIMAL_INACCURATE
     attr = {s.SOLVE_TIME: result.solve_time, s.NUM_ITERS: result.iterations}
     sinv = inverse[-1]
     if status in s.SOLUTION_PRESENT:

@@ -127,7 +127,9 @@ def design(
     objective: Annotated[
         str | None, typer.Option(help="max-trace, max-logdet, max-h or feasibility.")
     ] = None,
-    solver: Annotated[str | None, typer.Option(help="clarabel or scs (first solver).")] = None,
+    solver: Annotated[
+        str | None, typer.Option(help="clarabel, scs or auto (first solver).")
+    ] = None,
     strict: StrictOpt = False,
 ) -> None:
     """Co-design a gain and a barrier (or a barrier for a given gain) and verify it.

@@ -191,6 +191,8 @@ def design(
         report = holder["report"]
         cert["margins"] = [r.to_dict() for r in report.results]
         cert["solver"]["attempts"] = [a.to_dict() for a in outcome.attempts]
+        if outcome.auto is not None:  # solver.name: auto -- what it chose and why
+            cert["solver"]["auto"] = outcome.auto
         res.certificate = cert
         res.report = report
         res.problem = holder["problem"]

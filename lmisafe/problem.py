@@ -48,7 +48,7 @@ LIMITS = {
 METHODS = ("theorem4", "corollary5", "theorem3", "theorem4-analysis")
 OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")
 FORMULATIONS = ("paper", "exact")
-SOLVERS = ("clarabel", "scs")
+SOLVERS = ("clarabel", "scs", "auto")  # auto: lmisafe.solve.choose_solver
 
 # The allowed keys of each section: anything else is a typo and an error.
 SCHEMA: dict[str, Any] = {

@@ -76,6 +76,7 @@ class SolveOutcome:
     attempts: list[Attempt] = field(default_factory=list)
     accepted: Any = None
     message: str = ""
+    auto: dict[str, str] | None = None
 
 
 def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
@@ -132,6 +133,23 @@ def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attem
     return att
 
 
+def choose_solver(problem: Problem) -> tuple[str, str]:
+    """``solver.name: auto``: the first solver for the problem's size, and why.
+
+    Clarabel at every size.  Measured on the scaling grid of ``bench/bench_suite.py`` (random
+    stabilizable systems, n_x 2..32, N 1..64, docs/benchmarks.md): SCS returns points that
+    pass the independent check only on the smallest problems (n_x <= 4), and Clarabel is
+    faster there too; from n_x = 8 on SCS misses the 1e-6 margins (its points fail the check)
+    or takes longer than Clarabel by orders of magnitude.  SCS stays the fallback.
+    """
+    size = f"n_x = {problem.n_x}, N = {problem.N}, n_u = {problem.n_u}"
+    return "clarabel", (
+        f"{size}: Clarabel (interior point) reaches the 1e-6 margins at every size measured; "
+        "SCS verified only for n_x <= 4 and was slower there too (docs/benchmarks.md); SCS "
+        "remains the fallback"
+    )
+
+
 def run_policy(
     form: Formulation, problem: Problem, gate: Callable[[Attempt], tuple[bool, Any]]
 ) -> SolveOutcome:
@@ -141,13 +159,17 @@ def run_policy(
     candidate, re-checks it independently and returns (passed, candidate).
     """
     first = problem.solver.name
+    auto = None
+    if first == "auto":
+        first, reason = choose_solver(problem)
+        auto = {"chose": first, "reason": reason}
     second = "scs" if first == "clarabel" else "clarabel"
     plan = [(first, False)]
     if form.has_bounded_variant:
         plan.append((first, True))
     if problem.solver.fallback:
         plan.append((second, False))
-    out = SolveOutcome("failed")
+    out = SolveOutcome("failed", auto=auto)
     infeasible_by: Attempt | None = None
     for solver, bounded in plan:
         att = _call(form, solver, bounded, problem.solver.verbose)

@@ -197,9 +197,16 @@ def test_direct_clarabel_reports_infeasibility_like_cvxpy() -> None:
     a = _design_direct(True, "example1.yaml", "initial.h=0.70")
     b = _design_direct(False, "example1.yaml", "initial.h=0.70")
     assert a.status == b.status == "infeasible"
-    assert [(x.solver, x.bounded, x.status) for x in a.attempts] == [
-        (x.solver, x.bounded, x.status) for x in b.attempts
+    assert [(x.solver, x.bounded) for x in a.attempts] == [
+        (x.solver, x.bounded) for x in b.attempts
     ]
+    assert a.attempts[-1].status == b.attempts[-1].status == "infeasible"
+    for x, y in zip(a.attempts[:-1], b.attempts[:-1], strict=True):
+        # Clarabel's InsufficientProgress: cvxpy says solver_error, the direct path hands the
+        # iterate to the check as optimal_inaccurate, which rejects it
+        assert x.status == y.status or (
+            (x.status, y.status) == ("optimal_inaccurate", "solver_error") and x.verified is False
+        )
 
 
 def test_fallback_keeps_one_compiled_program_per_solver() -> None:
@@ -215,3 +222,16 @@ def test_fallback_keeps_one_compiled_program_per_solver() -> None:
     assert form.cvx_problem(False, "scs") is not clar
     _call(form, "clarabel", False, False)
     assert clar._cache.solving_chain is chain  # not recompiled after the SCS attempt
+
+
+def test_solver_auto_records_its_choice_and_reason() -> None:
+    res = lmisafe.design(lmisafe.load_problem(PROBLEMS / "example2.yaml", ["solver.name=auto"]))
+    assert res.status == "feasible"
+    assert res.certificate is not None
+    auto = res.certificate["solver"]["auto"]
+    assert auto["chose"] == "clarabel" == res.certificate["solver"]["name"]
+    assert "n_x = 2, N = 8" in auto["reason"]
+    assert lmisafe.verify_certificate(res.certificate).valid
+    np.testing.assert_allclose(
+        res.certificate["barrier"]["P"], [[1.5953, 0.4833], [0.4833, 1.3924]], atol=1e-4
+    )

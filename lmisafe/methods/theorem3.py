@@ -160,7 +160,7 @@ def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.
     status = "solver_error"
     V: np.ndarray | None = None
     try:
-        prob.solve(solver=cp.CLARABEL if solver == "clarabel" else cp.SCS)
+        prob.solve(solver=cp.SCS if solver == "scs" else cp.CLARABEL)  # auto: Clarabel
         status = str(prob.status)
         if status in ("optimal", "optimal_inaccurate") and Vv.value is not None:
             a = np.asarray(Vv.value, dtype=float)

@@ -9,9 +9,13 @@ lmisafe reads a dual.
 
 :func:`solve_clarabel` uses the same pieces of cvxpy, in the same order, minus the duals:
 
-1. ``Problem.get_problem_data(CLARABEL)`` -- cvxpy's own compile, cached on the Problem
-   (for a DPP program the cached parameter-affine map is re-applied to the current
-   Parameter values; a non-DPP program is recompiled, as ``solve`` would);
+1. ``Problem.get_problem_data(CLARABEL)`` -- cvxpy's own compile (a non-DPP program is
+   recompiled at every call, as ``solve`` would).  For a DPP program, later calls do what
+   cvxpy's cached path does -- every reduction's ``update_parameters`` (symmetric
+   Parameters are lowered to their triangle), then the compiled program's
+   ``apply_parameters()`` (the parameter-affine map, at the current values) and the sign
+   convention of cvxpy's conic interface (A -> -A) -- without the cache-key and
+   inverse-data bookkeeping around it;
 2. ``clarabel.DefaultSolver(P, q, A, b, cones, settings)`` on exactly the data cvxpy would
    pass (the same construction as cvxpy's Clarabel interface), then ``solve()``;
 3. the status through cvxpy's own Clarabel status map (with cvxpy's ``accept_unknown``
@@ -79,27 +83,40 @@ def solve_clarabel(prob: Any, settings: dict[str, Any] | None = None, verbose: b
 
     opts = dict(settings or {})
     t0 = time.perf_counter()
-    data, chain, inverse = prob.get_problem_data(cp.CLARABEL, solver_opts=opts)
+    stash = getattr(prob, "_lmisafe_compiled", None)
+    if stash is None:
+        data, chain, inverse = prob.get_problem_data(cp.CLARABEL, solver_opts=opts)
+        q, A, b, dims = data[s.C], data[s.A], data[s.B], data[ConicSolver.DIMS]
+        offset, var_id = inverse[-1][s.OFFSET], inverse[-1][chain.solver.VAR_ID]
+        program = prob._cache.param_prog
+        if program is not None and s.P not in data and prob._cache.solving_chain is chain:
+            prob._lmisafe_compiled = (chain, program, list(inverse[:-1]))  # DPP: re-apply
+    else:  # what get_problem_data's cached path does, minus its bookkeeping
+        chain, program, inv_chain = stash
+        for red in chain.reductions:
+            red.update_parameters(prob)
+        q, offset, A, b = program.apply_parameters()
+        A, dims, var_id = -A, program.cone_dims, program.x.id
+        inverse = [*inv_chain, None]
     t1 = time.perf_counter()
     solver = chain.solver
-    q = data[s.C]
-    P = data[s.P] if s.P in data else sp.csc_array((q.size, q.size))
-    P = sp.triu(P).tocsc()
-    cones = dims_to_solver_cones(data[ConicSolver.DIMS])
+    P = sp.triu(data[s.P]).tocsc() if stash is None and s.P in data else None
+    if P is None:
+        P = sp.csc_array((q.size, q.size))
+    cones = dims_to_solver_cones(dims)
     conf = solver.parse_solver_opts(verbose, opts)
-    result = clarabel.DefaultSolver(P, q, data[s.A], data[s.B], cones, conf).solve()
+    result = clarabel.DefaultSolver(P, q, A, np.atleast_1d(b), cones, conf).solve()
     status = solver.STATUS_MAP.get(str(result.status), s.SOLVER_ERROR)
     if str(result.status) == solver.INSUFFICIENT_PROGRESS and len(result.x) == q.size:
         # cvxpy's accept_unknown: the last iterate, as "inaccurate"; the independent check
         # decides whether it is a certificate (it usually is not)
         status = s.OPTIMAL_INACCURATE
     attr = {s.SOLVE_TIME: result.solve_time, s.NUM_ITERS: result.iterations}
-    sinv = inverse[-1]
     if status in s.SOLUTION_PRESENT:
         sol = Solution(
             status,
-            result.obj_val + sinv[s.OFFSET],
-            {sinv[solver.VAR_ID]: np.asarray(result.x, dtype=float)},
+            result.obj_val + offset,
+            {var_id: np.asarray(result.x, dtype=float)},
             {},
             attr,
         )

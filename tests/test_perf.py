@@ -235,3 +235,28 @@ def test_solver_auto_records_its_choice_and_reason() -> None:
     np.testing.assert_allclose(
         res.certificate["barrier"]["P"], [[1.5953, 0.4833], [0.4833, 1.3924]], atol=1e-4
     )
+
+
+def test_direct_re_solve_with_new_data_matches_a_fresh_cvxpy_solve() -> None:
+    """The re-applied parameter map (sweep path) gives what a fresh program gives."""
+    from lmisafe import clarabel_direct
+    from lmisafe.pipeline import build_formulation, design
+
+    base = lmisafe.load_problem(PROBLEMS / "example1.yaml")
+    form = build_formulation(base)
+    assert design(base, formulation=form).status == "feasible"
+    other = base.with_changes(h=0.5)
+    a = design(other, formulation=form)  # re-solve on the stashed compiled program
+    old = clarabel_direct.DIRECT
+    clarabel_direct.DIRECT = False
+    try:
+        b = design(other)
+    finally:
+        clarabel_direct.DIRECT = old
+    assert a.certificate is not None and b.certificate is not None
+    np.testing.assert_allclose(
+        a.certificate["barrier"]["P"], b.certificate["barrier"]["P"], rtol=1e-7
+    )
+    np.testing.assert_allclose(
+        a.certificate["controller"]["K"], b.certificate["controller"]["K"], rtol=1e-7
+    )

@@ -36,6 +36,10 @@ SCS_SETTINGS: dict[str, Any] = {
 }
 
 
+#: Clarabel's settings for every call (its defaults otherwise).
+CLARABEL_SETTINGS: dict[str, Any] = {}
+
+
 @dataclass
 class Attempt:
     """One solver call and what became of it."""
@@ -73,34 +77,67 @@ class SolveOutcome:
     attempts: list[Attempt] = field(default_factory=list)
     accepted: Any = None
     message: str = ""
+    auto: dict[str, str] | None = None
 
 
 def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
-    import cvxpy as cp
+    """One solver call. cvxpy's warnings ("Solution may be inaccurate", DPP notes) are hints
+    about this one attempt: they go into its record instead of the user's stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        att = _solve_once(form, solver, bounded, verbose)
+    notes = sorted({str(w.message).split(".")[0] for w in caught})
+    if notes:
+        att.message = "; ".join(
+            ([att.message] if att.message else []) + [f"cvxpy: {n}" for n in notes]
+        )
+    return att
 
-    prob = form.cvx_problem(bounded)
+
+def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
+    from ._cvxpy import import_cvxpy
+    from .clarabel_direct import DIRECT, solve_clarabel
+
+    cp = import_cvxpy()
+
+    prob = form.cvx_problem(bounded, solver)
     kwargs: dict[str, Any] = {"verbose": verbose}
     if solver == "scs":
         kwargs.update(SCS_SETTINGS)
-    t0 = time.perf_counter()
-    # cvxpy's warnings ("Solution may be inaccurate", DPP notes) are hints about this one
-    # attempt: keep them in its record instead of printing them on the user's stderr.
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    if solver == "clarabel" and DIRECT:
+        t0 = time.perf_counter()
         try:
-            prob.solve(solver=cp.CLARABEL if solver == "clarabel" else cp.SCS, **kwargs)
-            status = str(prob.status)
-            msg = ""
+            run = solve_clarabel(prob, CLARABEL_SETTINGS, verbose)
         except cp.error.SolverError as e:
-            status = "solver_error"
-            msg = str(e).splitlines()[0][:200]
+            wall = time.perf_counter() - t0
+            return Attempt(solver, bounded, "solver_error", wall, message=str(e)[:200])
         except (ValueError, ArithmeticError) as e:  # numerical trouble inside the solver
-            status = "solver_error"
+            wall = time.perf_counter() - t0
             msg = f"{type(e).__name__}: {e}"[:200]
+            return Attempt(solver, bounded, "solver_error", wall, message=msg)
+        msg = "" if run.status != "solver_error" else "Clarabel: no solution (numerical error)"
+        return Attempt(
+            solver,
+            bounded,
+            run.status,
+            wall_time=run.wall_time,
+            solve_time=run.solve_time,
+            compile_time=run.compile_time,
+            iterations=run.iterations,
+            message=msg,
+        )
+    t0 = time.perf_counter()
+    try:
+        prob.solve(solver=cp.CLARABEL if solver == "clarabel" else cp.SCS, **kwargs)
+        status = str(prob.status)
+        msg = ""
+    except cp.error.SolverError as e:
+        status = "solver_error"
+        msg = str(e).splitlines()[0][:200]
+    except (ValueError, ArithmeticError) as e:  # numerical trouble inside the solver
+        status = "solver_error"
+        msg = f"{type(e).__name__}: {e}"[:200]
     wall = time.perf_counter() - t0
-    notes = sorted({str(w.message).split(".")[0] for w in caught})
-    if notes:
-        msg = "; ".join(([msg] if msg else []) + [f"cvxpy: {n}" for n in notes])
     att = Attempt(solver, bounded, status, wall_time=wall, message=msg)
     stats = getattr(prob, "solver_stats", None)
     if stats is not None and status != "solver_error":
@@ -109,6 +146,23 @@ def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attem
     ct = getattr(prob, "compilation_time", None)
     att.compile_time = float(ct) if isinstance(ct, int | float) else None
     return att
+
+
+def choose_solver(problem: Problem) -> tuple[str, str]:
+    """``solver.name: auto``: the first solver for the problem's size, and why.
+
+    Clarabel at every size.  Measured on the scaling grid of ``bench/bench_suite.py`` (random
+    stabilizable systems, n_x 2..32, N 1..64, docs/benchmarks.md): SCS returns points that
+    pass the independent check only on the smallest problems (n_x <= 4), and Clarabel is
+    faster there too; from n_x = 8 on SCS misses the 1e-6 margins (its points fail the check)
+    or takes longer than Clarabel by orders of magnitude.  SCS stays the fallback.
+    """
+    size = f"n_x = {problem.n_x}, N = {problem.N}, n_u = {problem.n_u}"
+    return "clarabel", (
+        f"{size}: Clarabel (interior point) reaches the 1e-6 margins at every size measured; "
+        "SCS verified only for n_x <= 4 and was slower there too (docs/benchmarks.md); SCS "
+        "remains the fallback"
+    )
 
 
 def run_policy(
@@ -120,13 +174,17 @@ def run_policy(
     candidate, re-checks it independently and returns (passed, candidate).
     """
     first = problem.solver.name
+    auto = None
+    if first == "auto":
+        first, reason = choose_solver(problem)
+        auto = {"chose": first, "reason": reason}
     second = "scs" if first == "clarabel" else "clarabel"
     plan = [(first, False)]
     if form.has_bounded_variant:
         plan.append((first, True))
     if problem.solver.fallback:
         plan.append((second, False))
-    out = SolveOutcome("failed")
+    out = SolveOutcome("failed", auto=auto)
     infeasible_by: Attempt | None = None
     for solver, bounded in plan:
         att = _call(form, solver, bounded, problem.solver.verbose)

@@ -143,7 +143,9 @@ def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.
     ----------
     Lacerda & Silva, Remark 1 and OP1 (21).
     """
-    import cvxpy as cp
+    from .._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
 
     n = P_vertices[0].shape[0]
     Vv = cp.Variable((n, n), symmetric=True, name="V")
@@ -152,7 +154,7 @@ def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.
     status = "solver_error"
     V: np.ndarray | None = None
     try:
-        prob.solve(solver=cp.CLARABEL if solver == "clarabel" else cp.SCS)
+        prob.solve(solver=cp.SCS if solver == "scs" else cp.CLARABEL)  # auto: Clarabel
         status = str(prob.status)
         if status in ("optimal", "optimal_inaccurate") and Vv.value is not None:
             a = np.asarray(Vv.value, dtype=float)
@@ -172,7 +174,9 @@ def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.
 
 def formulate(problem: Problem) -> Formulation:
     """Theorem 3's LMIs (14)-(18) in cvxpy, p = 1, objective feasibility or min sum tr P_i."""
-    import cvxpy as cp
+    from .._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
 
     from ..formulation import Formulation, scalar_value, sym_value
 

@@ -71,9 +71,19 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
 
 
 def check_output_dir(path: str | os.PathLike[str]) -> Path:
-    """The directory an output file goes to; InputError (exit 2) if it does not exist."""
+    """The directory an output file goes to, checked *before* any work is done.
+
+    InputError (exit 2) for an empty path, a path that is a directory, a missing or
+    unwritable parent directory.
+    """
+    if not str(path).strip():
+        raise InputError("", field="--out", expected="a file path", found="an empty path")
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
+    if target.is_dir():
+        raise InputError(
+            "", source=str(path), field="--out", expected="a file path", found="a directory"
+        )
     if not directory.is_dir():
         raise InputError(
             "",
@@ -81,6 +91,14 @@ def check_output_dir(path: str | os.PathLike[str]) -> Path:
             field="--out",
             expected="a path in an existing directory",
             found=f"no directory {directory}",
+        )
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise InputError(
+            "",
+            source=str(path),
+            field="--out",
+            expected="a writable directory",
+            found=f"no write permission on {directory}",
         )
     return directory
 
@@ -110,6 +128,16 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], objec
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """JSON objects with a repeated key are ambiguous (parsers differ on which one wins)."""
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise ValueError(f"duplicate key {k!r}")
+        out[k] = v
+    return out
 
 
 def _reject_constant(name: str) -> float:
@@ -147,13 +175,14 @@ def read_certificate(path: str | os.PathLike[str]) -> dict[str, Any]:
 def parse_certificate(text: str, source: str = "<certificate>") -> dict[str, Any]:
     """Parse certificate JSON text (see :func:`read_certificate`)."""
     try:
-        data = json.loads(text, parse_constant=_reject_constant)
+        data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as e:
         raise InputError(
             f"not valid JSON at line {e.lineno}, column {e.colno}: {e.msg}", source=source
         ) from None
     except ValueError as e:
-        raise InputError(f"{e}; expected finite numbers", source=source) from None
+        expected = "unique keys" if "duplicate key" in str(e) else "finite numbers"
+        raise InputError(f"{e}; expected {expected}", source=source) from None
     except RecursionError:
         raise InputError("JSON nested too deeply", source=source) from None
     if not isinstance(data, dict):

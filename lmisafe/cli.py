@@ -137,7 +137,7 @@ def design(
     Exit 0 feasible and verified, 1 infeasible, 2 bad input, 3 solver failure.
     """
     with guarded():
-        from .certificate import atomic_write_text, certificate_to_json
+        from .certificate import atomic_write_text, certificate_to_json, check_output_dir
         from .methods import get_method
         from .pipeline import design as run_design
         from .problem import load_problem
@@ -145,8 +145,15 @@ def design(
         ov = overrides_from(
             sets, **{"design.method": method, "design.objective": objective, "solver.name": solver}
         )
+        if out is not None:
+            check_output_dir(out)  # before any work: a bad --out is exit 2, not exit 3 later
         problem = load_problem(file, ov, strict=strict)
         print_problem_diagnostics(problem, quiet)
+        if problem.saturated and not problem.method.startswith("theorem4"):
+            err.print(
+                f"warning: {problem.method} is for the unsaturated loop u = Kx; the "
+                "saturation limits are not used (theorem4 / theorem4-analysis use them)"
+            )
         result = run_design(problem)
         if result.status != "feasible" or result.certificate is None:
             if json_out:
@@ -299,7 +306,7 @@ def sweep(
 ) -> None:
     """Sweep one numeric field over a grid, or bisect for the feasibility boundary."""
     with guarded():
-        from .certificate import atomic_write_text, certificate_to_json
+        from .certificate import atomic_write_text, certificate_to_json, check_output_dir
         from .errors import InputError
         from .problem import apply_overrides, read_problem_dict
         from .sweep import bisect, parse_bisect, parse_values, sweep_grid
@@ -319,6 +326,10 @@ def sweep(
                 expected="a .csv or .json file",
                 found=repr(out.suffix or out.name),
             )
+        if out is not None:
+            check_output_dir(out)  # before the sweep runs
+        if certs is not None:  # an existing writable directory, or one that can be created
+            check_output_dir(certs / "certificate.json" if certs.is_dir() else certs)
         data = apply_overrides(read_problem_dict(file), list(sets or []))
         grid = parse_values(values) if values is not None else None
         brk = parse_bisect(bisect_range, tol) if bisect_range is not None else None
@@ -456,10 +467,17 @@ def simulate(
     Exit 0 no trajectory left S, 1 one did (printed), 2 bad input, 3 integration failure.
     """
     with guarded():
-        from .certificate import atomic_write_text, certificate_to_json, read_certificate
+        from .certificate import (
+            atomic_write_text,
+            certificate_to_json,
+            check_output_dir,
+            read_certificate,
+        )
         from .simulate import closed_loop_from_certificate
         from .simulate import simulate as run_simulation
 
+        if out is not None:
+            check_output_dir(out)
         loop = closed_loop_from_certificate(read_certificate(cert), source=str(cert))
         rep = run_simulation(loop, samples=samples, alpha=alpha, t_final=t_final, seed=seed)
         if out is not None:

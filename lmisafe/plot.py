@@ -145,8 +145,15 @@ def plot_certificates(
             found=repr(out.suffix or "no suffix"),
         )
     from .certificate import check_output_dir
+    from .simulate import check_run_options
 
     check_output_dir(out)
+    if trajectories:
+        check_run_options(trajectories, t_final, seed)
+    elif isinstance(trajectories, bool) or not isinstance(trajectories, int) or trajectories < 0:
+        raise InputError(
+            "", field="--trajectories", expected="an integer >= 0", found=repr(trajectories)
+        )
     if not loops:
         raise InputError("", field="CERT", expected="at least one certificate", found="none")
     n_x = loops[0].problem.n_x

@@ -89,11 +89,6 @@ def print_design(console: Console, cert: dict[str, Any], report: Report, title: 
         f"[bold]{prob['name']}[/]: {title}  (objective {cert['objective']}, "
         f"formulation {cert.get('formulation', 'paper')}, margin {cert['margin']:g})"
     )
-    if "saturation" in prob and not cert["method"].startswith("theorem4"):
-        console.print(
-            f"[yellow]note:[/] {cert['method']} is for the unsaturated loop u = Kx; the "
-            "problem's saturation limits were not used (theorem4 / theorem4-analysis use them)"
-        )
     if cert["objective"] == "max-h" or "search" in cert:
         s1 = cert.get("search", {}).get("sigma1")
         console.print(

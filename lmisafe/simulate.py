@@ -672,6 +672,27 @@ def run_one(
     return run, tr
 
 
+#: Documented bounds on a simulation request (checked before any integration).
+MAX_SAMPLES = 10_000
+MAX_T_FINAL = 1e6
+
+
+def check_run_options(samples: int, t_final: float, seed: int) -> None:
+    """InputError (exit 2) for options outside the documented bounds."""
+    if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_SAMPLES:
+        raise InputError(
+            "", field="--samples", expected=f"an integer in 1..{MAX_SAMPLES}", found=repr(samples)
+        )
+    if not (
+        isinstance(t_final, int | float) and math.isfinite(t_final) and 0 < t_final <= MAX_T_FINAL
+    ):
+        raise InputError(
+            "", field="--t-final", expected=f"a number in (0, {MAX_T_FINAL:g}]", found=repr(t_final)
+        )
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError("", field="--seed", expected="an integer >= 0", found=repr(seed))
+
+
 def simulate(
     loop: ClosedLoop,
     *,
@@ -688,10 +709,7 @@ def simulate(
     SimulationReport
         Per-run statistics and totals; ``return_code`` 1 when a trajectory left S.
     """
-    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-        raise InputError("", field="--samples", expected="an integer >= 1", found=repr(samples))
-    if not (isinstance(t_final, int | float) and math.isfinite(t_final) and t_final > 0):
-        raise InputError("", field="--t-final", expected="a number > 0", found=repr(t_final))
+    check_run_options(samples, t_final, seed)
     rng = np.random.default_rng(seed)
     rep = SimulationReport(
         problem=loop.problem.name,

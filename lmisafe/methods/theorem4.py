@@ -213,8 +213,9 @@ FORMULATIONS = ("paper", "exact")
 
 CERTIFIED = (
     "For every initial state in I = E(H, h) and every alpha in the simplex, the saturated "
-    "closed loop (7) with u = sat(Kx) stays in B = E(P, p); I ⊆ B ⊆ S and B ⊆ E(P, 1) ⊆ D_u, "
-    "where the sector condition (9) holds."
+    "closed loop (7) with u = sat(Kx) stays in B = E(P, p); I ⊆ B ⊆ S and B ⊆ D_u, where the "
+    "sector condition (9) holds (paper formulation: via p < 1 and E(P, p) ⊆ E(P, 1) ⊆ D_u; "
+    "exact formulation: (27) checked at the level p itself)."
 )
 
 for _name, _title, _requires in (

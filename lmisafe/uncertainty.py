@@ -86,8 +86,10 @@ _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
 _OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 _ALLOWED = "numbers, parameter names, + - * / **, parentheses and sqrt(...)"
 # Line fractions t at which the numerical check compares f(lo + t (hi - lo)) with the
-# interpolation (1 - t) f(lo) + t f(hi): the edge midpoint and the quarter points.
-_FRACTIONS = (0.5, 0.25, 0.75)
+# interpolation (1 - t) f(lo) + t f(hi): the edge midpoint, the quarter points, and two
+# irrational fractions (1/pi, the golden-ratio conjugate) that a hand-made entry is unlikely
+# to vanish at (a product of (m - t_k) factors can be zero at every rational test point).
+_FRACTIONS = (0.5, 0.25, 0.75, 0.3183098861837907, 0.6180339887498949)
 _MAX_BASES = 64  # corners of the other parameters used as line bases (all when fewer)
 _INTERIOR_BASES = 3
 _RTOL = 1e-9
@@ -842,6 +844,7 @@ def _warning(
         pu = sym.get(u)
         if pu is not None:
             all_powers |= _exponents(pu, iv.name) - {0}
+    analysed = all(sym.get(u) is not None for u in users)  # else: entries we cannot read
     if powers is not None and len(powers) == 1 and len(all_powers) > 1:
         (e,) = powers
         fix = (
@@ -850,7 +853,7 @@ def _warning(
             f"separate parameter for each (e.g. q = {_power_name(iv.name, e)} with the interval "
             "it spans) and write the entries with them: the larger box covers every value"
         )
-    elif powers is not None and len(powers) == 1:
+    elif powers is not None and len(powers) == 1 and analysed:
         (e,) = powers
         fix = (
             f". Fix: {_power_name(iv.name, e)} is not monotone on {_interval_text(iv)}, so its "

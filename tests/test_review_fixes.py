@@ -74,3 +74,17 @@ def test_unsaturated_method_on_saturated_problem_warns_even_quiet(problems_dir):
     )
     assert r.exit_code == 0
     assert "saturation limits are not used" in r.stderr
+
+
+def test_strict_not_fooled_by_zeros_at_rational_test_points(tmp_path):
+    """An entry equal to its corner values at t = 1/4, 1/2, 3/4 but not elsewhere: the
+    irrational test fractions catch it."""
+    f = tmp_path / "h.yaml"
+    f.write_text(
+        "name: h\nsystem:\n  parameters: {m: [0, 1]}\n"
+        '  A: [[0, 1], ["-1 + 1000*sqrt((m*(m-0.25)*(m-0.5)*(m-0.75)*(m-1))**2)", -1]]\n'
+        "  B: [[0], [1]]\ninitial: {H: [[1, 0], [0, 1]], h: 0.1}\n"
+        "safe: {S: [[1, 0], [0, 1]], s: 1}\n"
+    )
+    r = runner.invoke(app, ["design", str(f), "--strict", "--quiet"])
+    assert r.exit_code == 2 and "not affine in m" in r.output

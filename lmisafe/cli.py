@@ -19,7 +19,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from .errors import LmisafeError
+from .errors import InputError, LmisafeError
 
 app = typer.Typer(
     name="lmisafe",
@@ -40,7 +40,7 @@ def out_console() -> Console:
 
 
 @contextmanager
-def guarded() -> Iterator[None]:
+def guarded(json_out: bool = False) -> Iterator[None]:
     """The one place that maps exceptions to exit codes and messages (never a traceback for
     bad input; an unexpected error is reported as exit 3, traceback only with
     LMISAFE_DEBUG=1)."""
@@ -48,6 +48,21 @@ def guarded() -> Iterator[None]:
         yield
     except LmisafeError as e:
         err.print(f"[red]error:[/] {escape(str(e))}", markup=True)
+        if json_out:  # --json: stdout still carries one JSON object, whatever happened
+            payload: dict[str, Any] = {
+                "status": "error",
+                "exit_code": e.exit_code,
+                "message": str(e),
+            }
+            if isinstance(e, InputError):
+                payload.update(
+                    status="bad-input",
+                    source=e.source,
+                    field=e.field,
+                    expected=e.expected,
+                    found=e.found,
+                )
+            emit_json(payload)
         raise typer.Exit(e.exit_code) from None
     except typer.Exit:
         raise
@@ -136,7 +151,7 @@ def design(
 
     Exit 0 feasible and verified, 1 infeasible, 2 bad input, 3 solver failure.
     """
-    with guarded():
+    with guarded(json_out):
         from .certificate import atomic_write_text, certificate_to_json, check_output_dir
         from .methods import get_method
         from .pipeline import design as run_design
@@ -226,7 +241,7 @@ def compare(
     Every number is from a verified certificate. Exit 0 when the comparison ran (whatever
     each variant's status), 2 bad input.
     """
-    with guarded():
+    with guarded(json_out):
         from .compare import compare as run_compare
         from .compare import to_markdown
         from .problem import load_problem
@@ -305,7 +320,7 @@ def sweep(
     sets: SetOpt = None,
 ) -> None:
     """Sweep one numeric field over a grid, or bisect for the feasibility boundary."""
-    with guarded():
+    with guarded(json_out):
         from .certificate import atomic_write_text, certificate_to_json, check_output_dir
         from .errors import InputError
         from .problem import apply_overrides, read_problem_dict
@@ -466,7 +481,7 @@ def simulate(
 
     Exit 0 no trajectory left S, 1 one did (printed), 2 bad input, 3 integration failure.
     """
-    with guarded():
+    with guarded(json_out):
         from .certificate import (
             atomic_write_text,
             certificate_to_json,

@@ -88,3 +88,22 @@ def test_strict_not_fooled_by_zeros_at_rational_test_points(tmp_path):
     )
     r = runner.invoke(app, ["design", str(f), "--strict", "--quiet"])
     assert r.exit_code == 2 and "not affine in m" in r.output
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["design", "{ex1}", "--set", "initial.h=abc", "--json"],
+        ["sweep", "{ex1}", "--param", "initial.hh", "--values", "0.1", "--json"],
+        ["compare", "{ex1}", "--set", "safe.s=-1", "--json"],
+        ["simulate", "{missing}", "--json"],
+    ],
+)
+def test_json_mode_bad_input_still_prints_one_json_object(tmp_path, problems_dir, args):
+    args = [
+        a.format(ex1=problems_dir / "example1.yaml", missing=tmp_path / "no.json") for a in args
+    ]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 2, r.output
+    d = json.loads(r.stdout)
+    assert d["status"] == "bad-input" and d["exit_code"] == 2 and d["message"]

@@ -24,7 +24,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, require_mapping
 
 __all__ = [
     "FORMAT",
@@ -185,14 +185,7 @@ def parse_certificate(text: str, source: str = "<certificate>") -> dict[str, Any
         raise InputError(f"{e}; expected {expected}", source=source) from None
     except RecursionError:
         raise InputError("JSON nested too deeply", source=source) from None
-    if not isinstance(data, dict):
-        raise InputError(
-            "",
-            source=source,
-            field="(top level)",
-            expected="a JSON object",
-            found=type(data).__name__,
-        )
+    require_mapping(data, source, "(top level)", expected="a JSON object")
     check_header(data, source)
     return data
 

@@ -16,6 +16,7 @@ __all__ = [
     "InputError",
     "LmisafeError",
     "SolverFailure",
+    "require_mapping",
 ]
 
 
@@ -87,3 +88,15 @@ class SolverFailure(LmisafeError):
     """Solver or numerical failure after the fallback: nothing trusted was produced (exit 3)."""
 
     exit_code = 3
+
+
+def require_mapping(
+    value: object, source: str | None, field: str, expected: str = "a mapping"
+) -> None:
+    """InputError naming ``field`` unless ``value`` is a mapping (JSON object / YAML map)."""
+    from collections.abc import Mapping
+
+    if not isinstance(value, Mapping):
+        raise InputError(
+            "", source=source, field=field, expected=expected, found=type(value).__name__
+        )

@@ -355,40 +355,25 @@ def load_problem(
 
 
 def _split_path(path: str) -> list[str | int]:
+    def bad(expected: str, found: str) -> InputError:
+        return InputError("", source="--set", field=path, expected=expected, found=found)
+
     parts: list[str | int] = []
     for piece in path.split("."):
         if not piece:
-            raise InputError(
-                "",
-                source="--set",
-                field=path,
-                expected="a dotted path like initial.h",
-                found=repr(path),
-            )
+            raise bad("a dotted path like initial.h", repr(path))
         name, _, rest = piece.partition("[")
         if name:
             parts.append(int(name) if name.isdigit() else name)
         while rest:
             idx, close, rest = rest.partition("]")
             if not close or not idx.strip().isdigit():
-                raise InputError(
-                    "",
-                    source="--set",
-                    field=path,
-                    expected="indices like u_max[0]",
-                    found=repr(piece),
-                )
+                raise bad("indices like u_max[0]", repr(piece))
             parts.append(int(idx))
             if rest.startswith("[") and len(rest) > 1:  # a further index: A[1][0]
                 rest = rest[1:]
             elif rest:
-                raise InputError(
-                    "",
-                    source="--set",
-                    field=path,
-                    expected="indices like u_max[0]",
-                    found=repr(piece),
-                )
+                raise bad("indices like u_max[0]", repr(piece))
     return parts
 
 

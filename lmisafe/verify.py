@@ -53,7 +53,7 @@ import numpy as np
 
 from .certificate import check_header
 from .conditions import Condition
-from .errors import InputError
+from .errors import InputError, require_mapping
 from .linalg import exact_pd, exact_psd, float_min_eig, to_bounded, to_fractions
 from .methods import Method, get_method
 from .problem import Problem, problem_from_dict
@@ -279,21 +279,11 @@ def _check_symmetric(M: np.ndarray, source: str, path: str) -> None:
 def _problem_for(cert: Mapping[str, Any], method: Method, source: str) -> Problem:
     """The embedded problem, validated for the certificate's method."""
     raw = _lookup(cert, "problem", source)
-    if not isinstance(raw, Mapping):
-        raise InputError(
-            "", source=source, field="problem", expected="a mapping", found=type(raw).__name__
-        )
+    require_mapping(raw, source, "problem")
     design = raw.get("design")
     if design is None:
         design = {}
-    if not isinstance(design, Mapping):
-        raise InputError(
-            "",
-            source=source,
-            field="problem.design",
-            expected="a mapping",
-            found=type(design).__name__,
-        )
+    require_mapping(design, source, "problem.design")
     stated = design.get("method")
     if stated not in (None, "auto", method.name):
         raise InputError(
@@ -324,14 +314,7 @@ def certificate_values(
         missing keys, wrong shapes, non-finite numbers, an asymmetric P, a problem that does
         not validate for the method.
     """
-    if not isinstance(cert, Mapping):
-        raise InputError(
-            "",
-            source=source,
-            field="(top level)",
-            expected="a mapping",
-            found=type(cert).__name__,
-        )
+    require_mapping(cert, source, "(top level)")
     check_header(dict(cert), source)
     method_name = cert.get("method")
     if not isinstance(method_name, str):

@@ -1,0 +1,456 @@
+"""A dense primal-dual interior-point method for the LMI programs of lmisafe: :func:`solve`.
+
+Why a solver of our own
+-----------------------
+Every program lmisafe builds is a linear objective over affine matrix inequalities: after
+cvxpy's compile, ``min c'x  s.t.  A x + s = b,  s in K`` with ``K`` a product of a zero
+cone, a nonnegative orthant and a few PSD cones of order n_x + n_u (one per vertex of (26))
+or n_x.  There are few variables (m = n_x (n_x + 1) / 2 + O(n_x n_u); 594 at n_x = 32) and
+many cone rows (10,595 at n_x = 32, N = 16).  Clarabel factors the whole sparse KKT system
+(m + rows) at every iteration, with the PSD cones' dense scaling blocks inside it; at
+n_x = 32, N = 16 that took 238 s (docs/benchmarks.md).  The classical SDP approach (SDPT3,
+SeDuMi, CVXOPT) instead reduces each Newton step to the m x m *Schur complement*
+
+    M = sum_j  A_j' (W_j^-1 (x) W_j^-1) A_j   (+ A_l' diag(z/s) A_l for the orthant),
+
+dense and positive definite, formed here with BLAS-3 products (two matrix products per cone
+and one symmetric rank-k update), and factored by Cholesky: about 2 GFlop per iteration at
+n_x = 32, N = 16.
+
+Algorithm
+---------
+Infeasible-start primal-dual path following with Nesterov-Todd scaling and Mehrotra's
+predictor-corrector, in the notation of CVXOPT's ``conelp`` (Vandenberghe 2010):
+
+* primal ``min c'x, A x + s = b, s >= 0``; dual ``max -b'z, A'z + c = 0, z >= 0``;
+* per PSD cone the NT scaling ``R`` with ``R' Z R = R^-1 S R^-T = diag(lambda)``
+  (Todd, Toh and Tutuncu 1998: from the Cholesky factors of S and Z and one SVD);
+* zero-cone rows (equalities) are eliminated once, by a null-space basis;
+* columns of A are scaled to unit norm and each cone block to unit norm (the cones are
+  invariant under a positive scalar), undone on return.
+
+Statuses (cvxpy's names, so the solve policy reads them like any solver's):
+``optimal`` (residuals and relative gap below ``tol``), ``optimal_inaccurate`` (progress
+stalled with residuals below ``tol_inaccurate``), ``infeasible`` (a Farkas certificate:
+z >= 0 with ``-b'z / ||A'z|| >= infeasible_radius`` in the scaled problem: no primal point
+lies within that distance of the origin, since z's inner product with s = b - A x would be
+b'z - (A'z)'x < 0), ``solver_error`` otherwise.  As with every solver in lmisafe,
+``optimal`` is a hint: the point goes through the independent check.
+
+References
+----------
+L. Vandenberghe, "The CVXOPT linear and quadratic cone program solvers" (2010).
+M. J. Todd, K. C. Toh, R. H. Tutuncu, "On the Nesterov-Todd direction in semidefinite
+programming", SIAM J. Optim. 8 (1998).  S. Mehrotra, SIAM J. Optim. 2 (1992).
+K. C. Toh, M. J. Todd, R. H. Tutuncu, "SDPT3 -- a MATLAB software package for semidefinite
+programming" (1999), sec. 4 (the Schur complement).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["SETTINGS", "IPMResult", "solve"]
+
+#: Defaults of :func:`solve` (override per call with ``settings``).
+SETTINGS: dict[str, Any] = {
+    "max_iter": 100,
+    "tol": 1e-8,  # relative primal/dual residuals and relative gap
+    "tol_inaccurate": 1e-6,
+    "step_fraction": 0.99,
+    "infeasible_radius": 1e8,
+    "refine": 1,
+}
+
+SQRT2 = float(np.sqrt(2.0))
+
+
+@dataclass
+class IPMResult:
+    """What :func:`solve` returns; ``x`` in the caller's variables (None without a point)."""
+
+    status: str
+    x: np.ndarray | None
+    iterations: int
+    solve_time: float
+    obj_val: float = float("nan")
+    info: dict[str, float] = field(default_factory=dict)
+
+
+class _Cone:
+    """One PSD cone of order n: its svec rows of A (dense, n(n+1)/2 x m), the same columns as
+    full symmetric matrices laid out (n, m, n) for the Schur products, and svec indices.
+
+    svec is Clarabel's/cvxpy's ``PSDTriangleConeT`` order: the upper triangle column by
+    column, off-diagonal entries times sqrt(2), so svec(X)'svec(Y) = trace(X Y).
+    """
+
+    def __init__(self, n: int, A: np.ndarray, b: np.ndarray) -> None:
+        self.n = n
+        # column-major upper triangle: (i, j) with i <= j, ordered by j, then i
+        self.iu = np.array([i for j in range(n) for i in range(j + 1)], dtype=np.intp)
+        self.ju = np.array([j for j in range(n) for _ in range(j + 1)], dtype=np.intp)
+        self.w = np.where(self.iu == self.ju, 1.0, SQRT2)
+        self.sidx = self.iu * n + self.ju  # svec entries in the row-major flattened matrix
+        self.A = A
+        self.b = b
+        self._full: np.ndarray | None = None
+
+    @property
+    def F(self) -> np.ndarray:
+        """The columns as full symmetric matrices, laid out (n, n, m) (for
+        :meth:`_Scaled.schur`), built on first use."""
+        if self._full is None:
+            n, m = self.n, self.A.shape[1]
+            F = np.zeros((n, n, m))
+            vals = self.A / self.w[:, None]
+            F[self.iu, self.ju, :] = vals
+            F[self.ju, self.iu, :] = vals
+            self._full = F
+        return self._full
+
+    def mat(self, v: np.ndarray) -> np.ndarray:
+        X = np.zeros((self.n, self.n))
+        X[self.iu, self.ju] = v / self.w
+        X[self.ju, self.iu] = v / self.w
+        return X
+
+    def vec(self, X: np.ndarray) -> np.ndarray:
+        return X[self.iu, self.ju] * self.w
+
+
+def _min_step(lam: np.ndarray, d: np.ndarray) -> float:
+    """Largest alpha with diag(lam) + alpha d >= 0 (inf if every alpha is allowed)."""
+    sl = 1.0 / np.sqrt(lam)
+    e = np.linalg.eigvalsh(sl[:, None] * d * sl[None, :]).min()
+    return float("inf") if e >= 0 else -1.0 / e
+
+
+class _Scaled:
+    """The problem after eliminating equalities and scaling (see :func:`solve`)."""
+
+    def __init__(
+        self, c: np.ndarray, A: np.ndarray, b: np.ndarray, zero: int, nonneg: int, psd: list[int]
+    ) -> None:
+        m0 = A.shape[1]
+        self.x_p = np.zeros(m0)
+        self.N: np.ndarray | None = None
+        self.c_const = 0.0
+        self.consistent = True
+        if zero:  # x = x_p + N xi spans {x : A_eq x = b_eq}
+            Aeq, beq = A[:zero], b[:zero]
+            U, sv, Vt = np.linalg.svd(Aeq, full_matrices=True)
+            rank = int((sv > sv.max() * 1e-12 * max(Aeq.shape)).sum()) if sv.size else 0
+            self.x_p = Vt[:rank].T @ ((U[:, :rank].T @ beq) / sv[:rank])
+            res = np.linalg.norm(Aeq @ self.x_p - beq)
+            self.consistent = bool(res <= 1e-9 * max(1.0, float(np.linalg.norm(beq))))
+            self.N = Vt[rank:].T
+            b = b[zero:] - A[zero:] @ self.x_p
+            self.c_const = float(c @ self.x_p)
+            c = self.N.T @ c
+            A = A[zero:] @ self.N
+        self.m = m = A.shape[1]
+        self.colscale = np.linalg.norm(A, axis=0)
+        self.colscale[self.colscale == 0] = 1.0
+        A = A / self.colscale
+        c = c / self.colscale
+        rs = np.linalg.norm(A[:nonneg], axis=1)
+        rs[rs == 0] = 1.0
+        self.lp_A = A[:nonneg] / rs[:, None]
+        self.lp_b = b[:nonneg] / rs
+        self.cones: list[_Cone] = []
+        off = nonneg
+        for k in psd:
+            r = k * (k + 1) // 2
+            Aj, bj = A[off : off + r], b[off : off + r]
+            sc = float(np.linalg.norm(Aj)) or 1.0
+            self.cones.append(_Cone(k, Aj / sc, bj / sc))
+            off += r
+        self.cscale = max(1.0, float(np.linalg.norm(c)))
+        self.c = c / self.cscale
+        self.degree = nonneg + sum(psd)
+        self.bmats = [cone.mat(cone.b) for cone in self.cones]
+        self.bnorm = max(
+            1.0, float(np.sqrt(self.lp_b @ self.lp_b + sum(k.b @ k.b for k in self.cones)))
+        )
+        self.cnorm = max(1.0, float(np.linalg.norm(self.c)))
+        self.rows = sum(cone.A.shape[0] for cone in self.cones)
+        self._G = np.empty((self.rows, m))
+
+    # A x and A' z, by blocks: (orthant part, [PSD matrices])
+    def Aop(self, x: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+        return self.lp_A @ x, [cone.mat(cone.A @ x) for cone in self.cones]
+
+    def ATop(self, zl: np.ndarray, Zs: list[np.ndarray]) -> np.ndarray:
+        out = self.lp_A.T @ zl
+        for cone, Z in zip(self.cones, Zs, strict=True):
+            out += cone.A.T @ cone.vec(Z)
+        return out
+
+    def schur(self, d_l: np.ndarray, Ts: list[np.ndarray]) -> np.ndarray:
+        """M = A_l' diag(d_l) A_l + sum_j G_j' G_j, G_j = svec(T_j A_j(.) T_j') (module doc):
+        two matrix products per cone for all columns at once, then one symmetric product."""
+        m = self.m
+        M = (self.lp_A.T * d_l) @ self.lp_A
+        off = 0
+        for cone, T in zip(self.cones, Ts, strict=True):
+            n, r = cone.n, cone.A.shape[0]
+            G1 = (T @ cone.F.reshape(n, n * m)).reshape(n, n, m)  # T A_p, all p
+            G2 = np.matmul(T, G1)  # (T A_p) T', all p (contracting the second index)
+            np.multiply(
+                G2.reshape(n * n, m)[cone.sidx], cone.w[:, None], out=self._G[off : off + r]
+            )
+            off += r
+        M += self._G.T @ self._G
+        return M
+
+    def unscale(self, x: np.ndarray) -> np.ndarray:
+        xi = x / self.colscale
+        return self.x_p + (self.N @ xi if self.N is not None else xi)
+
+
+def _chol_solve(L: np.ndarray, r: np.ndarray) -> np.ndarray:
+    from scipy.linalg import solve_triangular
+
+    y = solve_triangular(L, r, lower=True, check_finite=False)
+    return solve_triangular(L.T, y, lower=False, check_finite=False)
+
+
+def _cholesky(M: np.ndarray) -> np.ndarray:
+    """Cholesky factor of the (numerically) positive definite M, with a tiny diagonal shift."""
+    shift = 1e-14 * max(1.0, float(np.trace(M)) / M.shape[0])
+    for _ in range(4):
+        try:
+            return np.linalg.cholesky(M + shift * np.eye(M.shape[0]))
+        except np.linalg.LinAlgError:
+            shift *= 1e3
+    raise np.linalg.LinAlgError("Schur complement not positive definite")
+
+
+def _nt_scaling(S: np.ndarray, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """NT scaling of one PSD cone: (R, T = R^-1, lambda) with R'ZR = T S T' = diag(lambda)."""
+    from scipy.linalg import solve_triangular
+
+    Ls = np.linalg.cholesky(S)
+    Lz = np.linalg.cholesky(Z)
+    _, d, Vt = np.linalg.svd(Lz.T @ Ls)
+    R = (Ls @ Vt.T) / np.sqrt(d)[None, :]
+    T = np.sqrt(d)[:, None] * (Vt @ solve_triangular(Ls, np.eye(S.shape[0]), lower=True))
+    return R, T, d
+
+
+def _sym(X: np.ndarray) -> np.ndarray:
+    return (X + X.T) / 2
+
+
+@dataclass
+class _Vec:
+    """A point of the cone (or a direction): orthant part ``l`` and one matrix per PSD cone;
+    for directions also the NT-scaled parts ``sl``, ``sm`` (see :class:`_Newton`)."""
+
+    l: np.ndarray
+    m: list[np.ndarray]
+    sl: np.ndarray | None = None
+    sm: list[np.ndarray] | None = None
+
+    def plus(self, step: float, d: _Vec) -> _Vec:
+        return _Vec(
+            self.l + step * d.l, [_sym(X + step * D) for X, D in zip(self.m, d.m, strict=True)]
+        )
+
+    def dot(self, other: _Vec) -> float:
+        return float(
+            self.l @ other.l + sum(np.vdot(X, Y) for X, Y in zip(self.m, other.m, strict=True))
+        )
+
+
+class _Newton:
+    """One iteration's linear algebra: the NT scaling at (s, z), the factored Schur
+    complement, and the solution of
+
+        A'dz = -r_d,   A dx + ds = -r_p,   ds~ + dz~ = U
+
+    with ds~ = T ds T', dz~ = R' dz R (orthant: ds / w, w dz) and U given *scaled*.  U is never
+    formed unscaled: r_c = R U R' would cancel against A dx to O(lambda), and the W^-1 (.) W^-1
+    of the dual update would then amplify the rounding (the dual residual stalls at ~1e-5 on
+    n_x = 32, N = 16 that way)."""
+
+    def __init__(self, P: _Scaled, s: _Vec, z: _Vec, rp: _Vec, rd: np.ndarray, refine: int) -> None:
+        self.P, self.rp, self.rd, self.refine = P, rp, rd, refine
+        self.lam_l, self.w_l = np.sqrt(s.l * z.l), np.sqrt(s.l / z.l)
+        scal = [_nt_scaling(S, Z) for S, Z in zip(s.m, z.m, strict=True)]
+        self.Rs = [R for R, _, _ in scal]
+        self.Ts = [T for _, T, _ in scal]
+        self.lams = [lam for _, _, lam in scal]
+        self.L = _cholesky(P.schur(z.l / s.l, self.Ts))
+        self.trp = [T @ r @ T.T for T, r in zip(self.Ts, rp.m, strict=True)]
+
+    def _dz(
+        self, u_l: np.ndarray, Us: list[np.ndarray], ad: tuple[np.ndarray, list[np.ndarray]]
+    ) -> _Vec:
+        szl = u_l + (ad[0] + self.rp.l) / self.w_l
+        szs = [
+            _sym(U + tr + T @ a @ T.T)
+            for U, tr, T, a in zip(Us, self.trp, self.Ts, ad[1], strict=True)
+        ]
+        return _Vec(
+            szl / self.w_l, [T.T @ sz @ T for T, sz in zip(self.Ts, szs, strict=True)], szl, szs
+        )
+
+    def solve(self, u_l: np.ndarray, Us: list[np.ndarray]) -> tuple[np.ndarray, _Vec, _Vec]:
+        """(dx, ds, dz), ds and dz with their scaled parts."""
+        P, rp, w = self.P, self.rp, self.w_l
+        q_l = (u_l + rp.l / w) / w
+        qs = [T.T @ (U + tr) @ T for T, U, tr in zip(self.Ts, Us, self.trp, strict=True)]
+        dx = _chol_solve(self.L, -self.rd - P.ATop(q_l, qs))
+        ad = P.Aop(dx)
+        dz = self._dz(u_l, Us, ad)
+        for _ in range(self.refine):  # against the operator itself: the dual equation
+            dx = dx + _chol_solve(self.L, -self.rd - P.ATop(dz.l, dz.m))
+            ad = P.Aop(dx)
+            dz = self._dz(u_l, Us, ad)
+        # the primal equation exactly, so the primal residual only shrinks
+        dsl = -rp.l - ad[0]
+        dss = [-r - a for r, a in zip(rp.m, ad[1], strict=True)]
+        ds = _Vec(dsl, dss, dsl / w, [_sym(T @ d @ T.T) for T, d in zip(self.Ts, dss, strict=True)])
+        return dx, ds, dz
+
+    def max_step(self, v: _Vec, d: _Vec) -> float:
+        """Largest step along d (with its scaled parts) that keeps v in the cone."""
+        a = float("inf")
+        neg = d.l < 0
+        if neg.any():
+            a = float(np.min(-v.l[neg] / d.l[neg]))
+        assert d.sm is not None
+        for lam, dd in zip(self.lams, d.sm, strict=True):
+            a = min(a, _min_step(lam, dd))
+        return a
+
+    def corrector_rhs(
+        self, sigma_mu: float, ds: _Vec, dz: _Vec
+    ) -> tuple[np.ndarray, list[np.ndarray]]:
+        """U of Mehrotra's combined step: lambda o U = -lambda o lambda + sigma mu e - ds~ o dz~."""
+        assert ds.sl is not None and dz.sl is not None and ds.sm is not None and dz.sm is not None
+        u_l = (-(self.lam_l**2) + sigma_mu - ds.sl * dz.sl) / self.lam_l
+        Us = []
+        for lam, a, b in zip(self.lams, ds.sm, dz.sm, strict=True):
+            rhs = -(a @ b + b @ a) / 2
+            rhs[np.diag_indices_from(rhs)] += sigma_mu - lam**2
+            Us.append(2 * rhs / (lam[:, None] + lam[None, :]))
+        return u_l, Us
+
+
+def _into_cone(v: _Vec) -> _Vec:
+    """v shifted by t e (e the cone's identity) into the interior (CVXOPT's initial point)."""
+    mins = [float(v.l.min())] if v.l.size else []
+    mins += [float(np.linalg.eigvalsh(V)[0]) for V in v.m]
+    t = 0.0 if min(mins) > 0 else 1.0 - min(mins)
+    return _Vec(v.l + t, [V + t * np.eye(V.shape[0]) for V in v.m])
+
+
+def solve(
+    c: np.ndarray,
+    A: Any,
+    b: np.ndarray,
+    zero: int,
+    nonneg: int,
+    psd: list[int],
+    settings: dict[str, Any] | None = None,
+    verbose: bool = False,
+) -> IPMResult:
+    """Solve ``min c'x s.t. A x + s = b, s in {0}^zero x R_+^nonneg x PSD(psd[0]) x ...``.
+
+    ``A`` may be a scipy sparse matrix or an array; rows in cvxpy's Clarabel order (zero
+    cone, orthant, then each PSD cone's svec).  See the module docstring for the method and
+    the statuses.
+    """
+    opts = {**SETTINGS, **(settings or {})}
+    t0 = time.perf_counter()
+    A = A.toarray() if hasattr(A, "toarray") else np.array(A, dtype=float)
+    b = np.asarray(b, dtype=float)
+    c = np.asarray(c, dtype=float)
+    rows = zero + nonneg + sum(k * (k + 1) // 2 for k in psd)
+    if A.shape[0] != rows or b.shape != (rows,) or c.shape != (A.shape[1],):
+        raise ValueError("ipm: inconsistent problem dimensions")
+    P = _Scaled(c, A, b, zero, nonneg, psd)
+    if not P.consistent:
+        return IPMResult("infeasible", None, 0, time.perf_counter() - t0)
+    feasibility = not np.any(P.c)
+    tol, tol_in = float(opts["tol"]), float(opts["tol_inaccurate"])
+    bvec = _Vec(P.lp_b, P.bmats)
+
+    def residual_p(x: np.ndarray, s: _Vec) -> _Vec:
+        axl, axs = P.Aop(x)
+        return _Vec(
+            axl + s.l - P.lp_b, [a + S - B for a, S, B in zip(axs, s.m, P.bmats, strict=True)]
+        )
+
+    # initial point (CVXOPT's): least-squares x and z, shifted into the cone interior
+    L0 = _cholesky(P.lp_A.T @ P.lp_A + sum(k.A.T @ k.A for k in P.cones))
+    x = _chol_solve(L0, P.lp_A.T @ P.lp_b + sum(k.A.T @ k.b for k in P.cones))
+    axl, axs = P.Aop(x)
+    s = _into_cone(_Vec(P.lp_b - axl, [B - a for B, a in zip(P.bmats, axs, strict=True)]))
+    zl, zs = P.Aop(_chol_solve(L0, -P.c))
+    z = _into_cone(_Vec(-zl, [-Z for Z in zs]))
+
+    status, it, info = "solver_error", 0, {}
+    best: tuple[float, np.ndarray, dict[str, float]] | None = None
+    last_dres = float("inf")
+    for it in range(1, int(opts["max_iter"]) + 1):
+        rp = residual_p(x, s)
+        rd = P.ATop(z.l, z.m) + P.c
+        gap = s.dot(z)
+        pobj, dobj = float(P.c @ x), -bvec.dot(z)
+        pres = float(np.sqrt(rp.dot(rp))) / P.bnorm
+        dres = float(np.linalg.norm(rd)) / P.cnorm
+        relgap = min(abs(pobj - dobj), gap) / max(1.0, min(abs(pobj), abs(dobj)))
+        info = {"pres": pres, "dres": dres, "relgap": relgap, "pobj": pobj, "dobj": dobj}
+        if verbose:
+            print(
+                f"ipm {it:3d}  pobj {pobj: .9e}  dobj {dobj: .9e}  pres {pres:.1e}  "
+                f"dres {dres:.1e}  gap {relgap:.1e}"
+            )
+        if (feasibility and pres <= tol) or (pres <= tol and dres <= tol and relgap <= tol):
+            status = "optimal"  # (for c = 0 any strictly feasible point is optimal)
+            break
+        score = max(pres, dres, relgap)
+        if score <= tol_in and (best is None or score < best[0]):
+            best = (score, x.copy(), dict(info))
+        if best is not None and (
+            dres > 10 * last_dres or (pres <= tol and relgap <= tol and dres >= last_dres)
+        ):
+            break  # gap closed, but the dual residual no longer falls (the Schur complement
+            # is too ill-conditioned for more digits): the best iterate, as inaccurate
+        last_dres = dres
+        if dobj > 0 and dobj >= float(opts["infeasible_radius"]) * float(np.linalg.norm(rd - P.c)):
+            status = "infeasible"  # z >= 0, b'z < 0, -b'z / |A'z| >= the radius (module doc)
+            break
+        try:
+            nt = _Newton(P, s, z, rp, rd, int(opts["refine"]))
+        except np.linalg.LinAlgError:
+            break
+        # predictor (affine scaling direction): U = -lambda, i.e. r_c = -s
+        _, ds_a, dz_a = nt.solve(-nt.lam_l, [-np.diag(lam) for lam in nt.lams])
+        ap, ad = min(1.0, nt.max_step(s, ds_a)), min(1.0, nt.max_step(z, dz_a))
+        sigma = min(1.0, max(0.0, s.plus(ap, ds_a).dot(z.plus(ad, dz_a)) / gap)) ** 3
+        # corrector (Mehrotra), then one step length for the primal and the dual
+        dx, ds, dz = nt.solve(*nt.corrector_rhs(sigma * gap / P.degree, ds_a, dz_a))
+        frac = float(opts["step_fraction"])
+        step = min(1.0, frac * nt.max_step(s, ds), frac * nt.max_step(z, dz))
+        if verbose:
+            print(f"     step {step:.3f}  sigma {sigma:.1e}")
+        if step < 1e-10:
+            break
+        x, s, z = x + step * dx, s.plus(step, ds), z.plus(step, dz)
+
+    xs = x if status == "optimal" else None
+    if status not in ("optimal", "infeasible") and best is not None:
+        status, xs, info = "optimal_inaccurate", best[1], best[2]
+    if xs is None:
+        return IPMResult(status, None, it, time.perf_counter() - t0, info=info)
+    obj = info["pobj"] * P.cscale + P.c_const
+    return IPMResult(status, P.unscale(xs), it, time.perf_counter() - t0, obj, info)

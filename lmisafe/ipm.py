@@ -420,7 +420,7 @@ def solve(
         score = max(pres, dres, relgap)
         if score <= tol_in and (best is None or score < best[0]):
             best = (score, x.copy(), dict(info))
-        if best is not None and (
+        if (best is not None and dres > tol) and (
             dres > 10 * last_dres or (pres <= tol and relgap <= tol and dres >= last_dres)
         ):
             break  # gap closed, but the dual residual no longer falls (the Schur complement

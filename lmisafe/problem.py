@@ -49,7 +49,7 @@ LIMITS = {
 METHODS = ("theorem4", "corollary5", "theorem3", "theorem4-analysis")
 OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")
 FORMULATIONS = ("paper", "exact")
-SOLVERS = ("clarabel", "scs", "auto")  # auto: lmisafe.solve.choose_solver
+SOLVERS = ("clarabel", "ipm", "scs", "auto")  # auto: lmisafe.solve.choose_solver
 
 # The allowed keys of each section: anything else is a typo and an error.
 SCHEMA: dict[str, Any] = {

@@ -39,6 +39,9 @@ SCS_SETTINGS: dict[str, Any] = {
 #: Clarabel's settings for every call (its defaults otherwise).
 CLARABEL_SETTINGS: dict[str, Any] = {}
 
+#: lmisafe.ipm's settings for every call (``lmisafe.ipm.SETTINGS`` otherwise).
+IPM_SETTINGS: dict[str, Any] = {}
+
 
 @dataclass
 class Attempt:
@@ -96,18 +99,20 @@ def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attem
 
 def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
     from ._cvxpy import import_cvxpy
-    from .clarabel_direct import DIRECT, solve_clarabel
+    from .direct import DIRECT, solve_direct
 
     cp = import_cvxpy()
 
-    prob = form.cvx_problem(bounded, solver)
+    # ipm reads the same compiled data as Clarabel: one compiled program for both
+    prob = form.cvx_problem(bounded, "clarabel" if solver == "ipm" else solver)
     kwargs: dict[str, Any] = {"verbose": verbose}
     if solver == "scs":
         kwargs.update(SCS_SETTINGS)
-    if solver == "clarabel" and DIRECT:
+    if (solver == "clarabel" and DIRECT) or solver == "ipm":
         t0 = time.perf_counter()
+        settings = CLARABEL_SETTINGS if solver == "clarabel" else IPM_SETTINGS
         try:
-            run = solve_clarabel(prob, CLARABEL_SETTINGS, verbose)
+            run = solve_direct(prob, settings, verbose, backend=solver)
         except cp.error.SolverError as e:
             wall = time.perf_counter() - t0
             return Attempt(solver, bounded, "solver_error", wall, message=str(e)[:200])
@@ -115,7 +120,9 @@ def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) ->
             wall = time.perf_counter() - t0
             msg = f"{type(e).__name__}: {e}"[:200]
             return Attempt(solver, bounded, "solver_error", wall, message=msg)
-        msg = "" if run.status != "solver_error" else "Clarabel: no solution (numerical error)"
+        msg = run.note
+        if run.status == "solver_error":
+            msg = f"{solver}: no solution (numerical error)" + (f"; {msg}" if msg else "")
         return Attempt(
             solver,
             bounded,
@@ -208,6 +215,8 @@ def run_policy(
                 f"T >= I/{problem.design.y_max:g})"
             )
         out.message = f"infeasible: {infeasible_by.solver} proved {what} infeasible"
+        if infeasible_by.solver == "ipm" and infeasible_by.message:
+            out.message += f" ({infeasible_by.message.removeprefix('ipm: ')})"
         return out
     tried = ", ".join(
         f"{a.solver}{' (bounded)' if a.bounded else ''}: {a.status}"

@@ -154,14 +154,14 @@ def test_reduced_paper_form_has_only_nx_blocks() -> None:
 
 
 def _design_direct(direct: bool, path: str, *overrides: str) -> DesignResult:
-    from lmisafe import clarabel_direct
+    from lmisafe import direct
 
-    old = clarabel_direct.DIRECT
-    clarabel_direct.DIRECT = direct
+    old = direct.DIRECT
+    direct.DIRECT = direct
     try:
         return lmisafe.design(lmisafe.load_problem(PROBLEMS / path, list(overrides)))
     finally:
-        clarabel_direct.DIRECT = old
+        direct.DIRECT = old
 
 
 @pytest.mark.parametrize(
@@ -239,7 +239,7 @@ def test_solver_auto_records_its_choice_and_reason() -> None:
 
 def test_direct_re_solve_with_new_data_matches_a_fresh_cvxpy_solve() -> None:
     """The re-applied parameter map (sweep path) gives what a fresh program gives."""
-    from lmisafe import clarabel_direct
+    from lmisafe import direct
     from lmisafe.pipeline import build_formulation, design
 
     base = lmisafe.load_problem(PROBLEMS / "example1.yaml")
@@ -247,12 +247,12 @@ def test_direct_re_solve_with_new_data_matches_a_fresh_cvxpy_solve() -> None:
     assert design(base, formulation=form).status == "feasible"
     other = base.with_changes(h=0.5)
     a = design(other, formulation=form)  # re-solve on the stashed compiled program
-    old = clarabel_direct.DIRECT
-    clarabel_direct.DIRECT = False
+    old = direct.DIRECT
+    direct.DIRECT = False
     try:
         b = design(other)
     finally:
-        clarabel_direct.DIRECT = old
+        direct.DIRECT = old
     assert a.certificate is not None and b.certificate is not None
     np.testing.assert_allclose(
         a.certificate["barrier"]["P"], b.certificate["barrier"]["P"], rtol=1e-7

@@ -1,4 +1,8 @@
-"""Clarabel called on cvxpy's compiled data, primal values only: :func:`solve_clarabel`.
+"""A solver called on cvxpy's compiled data, primal values only: :func:`solve_direct`.
+
+Two backends take the same data: Clarabel, and lmisafe's own interior-point method
+(:mod:`lmisafe.ipm`, ``solver.name: ipm``) for the large LMI programs, where Clarabel's
+sparse KKT factorization is the bottleneck.
 
 ``cvxpy.Problem.solve`` does, per call: the compile (for a DPP program already compiled, only
 the parameter application), the solver call, and then the *inversion* of the whole reduction
@@ -7,7 +11,7 @@ chain including every dual variable: for the PSD cones of these LMIs the dual re
 Clarabel's own solve on small problems (Example 1: ~1.5 ms against ~1.1 ms), and nothing in
 lmisafe reads a dual.
 
-:func:`solve_clarabel` uses the same pieces of cvxpy, in the same order, minus the duals:
+:func:`solve_direct` uses the same pieces of cvxpy, in the same order, minus the duals:
 
 1. ``Problem.get_problem_data(CLARABEL)`` -- cvxpy's own compile (a non-DPP program is
    recompiled at every call, as ``solve`` would).  For a DPP program, later calls do what
@@ -17,7 +21,9 @@ lmisafe reads a dual.
    convention of cvxpy's conic interface (A -> -A) -- without the cache-key and
    inverse-data bookkeeping around it;
 2. ``clarabel.DefaultSolver(P, q, A, b, cones, settings)`` on exactly the data cvxpy would
-   pass (the same construction as cvxpy's Clarabel interface), then ``solve()``;
+   pass (the same construction as cvxpy's Clarabel interface), then ``solve()``; or
+   ``ipm.solve(q, A, b, zero, nonneg, psd)`` on the same (q, A, b) (programs with other
+   cones, e.g. max-logdet's exponential cones, raise ``SolverError`` for ``ipm``);
 3. the status through cvxpy's own Clarabel status map (with cvxpy's ``accept_unknown``
    reading: InsufficientProgress with an iterate is ``optimal_inaccurate``, a hint that the
    independent check then accepts or rejects, like every returned point); for a point, the primal
@@ -46,14 +52,14 @@ import numpy as np
 
 from ._cvxpy import import_cvxpy
 
-__all__ = ["DIRECT", "ClarabelRun", "solve_clarabel"]
+__all__ = ["DIRECT", "DirectRun", "solve_direct"]
 
 #: Use this path for Clarabel in the solve policy (``lmisafe.solve``).
 DIRECT = True
 
 
 @dataclass
-class ClarabelRun:
+class DirectRun:
     """What one call returned: cvxpy's status string and the solver's statistics."""
 
     status: str
@@ -61,14 +67,22 @@ class ClarabelRun:
     iterations: int | None
     compile_time: float
     wall_time: float
+    note: str = ""
 
 
-def solve_clarabel(prob: Any, settings: dict[str, Any] | None = None, verbose: bool = False) -> Any:
-    """Solve the cvxpy Problem ``prob`` with Clarabel (see the module docstring).
+def solve_direct(
+    prob: Any,
+    settings: dict[str, Any] | None = None,
+    verbose: bool = False,
+    backend: str = "clarabel",
+) -> Any:
+    """Solve the cvxpy Problem ``prob`` with Clarabel, or with lmisafe's own interior-point
+    method (``backend="ipm"``, :mod:`lmisafe.ipm`) on the same compiled data (see the module
+    docstring).
 
     Returns
     -------
-    ClarabelRun
+    DirectRun
         ``status`` as cvxpy names it (``optimal``, ``optimal_inaccurate``, ``infeasible``,
         ``solver_error``, ...).  For a status with a solution the problem's variables and
         ``prob.value`` are set.
@@ -80,6 +94,8 @@ def solve_clarabel(prob: Any, settings: dict[str, Any] | None = None, verbose: b
     from cvxpy.reductions.solution import Solution, failure_solution
     from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
     from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
+
+    from . import ipm
 
     opts = dict(settings or {})
     t0 = time.perf_counter()
@@ -100,23 +116,49 @@ def solve_clarabel(prob: Any, settings: dict[str, Any] | None = None, verbose: b
         inverse = [*inv_chain, None]
     t1 = time.perf_counter()
     solver = chain.solver
-    P = sp.triu(data[s.P]).tocsc() if stash is None and s.P in data else None
-    if P is None:
-        P = sp.csc_array((q.size, q.size))
-    cones = dims_to_solver_cones(dims)
-    conf = solver.parse_solver_opts(verbose, opts)
-    result = clarabel.DefaultSolver(P, q, A, np.atleast_1d(b), cones, conf).solve()
-    status = solver.STATUS_MAP.get(str(result.status), s.SOLVER_ERROR)
-    if str(result.status) == solver.INSUFFICIENT_PROGRESS and len(result.x) == q.size:
-        # cvxpy's accept_unknown: the last iterate, as "inaccurate"; the independent check
-        # decides whether it is a certificate (it usually is not)
-        status = s.OPTIMAL_INACCURATE
-    attr = {s.SOLVE_TIME: result.solve_time, s.NUM_ITERS: result.iterations}
+    note = ""
+    if backend == "ipm":
+        if dims.exp or dims.soc or dims.p3d or dims.psd is None:
+            raise cp.error.SolverError(
+                "ipm solves linear objectives over LMIs (zero, orthant and PSD cones) only; "
+                "this program has other cones (e.g. max-logdet's exponential cones)"
+            )
+        res = ipm.solve(
+            q, A, np.atleast_1d(b), dims.zero, dims.nonneg, list(dims.psd), opts, verbose
+        )
+        status, x, n_it, t_solve = res.status, res.x, res.iterations, res.solve_time
+        obj_val = res.obj_val
+        if status == "infeasible":
+            note = (
+                "ipm: Farkas certificate, no solution with |x| < "
+                f"{opts.get('infeasible_radius', ipm.SETTINGS['infeasible_radius']):g}"
+                " in the solver's scaled variables"
+            )
+        elif res.info:
+            note = (
+                f"ipm: relative gap {res.info['relgap']:.1e}, relative residuals primal "
+                f"{res.info['pres']:.1e}, dual {res.info['dres']:.1e}"
+            )
+    else:
+        P = sp.triu(data[s.P]).tocsc() if stash is None and s.P in data else None
+        if P is None:
+            P = sp.csc_array((q.size, q.size))
+        cones = dims_to_solver_cones(dims)
+        conf = solver.parse_solver_opts(verbose, opts)
+        result = clarabel.DefaultSolver(P, q, A, np.atleast_1d(b), cones, conf).solve()
+        status = solver.STATUS_MAP.get(str(result.status), s.SOLVER_ERROR)
+        if str(result.status) == solver.INSUFFICIENT_PROGRESS and len(result.x) == q.size:
+            # cvxpy's accept_unknown: the last iterate, as "inaccurate"; the independent
+            # check decides whether it is a certificate (it usually is not)
+            status = s.OPTIMAL_INACCURATE
+        x, n_it, t_solve = np.asarray(result.x, dtype=float), result.iterations, result.solve_time
+        obj_val = result.obj_val
+    attr = {s.SOLVE_TIME: t_solve, s.NUM_ITERS: n_it}
     if status in s.SOLUTION_PRESENT:
         sol = Solution(
             status,
-            result.obj_val + offset,
-            {var_id: np.asarray(result.x, dtype=float)},
+            obj_val + offset,
+            {var_id: x},
             {},
             attr,
         )
@@ -125,10 +167,11 @@ def solve_clarabel(prob: Any, settings: dict[str, Any] | None = None, verbose: b
         prob.unpack(sol)
     elif status in s.INF_OR_UNB:
         prob.unpack(failure_solution(status, attr))
-    return ClarabelRun(
+    return DirectRun(
         str(status),
-        float(result.solve_time),
-        int(result.iterations),
+        float(t_solve),
+        int(n_it),
         t1 - t0,
         time.perf_counter() - t0,
+        note,
     )

@@ -7,6 +7,8 @@ verifier (``verify.py``) decides each sign, in float or exactly, with ``linalg.p
 
 All conditions are stated in P-coordinates (P = W^-1, T = Y^-1, K = R W^-1, G = Z W^-1), the
 statements the paper's proofs use, so that nothing from the solver's own coordinates is needed.
+Matrix products go through :func:`lmisafe.linalg.matmul` (``mm``): ``@`` itself for
+Fractions, one bounded float64 product for the float check.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from fractions import Fraction
 from typing import Any
 
 import numpy as np
+
+from .linalg import matmul as mm
 
 __all__ = [
     "Condition",
@@ -93,8 +97,8 @@ def sym(M: np.ndarray) -> np.ndarray:
 
 def lyapunov_block(A: np.ndarray, B: np.ndarray, K: np.ndarray, P: np.ndarray) -> np.ndarray:
     """A_cl'P + P A_cl with A_cl = A + B K (the derivative of x'Px along (3))."""
-    Acl = A + B @ K
-    return Acl.T @ P + P @ Acl
+    Acl = A + mm(B, K)
+    return mm(Acl.T, P) + mm(P, Acl)
 
 
 def sector_lmi(
@@ -105,7 +109,7 @@ def sector_lmi(
     -[[A_cl'P + P A_cl, P B - G'T], [B'P - T G, -2T]], which must be > 0 (proof of Thm 4).
     """
     top = lyapunov_block(A, B, K, P)
-    off = P @ B - G.T @ T
+    off = mm(P, B) - mm(G.T, T)
     M = np.block([[top, off], [off.T, -2 * T]])
     return -sym(M)
 

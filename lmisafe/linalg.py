@@ -46,6 +46,7 @@ __all__ = [
     "exact_pd",
     "exact_psd",
     "float_min_eig",
+    "matmul",
     "to_bounded",
     "to_fractions",
 ]
@@ -230,6 +231,44 @@ def enclosure(M: Any) -> tuple[np.ndarray, np.ndarray]:
     for idx, x in np.ndenumerate(M):
         vals[idx], errs[idx] = _const(x)
     return vals, errs
+
+
+def _has_bounded(X: Any) -> bool:
+    return (
+        isinstance(X, np.ndarray)
+        and X.dtype == object
+        and any(isinstance(x, Bounded) for x in X.flat)
+    )
+
+
+def matmul(X: Any, Y: Any) -> Any:
+    """``X @ Y``; for arrays of :class:`Bounded` numbers one float64 product with a rigorous
+    bound, instead of n^3 scalar operations in Python (the same enclosure, only faster).
+
+    With X = Xv + dX, |dX| <= Xe (likewise Y), the exact product differs from Xv Yv by at most
+    Xe |Yv| + |Xv| Ye + Xe Ye, and the float64 product fl(Xv Yv) from Xv Yv by at most
+    gamma_k |Xv| |Yv| + k 2^-1074 (k the inner dimension, gamma_k = k u / (1 - k u); Higham,
+    Thm 3.5, for any order of summation; the second term covers underflow).  That bound is a
+    sum of nonnegative products, so its own float64 evaluation is at most gamma_(k+3) below
+    the true value: it is widened by (1 + 4 (k + 4) u).  Arrays of Fractions (the exact
+    check) and plain floats use ``@`` itself.
+    """
+    if not (_has_bounded(X) or _has_bounded(Y)):
+        return X @ Y
+    Xv, Xe = enclosure(X)
+    Yv, Ye = enclosure(Y)
+    k = Xv.shape[-1]
+    aX, aY = np.abs(Xv), np.abs(Yv)
+    gamma = k * U / (1.0 - k * U)
+    with np.errstate(over="ignore", invalid="ignore"):
+        C = Xv @ Yv
+        E = aX @ Ye + Xe @ (aY + Ye) + gamma * (aX @ aY)
+        E = E * (1.0 + 4.0 * (k + 4) * U) + 2.0 * k * TINY
+    E = np.where(np.isfinite(E) & np.isfinite(C), E, _INF)
+    out = np.empty(C.shape, dtype=object)
+    for idx, v in np.ndenumerate(C):
+        out[idx] = Bounded(float(v), float(E[idx]))
+    return out
 
 
 def float_min_eig(M: Any) -> tuple[float, float]:

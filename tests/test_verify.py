@@ -436,3 +436,39 @@ def test_theorem4_analysis_checks_the_given_gain():
     assert "K is the given K" in {r.name for r in ex.results if r.status == "violated"}
     # theorem4-analysis without a given gain is malformed for that method.
     _malformed(_set(minimal(), "method", "theorem4-analysis"))
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-160, 1e150])
+def test_vectorized_bounded_product_encloses_the_exact_product(scale):
+    """linalg.matmul (one float64 product with a bound) against the exact rational product
+    of the same numbers, and against the scalar Bounded arithmetic it replaces: it encloses
+    the exact value in every entry (also near underflow and overflow), and its bound is of
+    the same order as the scalar one."""
+    from lmisafe.linalg import Bounded, matmul, to_bounded, to_fractions
+
+    rng = np.random.default_rng(7)
+    X = rng.standard_normal((9, 7)) * scale
+    Y = rng.standard_normal((7, 5))
+    Xb, Yb = to_bounded(X), to_bounded(Y)
+    fast = matmul(Xb, Yb)
+    slow = Xb @ Yb  # object arrays: scalar Bounded arithmetic
+    exact = to_fractions(X) @ to_fractions(Y)
+    for idx, f in np.ndenumerate(exact):
+        b = fast[idx]
+        assert isinstance(b, Bounded)
+        if not np.isfinite(b.e):
+            continue
+        assert abs(Fraction(b.v) - f) <= Fraction(b.e), idx
+        assert b.e <= 64 * max(slow[idx].e, 2.0**-1074)
+    # a mixed product with exact integers and an overflowing one
+    ints = np.array([[2, -3], [1, 4]], dtype=object)
+    m = matmul(to_bounded(np.array([[0.1, 0.2], [0.3, 0.4]])), ints)
+    assert abs(Fraction(m[0, 0].v) - (Fraction(repr(0.1)) * 2 + Fraction(repr(0.2)))) <= Fraction(
+        m[0, 0].e
+    )
+    big = matmul(to_bounded(np.array([[1e308, 1e308]])), to_bounded(np.array([[10.0], [10.0]])))
+    assert not np.isfinite(big[0, 0].e)
+    # Fractions and floats keep plain @
+    F = to_fractions(X) @ to_fractions(Y)
+    assert all(isinstance(v, Fraction) for v in matmul(to_fractions(X), to_fractions(Y)).flat)
+    assert (matmul(to_fractions(X), to_fractions(Y)) == F).all()

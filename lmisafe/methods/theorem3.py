@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..conditions import Condition, containment_conditions, given_gain_condition, scalar, sym
+from ..linalg import matmul as mm
 from . import Field, Method, register
 
 if TYPE_CHECKING:
@@ -79,8 +80,8 @@ def slack_lmi(Acl: np.ndarray, P: np.ndarray, X1: np.ndarray, X2: np.ndarray) ->
     [[X1 + X1', -P - X1 A_cl + X2'], [*, -X2 A_cl - A_cl' X2']].  Pre/post-multiplying the
     alpha-combination (20) by [A_cl(alpha) x; x] gives -x'(A_cl'P + P A_cl)x > 0.
     """
-    off = -P - X1 @ Acl + X2.T
-    M = np.block([[X1 + X1.T, off], [off.T, -X2 @ Acl - Acl.T @ X2.T]])
+    off = -P - mm(X1, Acl) + X2.T
+    M = np.block([[X1 + X1.T, off], [off.T, -mm(X2, Acl) - mm(Acl.T, X2.T)]])
     return sym(M)
 
 
@@ -113,7 +114,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
         out.append(Condition(f"P_i > 0 {tag}", "14", "lmi", sym(P)))
         out.append(Condition(f"(14) sigma2 H - P_i > 0 {tag}", "14", "lmi", sym(s2 * H - P)))
         out.append(Condition(f"(16) P_i - sigma1 S > 0 {tag}", "16", "lmi", sym(P - s1 * S)))
-        out.append(Condition(f"(18) {tag}", "18", "lmi", slack_lmi(A + B @ K, P, X1, X2)))
+        out.append(Condition(f"(18) {tag}", "18", "lmi", slack_lmi(A + mm(B, K), P, X1, X2)))
     for i, P in enumerate(Ps):
         out.append(
             Condition(f"OP1 V - P_i >= 0 vertex {i + 1}", "21", "semantic", sym(V - P), False)

@@ -143,7 +143,8 @@ def design(
         str | None, typer.Option(help="max-trace, max-logdet, max-h or feasibility.")
     ] = None,
     solver: Annotated[
-        str | None, typer.Option(help="clarabel, scs or auto (first solver).")
+        str | None,
+        typer.Option(help="auto (default: by size), clarabel, ipm or scs (first solver)."),
     ] = None,
     strict: StrictOpt = False,
 ) -> None:

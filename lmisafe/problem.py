@@ -129,7 +129,7 @@ class DesignOptions:
 class SolverOptions:
     """Which solver first (the other one is the fallback), and how chatty."""
 
-    name: str = "clarabel"
+    name: str = "auto"
     fallback: bool = True
     verbose: bool = False
 
@@ -859,7 +859,7 @@ def problem_from_dict(
     )
     sd = c.mapping(top.get("solver") or {}, "solver", list(SCHEMA["solver"]))
     solver = SolverOptions(
-        name=c.choice(sd.get("name", "clarabel"), "solver.name", SOLVERS),
+        name=c.choice(sd.get("name", "auto"), "solver.name", SOLVERS),
         fallback=c.boolean(sd.get("fallback", True), "solver.fallback"),
         verbose=c.boolean(sd.get("verbose", False), "solver.verbose"),
     )

@@ -2,7 +2,8 @@
 
 A solver's "optimal" is a hint, not a verdict.  The policy, for one formulation:
 
-1. the first solver (``solver.name``, Clarabel by default) on the plain problem;
+1. the first solver (``solver.name``; ``auto``, the default, picks Clarabel or lmisafe's
+   ipm by size: :func:`choose_solver`) on the plain problem;
 2. if it did not return a verified point, the same solver on the *bounded* variant when the
    method has one (Theorem 4: Y <= y_max I, i.e. T >= I / y_max).  Past the feasibility
    boundary Theorem 4 is only asymptotically infeasible (the solver drives T -> 0), which is
@@ -155,20 +156,36 @@ def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) ->
     return att
 
 
-def choose_solver(problem: Problem) -> tuple[str, str]:
-    """``solver.name: auto``: the first solver for the problem's size, and why.
+#: ``solver.name: auto`` picks lmisafe's ipm from this many states on (measured crossover).
+IPM_FROM_NX = 12
 
-    Clarabel at every size.  Measured on the scaling grid of ``bench/bench_suite.py`` (random
-    stabilizable systems, n_x 2..32, N 1..64, docs/benchmarks.md): SCS returns points that
-    pass the independent check only on the smallest problems (n_x <= 4), and Clarabel is
-    faster there too; from n_x = 8 on SCS misses the 1e-6 margins (its points fail the check)
-    or takes longer than Clarabel by orders of magnitude.  SCS stays the fallback.
+
+def choose_solver(problem: Problem) -> tuple[str, str]:
+    """``solver.name: auto`` (the default): the first solver for the problem's size, and why.
+
+    Measured on random stabilizable systems (``bench/bench_suite.py --cell``, time to a
+    verified certificate, docs/benchmarks.md): below n_x = 12 Clarabel is as fast or faster
+    (4/64: 1.1 s against ipm's 1.7 s; its per-iteration cost is lower on small LMIs); from
+    n_x = 12 on lmisafe's dense interior-point method is (12/64: 2.8 s against 3.2 s, 16/64:
+    4.1 against 7.3 s, 24/16: 2.8 against 28 s, 32/16: 9.1 s against Clarabel's 238 s).  ipm
+    takes linear objectives over LMIs only, so max-logdet (exponential cones) stays with
+    Clarabel.  SCS verified only for n_x <= 4 and was slower there; it is Clarabel's fallback,
+    and Clarabel is ipm's.
     """
     size = f"n_x = {problem.n_x}, N = {problem.N}, n_u = {problem.n_u}"
+    if problem.design.objective == "max-logdet":
+        return "clarabel", (
+            f"{size}: max-logdet needs exponential cones, which lmisafe's ipm does not take"
+        )
+    if problem.n_x >= IPM_FROM_NX:
+        return "ipm", (
+            f"{size}: from n_x = {IPM_FROM_NX} on lmisafe's dense interior-point method (ipm) "
+            "reached a verified certificate faster than Clarabel (e.g. 16/64: 4.1 s vs 7.3 s, "
+            "32/16: 9 s vs 238 s; docs/benchmarks.md); Clarabel is the fallback"
+        )
     return "clarabel", (
-        f"{size}: Clarabel (interior point) reaches the 1e-6 margins at every size measured; "
-        "SCS verified only for n_x <= 4 and was slower there too (docs/benchmarks.md); SCS "
-        "remains the fallback"
+        f"{size}: below n_x = {IPM_FROM_NX} Clarabel was as fast as lmisafe's ipm or faster "
+        "(docs/benchmarks.md); SCS is the fallback"
     )
 
 

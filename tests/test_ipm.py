@@ -235,3 +235,28 @@ def test_max_logdet_falls_back_from_ipm() -> None:
     assert first.solver == "ipm" and first.status == "solver_error"
     assert "exponential" in first.message
     assert res.certificate is not None and res.certificate["solver"]["name"] == "clarabel"
+
+
+def test_auto_picks_by_size_and_objective() -> None:
+    import sys
+
+    from lmisafe.solve import IPM_FROM_NX, choose_solver
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+    from _problems import rand_problem
+
+    small = lmisafe.problem_from_dict(rand_problem(4, 2, 1))
+    large = lmisafe.problem_from_dict(rand_problem(IPM_FROM_NX, 2, 1))
+    assert small.solver.name == "auto"  # the default
+    assert choose_solver(small)[0] == "clarabel"
+    assert choose_solver(large)[0] == "ipm"
+    d = rand_problem(IPM_FROM_NX, 2, 1)
+    d["design"] = {"objective": "max-logdet"}
+    name, reason = choose_solver(lmisafe.problem_from_dict(d))
+    assert name == "clarabel" and "exponential" in reason
+    res = lmisafe.design(large)
+    assert res.status == "feasible"
+    assert res.certificate is not None
+    assert res.certificate["solver"]["name"] == "ipm"
+    assert res.certificate["solver"]["auto"]["chose"] == "ipm"
+    assert lmisafe.verify_certificate(res.certificate).valid

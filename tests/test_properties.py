@@ -139,7 +139,10 @@ def valid_problems(draw) -> dict[str, Any]:
         if draw(st.booleans()):
             d["design"]["method"] = "theorem4" if saturated else "corollary5"
     if draw(st.booleans()):
-        d["solver"] = {"name": draw(st.sampled_from(["clarabel", "scs"])), "fallback": True}
+        d["solver"] = {
+            "name": draw(st.sampled_from(["clarabel", "ipm", "scs", "auto"])),
+            "fallback": True,
+        }
     return d
 
 

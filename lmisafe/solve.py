@@ -104,8 +104,7 @@ def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) ->
 
     cp = import_cvxpy()
 
-    # ipm reads the same compiled data as Clarabel: one compiled program for both
-    prob = form.cvx_problem(bounded, "clarabel" if solver == "ipm" else solver)
+    prob = form.cvx_problem(bounded, solver)
     kwargs: dict[str, Any] = {"verbose": verbose}
     if solver == "scs":
         kwargs.update(SCS_SETTINGS)

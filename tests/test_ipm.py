@@ -260,3 +260,16 @@ def test_auto_picks_by_size_and_objective() -> None:
     assert res.certificate["solver"]["name"] == "ipm"
     assert res.certificate["solver"]["auto"]["chose"] == "ipm"
     assert lmisafe.verify_certificate(res.certificate).valid
+
+
+def test_sweep_with_ipm_reuses_the_program_and_reports_objectives() -> None:
+    import yaml
+
+    data = yaml.safe_load((PROBLEMS / "example1.yaml").read_text())
+    data["solver"] = {"name": "ipm"}
+    res = lmisafe.sweep_grid(data, "initial.h", [0.3, 0.6, 0.7], implied=False)
+    rows = {r.value: r for r in res.rows}
+    assert rows[0.3].status == rows[0.6].status == "feasible"
+    assert rows[0.7].status == "infeasible"
+    assert all(rows[v].objective is not None and rows[v].solver == "ipm" for v in (0.3, 0.6))
+    assert res.path == "parameter"

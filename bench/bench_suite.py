@@ -114,7 +114,11 @@ def breakdown_case(problem: Any, repeats: int) -> dict[str, float]:
 
     keys = ("build", "compile", "solver", "solve rest", "extract", "certificate", "verify")
     acc: dict[str, list[float]] = {k: [] for k in (*keys, "re-solve", "re-solve solver")}
+    from lmisafe.solve import choose_solver
+
     solver = problem.solver.name
+    if solver == "auto":
+        solver = choose_solver(problem)[0]
     for _ in range(repeats):
         form, t_build = _timed(lambda: build_formulation(problem))
         att = _call(form, solver, False, False)

@@ -7,7 +7,8 @@ feasibility):
   :func:`lmisafe.certificate.parse_certificate` and must pass the exact rational check
   (what ``lmisafe verify --exact`` does).  A failure is a *contradiction*.
 * ``infeasible``: the same formulation (the variant that was proved infeasible: plain, or
-  with the Y bound of Theorem 4) is solved by the *other* solver (SCS when Clarabel proved it).
+  with the Y bound of Theorem 4) is solved by the *other* solver (SCS when Clarabel proved it,
+  Clarabel when SCS or lmisafe's ipm did).
   If the other solver returns a point that passes the independent check, the verdict was wrong:
   a *contradiction*.  If it also reports infeasibility the verdict is *confirmed*; anything
   else is *unconfirmed* (counted, not a contradiction).  The infeasibility certificate of the
@@ -21,6 +22,7 @@ Usage::
 
     nice .venv/bin/python bench/campaign.py -n 200 --seed 1 --out campaign.json
     nice .venv/bin/python bench/campaign.py --only 17 --seed 1 -v   # re-run one problem
+    nice .venv/bin/python bench/campaign.py -n 300 --seed 4 --solver ipm   # ipm first
 
 Prints the counts (feasible, infeasible, failed, contradictions), the cross-check and dual
 check counts, and the timing.  Exit status 1 if there is any contradiction.
@@ -194,7 +196,7 @@ def _other_solver(form: Any, problem: Any, solver: str, bounded: bool) -> dict[s
     return out
 
 
-def run_one(seed: int, k: int) -> dict[str, Any]:
+def run_one(seed: int, k: int, solver: str | None = None) -> dict[str, Any]:
     """Design problem ``k`` and cross-check its verdict."""
     from lmisafe.certificate import certificate_to_json, parse_certificate
     from lmisafe.pipeline import build_formulation, design
@@ -202,6 +204,8 @@ def run_one(seed: int, k: int) -> dict[str, Any]:
     from lmisafe.verify import verify_certificate
 
     raw = random_problem(seed, k)
+    if solver is not None:  # --solver: the first solver for every problem
+        raw["solver"] = {**raw.get("solver", {}), "name": solver}
     problem = problem_from_dict(raw, source=raw["name"])
     rec: dict[str, Any] = {
         "k": k,
@@ -290,12 +294,18 @@ def summarize(records: list[dict[str, Any]], wall: float) -> dict[str, Any]:
     }
 
 
-def run(n: int = 1000, seed: int = 0, start: int = 0, verbose: bool = False) -> dict[str, Any]:
+def run(
+    n: int = 1000,
+    seed: int = 0,
+    start: int = 0,
+    verbose: bool = False,
+    solver: str | None = None,
+) -> dict[str, Any]:
     """Run problems ``start .. start+n-1``; returns the summary with the records."""
     t0 = time.perf_counter()
     records = []
     for k in range(start, start + n):
-        rec = run_one(seed, k)
+        rec = run_one(seed, k, solver)
         records.append(rec)
         if verbose or rec["contradiction"] or rec["status"] == "failed":
             print(json.dumps(rec, default=str), file=sys.stderr, flush=True)
@@ -314,10 +324,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", type=int, default=None, help="run just problem K")
     ap.add_argument("--out", default=None, help="write summary and records as JSON here")
     ap.add_argument("-v", "--verbose", action="store_true")
+    ap.add_argument("--solver", default=None, help="first solver for every problem (e.g. ipm)")
     a = ap.parse_args(argv)
     if a.only is not None:
         a.start, a.n, a.verbose = a.only, 1, True
-    result = run(a.n, a.seed, a.start, a.verbose)
+    result = run(a.n, a.seed, a.start, a.verbose, a.solver)
     if a.out:
         from lmisafe.certificate import atomic_write_text
 

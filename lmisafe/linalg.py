@@ -233,6 +233,10 @@ def enclosure(M: Any) -> tuple[np.ndarray, np.ndarray]:
     return vals, errs
 
 
+#: :func:`matmul` of fewer scalar multiplications than this uses the scalar arithmetic.
+SCALAR_BELOW = 100
+
+
 def _has_bounded(X: Any) -> bool:
     return (
         isinstance(X, np.ndarray)
@@ -255,6 +259,8 @@ def matmul(X: Any, Y: Any) -> Any:
     """
     if not (_has_bounded(X) or _has_bounded(Y)):
         return X @ Y
+    if X.shape[0] * X.shape[-1] * (Y.shape[-1] if Y.ndim > 1 else 1) < SCALAR_BELOW:
+        return X @ Y  # tiny: the scalar Bounded arithmetic is faster than the conversions
     Xv, Xe = enclosure(X)
     Yv, Ye = enclosure(Y)
     k = Xv.shape[-1]

@@ -103,7 +103,8 @@ def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) ->
     from .direct import DIRECT, solve_direct
 
     cp = import_cvxpy()
-
+    if solver not in ("clarabel", "ipm", "scs"):
+        raise ValueError(f"no solver named {solver!r} (auto is resolved by run_policy)")
     prob = form.cvx_problem(bounded, solver)
     kwargs: dict[str, Any] = {"verbose": verbose}
     if solver == "scs":

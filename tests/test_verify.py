@@ -460,13 +460,14 @@ def test_vectorized_bounded_product_encloses_the_exact_product(scale):
             continue
         assert abs(Fraction(b.v) - f) <= Fraction(b.e), idx
         assert b.e <= 64 * max(slow[idx].e, 2.0**-1074)
-    # a mixed product with exact integers and an overflowing one
-    ints = np.array([[2, -3], [1, 4]], dtype=object)
-    m = matmul(to_bounded(np.array([[0.1, 0.2], [0.3, 0.4]])), ints)
-    assert abs(Fraction(m[0, 0].v) - (Fraction(repr(0.1)) * 2 + Fraction(repr(0.2)))) <= Fraction(
-        m[0, 0].e
-    )
-    big = matmul(to_bounded(np.array([[1e308, 1e308]])), to_bounded(np.array([[10.0], [10.0]])))
+    # a mixed product with exact integers (vectorized: 6 x 6 x 6 products) and an overflowing one
+    ints = (np.arange(36).reshape(6, 6) - 17).astype(object)
+    Z = rng.standard_normal((6, 6))
+    m = matmul(to_bounded(Z), ints)
+    ex = to_fractions(Z) @ ints
+    for idx, f in np.ndenumerate(ex):
+        assert abs(Fraction(m[idx].v) - f) <= Fraction(m[idx].e)
+    big = matmul(to_bounded(np.full((8, 8), 1e308)), to_bounded(np.full((8, 8), 10.0)))
     assert not np.isfinite(big[0, 0].e)
     # Fractions and floats keep plain @
     F = to_fractions(X) @ to_fractions(Y)

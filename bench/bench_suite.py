@@ -44,15 +44,31 @@ from _timing import BIN, ROOT, interleaved, load_average, median, run_limited
 EX1 = ROOT / "problems" / "example1.yaml"
 EX2 = ROOT / "problems" / "example2.yaml"
 GRIDS = {
-    "quick": {"n": (2, 4, 8, 16), "N": (1, 4, 16), "nu": (1,), "solvers": ("clarabel", "scs")},
+    "quick": {
+        "n": (2, 4, 8, 16),
+        "N": (1, 4, 16),
+        "nu": (1,),
+        "solvers": ("clarabel", "ipm", "scs"),
+    },
     "full": {
         "n": (2, 4, 8, 16, 32),
         "N": (1, 4, 16, 64),
         "nu": (1, 2),
-        "solvers": ("clarabel", "scs"),
+        "solvers": ("clarabel", "ipm", "scs"),
     },
     # the target sizes only
-    "targets": {"cells": ((32, 1, 1), (32, 4, 1), (32, 16, 1), (16, 16, 1), (16, 64, 1))},
+    "targets": {
+        "cells": (
+            (32, 1, 1),
+            (32, 4, 1),
+            (32, 16, 1),
+            (32, 16, 2),
+            (16, 16, 1),
+            (16, 64, 1),
+            (16, 64, 2),
+        ),
+        "solvers": ("auto", "ipm", "clarabel"),
+    },
 }
 
 
@@ -273,12 +289,15 @@ def grid(which: str, limit: float) -> str:
             mr = c.get("margin_ratio")
             held = "" if mr is None else ("yes" if mr >= 1 - 1e-3 else f"no ({mr:.4g}x)")
             status = c["status"] if c["status"] == "feasible" else c["status"] + " *"
+            label = solver
+            if solver == "auto" and c.get("attempts"):
+                label = f"auto: {c['attempts'][0].split('+')[0]}"
             rows.append(
                 [
                     n,
                     N,
                     nu,
-                    solver,
+                    label,
                     status,
                     f"{c['time']:.2f}",
                     "/".join(str(i) for i in c["iterations"]),

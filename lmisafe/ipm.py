@@ -13,9 +13,9 @@ SeDuMi, CVXOPT) instead reduces each Newton step to the m x m *Schur complement*
 
     M = sum_j  A_j' (W_j^-1 (x) W_j^-1) A_j   (+ A_l' diag(z/s) A_l for the orthant),
 
-dense and positive definite, formed here with BLAS-3 products (two matrix products per cone
-and one symmetric rank-k update), and factored by Cholesky: about 2 GFlop per iteration at
-n_x = 32, N = 16.
+dense and positive definite, formed here with BLAS-3 products (per PSD cone, two matrix
+products per chunk of columns and then one symmetric rank-k update for all cones; about
+3.7 GFlop per iteration at n_x = 32, N = 16, ~0.22 s on two cores) and factored by Cholesky.
 
 Algorithm
 ---------
@@ -23,19 +23,35 @@ Infeasible-start primal-dual path following with Nesterov-Todd scaling and Mehro
 predictor-corrector, in the notation of CVXOPT's ``conelp`` (Vandenberghe 2010):
 
 * primal ``min c'x, A x + s = b, s >= 0``; dual ``max -b'z, A'z + c = 0, z >= 0``;
+* initial point: least-squares x and z shifted into the cone interior (CVXOPT's);
 * per PSD cone the NT scaling ``R`` with ``R' Z R = R^-1 S R^-T = diag(lambda)``
-  (Todd, Toh and Tutuncu 1998: from the Cholesky factors of S and Z and one SVD);
+  (Todd, Toh and Tutuncu 1998: from the Cholesky factors of S and Z and one SVD), batched
+  over the cones of one order;
+* each Newton system solved through the Schur complement with the complementarity
+  right-hand side kept in the scaled space (:class:`_Newton`), one step of iterative
+  refinement against the operator itself, and the primal equation satisfied exactly (so
+  the primal residual only shrinks: the returned x satisfies A x + s = b with s inside the
+  cone up to the last iterate's rounding);
+* one step length for primal and dual, 0.99 of the distance to the boundary;
 * zero-cone rows (equalities) are eliminated once, by a null-space basis;
 * columns of A are scaled to unit norm and each cone block to unit norm (the cones are
   invariant under a positive scalar), undone on return.
 
 Statuses (cvxpy's names, so the solve policy reads them like any solver's):
-``optimal`` (residuals and relative gap below ``tol``), ``optimal_inaccurate`` (progress
-stalled with residuals below ``tol_inaccurate``), ``infeasible`` (a Farkas certificate:
-z >= 0 with ``-b'z / ||A'z|| >= infeasible_radius`` in the scaled problem: no primal point
-lies within that distance of the origin, since z's inner product with s = b - A x would be
-b'z - (A'z)'x < 0), ``solver_error`` otherwise.  As with every solver in lmisafe,
-``optimal`` is a hint: the point goes through the independent check.
+``optimal`` (relative residuals and relative gap below ``tol``; for a zero objective, the
+first iterate with primal residual below ``tol``), ``optimal_inaccurate`` (the best iterate
+with all three below ``tol_inaccurate``, when the gap is closed but the dual residual no
+longer falls -- the Schur complement's conditioning limits the digits -- or at
+``max_iter``), ``infeasible`` (a Farkas certificate: z >= 0 with ``-b'z / ||A'z|| >=
+infeasible_radius`` in the scaled problem: no primal point lies within that distance of the
+origin, since z's inner product with s = b - A x would be b'z - (A'z)'x < 0), ``solver_error``
+otherwise.  As with every solver in lmisafe, ``optimal`` is a hint: the point goes through
+the independent check.
+
+Tested against ``numpy.linalg.eigvalsh`` (lambda_min as an SDP), ``scipy``'s Lyapunov
+solver, Clarabel's optimum, the paper's Example 2, and the reliability campaign
+(``bench/campaign.py --solver ipm``: 300 problems, the same verdicts as Clarabel on 298, no
+contradiction; tests/test_ipm.py).
 
 References
 ----------

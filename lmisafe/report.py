@@ -129,7 +129,8 @@ def print_design(console: Console, cert: dict[str, Any], report: Report, title: 
     s = cert["solver"]
     st = s.get("solve_time")
     console.print(
-        f"solver: {s['name']}{' (bounded Y)' if s.get('bounded') else ''}, "
+        f"solver: {s['name']}{' (chosen by solver.name auto)' if s.get('auto') else ''}"
+        f"{' (bounded Y)' if s.get('bounded') else ''}, "
         f"status {s['status']}, solve {st * 1e3 if st else float('nan'):.1f} ms"
     )
     console.print(margins_table(report, "independent check (P-coordinates)"))

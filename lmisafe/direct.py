@@ -130,7 +130,7 @@ def solve_direct(
         obj_val = res.obj_val
         if status == "infeasible":
             note = (
-                "ipm: Farkas certificate, no solution with |x| < "
+                "ipm: Farkas test on the dual iterate, no solution with |x| < "
                 f"{opts.get('infeasible_radius', ipm.SETTINGS['infeasible_radius']):g}"
                 " in the solver's scaled variables"
             )

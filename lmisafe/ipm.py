@@ -30,8 +30,8 @@ predictor-corrector, in the notation of CVXOPT's ``conelp`` (Vandenberghe 2010):
 * each Newton system solved through the Schur complement with the complementarity
   right-hand side kept in the scaled space (:class:`_Newton`), one step of iterative
   refinement against the operator itself, and the primal equation satisfied exactly (so
-  the primal residual only shrinks: the returned x satisfies A x + s = b with s inside the
-  cone up to the last iterate's rounding);
+  the primal residual only shrinks, by the factor 1 - step per iteration: the returned x
+  satisfies A x + s = b, s inside the cone, up to the reported primal residual);
 * one step length for primal and dual, 0.99 of the distance to the boundary;
 * zero-cone rows (equalities) are eliminated once, by a null-space basis;
 * columns of A are scaled to unit norm and each cone block to unit norm (the cones are
@@ -43,15 +43,19 @@ first iterate with primal residual below ``tol``), ``optimal_inaccurate`` (the b
 with all three below ``tol_inaccurate``, when the gap is closed but the dual residual no
 longer falls -- the Schur complement's conditioning limits the digits -- or at
 ``max_iter``), ``infeasible`` (a Farkas certificate: z >= 0 with ``-b'z / ||A'z|| >=
-infeasible_radius`` in the scaled problem: no primal point lies within that distance of the
-origin, since z's inner product with s = b - A x would be b'z - (A'z)'x < 0), ``solver_error``
-otherwise.  As with every solver in lmisafe, ``optimal`` is a hint: the point goes through
-the independent check.
+infeasible_radius`` in the scaled problem, evaluated in float64 on the normalized z: no
+primal point lies within that distance of the origin, since z's inner product with
+s = b - A x would be b'z - (A'z)'x < 0; a floating-point test, like every solver's
+infeasibility verdict, not a proof), ``solver_error`` otherwise (also for equalities that
+the numerically reduced system cannot meet, and for diverging iterates).  As with every
+solver in lmisafe, ``optimal`` is a hint: the point goes through the independent check.
 
-Tested against ``numpy.linalg.eigvalsh`` (lambda_min as an SDP), ``scipy``'s Lyapunov
-solver, Clarabel's optimum, the paper's Example 2, and the reliability campaign
-(``bench/campaign.py --solver ipm``: 300 problems, the same verdicts as Clarabel on 298, no
-contradiction; tests/test_ipm.py).
+Tested (tests/test_ipm.py) against ``numpy.linalg.eigvalsh`` (lambda_min as an SDP),
+``scipy``'s Lyapunov solver, Clarabel's optimum, the paper's Example 2; and by the
+reliability campaign (``bench/campaign.py --solver ipm``: 300 problems, the same verdicts as
+Clarabel on 298, no contradiction; docs/benchmarks.md).  Known weakness: badly scaled
+programs (e.g. a 2x2 LMI with entries 1e-4 and 1e4) can end in ``solver_error`` where
+Clarabel, with its Ruiz equilibration, succeeds -- the policy's fallback is Clarabel.
 
 References
 ----------
@@ -70,7 +74,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SETTINGS", "IPMResult", "solve"]
+__all__ = ["SETTINGS", "IPMResult", "dense_bytes", "solve"]
 
 #: Defaults of :func:`solve` (override per call with ``settings``).
 SETTINGS: dict[str, Any] = {
@@ -85,6 +89,14 @@ SETTINGS: dict[str, Any] = {
 SQRT2 = float(np.sqrt(2.0))
 #: Columns per chunk in the Schur complement's products (see :meth:`_Cone.chunks`).
 CHUNK = 64
+
+
+def dense_bytes(m: int, psd: list[int], nonneg: int = 0) -> int:
+    """Memory :func:`solve` holds for m variables and PSD cones of these orders: the dense
+    constraint rows three times (the input, the scaled copy, the Schur products' buffer) and
+    every cone's columns as full matrices, in float64."""
+    rows = nonneg + sum(k * (k + 1) // 2 for k in psd)
+    return 8 * m * (3 * rows + sum(k * k for k in psd))
 
 
 @dataclass
@@ -373,6 +385,23 @@ class _Newton:
         return u_l, Us
 
 
+def _farkas_radius(P: _Scaled, z: _Vec) -> float:
+    """-b'z / ||A'z|| for the dual iterate z (inside the dual cone), computed on z divided by
+    its largest entry (so neither the norm nor A'z underflows) and with A'z formed directly,
+    not as r_d - c (which cancels to 0 when z is small next to c); 0 when b'z >= 0."""
+    scale = max(
+        [float(np.abs(z.l).max()) if z.l.size else 0.0] + [float(np.abs(Z).max()) for Z in z.m]
+    )
+    if not scale > 0 or not np.isfinite(scale):
+        return 0.0
+    zn = _Vec(z.l / scale, [Z / scale for Z in z.m])
+    bz = _Vec(P.lp_b, P.bmats).dot(zn)
+    if not bz < 0:
+        return 0.0
+    atz = float(np.linalg.norm(P.ATop(zn.l, zn.m)))
+    return float("inf") if atz == 0 else -bz / atz
+
+
 def _into_cone(v: _Vec) -> _Vec:
     """v shifted by t e (e the cone's identity) into the interior (CVXOPT's initial point)."""
     mins = [float(v.l.min())] if v.l.size else []
@@ -405,9 +434,13 @@ def solve(
     rows = zero + nonneg + sum(k * (k + 1) // 2 for k in psd)
     if A.shape[0] != rows or b.shape != (rows,) or c.shape != (A.shape[1],):
         raise ValueError("ipm: inconsistent problem dimensions")
+    if nonneg + len(psd) == 0:
+        raise ValueError("ipm: the program has no inequality (no orthant, no PSD cone)")
     P = _Scaled(c, A, b, zero, nonneg, psd)
-    if not P.consistent:
-        return IPMResult("infeasible", None, 0, time.perf_counter() - t0)
+    if not P.consistent or P.m == 0:
+        # the equalities, as numerically reduced, have no solution or fix x: not a proof of
+        # anything, so no verdict (the caller's fallback decides)
+        return IPMResult("solver_error", None, 0, time.perf_counter() - t0)
     feasibility = not np.any(P.c)
     tol, tol_in = float(opts["tol"]), float(opts["tol_inaccurate"])
     bvec = _Vec(P.lp_b, P.bmats)
@@ -443,6 +476,8 @@ def solve(
                 f"ipm {it:3d}  pobj {pobj: .9e}  dobj {dobj: .9e}  pres {pres:.1e}  "
                 f"dres {dres:.1e}  gap {relgap:.1e}"
             )
+        if not np.isfinite(pobj) or float(np.abs(x).max(initial=0.0)) > 1e15:
+            break  # diverging (an unbounded or badly scaled program): no verdict
         if (feasibility and pres <= tol) or (pres <= tol and dres <= tol and relgap <= tol):
             status = "optimal"  # (for c = 0 any strictly feasible point is optimal)
             break
@@ -455,7 +490,7 @@ def solve(
             break  # gap closed, but the dual residual no longer falls (the Schur complement
             # is too ill-conditioned for more digits): the best iterate, as inaccurate
         last_dres = dres
-        if dobj > 0 and dobj >= float(opts["infeasible_radius"]) * float(np.linalg.norm(rd - P.c)):
+        if dobj > 0 and _farkas_radius(P, z) >= float(opts["infeasible_radius"]):
             status = "infeasible"  # z >= 0, b'z < 0, -b'z / |A'z| >= the radius (module doc)
             break
         try:

@@ -247,7 +247,10 @@ def _has_bounded(X: Any) -> bool:
 
 def matmul(X: Any, Y: Any) -> Any:
     """``X @ Y``; for arrays of :class:`Bounded` numbers one float64 product with a rigorous
-    bound, instead of n^3 scalar operations in Python (the same enclosure, only faster).
+    bound, instead of n^3 scalar operations in Python.  An enclosure as the scalar running
+    error bound is, a priori rather than running, so 2-15x wider than it at n = 8..64 (still
+    ~1e-13 relative, far inside the 1e-6 margins).  Assumes gradual underflow (as the scalar
+    arithmetic does): no flush-to-zero mode.
 
     With X = Xv + dX, |dX| <= Xe (likewise Y), the exact product differs from Xv Yv by at most
     Xe |Yv| + |Xv| Ye + Xe Ye, and the float64 product fl(Xv Yv) from Xv Yv by at most
@@ -259,7 +262,9 @@ def matmul(X: Any, Y: Any) -> Any:
     """
     if not (_has_bounded(X) or _has_bounded(Y)):
         return X @ Y
-    if X.shape[0] * X.shape[-1] * (Y.shape[-1] if Y.ndim > 1 else 1) < SCALAR_BELOW:
+    rows = X.shape[0] if X.ndim > 1 else 1
+    cols = Y.shape[-1] if Y.ndim > 1 else 1
+    if rows * X.shape[-1] * cols < SCALAR_BELOW:
         return X @ Y  # tiny: the scalar Bounded arithmetic is faster than the conversions
     Xv, Xe = enclosure(X)
     Yv, Ye = enclosure(Y)
@@ -271,6 +276,8 @@ def matmul(X: Any, Y: Any) -> Any:
         E = aX @ Ye + Xe @ (aY + Ye) + gamma * (aX @ aY)
         E = E * (1.0 + 4.0 * (k + 4) * U) + 2.0 * k * TINY
     E = np.where(np.isfinite(E) & np.isfinite(C), E, _INF)
+    if C.ndim == 0:  # 1-D @ 1-D: a number, as with ``@``
+        return Bounded(float(C), float(E))
     out = np.empty(C.shape, dtype=object)
     for idx, v in np.ndenumerate(C):
         out[idx] = Bounded(float(v), float(E[idx]))

@@ -121,6 +121,9 @@ def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) ->
             wall = time.perf_counter() - t0
             msg = f"{type(e).__name__}: {e}"[:200]
             return Attempt(solver, bounded, "solver_error", wall, message=msg)
+        except MemoryError:  # ipm's dense data (or Clarabel's factor) does not fit
+            wall = time.perf_counter() - t0
+            return Attempt(solver, bounded, "solver_error", wall, message="out of memory")
         msg = run.note
         if run.status == "solver_error":
             msg = f"{solver}: no solution (numerical error)" + (f"; {msg}" if msg else "")
@@ -158,6 +161,25 @@ def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) ->
 
 #: ``solver.name: auto`` picks lmisafe's ipm from this many states on (measured crossover).
 IPM_FROM_NX = 12
+#: ... unless its dense data would exceed this (estimate: :func:`_ipm_bytes_estimate`).
+IPM_MAX_BYTES = 4 * 2**30
+
+
+def _ipm_bytes_estimate(problem: Problem) -> int:
+    """An upper estimate of ipm's dense data for the problem's LMIs: one (n_x + n_u)-order
+    cone per vertex (theorem3: 2 n_x, with a P_i and the slack variables per vertex), n_u
+    cones of order n_x + 1 and two of order n_x; m = W, R, Z, Y (theorem3: the P_i, X1,
+    X2)."""
+    from .ipm import dense_bytes
+
+    n, nu, N = problem.n_x, problem.n_u, problem.N
+    if problem.method == "theorem3":
+        m = N * n * (n + 1) // 2 + 2 * n * n + 4
+        orders = [2 * n] * N + [n] * (3 * N)
+    else:
+        m = n * (n + 1) // 2 + 2 * n * nu + nu + 4
+        orders = [n + nu] * N + [n + 1] * nu + [n, n]
+    return dense_bytes(m, orders)
 
 
 def choose_solver(problem: Problem) -> tuple[str, str]:
@@ -173,6 +195,12 @@ def choose_solver(problem: Problem) -> tuple[str, str]:
     and Clarabel is ipm's.
     """
     size = f"n_x = {problem.n_x}, N = {problem.N}, n_u = {problem.n_u}"
+    need = _ipm_bytes_estimate(problem)
+    if problem.n_x >= IPM_FROM_NX and need > IPM_MAX_BYTES:
+        return "clarabel", (
+            f"{size}: lmisafe's ipm would hold ~{need / 2**30:.1f} GiB of dense data "
+            f"(> {IPM_MAX_BYTES / 2**30:g} GiB); Clarabel keeps it sparse"
+        )
     if problem.design.objective == "max-logdet":
         return "clarabel", (
             f"{size}: max-logdet needs exponential cones, which lmisafe's ipm does not take"

@@ -56,10 +56,32 @@ def test_lp_with_equality() -> None:
     assert abs(r.obj_val - 1.0) < 1e-7
 
 
-def test_inconsistent_equalities_are_infeasible() -> None:
-    A = np.array([[1.0], [1.0]])
-    r = ipm.solve(np.array([0.0]), A, np.array([1.0, 2.0]), 2, 0, [])
-    assert r.status == "infeasible" and r.x is None
+def test_equalities_it_cannot_meet_give_no_verdict() -> None:
+    """Numerically reduced equalities without a solution are not a proof of infeasibility:
+    solver_error (the policy's fallback decides).  A feasible but nearly rank-deficient pair
+    (x = (1, 1e10)) must not come out "infeasible" either."""
+    A = np.array([[1.0], [1.0], [-1.0]])
+    r = ipm.solve(np.array([0.0]), A, np.array([1.0, 2.0, 0.0]), 2, 1, [])
+    assert r.status == "solver_error" and r.x is None
+    A = np.array([[1.0, 0], [0, 1e-13], [-1, 0], [0, -1]])
+    r = ipm.solve(np.zeros(2), A, np.array([1.0, 1e-3, 0, 0]), 2, 2, [])
+    assert r.status != "infeasible"
+
+
+def test_unbounded_is_not_infeasible() -> None:
+    """min -x s.t. x >= 3 is feasible (and unbounded): never "infeasible" (the dual
+    iterate's b'z / |A'z| is computed on the normalized z, without cancellation)."""
+    r = ipm.solve(np.array([-1.0]), np.array([[-1.0]]), np.array([-3.0]), 0, 1, [])
+    assert r.status == "solver_error"
+    r = ipm.solve(
+        np.array([-1.0, 0.0]), np.array([[-1.0, 0.0], [0.0, -1.0]]), np.array([-3.0, 0.0]), 0, 2, []
+    )
+    assert r.status == "solver_error"
+
+
+def test_no_inequalities_is_an_error() -> None:
+    with pytest.raises(ValueError, match="no inequality"):
+        ipm.solve(np.array([1.0]), np.zeros((0, 1)), np.zeros(0), 0, 0, [])
 
 
 def test_lyapunov_sdp_against_scipy() -> None:
@@ -179,7 +201,7 @@ def test_example1_limit_with_ipm() -> None:
     )
     res = _design("example1.yaml", **{"solver.name": "ipm", "initial.h": 0.70})
     assert res.status == "infeasible"
-    assert "Farkas" in res.message
+    assert "Farkas test" in res.message
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -273,3 +295,30 @@ def test_sweep_with_ipm_reuses_the_program_and_reports_objectives() -> None:
     assert rows[0.7].status == "infeasible"
     assert all(rows[v].objective is not None and rows[v].solver == "ipm" for v in (0.3, 0.6))
     assert res.path == "parameter"
+
+
+def test_auto_keeps_clarabel_when_ipm_would_not_fit(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    from lmisafe import solve
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+    from _problems import rand_problem
+
+    prob = lmisafe.problem_from_dict(rand_problem(solve.IPM_FROM_NX, 4, 1))
+    assert solve.choose_solver(prob)[0] == "ipm"
+    monkeypatch.setattr(solve, "IPM_MAX_BYTES", solve._ipm_bytes_estimate(prob) - 1)
+    name, reason = solve.choose_solver(prob)
+    assert name == "clarabel" and "GiB" in reason
+
+
+def test_matmul_of_vectors_is_a_number() -> None:
+    from fractions import Fraction
+
+    from lmisafe.linalg import Bounded, matmul, to_bounded, to_fractions
+
+    x = np.linspace(0.1, 1.7, 150)  # >= SCALAR_BELOW products: the vectorized path
+    v = matmul(to_bounded(x), to_bounded(x))
+    assert isinstance(v, Bounded)
+    exact = to_fractions(x) @ to_fractions(x)
+    assert abs(Fraction(v.v) - exact) <= Fraction(v.e)

@@ -84,6 +84,7 @@ SETTINGS: dict[str, Any] = {
     "step_fraction": 0.99,
     "infeasible_radius": 1e8,
     "refine": 1,
+    "stall_window": 12,
 }
 
 SQRT2 = float(np.sqrt(2.0))
@@ -402,6 +403,21 @@ def _farkas_radius(P: _Scaled, z: _Vec) -> float:
     return float("inf") if atz == 0 else -bz / atz
 
 
+def _stalled(history: list[tuple[float, float]], window: int) -> bool:
+    """No progress over the last ``window`` iterations (after 25): the optimality score
+    max(pres, dres, relgap) fell by less than 10x and the Farkas radius grew by less than
+    10x, against the best values before the window.  Ends failing runs early, so the
+    policy's fallback starts sooner (at n_x = 32, N = 16 an iteration costs ~0.3 s)."""
+    if len(history) < max(25, 2 * window):
+        return False
+    before, recent = history[:-window], history[-window:]
+    best_score = min(h[0] for h in before)
+    best_radius = max(h[1] for h in before)
+    return min(h[0] for h in recent) > 0.1 * best_score and max(h[1] for h in recent) < 10 * max(
+        best_radius, 1e-300
+    )
+
+
 def _into_cone(v: _Vec) -> _Vec:
     """v shifted by t e (e the cone's identity) into the interior (CVXOPT's initial point)."""
     mins = [float(v.l.min())] if v.l.size else []
@@ -462,6 +478,7 @@ def solve(
     status, it, info = "solver_error", 0, {}
     best: tuple[float, np.ndarray, dict[str, float]] | None = None
     last_dres = float("inf")
+    history: list[tuple[float, float]] = []
     for it in range(1, int(opts["max_iter"]) + 1):
         rp = residual_p(x, s)
         rd = P.ATop(z.l, z.m) + P.c
@@ -490,9 +507,13 @@ def solve(
             break  # gap closed, but the dual residual no longer falls (the Schur complement
             # is too ill-conditioned for more digits): the best iterate, as inaccurate
         last_dres = dres
-        if dobj > 0 and _farkas_radius(P, z) >= float(opts["infeasible_radius"]):
+        radius = _farkas_radius(P, z) if dobj > 0 else 0.0
+        if radius >= float(opts["infeasible_radius"]):
             status = "infeasible"  # z >= 0, b'z < 0, -b'z / |A'z| >= the radius (module doc)
             break
+        history.append((score, radius))
+        if _stalled(history, int(opts["stall_window"])):
+            break  # neither optimality nor a Farkas certificate is getting nearer: no verdict
         try:
             nt = _Newton(P, s, z, rp, rd, int(opts["refine"]))
         except np.linalg.LinAlgError:

@@ -322,3 +322,17 @@ def test_matmul_of_vectors_is_a_number() -> None:
     assert isinstance(v, Bounded)
     exact = to_fractions(x) @ to_fractions(x)
     assert abs(Fraction(v.v) - exact) <= Fraction(v.e)
+
+
+def test_a_stalled_run_stops_early() -> None:
+    """Neither the optimality score nor the Farkas radius improving for a window of
+    iterations ends the run (no verdict), instead of running to max_iter."""
+    from lmisafe.ipm import _stalled
+
+    flat = [(1e-3, 10.0)] * 40
+    assert _stalled(flat, 12)
+    converging = [(10.0 ** (-k / 4), 0.0) for k in range(40)]
+    assert not _stalled(converging, 12)
+    diverging_dual = [(1.0, 10.0 ** (k / 4)) for k in range(40)]
+    assert not _stalled(diverging_dual, 12)
+    assert not _stalled(flat[:20], 12)

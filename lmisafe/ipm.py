@@ -114,7 +114,7 @@ class IPMResult:
 
 class _Cone:
     """One PSD cone of order n: its svec rows of A (dense, n(n+1)/2 x m), the same columns as
-    full symmetric matrices laid out (n, m, n) for the Schur products, and svec indices.
+    full symmetric matrices in chunks (:meth:`chunks`) for the Schur products, svec indices.
 
     svec is Clarabel's/cvxpy's ``PSDTriangleConeT`` order: the upper triangle column by
     column, off-diagonal entries times sqrt(2), so svec(X)'svec(Y) = trace(X Y).

@@ -26,6 +26,18 @@ PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SQ2 = np.sqrt(2.0)
 
 
+def rand_problem(n: int, N: int, nu: int, seed: int = 0) -> dict:
+    """bench/_problems.py's seeded random stabilizable problem (the scaling grid's)."""
+    import importlib.util
+
+    path = PROBLEMS.parent / "bench" / "_problems.py"
+    spec = importlib.util.spec_from_file_location("_lmisafe_bench_problems", path)
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.rand_problem(n, N, nu, seed=seed)
+
+
 def svec(X: np.ndarray) -> np.ndarray:
     """Clarabel's PSDTriangleConeT order: upper triangle by columns, off-diagonal x sqrt(2)."""
     n = X.shape[0]
@@ -206,11 +218,6 @@ def test_example1_limit_with_ipm() -> None:
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_same_certificates_as_clarabel(seed: int) -> None:
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
-    from _problems import rand_problem
-
     out = {}
     for solver in ("clarabel", "ipm"):
         d = rand_problem(6, 4, 2, seed=seed)
@@ -260,12 +267,7 @@ def test_max_logdet_falls_back_from_ipm() -> None:
 
 
 def test_auto_picks_by_size_and_objective() -> None:
-    import sys
-
     from lmisafe.solve import IPM_FROM_NX, choose_solver
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
-    from _problems import rand_problem
 
     small = lmisafe.problem_from_dict(rand_problem(4, 2, 1))
     large = lmisafe.problem_from_dict(rand_problem(IPM_FROM_NX, 2, 1))
@@ -298,12 +300,7 @@ def test_sweep_with_ipm_reuses_the_program_and_reports_objectives() -> None:
 
 
 def test_auto_keeps_clarabel_when_ipm_would_not_fit(monkeypatch: pytest.MonkeyPatch) -> None:
-    import sys
-
     from lmisafe import solve
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
-    from _problems import rand_problem
 
     prob = lmisafe.problem_from_dict(rand_problem(solve.IPM_FROM_NX, 4, 1))
     assert solve.choose_solver(prob)[0] == "ipm"

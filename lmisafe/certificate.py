@@ -80,26 +80,16 @@ def check_output_dir(path: str | os.PathLike[str]) -> Path:
         raise InputError("", field="--out", expected="a file path", found="an empty path")
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
+
+    def fail(expected: str, found: str) -> InputError:
+        return InputError("", source=str(path), field="--out", expected=expected, found=found)
+
     if target.is_dir():
-        raise InputError(
-            "", source=str(path), field="--out", expected="a file path", found="a directory"
-        )
+        raise fail("a file path", "a directory")
     if not directory.is_dir():
-        raise InputError(
-            "",
-            source=str(path),
-            field="--out",
-            expected="a path in an existing directory",
-            found=f"no directory {directory}",
-        )
+        raise fail("a path in an existing directory", f"no directory {directory}")
     if not os.access(directory, os.W_OK | os.X_OK):
-        raise InputError(
-            "",
-            source=str(path),
-            field="--out",
-            expected="a writable directory",
-            found=f"no write permission on {directory}",
-        )
+        raise fail("a writable directory", f"no write permission on {directory}")
     return directory
 
 

@@ -407,18 +407,16 @@ def set_path(data: dict[str, Any], path: str, value: Any, source: str = "--set")
     parts = _split_path(path)
     schema: Any = SCHEMA
     node: Any = data
+
+    def fail(expected: str, found: str) -> InputError:
+        return InputError("", source=source, field=path, expected=expected, found=found)
+
     for k, part in enumerate(parts):
         last = k == len(parts) - 1
         here = ".".join(str(p) for p in parts[: k + 1])
         if isinstance(part, int):
             if not isinstance(node, list) or not -len(node) <= part < len(node):
-                raise InputError(
-                    "",
-                    source=source,
-                    field=path,
-                    expected=f"an existing list element at {here}",
-                    found="no such element",
-                )
+                raise fail(f"an existing list element at {here}", "no such element")
             if last:
                 node[part] = value
                 return
@@ -427,44 +425,17 @@ def set_path(data: dict[str, Any], path: str, value: Any, source: str = "--set")
             continue
         if isinstance(schema, dict):
             if part not in schema:
-                raise InputError(
-                    "",
-                    source=source,
-                    field=path,
-                    expected="one of " + ", ".join(sorted(schema)),
-                    found=repr(part),
-                )
+                raise fail("one of " + ", ".join(sorted(schema)), repr(part))
             schema = schema[part]
-        elif not isinstance(node, dict):
-            raise InputError(
-                "",
-                source=source,
-                field=path,
-                expected="a mapping at " + here,
-                found=_describe(node),
-            )
         if not isinstance(node, dict):
-            raise InputError(
-                "",
-                source=source,
-                field=path,
-                expected="a mapping at " + here,
-                found=_describe(node),
-            )
+            raise fail("a mapping at " + here, _describe(node))
         if last:
             node[part] = value
             return
         if part not in node or node[part] is None:
-            if isinstance(schema, dict):
-                node[part] = {}
-            else:
-                raise InputError(
-                    "",
-                    source=source,
-                    field=path,
-                    expected=f"an existing field at {here}",
-                    found="nothing",
-                )
+            if not isinstance(schema, dict):
+                raise fail(f"an existing field at {here}", "nothing")
+            node[part] = {}
         node = node[part]
 
 

@@ -9,7 +9,6 @@ import json
 
 import numpy as np
 import pytest
-
 from golden import GOLDEN, record
 
 EXPECTED = json.loads(GOLDEN.read_text())

@@ -27,7 +27,7 @@ def main() -> int:
     import cvxpy as cp
 
     import lmisafe
-    from lmisafe.pipeline import build_formulation
+    from lmisafe.studies.pipeline import build_formulation
 
     if "CVXOPT" not in cp.installed_solvers():
         print("cvxopt is not installed (see the module docstring)", file=sys.stderr)

@@ -29,8 +29,8 @@ def prepare() -> None:
     from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 
     import lmisafe
-    from lmisafe.certificate import certificate_to_json
-    from lmisafe.pipeline import build_formulation
+    from lmisafe.checking.certificate import certificate_to_json
+    from lmisafe.studies.pipeline import build_formulation
 
     pr = lmisafe.load_problem(EX1)
     data = build_formulation(pr).cvx_problem(False, "clarabel").get_problem_data(cp.CLARABEL)[0]
@@ -45,8 +45,8 @@ def main() -> None:
     import clarabel
     import scipy.sparse as sp
 
-    from lmisafe.problem import load_problem
-    from lmisafe.verify import verify_certificate
+    from lmisafe.checking.verify import verify_certificate
+    from lmisafe.model.problem import load_problem
 
     load_problem(EX1)
     d = pickle.loads(DATA.read_bytes())

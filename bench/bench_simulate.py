@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import lmisafe
-from lmisafe.simulate import closed_loop_from_certificate, simulate
+from lmisafe.studies.simulate import closed_loop_from_certificate, simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 

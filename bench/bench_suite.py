@@ -124,13 +124,13 @@ def _timed(fn: Any) -> tuple[Any, float]:
 
 
 def breakdown_case(problem: Any, repeats: int) -> dict[str, float]:
-    from lmisafe.pipeline import _certificate, build_formulation
-    from lmisafe.solve import _call
-    from lmisafe.verify import verify_certificate
+    from lmisafe.checking.verify import verify_certificate
+    from lmisafe.solving.policy import _call
+    from lmisafe.studies.pipeline import _certificate, build_formulation
 
     keys = ("build", "compile", "solver", "solve rest", "extract", "certificate", "verify")
     acc: dict[str, list[float]] = {k: [] for k in (*keys, "re-solve", "re-solve solver")}
-    from lmisafe.solve import choose_solver
+    from lmisafe.solving.policy import choose_solver
 
     solver = problem.solver.name
     if solver == "auto":

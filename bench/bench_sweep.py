@@ -40,10 +40,10 @@ def process_level(runs: int) -> dict[str, float]:
 
 
 def per_point() -> dict[str, float]:
-    from lmisafe.pipeline import design
-    from lmisafe.problem import apply_overrides, problem_from_dict, read_problem_dict
-    from lmisafe.sweep import parse_values, sweep_grid
-    from lmisafe.verify import verify_certificate
+    from lmisafe.checking.verify import verify_certificate
+    from lmisafe.model.problem import apply_overrides, problem_from_dict, read_problem_dict
+    from lmisafe.studies.pipeline import design
+    from lmisafe.studies.sweep import parse_values, sweep_grid
 
     data = read_problem_dict(EX1)
     values = parse_values(GRID)
@@ -79,8 +79,8 @@ def per_point() -> dict[str, float]:
 
 
 def profile() -> None:
-    from lmisafe.problem import read_problem_dict
-    from lmisafe.sweep import parse_values, sweep_grid
+    from lmisafe.model.problem import read_problem_dict
+    from lmisafe.studies.sweep import parse_values, sweep_grid
 
     data = read_problem_dict(EX1)
     values = [v for v in parse_values(GRID) if v <= 0.69]

@@ -4,7 +4,7 @@ For each random problem (seeded; n_x 1-5, n_u 1-3, N 1-4 vertices, saturated or 
 feasibility):
 
 * ``feasible``: the certificate is written to JSON text, read back with
-  :func:`lmisafe.certificate.parse_certificate` and must pass the exact rational check
+  :func:`lmisafe.checking.certificate.parse_certificate` and must pass the exact rational check
   (what ``lmisafe verify --exact`` does).  A failure is a *contradiction*.
 * ``infeasible``: the same formulation (the variant that was proved infeasible: plain, or
   with the Y bound of Theorem 4) is solved by the *other* solver (SCS when Clarabel proved it,
@@ -164,16 +164,16 @@ def _affine_certificate_radius(prob: Any) -> tuple[float, float, float] | None:
     return c0, na, radius
 
 
-#: SCS as the cross-checking solver: the policy's settings (lmisafe.solve.SCS_SETTINGS) with a
+#: SCS as the cross-checking solver: the policy's settings (solving.policy.SCS_SETTINGS) with a
 #: time limit, so that one slow problem does not dominate the campaign.
 CROSS_SCS: dict[str, Any] = {"time_limit_secs": 10.0}
 
 
 def _other_solver(form: Any, problem: Any, solver: str, bounded: bool) -> dict[str, Any]:
     """Solve the formulation (variant ``bounded``) with ``solver``; check any point returned."""
-    from lmisafe import solve
-    from lmisafe.pipeline import _certificate
-    from lmisafe.verify import verify_certificate
+    from lmisafe.checking.verify import verify_certificate
+    from lmisafe.solving import policy as solve
+    from lmisafe.studies.pipeline import _certificate
 
     saved = dict(solve.SCS_SETTINGS)
     solve.SCS_SETTINGS.update(CROSS_SCS)  # the policy's SCS settings, with a time limit
@@ -198,10 +198,10 @@ def _other_solver(form: Any, problem: Any, solver: str, bounded: bool) -> dict[s
 
 def run_one(seed: int, k: int, solver: str | None = None) -> dict[str, Any]:
     """Design problem ``k`` and cross-check its verdict."""
-    from lmisafe.certificate import certificate_to_json, parse_certificate
-    from lmisafe.pipeline import build_formulation, design
-    from lmisafe.problem import problem_from_dict
-    from lmisafe.verify import verify_certificate
+    from lmisafe.checking.certificate import certificate_to_json, parse_certificate
+    from lmisafe.checking.verify import verify_certificate
+    from lmisafe.model.problem import problem_from_dict
+    from lmisafe.studies.pipeline import build_formulation, design
 
     raw = random_problem(seed, k)
     if solver is not None:  # --solver: the first solver for every problem
@@ -330,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
         a.start, a.n, a.verbose = a.only, 1, True
     result = run(a.n, a.seed, a.start, a.verbose, a.solver)
     if a.out:
-        from lmisafe.certificate import atomic_write_text
+        from lmisafe.checking.certificate import atomic_write_text
 
         atomic_write_text(a.out, json.dumps(result, indent=1, default=str) + "\n")
     print(json.dumps(result["summary"], indent=2))

@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _problems import rand_problem
 
 import lmisafe
-from lmisafe.verify import verify_certificate
+from lmisafe.checking.verify import verify_certificate
 
 
 def main() -> None:

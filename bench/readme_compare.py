@@ -1,6 +1,6 @@
 """Regenerate the comparison table in README.md (``make compare-table``).
 
-Runs :func:`lmisafe.compare.compare` on the bundled examples (and Example 1 with s = 4, the
+Runs :func:`lmisafe.studies.compare.compare` on the bundled examples (and Example 1 with s = 4, the
 case where the paper's sigma1 = 1 loses most) and replaces the text between the markers
 ``<!-- compare:begin -->`` and ``<!-- compare:end -->`` in README.md.  Times are wall-clock
 on the machine that ran it.
@@ -12,8 +12,8 @@ import sys
 from pathlib import Path
 
 import lmisafe
-from lmisafe.certificate import atomic_write_text
-from lmisafe.compare import compare, to_markdown
+from lmisafe.checking.certificate import atomic_write_text
+from lmisafe.studies.compare import compare, to_markdown
 
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- compare:begin -->", "<!-- compare:end -->"

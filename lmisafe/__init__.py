@@ -35,16 +35,16 @@ __all__ = [
     "verify_certificate",
 ]
 
-_LAZY: dict[str, str | None] = {
-    "Problem": "problem",
-    "load_problem": "problem",
-    "problem_from_dict": "problem",
-    "design": "pipeline",
-    "read_certificate": "certificate",
-    "verify_certificate": "verify",
-    "sets": None,
-    "sweep_grid": "sweep",
-    "bisect": "sweep",
+_LAZY: dict[str, str] = {
+    "Problem": "model.problem",
+    "load_problem": "model.problem",
+    "problem_from_dict": "model.problem",
+    "design": "studies.pipeline",
+    "read_certificate": "checking.certificate",
+    "verify_certificate": "checking.verify",
+    "sets": "model.sets",
+    "sweep_grid": "studies.sweep",
+    "bisect": "studies.sweep",
     "InputError": "errors",
     "LmisafeError": "errors",
     "Infeasible": "errors",
@@ -58,8 +58,8 @@ def __getattr__(name: str) -> Any:
         import importlib
 
         target = _LAZY[name]
-        if target is None:  # a submodule
-            return importlib.import_module(f".{name}", __name__)
+        if target.endswith(f".{name}"):  # a submodule
+            return importlib.import_module(f".{target}", __name__)
         mod = importlib.import_module(f".{target}", __name__)
         return getattr(mod, name)
     raise AttributeError(f"module 'lmisafe' has no attribute {name!r}")

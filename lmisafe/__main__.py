@@ -1,3 +1,3 @@
-from .entry import main
+from lmisafe.cli.entry import main
 
 main()

@@ -18,7 +18,7 @@ import scipy.linalg
 from typer.testing import CliRunner
 
 import lmisafe
-from lmisafe.cli import app
+from lmisafe.cli.app import app
 from lmisafe.methods.theorem3 import op1
 
 runner = CliRunner()
@@ -117,9 +117,9 @@ def test_theorem3_independent_check_at_random_alpha(t3):
     H, h = np.array(prob["initial"]["H"]), prob["initial"]["h"]
     S, s = np.array(prob["safe"]["S"]), prob["safe"]["s"]
     for Pa in P[::50]:
-        assert lmisafe.sets.containment_ratio(H, h, Pa, p) <= 1 + 1e-9  # I ⊆ B(alpha)
-        assert lmisafe.sets.containment_ratio(Pa, p, S, s) <= 1 + 1e-9  # B(alpha) ⊆ S
-        assert lmisafe.sets.containment_ratio(V, p, Pa, p) <= 1 + 1e-9  # E(V,p) ⊆ B(alpha)
+        assert lmisafe.model.sets.containment_ratio(H, h, Pa, p) <= 1 + 1e-9  # I ⊆ B(alpha)
+        assert lmisafe.model.sets.containment_ratio(Pa, p, S, s) <= 1 + 1e-9  # B(alpha) ⊆ S
+        assert lmisafe.model.sets.containment_ratio(V, p, Pa, p) <= 1 + 1e-9  # E(V,p) ⊆ B(alpha)
 
 
 def test_theorem3_simulation_stays_in_barrier(t3):
@@ -138,8 +138,8 @@ def test_theorem3_simulation_stays_in_barrier(t3):
         Phi = scipy.linalg.expm(Acl * (ts[1] - ts[0]))
         X = np.vstack(
             [
-                lmisafe.sets.boundary_points(H, h, 4, rng),
-                lmisafe.sets.boundary_points(V, p, 4, rng),
+                lmisafe.model.sets.boundary_points(H, h, 4, rng),
+                lmisafe.model.sets.boundary_points(V, p, 4, rng),
             ]
         ).T  # columns: initial states
         b0 = np.einsum("ik,ij,jk->k", X, Pa, X)

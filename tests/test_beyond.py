@@ -19,10 +19,10 @@ import pytest
 from typer.testing import CliRunner
 
 import lmisafe
-from lmisafe.cli import app
-from lmisafe.objectives import barrier_measures
-from lmisafe.problem import problem_from_dict
-from lmisafe.search import H_REL_TOL
+from lmisafe.cli.app import app
+from lmisafe.methods.objectives import barrier_measures
+from lmisafe.model.problem import problem_from_dict
+from lmisafe.studies.search import H_REL_TOL
 
 runner = CliRunner()
 REL = 1e-5
@@ -229,12 +229,12 @@ def test_max_h_certificate_is_for_the_largest_level(problems_dir):
     K = np.array(cert["controller"]["K"])
     A = np.array(cert["problem"]["system"]["vertices"][0]["A"])
     B = np.array(cert["problem"]["system"]["vertices"][0]["B"])
-    x = lmisafe.sets.boundary_points(P, 1.0, 2000, np.random.default_rng(1))
+    x = lmisafe.model.sets.boundary_points(P, 1.0, 2000, np.random.default_rng(1))
     u = np.clip(x @ K.T, -0.3, 0.3)
     vdot = np.einsum("ij,jk,ik->i", x, P, x @ A.T + u @ B.T)
     assert vdot.max() < 0
-    assert lmisafe.sets.containment_ratio(P, 1.0, np.eye(2), 4.0) <= 1.0
-    assert lmisafe.sets.containment_ratio(np.eye(2), h, P, 1.0) <= 1.0
+    assert lmisafe.model.sets.containment_ratio(P, 1.0, np.eye(2), 4.0) <= 1.0
+    assert lmisafe.model.sets.containment_ratio(np.eye(2), h, P, 1.0) <= 1.0
 
 
 # --------------------------------------------------------------------------- usage errors

@@ -8,7 +8,7 @@ import sys
 
 from typer.testing import CliRunner
 
-from lmisafe.cli import app
+from lmisafe.cli.app import app
 
 runner = CliRunner()
 
@@ -66,7 +66,11 @@ def test_infeasible_exit_1_no_file(tmp_path, problems_dir):
 
 def test_certificate_round_trip(tmp_path, problems_dir, example1_cert):
     f = tmp_path / "c.json"
-    from lmisafe.certificate import atomic_write_text, certificate_to_json, read_certificate
+    from lmisafe.checking.certificate import (
+        atomic_write_text,
+        certificate_to_json,
+        read_certificate,
+    )
 
     atomic_write_text(f, certificate_to_json(example1_cert))
     back = read_certificate(f)
@@ -98,9 +102,9 @@ def test_method_and_solver_options(problems_dir):
 
 def test_help_does_not_import_cvxpy():
     code = (
-        "import sys; from lmisafe.cli import app; "
+        "import sys; from lmisafe.cli.app import app; "
         "from typer.testing import CliRunner; CliRunner().invoke(app, ['--help']); "
-        "import lmisafe.verify; print('cvxpy' in sys.modules)"
+        "import lmisafe.checking.verify; print('cvxpy' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

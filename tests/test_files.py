@@ -21,10 +21,10 @@ import yaml
 from typer.testing import CliRunner
 
 import lmisafe
-from lmisafe.certificate import atomic_write_text, certificate_to_json, read_certificate
-from lmisafe.cli import app
+from lmisafe.checking.certificate import atomic_write_text, certificate_to_json, read_certificate
+from lmisafe.cli.app import app
 from lmisafe.errors import InputError
-from lmisafe.problem import LIMITS, problem_from_dict
+from lmisafe.model.problem import LIMITS, problem_from_dict
 
 ROOT = Path(__file__).resolve().parent.parent
 runner = CliRunner()
@@ -99,7 +99,7 @@ def test_sigkill_mid_write_leaves_old_file(tmp_path, example2_cert):
     old = certificate_to_json(example2_cert)
     target.write_text(old)
     code = (
-        "from lmisafe.cli import main\n"
+        "from lmisafe.cli.app import main\n"
         f"main(['design', {str(ROOT / 'problems' / 'nominal.yaml')!r}, '--out', {str(target)!r},"
         " '--quiet'])\n"
     )
@@ -135,7 +135,7 @@ def test_sigkill_mid_write_of_new_file_leaves_no_file(tmp_path):
     target = tmp_path / "result.json"
     code = (
         "import json\n"
-        "from lmisafe.certificate import atomic_write_text\n"
+        "from lmisafe.checking.certificate import atomic_write_text\n"
         f"atomic_write_text({str(target)!r}, json.dumps({{'x': list(range(200_000))}}))\n"
     )
     proc = _child(code)
@@ -155,7 +155,7 @@ def test_interrupt_mid_write_removes_temp_file(tmp_path):
     """SIGINT (KeyboardInterrupt) mid-write: no target, and the temp file is cleaned up."""
     target = tmp_path / "result.json"
     code = (
-        "from lmisafe.certificate import atomic_write_text\n"
+        "from lmisafe.checking.certificate import atomic_write_text\n"
         f"atomic_write_text({str(target)!r}, 'x' * 100000)\n"
     )
     proc = _child(code)
@@ -179,7 +179,7 @@ def test_concurrent_writers_do_not_clobber_temp_files(tmp_path):
     go = tmp_path / "go"
     text_a = json.dumps({"writer": "A", "pad": "a" * 50_000})
     code = (
-        "from lmisafe.certificate import atomic_write_text\n"
+        "from lmisafe.checking.certificate import atomic_write_text\n"
         f"atomic_write_text({str(target)!r}, {text_a!r})\n"
     )
     proc = _child(code, env_go=go)
@@ -207,7 +207,7 @@ def test_many_concurrent_writers(tmp_path):
     target = tmp_path / "r.json"
     code = (
         "import sys, json\n"
-        "from lmisafe.certificate import atomic_write_text\n"
+        "from lmisafe.checking.certificate import atomic_write_text\n"
         "w = sys.argv[1]\n"
         f"t = {str(target)!r}\n"
         "for i in range(20):\n"
@@ -372,7 +372,7 @@ def test_written_files_have_the_usual_permissions(tmp_path):
     """mkstemp creates 0600; a certificate is for sharing: 0666 less the umask."""
     import os
 
-    from lmisafe.certificate import atomic_write_text
+    from lmisafe.checking.certificate import atomic_write_text
 
     f = tmp_path / "c.json"
     atomic_write_text(f, "{}\n")

@@ -10,7 +10,7 @@ import yaml
 from typer.testing import CliRunner
 
 import lmisafe
-from lmisafe.cli import app
+from lmisafe.cli.app import app
 from lmisafe.errors import InputError
 
 runner = CliRunner()

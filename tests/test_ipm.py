@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import lmisafe
-from lmisafe import ipm
-from lmisafe.pipeline import DesignResult
-from lmisafe.problem import apply_overrides
+from lmisafe.model.problem import apply_overrides
+from lmisafe.solving import ipm
+from lmisafe.studies.pipeline import DesignResult
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SQ2 = np.sqrt(2.0)
@@ -267,7 +267,7 @@ def test_max_logdet_falls_back_from_ipm() -> None:
 
 
 def test_auto_picks_by_size_and_objective() -> None:
-    from lmisafe.solve import IPM_FROM_NX, choose_solver
+    from lmisafe.solving.policy import IPM_FROM_NX, choose_solver
 
     small = lmisafe.problem_from_dict(rand_problem(4, 2, 1))
     large = lmisafe.problem_from_dict(rand_problem(IPM_FROM_NX, 2, 1))
@@ -300,7 +300,7 @@ def test_sweep_with_ipm_reuses_the_program_and_reports_objectives() -> None:
 
 
 def test_auto_keeps_clarabel_when_ipm_would_not_fit(monkeypatch: pytest.MonkeyPatch) -> None:
-    from lmisafe import solve
+    from lmisafe.solving import policy as solve
 
     prob = lmisafe.problem_from_dict(rand_problem(solve.IPM_FROM_NX, 4, 1))
     assert solve.choose_solver(prob)[0] == "ipm"
@@ -324,7 +324,7 @@ def test_matmul_of_vectors_is_a_number() -> None:
 def test_a_stalled_run_stops_early() -> None:
     """Neither the optimality score nor the Farkas radius improving for a window of
     iterations ends the run (no verdict), instead of running to max_iter."""
-    from lmisafe.ipm import _stalled
+    from lmisafe.solving.ipm import _stalled
 
     flat = [(1e-3, 10.0)] * 40
     assert _stalled(flat, 12)

@@ -39,7 +39,7 @@ def test_example2_barrier_inside_saturation_slab(example2_cert):
     P = np.array(example2_cert["barrier"]["P"])
     p = example2_cert["barrier"]["p"]
     c = np.array(example2_cert["controller"]["K"]) - np.array(example2_cert["multipliers"]["G"])
-    pts = lmisafe.sets.boundary_points(P, p, 4000, np.random.default_rng(0))
+    pts = lmisafe.model.sets.boundary_points(P, p, 4000, np.random.default_rng(0))
     assert np.abs(pts @ c.T).max() <= 0.5 + 1e-9
 
 

@@ -21,7 +21,7 @@ import pytest
 
 import lmisafe
 from lmisafe.methods import containment
-from lmisafe.pipeline import DesignResult
+from lmisafe.studies.pipeline import DesignResult
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
@@ -142,7 +142,7 @@ def test_reduced_form_keeps_the_h_limit_of_example1(reduced: bool) -> None:
 
 
 def test_reduced_paper_form_has_only_nx_blocks() -> None:
-    from lmisafe.pipeline import build_formulation
+    from lmisafe.studies.pipeline import build_formulation
 
     prob = lmisafe.load_problem(PROBLEMS / "example2.yaml")
     form = build_formulation(prob)
@@ -154,7 +154,7 @@ def test_reduced_paper_form_has_only_nx_blocks() -> None:
 
 
 def _design_direct(direct: bool, path: str, *overrides: str) -> DesignResult:
-    from lmisafe import direct
+    from lmisafe.solving import direct
 
     old = direct.DIRECT
     direct.DIRECT = direct
@@ -210,8 +210,8 @@ def test_direct_clarabel_reports_infeasibility_like_cvxpy() -> None:
 
 
 def test_fallback_keeps_one_compiled_program_per_solver() -> None:
-    from lmisafe.pipeline import build_formulation
-    from lmisafe.solve import _call
+    from lmisafe.solving.policy import _call
+    from lmisafe.studies.pipeline import build_formulation
 
     prob = lmisafe.load_problem(PROBLEMS / "example1.yaml")
     form = build_formulation(prob)
@@ -239,8 +239,8 @@ def test_solver_auto_records_its_choice_and_reason() -> None:
 
 def test_direct_re_solve_with_new_data_matches_a_fresh_cvxpy_solve() -> None:
     """The re-applied parameter map (sweep path) gives what a fresh program gives."""
-    from lmisafe import direct
-    from lmisafe.pipeline import build_formulation, design
+    from lmisafe.solving import direct
+    from lmisafe.studies.pipeline import build_formulation, design
 
     base = lmisafe.load_problem(PROBLEMS / "example1.yaml")
     form = build_formulation(base)

@@ -1,4 +1,4 @@
-"""lmisafe.plot and `lmisafe plot`: real files of the right kind, not blank, projections for
+"""lmisafe.cli.plot and `lmisafe plot`: real files of the right kind, not blank, projections for
 n_x > 2, Theorem 3 keys, bad input."""
 
 from __future__ import annotations
@@ -11,12 +11,12 @@ from conftest import PROBLEMS
 from test_simulate import theorem3_dict
 from typer.testing import CliRunner
 
-from lmisafe.certificate import atomic_write_text, certificate_to_json
-from lmisafe.cli import app
+from lmisafe.checking.certificate import atomic_write_text, certificate_to_json
+from lmisafe.cli.app import app
+from lmisafe.cli.plot import parse_dims, plot_certificates
 from lmisafe.errors import InputError
-from lmisafe.plot import parse_dims, plot_certificates
-from lmisafe.sets import projection
-from lmisafe.simulate import closed_loop_from_certificate, sample_trajectories
+from lmisafe.model.sets import projection
+from lmisafe.studies.simulate import closed_loop_from_certificate, sample_trajectories
 
 runner = CliRunner()
 
@@ -199,8 +199,9 @@ def test_matplotlib_only_imported_by_plot():
     import sys
 
     code = (
-        "import sys; import lmisafe.simulate, lmisafe.cli; from typer.testing import CliRunner; "
-        "CliRunner().invoke(lmisafe.cli.app, ['simulate', '--help']); "
+        "import sys; import lmisafe.studies.simulate, lmisafe.cli.app; "
+        "from typer.testing import CliRunner; "
+        "CliRunner().invoke(lmisafe.cli.app.app, ['simulate', '--help']); "
         "print('matplotlib' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

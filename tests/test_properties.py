@@ -27,10 +27,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import lmisafe
-from lmisafe.certificate import certificate_to_json, parse_certificate
+from lmisafe.checking.certificate import certificate_to_json, parse_certificate
+from lmisafe.checking.verify import Report, verify_certificate
 from lmisafe.errors import InputError
-from lmisafe.problem import LIMITS, problem_from_dict
-from lmisafe.verify import Report, verify_certificate
+from lmisafe.model.problem import LIMITS, problem_from_dict
 
 #: Examples per property; raise it for a longer fuzzing run: LMISAFE_FUZZ=2000 pytest ...
 EXAMPLES = int(os.environ.get("LMISAFE_FUZZ", "40"))
@@ -337,7 +337,7 @@ def test_invalid_problem_files_exit_2(tmp_path_factory, case):
     certificate written."""
     from typer.testing import CliRunner
 
-    from lmisafe.cli import app
+    from lmisafe.cli.app import app
 
     kind, d = case
     tmp = tmp_path_factory.mktemp("inv")
@@ -537,7 +537,7 @@ def test_float_never_contradicts_exact_at_containment_boundary(certs):
     Regression: at the I ⊆ B boundary of the nominal certificate the float mode said 'fail'
     (min eig -1.4e-17, bound 1.1e-19) where the exact mode proved it: the float bound ignored
     the rounding made while forming H/h - P/p (cancellation). Fixed by
-    :func:`lmisafe.verify.forming_errors`.
+    :func:`lmisafe.checking.verify.forming_errors`.
     """
     for cert in certs:
         P = np.array(cert["barrier"]["P"])

@@ -8,7 +8,7 @@ import json
 import pytest
 from typer.testing import CliRunner
 
-from lmisafe.cli import app
+from lmisafe.cli.app import app
 
 runner = CliRunner()
 

@@ -1,4 +1,4 @@
-"""lmisafe.simulate and `lmisafe simulate`: the falsification tool on valid and broken
+"""lmisafe.studies.simulate and `lmisafe simulate`: the falsification tool on valid and broken
 certificates, against closed forms and an independent integration of the kinked field."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from lmisafe.certificate import atomic_write_text, certificate_to_json
-from lmisafe.cli import app
-from lmisafe.simulate import (
+from lmisafe.checking.certificate import atomic_write_text, certificate_to_json
+from lmisafe.cli.app import app
+from lmisafe.studies.simulate import (
     SAFE_TOL,
     closed_loop_from_certificate,
     initial_points,
@@ -205,7 +205,7 @@ def test_switching_both_signs_against_closed_form():
 def test_graze_inside_one_step_is_found_on_the_grid():
     """A double crossing between two step ends (no sign change there) is located on the dense
     grid and bisected to the true crossing time."""
-    from lmisafe.simulate import _first_excursion
+    from lmisafe.studies.simulate import _first_excursion
 
     def dense(t):
         return np.array([1.2 * np.sin(t), np.cos(t)])

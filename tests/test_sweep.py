@@ -1,4 +1,4 @@
-"""`lmisafe sweep` and lmisafe.sweep: Example 1's boundary in h (grid and bisection), the
+"""`lmisafe sweep` and lmisafe.studies.sweep: Example 1's boundary in h (grid and bisection), the
 Parameter/rebuild decision, monotone implication, outputs and exit codes."""
 
 from __future__ import annotations
@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from lmisafe.cli import app
+from lmisafe.checking.verify import verify_certificate
+from lmisafe.cli.app import app
 from lmisafe.errors import InputError
-from lmisafe.problem import read_problem_dict
-from lmisafe.sweep import (
+from lmisafe.model.problem import read_problem_dict
+from lmisafe.studies.sweep import (
     Sweeper,
     SweepRow,
     bisect,
@@ -24,7 +25,6 @@ from lmisafe.sweep import (
     same_program,
     sweep_grid,
 )
-from lmisafe.verify import verify_certificate
 
 runner = CliRunner()
 
@@ -87,7 +87,7 @@ def test_grid_feasible_exactly_up_to_the_boundary(full_grid):
 def test_parameter_path_equals_a_fresh_design(ex1, full_grid):
     """Re-solving the program built once gives the same answer as building it at h."""
     import lmisafe
-    from lmisafe.problem import apply_overrides, problem_from_dict
+    from lmisafe.model.problem import apply_overrides, problem_from_dict
 
     row = next(r for r in full_grid.rows if r.value == 0.5)
     res = lmisafe.design(problem_from_dict(apply_overrides(ex1, ["initial.h=0.5"])))
@@ -176,7 +176,7 @@ def test_bisection_brackets_the_boundary(ex1, tmp_path):
 def test_decision_compares_programs(ex1):
     """Parameter-backed fields reuse the program; constants (margin, y_max, vertex entries)
     force a rebuild; a field the method does not read reuses it."""
-    from lmisafe.pipeline import build_formulation
+    from lmisafe.studies.pipeline import build_formulation
 
     def decide(param, a, b):
         sw = Sweeper(ex1, param)
@@ -238,7 +238,7 @@ def test_monotone_fields_and_order(ex1):
 
 
 def _prob(data):
-    from lmisafe.problem import problem_from_dict
+    from lmisafe.model.problem import problem_from_dict
 
     return problem_from_dict(data)
 
@@ -367,7 +367,7 @@ def test_bad_input_exit_2(ex1, tmp_path, args):
 
 
 def test_failed_point_exit_3(ex1, tmp_path, monkeypatch):
-    import lmisafe.pipeline as pipeline
+    import lmisafe.studies.pipeline as pipeline
 
     real = pipeline.design
 

@@ -1,4 +1,4 @@
-"""Interval parameters -> polytope vertices (lmisafe.uncertainty): the paper's Example 2 in
+"""Interval parameters -> polytope vertices (lmisafe.model.uncertainty): the paper's Example 2 in
 parametric form, the multi-affinity check, the safe expression evaluator, the limits."""
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ import yaml
 from typer.testing import CliRunner
 
 import lmisafe
-from lmisafe.certificate import certificate_to_json
-from lmisafe.cli import app
+from lmisafe.checking.certificate import certificate_to_json
+from lmisafe.cli.app import app
 from lmisafe.errors import InputError
-from lmisafe.uncertainty import EXPR_LIMITS, compile_expression
+from lmisafe.model.uncertainty import EXPR_LIMITS, compile_expression
 
 runner = CliRunner()
 PAPER_P = np.array([[1.5953, 0.4833], [0.4833, 1.3924]])

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import lmisafe
-from lmisafe.conditions import lyapunov_block, sym
+from lmisafe.checking.schema import CERTIFICATE_SCHEMA, certificate_schema
+from lmisafe.checking.verify import verify_certificate
 from lmisafe.errors import InputError
 from lmisafe.linalg import (
     Bounded,
@@ -26,8 +27,7 @@ from lmisafe.linalg import (
     to_fractions,
 )
 from lmisafe.methods import REGISTRY, _load_all
-from lmisafe.schemas import CERTIFICATE_SCHEMA, certificate_schema
-from lmisafe.verify import verify_certificate
+from lmisafe.methods.conditions import lyapunov_block, sym
 
 ROOT = Path(__file__).resolve().parent.parent
 MINIMAL = ROOT / "examples" / "example2-minimal.cert.json"
@@ -37,7 +37,7 @@ def minimal() -> dict:
     return json.loads(MINIMAL.read_text())
 
 
-def both(cert: dict) -> tuple[lmisafe.verify.Report, lmisafe.verify.Report]:
+def both(cert: dict) -> tuple[lmisafe.checking.verify.Report, lmisafe.checking.verify.Report]:
     return verify_certificate(cert), verify_certificate(cert, exact=True)
 
 
@@ -323,7 +323,7 @@ def test_slacks_agree_with_sampling(example2_cert):
     rng = np.random.default_rng(0)
     # B ⊆ D_u: max over the boundary of B of |(K - G) x|, sampled, is at most the slack.
     c = np.array(cert["controller"]["K"]) - np.array(cert["multipliers"]["G"])
-    pts = lmisafe.sets.boundary_points(P, p, 20000, rng)
+    pts = lmisafe.model.sets.boundary_points(P, p, 20000, rng)
     sampled = float(np.abs(pts @ c.T).max())
     assert sampled <= sl["B ⊆ D_u input 1"]["value"] + 1e-12
     assert sampled >= sl["B ⊆ D_u input 1"]["value"] - 1e-3
@@ -344,12 +344,12 @@ def test_slacks_agree_with_sampling(example2_cert):
 
 
 def test_schema_is_shipped_and_lists_every_registered_method():
-    from lmisafe.schemas import build_certificate_schema, schema_text
+    from lmisafe.checking.schema import build_certificate_schema, schema_text
 
     assert CERTIFICATE_SCHEMA.is_file()
     schema = certificate_schema()
     _load_all()
-    # The shipped file is exactly what the registry generates (python -m lmisafe.schemas).
+    # The shipped file is exactly what the registry generates (python -m lmisafe.checking.schema).
     assert CERTIFICATE_SCHEMA.read_text(encoding="utf-8") == schema_text(build_certificate_schema())
     assert sorted(schema["properties"]["method"]["enum"]) == sorted(REGISTRY)
     # For each method and formulation, the schema requires exactly the fields it reads.
@@ -393,7 +393,7 @@ def test_verify_imports_no_solver_and_runs_without_one():
 import sys
 for m in ("cvxpy", "scipy", "clarabel", "scs", "matplotlib"):
     sys.modules[m] = None  # any import of these now raises ImportError
-from lmisafe.entry import main
+from lmisafe.cli.entry import main
 codes = []
 for extra in ([], ["--exact"], ["--json"]):
     try:

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from lmisafe.cli import app
-from lmisafe.entry import _parse_verify, main
+from lmisafe.cli.app import app
+from lmisafe.cli.entry import _parse_verify, main
 
 ROOT = Path(__file__).resolve().parent.parent
 MINIMAL = ROOT / "examples" / "example2-minimal.cert.json"

@@ -23,12 +23,12 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from ..conditions import Condition
-from ..errors import InputError
+from lmisafe.errors import InputError
+from lmisafe.methods.conditions import Condition
 
 if TYPE_CHECKING:
-    from ..formulation import Formulation
-    from ..problem import Problem
+    from lmisafe.methods.formulation import Formulation
+    from lmisafe.model.problem import Problem
 
 __all__ = ["REGISTRY", "Field", "Method", "get_method", "register"]
 
@@ -122,4 +122,4 @@ def get_method(name: str, source: str = "", field: str = "method") -> Method:
 
 
 def _load_all() -> None:
-    from . import corollary5, theorem3, theorem4  # noqa: F401  (registration side effect)
+    from lmisafe.methods import corollary5, theorem3, theorem4  # noqa: F401  (registration)

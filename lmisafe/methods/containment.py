@@ -62,8 +62,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from ..formulation import Formulation
-    from ..problem import Problem
+    from lmisafe.methods.formulation import Formulation
+    from lmisafe.model.problem import Problem
 
 __all__ = ["REDUCED", "Containment", "add_containment", "round_down"]
 
@@ -94,7 +94,7 @@ class Containment:
     def __init__(
         self, f: Formulation, problem: Problem, W: Any, *, level_below_one: bool = False
     ) -> None:
-        from .._cvxpy import import_cvxpy
+        from lmisafe._cvxpy import import_cvxpy
 
         cp = import_cvxpy()
 
@@ -163,7 +163,7 @@ class Containment:
         return min(m, 1.0) if self.level_below_one else m
 
     def set_data(self, pr: Problem) -> None:
-        from ..formulation import inv_sym
+        from lmisafe.methods.formulation import inv_sym
 
         d = self._data
         self.problem_data = pr
@@ -191,7 +191,7 @@ class Containment:
 
     def level(self) -> float:
         """p (the solver's value; 1.0 in the exact formulation)."""
-        from ..formulation import scalar_value
+        from lmisafe.methods.formulation import scalar_value
 
         if self.exact:
             return 1.0
@@ -200,7 +200,7 @@ class Containment:
         return scalar_value(self.p)
 
     def _sigma2(self) -> float:
-        from ..formulation import scalar_value
+        from lmisafe.methods.formulation import scalar_value
 
         if self.reduced:
             tau = scalar_value(self.tau)
@@ -225,7 +225,7 @@ class Containment:
     def problem_changes(self) -> dict[str, float]:
         """For exact max-h: the certified level h = 1/g (rounded down), which becomes the
         certificate's ``problem.initial.h``; nothing otherwise."""
-        from ..formulation import scalar_value
+        from lmisafe.methods.formulation import scalar_value
 
         if self.g is None:
             return {}

@@ -34,7 +34,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..conditions import (
+from lmisafe.methods import Field, Method, register
+from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
     lyapunov_block,
@@ -42,11 +43,10 @@ from ..conditions import (
     set_conditions_p,
     sym,
 )
-from . import Field, Method, register
 
 if TYPE_CHECKING:
-    from ..formulation import Formulation
-    from ..problem import Problem
+    from lmisafe.methods.formulation import Formulation
+    from lmisafe.model.problem import Problem
 
 FIELDS = {
     "K": Field("controller.K", ("nu", "nx")),
@@ -77,13 +77,13 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
 def formulate(problem: Problem) -> Formulation:
     """Corollary 5's LMIs in cvxpy ((22)-(25) or the exact containments, (29)), with the
     documented input bound; objective from ``design.objective``."""
-    from .._cvxpy import import_cvxpy
+    from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
 
-    from ..formulation import Formulation, inv_sym, sym_value
-    from ..objectives import set_objective
-    from .containment import add_containment
+    from lmisafe.methods.containment import add_containment
+    from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
+    from lmisafe.methods.objectives import set_objective
 
     n, nu = problem.n_x, problem.n_u
     f = Formulation("corollary5", problem)

@@ -49,13 +49,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..conditions import Condition, containment_conditions, given_gain_condition, scalar, sym
-from ..linalg import matmul as mm
-from . import Field, Method, register
+from lmisafe.linalg import matmul as mm
+from lmisafe.methods import Field, Method, register
+from lmisafe.methods.conditions import (
+    Condition,
+    containment_conditions,
+    given_gain_condition,
+    scalar,
+    sym,
+)
 
 if TYPE_CHECKING:
-    from ..formulation import Formulation
-    from ..problem import Problem
+    from lmisafe.methods.formulation import Formulation
+    from lmisafe.model.problem import Problem
 
 __all__ = ["conditions", "formulate", "op1", "slack_lmi"]
 
@@ -144,7 +150,7 @@ def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.
     ----------
     Lacerda & Silva, Remark 1 and OP1 (21).
     """
-    from .._cvxpy import import_cvxpy
+    from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
 
@@ -175,11 +181,11 @@ def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.
 
 def formulate(problem: Problem) -> Formulation:
     """Theorem 3's LMIs (14)-(18) in cvxpy, p = 1, objective feasibility or min sum tr P_i."""
-    from .._cvxpy import import_cvxpy
+    from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
 
-    from ..formulation import Formulation, scalar_value, sym_value
+    from lmisafe.methods.formulation import Formulation, scalar_value, sym_value
 
     n, nu, N = problem.n_x, problem.n_u, problem.N
     f = Formulation(problem.method, problem)

@@ -63,7 +63,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..conditions import (
+from lmisafe.methods import Field, Method, register
+from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
     given_gain_condition,
@@ -74,11 +75,10 @@ from ..conditions import (
     slab_conditions,
     sym,
 )
-from . import Field, Method, register
 
 if TYPE_CHECKING:
-    from ..formulation import Formulation
-    from ..problem import Problem
+    from lmisafe.methods.formulation import Formulation
+    from lmisafe.model.problem import Problem
 
 FIELDS = {
     "K": Field("controller.K", ("nu", "nx")),
@@ -136,13 +136,13 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
 def formulate(problem: Problem) -> Formulation:
     """Theorem 4's LMIs in cvxpy: (22)-(25) or their exact replacement (``formulation``),
     (26), (27); objective from ``design.objective`` (:mod:`lmisafe.objectives`)."""
-    from .._cvxpy import import_cvxpy
+    from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
 
-    from ..formulation import Formulation, inv_sym, sym_value
-    from ..objectives import set_objective
-    from .containment import add_containment
+    from lmisafe.methods.containment import add_containment
+    from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
+    from lmisafe.methods.objectives import set_objective
 
     analysis = problem.method == "theorem4-analysis"
     n, nu = problem.n_x, problem.n_u

@@ -10,13 +10,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .sets import semi_axes
+from lmisafe.model.sets import semi_axes
 
 if TYPE_CHECKING:
     from rich.console import Console
     from rich.table import Table
 
-    from .verify import Report
+    from lmisafe.checking.verify import Report
 
 __all__ = ["format_matrix", "print_design", "print_report", "print_simulation"]
 
@@ -143,7 +143,7 @@ def print_compare(console: Console, rows: list[Any], title: str) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    from .compare import table_rows
+    from lmisafe.studies.compare import table_rows
 
     header, cells = table_rows(rows)
     t = Table(title=f"{title}: objective {rows[0].objective if rows else ''}", title_justify="left")

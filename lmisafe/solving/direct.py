@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from ._cvxpy import import_cvxpy
+from lmisafe._cvxpy import import_cvxpy
 
 __all__ = ["DIRECT", "DirectRun", "solve_direct"]
 
@@ -95,7 +95,7 @@ def solve_direct(
     from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
     from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 
-    from . import ipm
+    from lmisafe.solving import ipm
 
     opts = dict(settings or {})
     t0 = time.perf_counter()

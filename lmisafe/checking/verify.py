@@ -51,12 +51,12 @@ from typing import Any
 
 import numpy as np
 
-from .certificate import check_header
-from .conditions import Condition
-from .errors import InputError, require_mapping
-from .linalg import exact_pd, exact_psd, float_min_eig, to_bounded, to_fractions
-from .methods import Method, get_method
-from .problem import Problem, problem_from_dict
+from lmisafe.checking.certificate import check_header
+from lmisafe.errors import InputError, require_mapping
+from lmisafe.linalg import exact_pd, exact_psd, float_min_eig, to_bounded, to_fractions
+from lmisafe.methods import Method, get_method
+from lmisafe.methods.conditions import Condition
+from lmisafe.model.problem import Problem, problem_from_dict
 
 __all__ = [
     "ConditionResult",
@@ -460,7 +460,7 @@ def semantic_slacks(v: Mapping[str, Any]) -> list[dict[str, Any]]:
 
     A slack that cannot be computed (P not positive definite, p <= 0) is reported as None.
     """
-    from .sets import containment_ratio, max_linear
+    from lmisafe.model.sets import containment_ratio, max_linear
 
     P, p = v.get("P"), v.get("p")
     if not (isinstance(P, np.ndarray) and P.ndim == 2 and isinstance(p, float)):

@@ -31,7 +31,7 @@ def build_certificate_schema() -> dict[str, Any]:
     :class:`~lmisafe.methods.Method`'s fields, so a method cannot be added without its
     schema.  Regenerate the file with ``python -m lmisafe.schemas``.
     """
-    from ..methods import REGISTRY, _load_all
+    from lmisafe.methods import REGISTRY, _load_all
 
     _load_all()
     schema = certificate_schema()

@@ -43,13 +43,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .objectives import barrier_measures
-from .problem import Problem
-from .sets import containment_ratio
+from lmisafe.methods.objectives import barrier_measures
+from lmisafe.model.problem import Problem
+from lmisafe.model.sets import containment_ratio
 
 if TYPE_CHECKING:
-    from .formulation import Formulation
-    from .pipeline import DesignResult
+    from lmisafe.methods.formulation import Formulation
+    from lmisafe.studies.pipeline import DesignResult
 
 __all__ = ["best_sigma1", "design_searched", "h_upper", "largest_h"]
 
@@ -90,7 +90,7 @@ def _steps(problem: Problem) -> Problem:
 def _solve(
     problem: Problem, form: Formulation | None, count: _Counter
 ) -> tuple[DesignResult, Formulation]:
-    from .pipeline import build_formulation, design
+    from lmisafe.studies.pipeline import build_formulation, design
 
     if form is None:
         form = build_formulation(problem)
@@ -115,7 +115,7 @@ def largest_h(
     how :func:`best_sigma1` prunes).  Returns the DesignResult at the largest certified h, or
     the last unsuccessful one.
     """
-    from .pipeline import DesignResult
+    from lmisafe.studies.pipeline import DesignResult
 
     count = count if count is not None else _Counter()
     problem = _steps(problem)
@@ -190,7 +190,7 @@ def best_sigma1(problem: Problem) -> DesignResult:
         pr = _steps(_fixed(problem, sigma1=float(sigma1), sigma1_auto=False))
         if objective == "max-h":
             if form is None:
-                from .pipeline import build_formulation
+                from lmisafe.studies.pipeline import build_formulation
 
                 form = build_formulation(pr)
             floor = best[0] if best is not None else None
@@ -230,7 +230,7 @@ def best_sigma1(problem: Problem) -> DesignResult:
                 if consider(cand):
                     break
     if best is None:
-        from .pipeline import DesignResult
+        from lmisafe.studies.pipeline import DesignResult
 
         assert last is not None
         status = "infeasible" if count.statuses.get("infeasible") else last.status

@@ -15,15 +15,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import __version__
-from .certificate import FORMAT, VERSION, jsonable
-from .methods import get_method
-from .problem import Problem
-from .verify import Report, verify_certificate
+from lmisafe import __version__
+from lmisafe.checking.certificate import FORMAT, VERSION, jsonable
+from lmisafe.checking.verify import Report, verify_certificate
+from lmisafe.methods import get_method
+from lmisafe.model.problem import Problem
 
 if TYPE_CHECKING:
-    from .formulation import Formulation
-    from .solve import Attempt
+    from lmisafe.methods.formulation import Formulation
+    from lmisafe.solving.policy import Attempt
 
 __all__ = ["DesignResult", "build_formulation", "design"]
 
@@ -153,13 +153,13 @@ def design(
     DesignResult
         ``status`` is ``feasible`` only if the certificate passed :func:`verify_certificate`.
     """
-    from .solve import run_policy
+    from lmisafe.solving.policy import run_policy
 
     why = closed_loop_precheck(problem)
     if why is not None:
         return DesignResult("infeasible", why, problem)
     if formulation is None and _searched(problem):  # paper max-h, sigma1 auto: lmisafe.search
-        from .search import design_searched
+        from lmisafe.studies.search import design_searched
 
         return design_searched(problem)
     form = formulation if formulation is not None else build_formulation(problem)

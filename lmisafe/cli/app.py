@@ -19,7 +19,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from .errors import InputError, LmisafeError
+from lmisafe.errors import InputError, LmisafeError
 
 app = typer.Typer(
     name="lmisafe",
@@ -115,7 +115,7 @@ def overrides_from(sets: list[str] | None, **named: str | None) -> list[str]:
 
 
 def emit_json(payload: Any) -> None:
-    from .certificate import certificate_to_json
+    from lmisafe.checking.certificate import certificate_to_json
 
     sys.stdout.write(certificate_to_json(payload))
     sys.stdout.flush()
@@ -153,10 +153,14 @@ def design(
     Exit 0 feasible and verified, 1 infeasible, 2 bad input, 3 solver failure.
     """
     with guarded(json_out):
-        from .certificate import atomic_write_text, certificate_to_json, check_output_dir
-        from .methods import get_method
-        from .pipeline import design as run_design
-        from .problem import load_problem
+        from lmisafe.checking.certificate import (
+            atomic_write_text,
+            certificate_to_json,
+            check_output_dir,
+        )
+        from lmisafe.methods import get_method
+        from lmisafe.model.problem import load_problem
+        from lmisafe.studies.pipeline import design as run_design
 
         ov = overrides_from(
             sets, **{"design.method": method, "design.objective": objective, "solver.name": solver}
@@ -189,7 +193,7 @@ def design(
         if json_out:
             emit_json(cert)
         elif not quiet:
-            from .report import print_design
+            from lmisafe.cli.report import print_design
 
             assert result.report is not None
             print_design(out_console(), cert, result.report, get_method(cert["method"]).title)
@@ -218,7 +222,7 @@ def verify(
     numbers, unknown method or version).
     """
     with guarded():
-        from .entry import run_verify
+        from lmisafe.cli.entry import run_verify
 
         code = run_verify(cert, exact=exact, json_out=json_out, quiet=quiet)
     raise typer.Exit(code)
@@ -243,9 +247,9 @@ def compare(
     each variant's status), 2 bad input.
     """
     with guarded(json_out):
-        from .compare import compare as run_compare
-        from .compare import to_markdown
-        from .problem import load_problem
+        from lmisafe.model.problem import load_problem
+        from lmisafe.studies.compare import compare as run_compare
+        from lmisafe.studies.compare import to_markdown
 
         ov = overrides_from(sets, **{"design.objective": objective})
         problem = load_problem(file, ov)
@@ -255,7 +259,7 @@ def compare(
         elif markdown:
             sys.stdout.write(to_markdown(rows, problem.name))
         else:
-            from .report import print_compare
+            from lmisafe.cli.report import print_compare
 
             print_compare(out_console(), rows, problem.name)
 
@@ -322,10 +326,14 @@ def sweep(
 ) -> None:
     """Sweep one numeric field over a grid, or bisect for the feasibility boundary."""
     with guarded(json_out):
-        from .certificate import atomic_write_text, certificate_to_json, check_output_dir
-        from .errors import InputError
-        from .problem import apply_overrides, read_problem_dict
-        from .sweep import bisect, parse_bisect, parse_values, sweep_grid
+        from lmisafe.checking.certificate import (
+            atomic_write_text,
+            certificate_to_json,
+            check_output_dir,
+        )
+        from lmisafe.errors import InputError
+        from lmisafe.model.problem import apply_overrides, read_problem_dict
+        from lmisafe.studies.sweep import bisect, parse_bisect, parse_values, sweep_grid
 
         if (values is None) == (bisect_range is None):
             raise InputError(
@@ -483,14 +491,14 @@ def simulate(
     Exit 0 no trajectory left S, 1 one did (printed), 2 bad input, 3 integration failure.
     """
     with guarded(json_out):
-        from .certificate import (
+        from lmisafe.checking.certificate import (
             atomic_write_text,
             certificate_to_json,
             check_output_dir,
             read_certificate,
         )
-        from .simulate import closed_loop_from_certificate
-        from .simulate import simulate as run_simulation
+        from lmisafe.studies.simulate import closed_loop_from_certificate
+        from lmisafe.studies.simulate import simulate as run_simulation
 
         if out is not None:
             check_output_dir(out)
@@ -501,7 +509,7 @@ def simulate(
         if json_out:
             emit_json(rep.to_dict())
         elif not quiet:
-            from .report import print_simulation
+            from lmisafe.cli.report import print_simulation
 
             print_simulation(out_console(), rep, str(cert))
         if not rep.safe:
@@ -534,9 +542,9 @@ def plot(
     Exit 0 written, 2 bad input.
     """
     with guarded():
-        from .certificate import read_certificate
-        from .plot import parse_dims, plot_certificates
-        from .simulate import closed_loop_from_certificate
+        from lmisafe.checking.certificate import read_certificate
+        from lmisafe.cli.plot import parse_dims, plot_certificates
+        from lmisafe.studies.simulate import closed_loop_from_certificate
 
         loops = [closed_loop_from_certificate(read_certificate(c), source=str(c)) for c in certs]
         plot_certificates(

@@ -49,10 +49,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, SolverFailure
-from .problem import Problem, problem_from_dict
-from .sets import boundary_points
-from .verify import _lookup, _matrix, _number
+from lmisafe.checking.verify import _lookup, _matrix, _number
+from lmisafe.errors import InputError, SolverFailure
+from lmisafe.model.problem import Problem, problem_from_dict
+from lmisafe.model.sets import boundary_points
 
 __all__ = [
     "ALPHA_MODES",

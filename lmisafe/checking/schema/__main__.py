@@ -1,6 +1,6 @@
 """``python -m lmisafe.schemas``: regenerate the shipped certificate schema from the registry."""
 
-from . import CERTIFICATE_SCHEMA, build_certificate_schema, schema_text
+from lmisafe.checking.schema import CERTIFICATE_SCHEMA, build_certificate_schema, schema_text
 
 CERTIFICATE_SCHEMA.write_text(schema_text(build_certificate_schema()), encoding="utf-8")
 print(f"wrote {CERTIFICATE_SCHEMA}")

@@ -24,7 +24,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from .errors import InputError, require_mapping
+from lmisafe.errors import InputError, require_mapping
 
 __all__ = [
     "FORMAT",

@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from ._cvxpy import import_cvxpy
-from .problem import Problem
+from lmisafe._cvxpy import import_cvxpy
+from lmisafe.model.problem import Problem
 
 import_cvxpy()  # the first import of cvxpy, without scipy.stats (see lmisafe._cvxpy)
 import cvxpy as cp  # noqa: E402

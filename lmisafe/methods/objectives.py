@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from .sets import volume
+from lmisafe.model.sets import volume
 
 __all__ = ["barrier_measures", "set_objective"]
 
@@ -43,7 +43,7 @@ def set_objective(f: Any, problem: Any, W: Any, g: Any = None) -> None:
 
     Paper max-h builds a feasibility problem at the given h (the search varies h).
     """
-    from ._cvxpy import import_cvxpy
+    from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
 

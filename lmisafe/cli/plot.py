@@ -31,9 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
-from .sets import ellipse_2d, projection
-from .simulate import ClosedLoop, sample_trajectories
+from lmisafe.errors import InputError
+from lmisafe.model.sets import ellipse_2d, projection
+from lmisafe.studies.simulate import ClosedLoop, sample_trajectories
 
 __all__ = ["FORMATS", "parse_dims", "plot_certificates"]
 
@@ -95,7 +95,7 @@ def _default_title(loops: Sequence[ClosedLoop], projected: bool, dims: tuple[int
 
 
 def _save(fig: object, out: Path, fmt: str) -> None:
-    from .certificate import atomic_write
+    from lmisafe.checking.certificate import atomic_write
 
     atomic_write(out, lambda fh: fig.savefig(fh, format=fmt, dpi=150, bbox_inches="tight"))  # type: ignore[attr-defined]
 
@@ -144,8 +144,8 @@ def plot_certificates(
             expected="a file name ending in " + ", ".join(FORMATS),
             found=repr(out.suffix or "no suffix"),
         )
-    from .certificate import check_output_dir
-    from .simulate import check_run_options
+    from lmisafe.checking.certificate import check_output_dir
+    from lmisafe.studies.simulate import check_run_options
 
     check_output_dir(out)
     if trajectories:

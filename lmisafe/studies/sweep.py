@@ -64,11 +64,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .errors import InputError
-from .problem import Problem, apply_overrides, problem_from_dict
+from lmisafe.errors import InputError
+from lmisafe.model.problem import Problem, apply_overrides, problem_from_dict
 
 if TYPE_CHECKING:
-    from .formulation import Formulation
+    from lmisafe.methods.formulation import Formulation
 
 __all__ = [
     "CSV_COLUMNS",
@@ -232,7 +232,7 @@ def _equal_values(a: Any, b: Any) -> bool:
 def _same_tree(a: Any, b: Any, ids: dict[int, int]) -> str | None:
     """None when ``a`` and ``b`` are the same expression (or constraint) up to Parameter
     values, else a description of the first difference."""
-    from ._cvxpy import import_cvxpy
+    from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
     from cvxpy.constraints.constraint import Constraint
@@ -552,7 +552,7 @@ class Sweeper:
     def prepare(self, first: Problem, other: Problem | None) -> None:
         """Build the program at ``first`` and decide the path by comparing it with the one
         built at ``other`` (see the module docstring); set the monotonicity."""
-        from .pipeline import build_formulation
+        from lmisafe.studies.pipeline import build_formulation
 
         self.form = build_formulation(first)
         self.monotone, self.monotone_reason = monotonicity(self.param, first)
@@ -596,7 +596,7 @@ class Sweeper:
 
     def solve(self, value: float, problem: Problem | None = None) -> SweepRow:
         """Solve one point with the core policy and the independent check."""
-        from .pipeline import build_formulation, design
+        from lmisafe.studies.pipeline import build_formulation, design
 
         if self.form is None:
             raise RuntimeError("Sweeper.prepare() was not called")
@@ -625,7 +625,7 @@ class Sweeper:
             if self.keep_certificates:
                 row.certificate = res.certificate
             if self.certs_dir is not None:
-                from .certificate import atomic_write_text, certificate_to_json
+                from lmisafe.checking.certificate import atomic_write_text, certificate_to_json
 
                 target = self.certs_dir / f"{_slug(prob.name)}.{_slug(self.param)}={value!r}.json"
                 atomic_write_text(target, certificate_to_json(res.certificate))

@@ -19,9 +19,9 @@ import time
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
-from .errors import InputError
-from .objectives import barrier_measures
-from .problem import Problem
+from lmisafe.errors import InputError
+from lmisafe.methods.objectives import barrier_measures
+from lmisafe.model.problem import Problem
 
 __all__ = ["CompareRow", "compare", "to_markdown"]
 
@@ -100,11 +100,11 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
     objective : str, optional
         Objective of the main runs (default: the problem's, ``max-trace`` in the examples).
     """
-    from ._cvxpy import import_cvxpy
+    from lmisafe._cvxpy import import_cvxpy
 
     import_cvxpy()  # (its import time stays out of the first row's timing)
 
-    from .pipeline import design
+    from lmisafe.studies.pipeline import design
 
     if problem.method not in SUPPORTED:
         raise InputError(

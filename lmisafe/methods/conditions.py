@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .linalg import matmul as mm
+from lmisafe.linalg import matmul as mm
 
 __all__ = [
     "Condition",

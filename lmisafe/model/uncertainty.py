@@ -60,7 +60,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError
+from lmisafe.errors import InputError
 
 __all__ = [
     "EXPR_LIMITS",

@@ -22,7 +22,7 @@ VERIFY_FLAGS = {"--exact": "exact", "--json": "json_out", "--quiet": "quiet", "-
 
 
 def _emit_json(payload: Any) -> None:
-    from .certificate import certificate_to_json
+    from lmisafe.checking.certificate import certificate_to_json
 
     sys.stdout.write(certificate_to_json(payload))
     sys.stdout.flush()
@@ -37,9 +37,9 @@ def run_verify(
     caller to report; with ``json_out`` a ``{"status": "malformed", ...}`` report is written
     to stdout first, so a script reading stdout always gets JSON.
     """
-    from .certificate import read_certificate
-    from .errors import InputError
-    from .verify import verify_certificate
+    from lmisafe.checking.certificate import read_certificate
+    from lmisafe.checking.verify import verify_certificate
+    from lmisafe.errors import InputError
 
     try:
         data = read_certificate(cert)
@@ -63,7 +63,7 @@ def run_verify(
     elif not quiet:
         from rich.console import Console
 
-        from .report import print_report
+        from lmisafe.cli.report import print_report
 
         print_report(Console(highlight=False, soft_wrap=True, emoji=False), report, str(cert))
     elif not report.valid:
@@ -90,7 +90,7 @@ def _parse_verify(args: list[str]) -> tuple[Path, dict[str, bool]] | None:
 
 
 def _run_fast(cert: Path, flags: dict[str, bool]) -> int:
-    from .errors import LmisafeError
+    from lmisafe.errors import LmisafeError
 
     try:
         return run_verify(cert, **flags)
@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> None:
     args = list(sys.argv[1:] if argv is None else argv)
     parsed = _parse_verify(args)
     if parsed is None:
-        from .cli import main as cli_main
+        from lmisafe.cli.app import main as cli_main
 
         cli_main(args)
         return

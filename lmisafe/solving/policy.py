@@ -24,8 +24,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from .formulation import Formulation
-from .problem import Problem
+from lmisafe.methods.formulation import Formulation
+from lmisafe.model.problem import Problem
 
 __all__ = ["Attempt", "SolveOutcome", "run_policy"]
 
@@ -99,8 +99,8 @@ def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attem
 
 
 def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
-    from ._cvxpy import import_cvxpy
-    from .direct import DIRECT, solve_direct
+    from lmisafe._cvxpy import import_cvxpy
+    from lmisafe.solving.direct import DIRECT, solve_direct
 
     cp = import_cvxpy()
     if solver not in ("clarabel", "ipm", "scs"):
@@ -170,7 +170,7 @@ def _ipm_bytes_estimate(problem: Problem) -> int:
     cone per vertex (theorem3: 2 n_x, with a P_i and the slack variables per vertex), n_u
     cones of order n_x + 1 and two of order n_x; m = W, R, Z, Y (theorem3: the P_i, X1,
     X2)."""
-    from .ipm import dense_bytes
+    from lmisafe.solving.ipm import dense_bytes
 
     n, nu, N = problem.n_x, problem.n_u, problem.N
     if problem.method == "theorem3":

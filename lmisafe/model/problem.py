@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from . import uncertainty
-from .errors import InputError
+from lmisafe.errors import InputError
+from lmisafe.model import uncertainty
 
 __all__ = [
     "LIMITS",
@@ -877,7 +877,7 @@ def _check_method(c: _Checker, prob: Problem) -> None:
 
 def _check_formulation(c: _Checker, prob: Problem) -> None:
     """Objective / formulation / sigma1 combinations the method cannot do (exit 2)."""
-    from .methods import REGISTRY, _load_all
+    from lmisafe.methods import REGISTRY, _load_all
 
     _load_all()
     d, m = prob.design, prob.method

@@ -1,0 +1,1 @@
+"""solving: see docs/architecture.md."""

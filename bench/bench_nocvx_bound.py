@@ -46,7 +46,7 @@ def main() -> None:
     import scipy.sparse as sp
 
     from lmisafe.checking.verify import verify_certificate
-    from lmisafe.model.problem import load_problem
+    from lmisafe.methods.loading import load_problem
 
     load_problem(EX1)
     d = pickle.loads(DATA.read_bytes())

@@ -41,7 +41,9 @@ def process_level(runs: int) -> dict[str, float]:
 
 def per_point() -> dict[str, float]:
     from lmisafe.checking.verify import verify_certificate
-    from lmisafe.model.problem import apply_overrides, problem_from_dict, read_problem_dict
+    from lmisafe.methods.loading import problem_from_dict
+    from lmisafe.model.loading import read_problem_dict
+    from lmisafe.model.overrides import apply_overrides
     from lmisafe.studies.pipeline import design
     from lmisafe.studies.sweep import parse_values, sweep_grid
 
@@ -79,7 +81,7 @@ def per_point() -> dict[str, float]:
 
 
 def profile() -> None:
-    from lmisafe.model.problem import read_problem_dict
+    from lmisafe.model.loading import read_problem_dict
     from lmisafe.studies.sweep import parse_values, sweep_grid
 
     data = read_problem_dict(EX1)

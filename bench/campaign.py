@@ -200,7 +200,7 @@ def run_one(seed: int, k: int, solver: str | None = None) -> dict[str, Any]:
     """Design problem ``k`` and cross-check its verdict."""
     from lmisafe.checking.certificate import certificate_to_json, parse_certificate
     from lmisafe.checking.verify import verify_certificate
-    from lmisafe.model.problem import problem_from_dict
+    from lmisafe.methods.loading import problem_from_dict
     from lmisafe.studies.pipeline import build_formulation, design
 
     raw = random_problem(seed, k)

@@ -37,8 +37,8 @@ __all__ = [
 
 _LAZY: dict[str, str] = {
     "Problem": "model.problem",
-    "load_problem": "model.problem",
-    "problem_from_dict": "model.problem",
+    "load_problem": "methods.loading",
+    "problem_from_dict": "methods.loading",
     "design": "studies.pipeline",
     "read_certificate": "checking.certificate",
     "verify_certificate": "checking.verify",

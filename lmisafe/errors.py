@@ -16,6 +16,7 @@ __all__ = [
     "InputError",
     "LmisafeError",
     "SolverFailure",
+    "describe",
     "require_mapping",
 ]
 
@@ -100,3 +101,19 @@ def require_mapping(
         raise InputError(
             "", source=source, field=field, expected=expected, found=type(value).__name__
         )
+
+
+def describe(value: object) -> str:
+    """A found value in words for an error message (type and a short repr)."""
+    if value is None:
+        return "nothing (null)"
+    if isinstance(value, bool):
+        return f"a boolean ({value})"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return f"a list of length {len(value)}"
+    text = repr(value)
+    if len(text) > 60:
+        text = text[:57] + "..."
+    return f"{type(value).__name__} {text}"

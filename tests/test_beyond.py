@@ -20,8 +20,8 @@ from typer.testing import CliRunner
 
 import lmisafe
 from lmisafe.cli.app import app
+from lmisafe.methods.loading import problem_from_dict
 from lmisafe.methods.objectives import barrier_measures
-from lmisafe.model.problem import problem_from_dict
 from lmisafe.studies.search import H_REL_TOL
 
 runner = CliRunner()
@@ -261,14 +261,23 @@ def test_bad_combinations_exit_2(problems_dir, overrides):
 def test_objective_the_method_cannot_do_exits_2(problems_dir, monkeypatch):
     """A method that declares only the paper's objectives (e.g. theorem3) rejects max-h and
     the exact formulation at load time."""
-    from lmisafe.methods import REGISTRY, Method, _load_all
+    from lmisafe.methods import GIVEN, REGISTRY, Method, _load_all
 
     _load_all()
     base = REGISTRY["corollary5"]
     monkeypatch.setitem(
         REGISTRY,
         "theorem3",
-        Method("theorem3", "stub", base.fields, base.conditions, base.formulate, ""),
+        Method(
+            "theorem3",
+            "stub",
+            base.fields,
+            base.conditions,
+            base.formulate,
+            "",
+            gain=GIVEN,
+            default_rank=0,
+        ),
     )
     for o in ("design.objective=max-h", "design.formulation=exact"):
         r = runner.invoke(

@@ -24,7 +24,8 @@ import lmisafe
 from lmisafe.checking.certificate import atomic_write_text, certificate_to_json, read_certificate
 from lmisafe.cli.app import app
 from lmisafe.errors import InputError
-from lmisafe.model.problem import LIMITS, problem_from_dict
+from lmisafe.methods.loading import problem_from_dict
+from lmisafe.model.problem import LIMITS
 
 ROOT = Path(__file__).resolve().parent.parent
 runner = CliRunner()

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import lmisafe
-from lmisafe.model.problem import apply_overrides
+from lmisafe.model.overrides import apply_overrides
 from lmisafe.solving import ipm
 from lmisafe.studies.pipeline import DesignResult
 

@@ -30,7 +30,8 @@ import lmisafe
 from lmisafe.checking.certificate import certificate_to_json, parse_certificate
 from lmisafe.checking.verify import Report, verify_certificate
 from lmisafe.errors import InputError
-from lmisafe.model.problem import LIMITS, problem_from_dict
+from lmisafe.methods.loading import problem_from_dict
+from lmisafe.model.problem import LIMITS
 
 #: Examples per property; raise it for a longer fuzzing run: LMISAFE_FUZZ=2000 pytest ...
 EXAMPLES = int(os.environ.get("LMISAFE_FUZZ", "40"))

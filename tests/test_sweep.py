@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 from lmisafe.checking.verify import verify_certificate
 from lmisafe.cli.app import app
 from lmisafe.errors import InputError
-from lmisafe.model.problem import read_problem_dict
+from lmisafe.model.loading import read_problem_dict
 from lmisafe.studies.sweep import (
     Sweeper,
     SweepRow,
@@ -87,7 +87,8 @@ def test_grid_feasible_exactly_up_to_the_boundary(full_grid):
 def test_parameter_path_equals_a_fresh_design(ex1, full_grid):
     """Re-solving the program built once gives the same answer as building it at h."""
     import lmisafe
-    from lmisafe.model.problem import apply_overrides, problem_from_dict
+    from lmisafe.methods.loading import problem_from_dict
+    from lmisafe.model.overrides import apply_overrides
 
     row = next(r for r in full_grid.rows if r.value == 0.5)
     res = lmisafe.design(problem_from_dict(apply_overrides(ex1, ["initial.h=0.5"])))
@@ -238,7 +239,7 @@ def test_monotone_fields_and_order(ex1):
 
 
 def _prob(data):
-    from lmisafe.model.problem import problem_from_dict
+    from lmisafe.methods.loading import problem_from_dict
 
     return problem_from_dict(data)
 

@@ -54,9 +54,10 @@ import numpy as np
 from lmisafe.checking.certificate import check_header
 from lmisafe.errors import InputError, require_mapping
 from lmisafe.linalg import exact_pd, exact_psd, float_min_eig, to_bounded, to_fractions
-from lmisafe.methods import Method, get_method
+from lmisafe.methods import USES, Method, get_method
 from lmisafe.methods.conditions import Condition
-from lmisafe.model.problem import Problem, problem_from_dict
+from lmisafe.methods.loading import problem_from_dict
+from lmisafe.model.problem import Problem
 
 __all__ = [
     "ConditionResult",
@@ -370,7 +371,7 @@ def certificate_values(
             if fld.symmetric:
                 _check_symmetric(m, source, fld.path)
             v[name] = m
-    if method.name.startswith("theorem4") and problem.u_max is None:
+    if method.saturation == USES and problem.u_max is None:
         raise InputError(
             "",
             source=source,

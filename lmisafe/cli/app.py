@@ -158,8 +158,8 @@ def design(
             certificate_to_json,
             check_output_dir,
         )
-        from lmisafe.methods import get_method
-        from lmisafe.model.problem import load_problem
+        from lmisafe.methods import IGNORES, USES, all_methods, get_method
+        from lmisafe.methods.loading import load_problem
         from lmisafe.studies.pipeline import design as run_design
 
         ov = overrides_from(
@@ -169,10 +169,12 @@ def design(
             check_output_dir(out)  # before any work: a bad --out is exit 2, not exit 3 later
         problem = load_problem(file, ov, strict=strict)
         print_problem_diagnostics(problem, quiet)
-        if problem.saturated and not problem.method.startswith("theorem4"):
+        chosen = get_method(problem.method)
+        if problem.saturated and chosen.saturation == IGNORES:
+            users = " / ".join(m.name for m in all_methods() if m.saturation == USES)
             err.print(
                 f"warning: {problem.method} is for the unsaturated loop u = Kx; the "
-                "saturation limits are not used (theorem4 / theorem4-analysis use them)"
+                f"saturation limits are not used ({users} use them)"
             )
         result = run_design(problem)
         if result.status != "feasible" or result.certificate is None:
@@ -247,7 +249,7 @@ def compare(
     each variant's status), 2 bad input.
     """
     with guarded(json_out):
-        from lmisafe.model.problem import load_problem
+        from lmisafe.methods.loading import load_problem
         from lmisafe.studies.compare import compare as run_compare
         from lmisafe.studies.compare import to_markdown
 
@@ -332,7 +334,8 @@ def sweep(
             check_output_dir,
         )
         from lmisafe.errors import InputError
-        from lmisafe.model.problem import apply_overrides, read_problem_dict
+        from lmisafe.model.loading import read_problem_dict
+        from lmisafe.model.overrides import apply_overrides
         from lmisafe.studies.sweep import bisect, parse_bisect, parse_values, sweep_grid
 
         if (values is None) == (bisect_range is None):

@@ -32,18 +32,13 @@ from typing import Any
 import numpy as np
 
 from lmisafe.errors import InputError
+from lmisafe.methods import REGISTRY
 from lmisafe.model.sets import ellipse_2d, projection
 from lmisafe.studies.simulate import ClosedLoop, sample_trajectories
 
 __all__ = ["FORMATS", "parse_dims", "plot_certificates"]
 
 FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
-METHOD_NAMES = {
-    "theorem4": "Theorem 4",
-    "theorem4-analysis": "Theorem 4, K given",
-    "corollary5": "Corollary 5",
-    "theorem3": "Theorem 3",
-}
 OBJECTIVE_NAMES = {"max-trace": "OP2 (28)", "feasibility": "feasibility"}
 COLORS = ["tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:cyan", "tab:olive"]
 
@@ -78,7 +73,8 @@ def _plane(M: np.ndarray, m: float, dims: tuple[int, int]) -> np.ndarray:
 
 
 def _label_method(loop: ClosedLoop) -> str:
-    name = METHOD_NAMES.get(loop.method, loop.method or "certificate")
+    known = REGISTRY.get(loop.method) if loop.method else None
+    name = known.label if known is not None else (loop.method or "certificate")
     obj = OBJECTIVE_NAMES.get(loop.objective, loop.objective)
     return f"{name}, {obj}" if obj else name
 

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lmisafe.methods import get_method
 from lmisafe.model.sets import semi_axes
 
 if TYPE_CHECKING:
@@ -121,11 +122,9 @@ def print_design(console: Console, cert: dict[str, Any], report: Report, title: 
             + ", ".join(f"{np.asarray(mult['T'])[j, j]:.4g}" for j in range(len(mult["T"])))
             + ")"
         )
-    if cert["method"] == "corollary5":
-        console.print(
-            f"gain bounded by |K_(j) x| <= {prob['design']['input_bound']:g} on "
-            "E(P, 1) (design.input_bound)"
-        )
+    notes = get_method(cert["method"]).report_notes
+    for line in notes(cert) if notes is not None else []:
+        console.print(line)
     s = cert["solver"]
     st = s.get("solve_time")
     console.print(

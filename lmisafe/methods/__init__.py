@@ -20,7 +20,7 @@ theorem3               Theorem 3 with OP1 (21): barrier E(P(alpha), p) for a giv
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 from lmisafe.errors import InputError
@@ -30,7 +30,30 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["REGISTRY", "Field", "Method", "get_method", "register"]
+__all__ = [
+    "DESIGNS",
+    "GIVEN",
+    "IGNORES",
+    "REGISTRY",
+    "USES",
+    "Field",
+    "Method",
+    "Monotone",
+    "all_methods",
+    "default_method",
+    "get_method",
+    "register",
+    "resolve",
+]
+
+#: ``Method.gain``: the method designs K (problem P2) or takes it from ``controller.K`` (P1).
+DESIGNS, GIVEN = "designs", "given"
+#: ``Method.saturation``: the method's model uses the limits mu_0 (model (7)) or not (3).
+USES, IGNORES = "uses", "ignores"
+
+#: Monotone fields of feasibility (for sweeps): dotted-field regex -> (direction, reason).
+#: ``decreasing``: feasible at v implies feasible at every smaller value.
+Monotone = Mapping[str, tuple[str, str]]
 
 
 @dataclass(frozen=True)
@@ -79,6 +102,29 @@ class Method:
     problem_requires : tuple of str
         Sections the embedded problem must have (``saturation`` for Theorem 4,
         ``controller`` for a given gain); used by the published JSON Schema.
+    label : str
+        Short name for plots and tables ("Theorem 4, K given").
+    gain : str
+        ``designs`` (co-design, problem P2: a given ``controller.K`` is an error) or ``given``
+        (problem P1: ``controller.K`` is required).
+    saturation : str
+        ``uses`` (model (7): a ``saturation`` section is required) or ``ignores`` (model (3):
+        limits in the file are not part of what the certificate proves).
+    default_rank : int or None
+        The default method for a problem that names none is the registered one, among those
+        whose ``gain`` and ``saturation`` fit the problem, with the smallest rank (``None``:
+        never a default).
+    monotone : mapping
+        Fields in which feasibility of the method's LMIs is proved monotone, for the
+        formulations in ``monotone_formulations`` (sweeps imply verdicts from them).
+    solver_size : callable or None
+        Problem -> (m, cone orders): the number of scalar variables and the order of every
+        PSD cone of the formulation, for the solve policy's memory estimate of ipm.
+    unsaturated : str or None
+        The method that solves the same design without saturation (``lmisafe compare``'s
+        price-of-saturation rows).
+    report_notes : callable or None
+        Certificate mapping -> extra lines for the design report (e.g. a gain bound).
     """
 
     name: str
@@ -91,6 +137,74 @@ class Method:
     formulations: tuple[str, ...] = ("paper",)
     fields_by_formulation: Mapping[str, Mapping[str, Field]] | None = None
     problem_requires: tuple[str, ...] = ()
+    label: str = ""
+    gain: str = DESIGNS
+    saturation: str = IGNORES
+    default_rank: int | None = None
+    monotone: Monotone = field(default_factory=dict)
+    monotone_formulations: tuple[str, ...] = ("paper",)
+    solver_size: Callable[[Problem], tuple[int, list[int]]] | None = None
+    unsaturated: str | None = None
+    report_notes: Callable[[Mapping[str, Any]], list[str]] | None = None
+
+    def fits(self, problem: Problem) -> bool:
+        """Whether the problem's sections are what this method takes (gain, saturation)."""
+        gain_ok = (problem.K is not None) == (self.gain == GIVEN)
+        return gain_ok and problem.saturated == (self.saturation == USES)
+
+    def validate(self, problem: Problem) -> None:
+        """Usage errors of this method on ``problem`` (InputError naming the field, exit 2)."""
+        src = problem.source
+
+        def fail(fld: str, expected: str, found: str) -> InputError:
+            return InputError("", source=src, field=fld, expected=expected, found=found)
+
+        m, d = self.name, problem.design
+        if self.saturation == USES and not problem.saturated:
+            alt = [x for x in all_methods() if x.saturation != USES]
+            raise fail(
+                "design.method",
+                f"a saturation section (mu_0) for {m}",
+                "no saturation; use " + " or ".join(f"{x.name} ({_gain_words(x)})" for x in alt),
+            )
+        if self.gain == GIVEN and problem.K is None:
+            raise fail("controller.K", f"a given gain for {m} (problem P1)", "nothing (missing)")
+        if d.objective not in self.objectives:
+            raise fail(
+                "design.objective",
+                f"one of {', '.join(self.objectives)} for {m}",
+                repr(d.objective),
+            )
+        if d.formulation not in self.formulations:
+            raise fail(
+                "design.formulation",
+                f"one of {', '.join(self.formulations)} for {m}",
+                repr(d.formulation),
+            )
+        if d.sigma1_auto and d.formulation != "paper":
+            raise fail(
+                "design.sigma1",
+                "a number (ignored) or auto only with design.formulation: paper",
+                "auto with the exact formulation, which has no sigma1",
+            )
+        if self.gain == DESIGNS and problem.K is not None:
+            given = " / ".join(x.name for x in all_methods() if x.gain == GIVEN)
+            raise fail(
+                "controller.K",
+                f"no given gain for {m} (it designs K)",
+                f"a gain; remove it or use {given}",
+            )
+
+    def monotone_in(self, param: str, formulation: str) -> tuple[str | None, str]:
+        """(direction, reason) of feasibility in the dotted field ``param``, or (None, why)."""
+        import re
+
+        if not self.monotone or formulation not in self.monotone_formulations:
+            return None, f"no monotonicity is assumed for method {self.name}"
+        for pattern, (direction, reason) in self.monotone.items():
+            if re.fullmatch(pattern, param.replace(" ", "")):
+                return direction, reason
+        return None, f"feasibility is not known to be monotone in {param}"
 
     def fields_for(self, formulation: str) -> Mapping[str, Field]:
         """The certificate fields the conditions read for ``formulation``."""
@@ -119,6 +233,39 @@ def get_method(name: str, source: str = "", field: str = "method") -> Method:
             found=repr(name),
         )
     return REGISTRY[name]
+
+
+def all_methods() -> list[Method]:
+    """Every registered method, in registration order."""
+    _load_all()
+    return list(REGISTRY.values())
+
+
+def _gain_words(m: Method) -> str:
+    return "co-design" if m.gain == DESIGNS else "given K"
+
+
+def default_method(problem: Problem) -> Method:
+    """The method for a problem whose file names none: the best-ranked one that fits."""
+    fitting = [m for m in all_methods() if m.default_rank is not None and m.fits(problem)]
+    if not fitting:
+        raise InputError(
+            "", source=problem.source, field="design.method", expected="a method", found="none"
+        )
+    return min(fitting, key=lambda m: m.default_rank or 0)
+
+
+def resolve(problem: Problem) -> Problem:
+    """The problem with its method named (the file's, else :func:`default_method`) and
+    checked by that method's :meth:`Method.validate` (InputError, exit 2)."""
+    name = problem.design.method
+    if name is None:
+        method = default_method(problem)
+        problem = problem.with_changes(design=replace(problem.design, method=method.name))
+    else:
+        method = get_method(name, problem.source, field="design.method")
+    method.validate(problem)
+    return problem
 
 
 def _load_all() -> None:

@@ -242,3 +242,36 @@ def add_containment(
     (:attr:`Containment.p` is a number, not a variable, in the reduced form).
     """
     return Containment(f, problem, W, level_below_one=level_below_one)
+
+
+#: Fields in which feasibility of (22)-(25) with a common W is monotone (paper formulation).
+SET_MONOTONE: dict[str, tuple[str, str]] = {
+    r"initial\.h": (
+        "decreasing",
+        "(22) p - sigma2 h > 0 with sigma2 > 0 (from (24)): a larger h only tightens it",
+    ),
+    r"design\.margin": (
+        "decreasing",
+        "every strict LMI is imposed as M >= margin I: a larger margin only tightens it",
+    ),
+    r"safe\.s": (
+        "increasing",
+        "(23) sigma1 s - p > 0 with sigma1 > 0: a larger s only relaxes it",
+    ),
+}
+
+#: (27): the input-region LMI grows with mu_0.
+U_MAX_MONOTONE: dict[str, tuple[str, str]] = {
+    r"saturation\.u_max(\[\d+\])?": (
+        "increasing",
+        "(27): a larger mu_0(j) adds diag(0, d) with d >= 0 to the LMI",
+    ),
+}
+
+
+def common_w_size(problem: Problem) -> tuple[int, list[int]]:
+    """(m, PSD cone orders) of a common-W program: W, R, Z, Y and the scalars; one
+    (n_x + n_u)-order cone per vertex, n_u of order n_x + 1 and two of order n_x."""
+    n, nu, N = problem.n_x, problem.n_u, problem.N
+    m = n * (n + 1) // 2 + 2 * n * nu + nu + 4
+    return m, [n + nu] * N + [n + 1] * nu + [n, n]

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lmisafe.methods import Field, Method, register
+from lmisafe.methods import DESIGNS, IGNORES, Field, Method, register
 from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
@@ -43,6 +43,7 @@ from lmisafe.methods.conditions import (
     set_conditions_p,
     sym,
 )
+from lmisafe.methods.containment import SET_MONOTONE, U_MAX_MONOTONE, common_w_size
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
@@ -126,6 +127,12 @@ def formulate(problem: Problem) -> Formulation:
     return f
 
 
+def report_notes(cert: Mapping[str, Any]) -> list[str]:
+    """The gain bound the design imposed (without it max-trace lets K run away)."""
+    bound = cert["problem"]["design"]["input_bound"]
+    return [f"gain bounded by |K_(j) x| <= {bound:g} on E(P, 1) (design.input_bound)"]
+
+
 register(
     Method(
         "corollary5",
@@ -138,5 +145,13 @@ register(
         objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
         formulations=("paper", "exact"),
         fields_by_formulation={"exact": EXACT_FIELDS},
+        label="Corollary 5",
+        gain=DESIGNS,
+        saturation=IGNORES,
+        default_rank=0,
+        # mu_0 is not in Corollary 5's LMIs: feasibility is constant (so monotone) in it
+        monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
+        solver_size=common_w_size,
+        report_notes=report_notes,
     )
 )

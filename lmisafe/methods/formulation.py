@@ -48,6 +48,8 @@ class Formulation:
         self.margin = problem.design.margin
         self.constraints: list[Any] = []
         self.bounded_constraints: list[Any] = []
+        #: What the bounded variant adds, in words, for a verdict's message ("Y <= 1000 I").
+        self.bounded_note = ""
         self.lmis: dict[str, Any] = {}
         self.params: dict[str, cp.Parameter] = {}
         self.variables: dict[str, Any] = {}

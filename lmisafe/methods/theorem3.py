@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from lmisafe.linalg import matmul as mm
-from lmisafe.methods import Field, Method, register
+from lmisafe.methods import GIVEN, IGNORES, Field, Method, register
 from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
@@ -245,6 +245,13 @@ def formulate(problem: Problem) -> Formulation:
     return f
 
 
+def solver_size(problem: Problem) -> tuple[int, list[int]]:
+    """(m, PSD cone orders): the P_i, X1, X2 and scalars; per vertex one cone of order 2 n_x
+    ((18)) and three of order n_x."""
+    n, N = problem.n_x, problem.N
+    return N * n * (n + 1) // 2 + 2 * n * n + 4, [2 * n] * N + [n] * (3 * N)
+
+
 CERTIFIED = (
     "For every constant alpha in the simplex, the closed loop (3) with the given u = Kx (no "
     "saturation) leaves B(alpha) = E(P(alpha), p), P(alpha) = sum_i alpha_i P_i, invariant, "
@@ -263,5 +270,10 @@ register(
         formulate,
         CERTIFIED,
         problem_requires=("controller",),
+        label="Theorem 3",
+        gain=GIVEN,
+        saturation=IGNORES,
+        default_rank=0,
+        solver_size=solver_size,
     )
 )

@@ -63,7 +63,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lmisafe.methods import Field, Method, register
+from lmisafe.methods import DESIGNS, GIVEN, USES, Field, Method, register
 from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
@@ -75,6 +75,7 @@ from lmisafe.methods.conditions import (
     slab_conditions,
     sym,
 )
+from lmisafe.methods.containment import SET_MONOTONE, U_MAX_MONOTONE, common_w_size
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
@@ -168,6 +169,8 @@ def formulate(problem: Problem) -> Formulation:
         )
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)
+    ym = problem.design.y_max
+    f.bounded_note = f"Y <= {ym:g} I (no certificate with T >= I/{ym:g})"
     set_objective(f, problem, W, sets.g)
 
     def set_data(pr: Problem) -> None:
@@ -218,12 +221,22 @@ CERTIFIED = (
     "exact formulation: (27) checked at the level p itself)."
 )
 
-for _name, _title, _requires in (
-    ("theorem4", "Theorem 4 (LMIs (22)-(27)), objective OP2 (28)", ("saturation",)),
+for _name, _title, _requires, _label, _gain, _unsat in (
+    (
+        "theorem4",
+        "Theorem 4 (LMIs (22)-(27)), objective OP2 (28)",
+        ("saturation",),
+        "Theorem 4",
+        DESIGNS,
+        "corollary5",
+    ),
     (
         "theorem4-analysis",
         "Theorem 4's LMIs with the gain K given (problem P1 under saturation)",
         ("saturation", "controller"),
+        "Theorem 4, K given",
+        GIVEN,
+        None,
     ),
 ):
     register(
@@ -238,5 +251,12 @@ for _name, _title, _requires in (
             formulations=FORMULATIONS,
             fields_by_formulation={"exact": EXACT_FIELDS},
             problem_requires=_requires,
+            label=_label,
+            gain=_gain,
+            saturation=USES,
+            default_rank=0,
+            monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
+            solver_size=common_w_size,
+            unsaturated=_unsat,
         )
     )

@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from lmisafe.methods import get_method
 from lmisafe.methods.formulation import Formulation
 from lmisafe.model.problem import Problem
 
@@ -166,19 +167,14 @@ IPM_MAX_BYTES = 4 * 2**30
 
 
 def _ipm_bytes_estimate(problem: Problem) -> int:
-    """An upper estimate of ipm's dense data for the problem's LMIs: one (n_x + n_u)-order
-    cone per vertex (theorem3: 2 n_x, with a P_i and the slack variables per vertex), n_u
-    cones of order n_x + 1 and two of order n_x; m = W, R, Z, Y (theorem3: the P_i, X1,
-    X2)."""
+    """An upper estimate of ipm's dense data for the problem's LMIs, from the method's
+    ``solver_size`` (its variable count and PSD cone orders; 0 if it declares none)."""
     from lmisafe.solving.ipm import dense_bytes
 
-    n, nu, N = problem.n_x, problem.n_u, problem.N
-    if problem.method == "theorem3":
-        m = N * n * (n + 1) // 2 + 2 * n * n + 4
-        orders = [2 * n] * N + [n] * (3 * N)
-    else:
-        m = n * (n + 1) // 2 + 2 * n * nu + nu + 4
-        orders = [n + nu] * N + [n + 1] * nu + [n, n]
+    size = get_method(problem.method).solver_size
+    if size is None:
+        return 0
+    m, orders = size(problem)
     return dense_bytes(m, orders)
 
 
@@ -255,10 +251,7 @@ def run_policy(
         out.verdict = "infeasible"
         what = "the LMIs"
         if infeasible_by.bounded:
-            what = (
-                f"the LMIs with Y <= {problem.design.y_max:g} I (no certificate with "
-                f"T >= I/{problem.design.y_max:g})"
-            )
+            what = f"the LMIs with {form.bounded_note}"
         out.message = f"infeasible: {infeasible_by.solver} proved {what} infeasible"
         if infeasible_by.solver == "ipm" and infeasible_by.message:
             out.message += f" ({infeasible_by.message.removeprefix('ipm: ')})"

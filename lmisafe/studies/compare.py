@@ -20,12 +20,16 @@ from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 from lmisafe.errors import InputError
+from lmisafe.methods import Method, all_methods, get_method
 from lmisafe.methods.objectives import barrier_measures
 from lmisafe.model.problem import Problem
 
 __all__ = ["CompareRow", "compare", "to_markdown"]
 
-SUPPORTED = ("theorem4", "theorem4-analysis", "corollary5")
+
+def supported(method: Method) -> bool:
+    """compare runs paper (sigma1 fixed and auto) against exact: both formulations needed."""
+    return {"paper", "exact"} <= set(method.formulations)
 
 
 @dataclass
@@ -57,9 +61,10 @@ def _variants(problem: Problem) -> list[tuple[str, Problem]]:
     sigma1 = d.sigma1
     out = []
     bases = [("", problem)]
-    if problem.method == "theorem4":
+    unsat = get_method(problem.method).unsaturated
+    if unsat is not None:
         nosat = problem.with_changes(
-            u_max=None, design=replace(d, method="corollary5"), source=problem.source
+            u_max=None, design=replace(d, method=unsat), source=problem.source
         )
         bases.append(("no saturation, ", nosat))
     for tag, base in bases:
@@ -106,12 +111,13 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
 
     from lmisafe.studies.pipeline import design
 
-    if problem.method not in SUPPORTED:
+    if not supported(get_method(problem.method)):
+        names = [m.name for m in all_methods() if supported(m)]
         raise InputError(
             "",
             source=problem.source,
             field="design.method",
-            expected="one of " + ", ".join(SUPPORTED) + " for compare",
+            expected="one of " + ", ".join(names) + " for compare",
             found=repr(problem.method),
         )
     objective = objective or problem.design.objective

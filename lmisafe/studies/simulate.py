@@ -51,7 +51,8 @@ import numpy as np
 
 from lmisafe.checking.verify import _lookup, _matrix, _number
 from lmisafe.errors import InputError, SolverFailure
-from lmisafe.model.problem import Problem, problem_from_dict
+from lmisafe.methods.loading import problem_from_dict
+from lmisafe.model.problem import Problem
 from lmisafe.model.sets import boundary_points
 
 __all__ = [

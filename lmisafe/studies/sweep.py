@@ -26,7 +26,7 @@ Monotonicity (``implied`` rows)
 -------------------------------
 For the methods whose programs are the paper's (``theorem4``, ``theorem4-analysis``,
 ``corollary5``, formulation ``paper``), feasibility of the LMIs is monotone in these fields
-(:data:`MONOTONE`):
+(each method declares them: ``Method.monotone``, read by :func:`monotonicity`):
 
 * ``initial.h`` -- decreasing: (22) ``p - sigma2 h >= margin`` with ``sigma2 > 0`` (forced by
   (24)); any solution at h is one at every smaller h;
@@ -42,8 +42,8 @@ once a value is *proved* infeasible the harder ones are reported ``infeasible`` 
 ``implied`` set (and ``implied_by`` the proving value) instead of being solved.  No other
 field is treated as monotone (``design.sigma1`` is not: it relaxes (23) and tightens (25)).
 
-Bisection assumes feasibility is monotone in the field over ``[lo, hi]``.  For a field of
-:data:`MONOTONE`, end points that contradict the known direction are reported as a
+Bisection assumes feasibility is monotone in the field over ``[lo, hi]``.  For a field in the
+method's ``monotone``, end points that contradict the known direction are reported as a
 contradiction (a verdict must be numerically wrong: exit 3); for another field the direction
 is read off the end points.
 
@@ -65,14 +65,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from lmisafe.errors import InputError
-from lmisafe.model.problem import Problem, apply_overrides, problem_from_dict
+from lmisafe.methods import get_method
+from lmisafe.methods.loading import problem_from_dict
+from lmisafe.model.overrides import apply_overrides
+from lmisafe.model.problem import Problem
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
 
 __all__ = [
     "CSV_COLUMNS",
-    "MONOTONE",
     "BisectResult",
     "SweepResult",
     "SweepRow",
@@ -88,29 +90,6 @@ __all__ = [
 #: Most points one grid may have (a typo in STEP should not start a million solves).
 MAX_POINTS = 100_000
 
-#: Methods whose programs are the paper's LMIs, for which :data:`MONOTONE` is proved.
-MONOTONE_METHODS = ("theorem4", "theorem4-analysis", "corollary5")
-
-#: Field pattern -> (direction, reason).  ``decreasing``: feasible at v implies feasible at
-#: every smaller value (infeasible propagates upwards); ``increasing``: the other way round.
-MONOTONE: dict[str, tuple[str, str]] = {
-    r"initial\.h": (
-        "decreasing",
-        "(22) p - sigma2 h > 0 with sigma2 > 0 (from (24)): a larger h only tightens it",
-    ),
-    r"design\.margin": (
-        "decreasing",
-        "every strict LMI is imposed as M >= margin I: a larger margin only tightens it",
-    ),
-    r"safe\.s": (
-        "increasing",
-        "(23) sigma1 s - p > 0 with sigma1 > 0: a larger s only relaxes it",
-    ),
-    r"saturation\.u_max(\[\d+\])?": (
-        "increasing",
-        "(27): a larger mu_0(j) adds diag(0, d) with d >= 0 to the LMI",
-    ),
-}
 
 CSV_COLUMNS = (
     "value",
@@ -138,12 +117,7 @@ def monotonicity(param: str, problem: Problem) -> tuple[str | None, str]:
         ``direction`` is ``"decreasing"`` (feasible below a threshold), ``"increasing"``
         (feasible above one) or ``None`` (nothing is assumed; ``reason`` says why).
     """
-    if problem.method not in MONOTONE_METHODS or problem.design.formulation != "paper":
-        return None, f"no monotonicity is assumed for method {problem.method}"
-    for pattern, (direction, reason) in MONOTONE.items():
-        if re.fullmatch(pattern, param.replace(" ", "")):
-            return direction, reason
-    return None, f"feasibility is not known to be monotone in {param}"
+    return get_method(problem.method).monotone_in(param, problem.design.formulation)
 
 
 # --------------------------------------------------------------------------- parsing
@@ -659,8 +633,8 @@ def sweep_grid(
     """Solve ``base`` at every value of ``param``.
 
     Every point is validated before anything is solved (a bad value is an InputError).
-    With ``implied`` and a field of :data:`MONOTONE`, values are solved from the easiest
-    to the hardest and those harder than a value proved infeasible are reported
+    With ``implied`` and a field in the method's ``monotone``, values are solved from the
+    easiest to the hardest and those harder than a value proved infeasible are reported
     ``infeasible`` with ``implied`` set, without solving.
 
     Returns
@@ -733,7 +707,7 @@ def bisect(
     """Bisection for the feasibility boundary of ``param`` in ``[lo, hi]``.
 
     Assumes feasibility is monotone in ``param`` on the range.  Probes both ends, then
-    halves the bracket until it is at most ``tol`` wide.  A field of :data:`MONOTONE` whose
+    halves the bracket until it is at most ``tol`` wide.  A field in the method's ``monotone`` whose
     ends contradict its known direction is reported (``contradiction``, return code 3); for
     other fields the direction is taken from the ends.  A probe that fails numerically
     stops the search (return code 3) with the bracket found so far.

@@ -1,0 +1,523 @@
+"""Untrusted YAML -> a validated :class:`~lmisafe.model.problem.Problem` (method-agnostic).
+
+:func:`read_problem_dict` reads a file under the documented :data:`LIMITS`;
+:func:`build_problem` checks every field and returns a Problem whose ``design.method`` is what
+the file says (or ``None``).  Method-specific checks and the default method are the
+registry's (:func:`lmisafe.methods.loading.problem_from_dict`, the public loader).
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lmisafe.errors import InputError, describe
+from lmisafe.model import uncertainty
+from lmisafe.model.overrides import apply_overrides
+from lmisafe.model.problem import (
+    FORMULATIONS,
+    LIMITS,
+    OBJECTIVES,
+    SCHEMA,
+    SOLVERS,
+    VERTEX_KEYS,
+    DesignOptions,
+    Problem,
+    SolverOptions,
+)
+
+__all__ = ["build_problem", "read_problem", "read_problem_dict", "safe_loader"]
+
+
+#: libyaml's safe loader when PyYAML has it (the same safe constructor, ~100x faster on large
+#: files: pure-Python PyYAML needs seconds per megabyte of numbers), else the pure-Python one.
+def safe_loader() -> Any:
+    """The YAML loader to use (yaml is imported here: the verify path never needs it)."""
+    import yaml
+
+    return getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+# --------------------------------------------------------------------------- readers
+
+
+def read_problem_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read a problem file as an untrusted YAML mapping (``yaml.safe_load``, size-limited)."""
+    src = str(path)
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+    except FileNotFoundError:
+        raise InputError("file not found", source=src) from None
+    except OSError as e:
+        raise InputError(f"cannot read the file ({e.strerror})", source=src) from None
+    if p.is_dir():
+        raise InputError("is a directory, expected a YAML problem file", source=src)
+    if size > LIMITS["file_bytes"]:
+        raise InputError(
+            f"file is {size} bytes, over the limit of {LIMITS['file_bytes']} bytes", source=src
+        )
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise InputError(f"cannot read the file ({e.strerror})", source=src) from None
+    if b"\x00" in raw:
+        raise InputError("expected a YAML text file but found binary data", source=src)
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError("expected UTF-8 text but found undecodable bytes", source=src) from None
+    import yaml  # here, not at the top: verify reads JSON and should not pay for PyYAML
+
+    try:
+        data = yaml.load(text, Loader=safe_loader())
+    except yaml.YAMLError as e:
+        where = ""
+        mark = getattr(e, "problem_mark", None)
+        if mark is not None:
+            where = f" at line {mark.line + 1}, column {mark.column + 1}"
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise InputError(f"not valid YAML{where}: {problem}", source=src) from None
+    except RecursionError:
+        raise InputError("YAML nested too deeply", source=src) from None
+    if data is None:
+        raise InputError("the file is empty; expected a YAML mapping of sections", source=src)
+    if not isinstance(data, dict):
+        raise InputError(
+            "",
+            source=src,
+            field="(top level)",
+            expected="a mapping of sections",
+            found=describe(data),
+        )
+    return data
+
+
+def read_problem(
+    path: str | os.PathLike[str], overrides: Sequence[str] = (), *, strict: bool = False
+) -> Problem:
+    """Load, override and validate a problem file.
+
+    Parameters
+    ----------
+    path : path-like
+        The YAML problem file.
+    overrides : sequence of str
+        ``PATH=VALUE`` strings as given to ``--set``; VALUE is parsed as a YAML scalar.
+    strict : bool
+        Refuse a parametric system whose entries are not multi-affine (``--strict``) instead
+        of recording a warning in :attr:`Problem.warnings`.
+
+    Returns
+    -------
+    Problem
+
+    Raises
+    ------
+    InputError
+        For anything wrong with the file or an override (exit code 2 on the CLI).
+    """
+    data = read_problem_dict(path)
+    data = apply_overrides(data, overrides)
+    return build_problem(data, source=str(path), strict=strict)
+
+
+class _Checker:
+    """Validation helpers bound to one source (file) so every message names it."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, fld: str, expected: str, found: str, message: str = "") -> InputError:
+        return InputError(message, source=self.source, field=fld, expected=expected, found=found)
+
+    def mapping(self, value: Any, fld: str, allowed: Sequence[str]) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(fld, "a mapping", describe(value))
+        for key in value:
+            if key not in allowed:
+                raise self.fail(
+                    f"{fld}.{key}" if fld else str(key),
+                    "one of " + ", ".join(allowed),
+                    f"unknown key {key!r}",
+                )
+        return value
+
+    def number(self, value: Any, fld: str, *, positive: bool = False) -> float:
+        if isinstance(value, bool) or value is None:
+            raise self.fail(fld, "a finite number", describe(value))
+        if isinstance(value, str):
+            try:
+                x = float(value.strip())
+            except ValueError:
+                raise self.fail(fld, "a finite number", describe(value)) from None
+        elif isinstance(value, int | float):
+            try:
+                x = float(value)
+            except OverflowError:
+                raise self.fail(fld, "a finite number", "a number too large") from None
+        else:
+            raise self.fail(fld, "a finite number", describe(value))
+        if not math.isfinite(x):
+            raise self.fail(fld, "a finite number", repr(value))
+        if positive and not x > 0:
+            raise self.fail(fld, "a number > 0", repr(value))
+        return x
+
+    def matrix(
+        self, value: Any, fld: str, shape: tuple[int | None, int | None] = (None, None)
+    ) -> np.ndarray:
+        if not isinstance(value, list) or not value:
+            raise self.fail(fld, "a non-empty list of rows (a matrix)", describe(value))
+        rows = []
+        for i, row in enumerate(value):
+            if not isinstance(row, list) or not row:
+                raise self.fail(f"{fld}[{i}]", "a non-empty list of numbers (a row)", describe(row))
+            rows.append([self.number(x, f"{fld}[{i}][{j}]") for j, x in enumerate(row)])
+        widths = {len(r) for r in rows}
+        if len(widths) != 1:
+            raise self.fail(
+                fld, "rows of equal length", "row lengths " + ", ".join(str(len(r)) for r in rows)
+            )
+        arr = np.array(rows, dtype=float)
+        exp = tuple("n" if d is None else d for d in shape)
+        if any(d is not None and d != a for d, a in zip(shape, arr.shape, strict=True)):
+            raise self.fail(fld, f"shape {exp}".replace("'", ""), f"shape {arr.shape}")
+        return arr
+
+    def spd(self, value: Any, fld: str, n: int) -> np.ndarray:
+        M = self.matrix(value, fld, (n, n))
+        if not np.allclose(M, M.T, rtol=1e-12, atol=1e-12):
+            raise self.fail(fld, "a symmetric matrix", "an asymmetric one")
+        M = (M + M.T) / 2
+        lam = float(np.linalg.eigvalsh(M).min())
+        if not lam > 0:
+            raise self.fail(fld, "a positive definite matrix", f"smallest eigenvalue {lam:.6g}")
+        return M
+
+    def choice(self, value: Any, fld: str, options: Sequence[str]) -> str:
+        if not isinstance(value, str) or value not in options:
+            raise self.fail(fld, "one of " + ", ".join(options), describe(value))
+        return value
+
+    def boolean(self, value: Any, fld: str) -> bool:
+        if not isinstance(value, bool):
+            raise self.fail(fld, "true or false", describe(value))
+        return value
+
+
+def _depth(value: Any, limit: int, max_nodes: int | None = None) -> int:
+    """Nesting depth (at most ``limit + 1``: the walk stops there).
+
+    With ``max_nodes`` it also stops after that many nodes, returning ``-1``: YAML aliases
+    can make a small file expand to billions of nodes ("billion laughs").
+    """
+    stack = [(value, 1)]
+    deepest = 0
+    nodes = 1
+    while stack:
+        v, d = stack.pop()
+        deepest = max(deepest, d)
+        if deepest > limit:
+            return deepest
+        kids = v.values() if isinstance(v, dict) else v if isinstance(v, list) else ()
+        if kids:
+            nodes += len(kids)
+            if max_nodes is not None and nodes > max_nodes:
+                return -1
+            deepest = max(deepest, d + 1)
+            stack.extend((x, d + 1) for x in kids if isinstance(x, dict | list))
+    return deepest
+
+
+def _system(
+    c: _Checker, raw: Any, strict: bool = False
+) -> tuple[list[np.ndarray], list[np.ndarray], Any, Any]:
+    """Vertices of the polytope: explicit ``vertices``, a nominal ``A``/``B`` (Remark 4), or
+    interval ``parameters`` with A/B expressions (:func:`_parametric_system`)."""
+    sysd = c.mapping(raw, "system", list(SCHEMA["system"]))
+    if "parameters" in sysd:
+        return _parametric_system(c, sysd, strict)
+    if "vertices" in sysd:
+        if "A" in sysd or "B" in sysd:
+            raise c.fail("system", "either vertices or a nominal A and B, not both", "both")
+        verts = sysd["vertices"]
+        if not isinstance(verts, list) or not verts:
+            raise c.fail("system.vertices", "a non-empty list of {A, B} vertices", describe(verts))
+        if len(verts) > LIMITS["vertices"]:
+            raise c.fail(
+                "system.vertices", f"at most {LIMITS['vertices']} vertices", f"{len(verts)}"
+            )
+        items = [
+            (c.mapping(v, f"system.vertices[{i}]", VERTEX_KEYS), f"system.vertices[{i}]")
+            for i, v in enumerate(verts)
+        ]
+    else:
+        items = [(sysd, "system")]
+    As: list[np.ndarray] = []
+    Bs: list[np.ndarray] = []
+    params = []
+    n = nu = None
+    for v, where in items:
+        for key in ("A", "B"):
+            if key not in v:
+                raise c.fail(f"{where}.{key}", "a matrix", "nothing (missing)")
+        A = c.matrix(v["A"], f"{where}.A", (n, n))
+        if A.shape[0] != A.shape[1]:
+            raise c.fail(f"{where}.A", "a square matrix", f"shape {A.shape}")
+        n = A.shape[0]
+        if n > LIMITS["states"]:
+            raise c.fail(f"{where}.A", f"at most {LIMITS['states']} states", f"{n}")
+        B = c.matrix(v["B"], f"{where}.B", (n, nu))
+        nu = B.shape[1]
+        if nu > LIMITS["inputs"]:
+            raise c.fail(f"{where}.B", f"at most {LIMITS['inputs']} inputs", f"{nu}")
+        As.append(A)
+        Bs.append(B)
+        if "params" in v:
+            raw_pv = v["params"]
+            pv = c.mapping(
+                raw_pv, f"{where}.params", list(raw_pv) if isinstance(raw_pv, dict) else []
+            )
+            params.append({str(k): c.number(x, f"{where}.params.{k}") for k, x in pv.items()})
+    vparams = tuple(params) if params and len(params) == len(As) else None
+    return As, Bs, vparams, None
+
+
+def _entry_rows(c: _Checker, value: Any, fld: str) -> list[list[Any]]:
+    """A matrix of raw entries (numbers or expression strings): non-empty equal rows."""
+    if not isinstance(value, list) or not value:
+        raise c.fail(fld, "a non-empty list of rows (a matrix)", describe(value))
+    for i, row in enumerate(value):
+        if not isinstance(row, list) or not row:
+            raise c.fail(
+                f"{fld}[{i}]", "a non-empty list of numbers or expressions (a row)", describe(row)
+            )
+    if len({len(r) for r in value}) != 1:
+        raise c.fail(
+            fld, "rows of equal length", "row lengths " + ", ".join(str(len(r)) for r in value)
+        )
+    return value
+
+
+def _parametric_system(
+    c: _Checker, sysd: dict[str, Any], strict: bool
+) -> tuple[list[np.ndarray], list[np.ndarray], Any, Any]:
+    """Vertices from interval ``parameters`` and A/B entries over them (lmisafe.uncertainty).
+
+    With ``vertices`` as well (the form a certificate embeds, see :meth:`Problem.to_dict`),
+    the listed vertices are used as stored, after checking that the parameters generate them.
+    """
+    for key in ("A", "B"):
+        if key not in sysd:
+            raise c.fail(
+                f"system.{key}",
+                "a matrix of numbers or expressions over system.parameters",
+                "nothing (missing)",
+            )
+    intervals = uncertainty.parse_intervals(
+        sysd["parameters"], source=c.source, fld="system.parameters"
+    )
+    rows_a = _entry_rows(c, sysd["A"], "system.A")
+    n = len(rows_a)
+    if len(rows_a[0]) != n:
+        raise c.fail("system.A", "a square matrix", f"shape ({n}, {len(rows_a[0])})")
+    if n > LIMITS["states"]:
+        raise c.fail("system.A", f"at most {LIMITS['states']} states", f"{n}")
+    rows_b = _entry_rows(c, sysd["B"], "system.B")
+    if len(rows_b) != n:
+        raise c.fail("system.B", f"shape ({n}, n)", f"shape ({len(rows_b)}, {len(rows_b[0])})")
+    if len(rows_b[0]) > LIMITS["inputs"]:
+        raise c.fail("system.B", f"at most {LIMITS['inputs']} inputs", f"{len(rows_b[0])}")
+    gen = uncertainty.expand(intervals, {"A": rows_a, "B": rows_b}, source=c.source)
+    if strict and gen.offending:
+        fld, _, body = gen.offending[0]
+        raise InputError(
+            body + " (--strict refuses vertices that may not cover the parameters)",
+            source=c.source,
+            field=fld,
+        )
+    As, Bs, vparams = list(gen.A), list(gen.B), gen.vertex_params
+    if "vertices" in sysd:
+        As, Bs, stored_params, _ = _system(c, {"vertices": sysd["vertices"]})
+        _check_generated(c, gen, As, Bs, stored_params)
+        vparams = stored_params or vparams
+    meta = {
+        "intervals": {iv.name: [iv.lo, iv.hi] for iv in gen.intervals},
+        "A": copy.deepcopy(rows_a),
+        "B": copy.deepcopy(rows_b),
+        "warnings": list(gen.warnings),
+        "notes": list(gen.notes),
+    }
+    return As, Bs, vparams, meta
+
+
+def _check_generated(
+    c: _Checker,
+    gen: uncertainty.ParametricSystem,
+    As: list[np.ndarray],
+    Bs: list[np.ndarray],
+    stored_params: Any,
+) -> None:
+    """Listed vertices must be those the parameters generate, to rounding: matched by their
+    recorded ``params`` when every vertex has them (so key order does not matter), else by
+    position in the documented order."""
+    if len(As) != len(gen.A):
+        raise c.fail(
+            "system.vertices",
+            f"the {len(gen.A)} vertices that system.parameters generate",
+            f"{len(As)} vertices",
+        )
+    names = [iv.name for iv in gen.intervals]
+
+    def key(p: Mapping[str, float]) -> tuple[float, ...] | None:
+        return tuple(p[n] for n in names) if set(p) == set(names) else None
+
+    index = {key(p): j for j, p in enumerate(gen.vertex_params)}
+    for i in range(len(As)):
+        j = i
+        if stored_params is not None:
+            k = key(stored_params[i])
+            if k not in index:
+                raise c.fail(
+                    f"system.vertices[{i}].params",
+                    "a corner of the box declared in system.parameters",
+                    f"{stored_params[i]}",
+                )
+            j = index[k]
+        for name, mine, theirs in (("A", As[i], gen.A[j]), ("B", Bs[i], gen.B[j])):
+            if mine.shape != theirs.shape or not np.allclose(mine, theirs, rtol=1e-9, atol=1e-12):
+                raise c.fail(
+                    f"system.vertices[{i}].{name}",
+                    f"the vertex that system.parameters give at {gen.vertex_params[j]}"
+                    " (remove system.vertices to regenerate them)",
+                    "a different matrix",
+                )
+    if stored_params is not None and len({key(p) for p in stored_params}) != len(As):
+        raise c.fail("system.vertices", "each corner of the parameter box once", "a repeat")
+
+
+def build_problem(
+    data: Mapping[str, Any], source: str = "<problem>", *, strict: bool = False
+) -> Problem:
+    """Validate a raw problem mapping (as read from YAML or a certificate) into a Problem.
+
+    ``strict``: a parametric system whose entries are not multi-affine is an error.
+
+    Raises
+    ------
+    InputError
+        Naming ``source``, the field, what was expected and what was found.
+    """
+    c = _Checker(source)
+    depth = _depth(data, LIMITS["nesting"], LIMITS["values"])
+    if depth > LIMITS["nesting"]:
+        raise c.fail(
+            "(top level)", f"nesting at most {LIMITS['nesting']} levels deep", "deeper nesting"
+        )
+    if depth < 0:
+        raise c.fail(
+            "(top level)",
+            f"at most {LIMITS['values']} values in total (YAML aliases count each use)",
+            "more",
+        )
+    top = c.mapping(data, "", list(SCHEMA))
+    for section in ("system", "initial", "safe"):
+        if section not in top:
+            raise c.fail(section, f"a {section} section", "nothing (missing)")
+    name = top.get("name", Path(source).stem if source else "problem")
+    if not isinstance(name, str) or not name:
+        raise c.fail("name", "a non-empty string", describe(name))
+    description = top.get("description")
+    if description is not None and not isinstance(description, str):
+        raise c.fail("description", "a string", describe(description))
+
+    As, Bs, vparams, parameters = _system(c, top["system"], strict)
+    n, nu = As[0].shape[0], Bs[0].shape[1]
+
+    init = c.mapping(top["initial"], "initial", list(SCHEMA["initial"]))
+    safe = c.mapping(top["safe"], "safe", list(SCHEMA["safe"]))
+    for sec, d, keys in (("initial", init, ("H", "h")), ("safe", safe, ("S", "s"))):
+        for key in keys:
+            if key not in d:
+                raise c.fail(f"{sec}.{key}", "a value", "nothing (missing)")
+    H = c.spd(init["H"], "initial.H", n)
+    h = c.number(init["h"], "initial.h", positive=True)
+    S = c.spd(safe["S"], "safe.S", n)
+    s = c.number(safe["s"], "safe.s", positive=True)
+
+    u_max = None
+    if top.get("saturation") is not None:
+        sat = c.mapping(top["saturation"], "saturation", list(SCHEMA["saturation"]))
+        if "u_max" not in sat:
+            raise c.fail("saturation.u_max", "one limit mu_0(j) > 0 per input", "nothing (missing)")
+        um = sat["u_max"]
+        if isinstance(um, list):
+            if len(um) != nu:
+                raise c.fail("saturation.u_max", f"{nu} limits (one per input)", f"{len(um)}")
+            u_max = np.array(
+                [c.number(x, f"saturation.u_max[{j}]", positive=True) for j, x in enumerate(um)]
+            )
+        else:
+            u_max = np.full(nu, c.number(um, "saturation.u_max", positive=True))
+
+    K = None
+    if top.get("controller") is not None:
+        ctl = c.mapping(top["controller"], "controller", list(SCHEMA["controller"]))
+        if "K" not in ctl:
+            raise c.fail("controller.K", f"a gain matrix of shape ({nu}, {n})", "nothing (missing)")
+        K = c.matrix(ctl["K"], "controller.K", (nu, n))
+
+    dd = c.mapping(top.get("design") or {}, "design", list(SCHEMA["design"]))
+    defaults = DesignOptions()
+    method = dd.get("method")
+    if method == "auto":
+        method = None
+    elif method is not None and not isinstance(method, str):
+        raise c.fail("design.method", "a method name", describe(method))
+    design = DesignOptions(
+        method=method,
+        objective=c.choice(dd.get("objective", defaults.objective), "design.objective", OBJECTIVES),
+        formulation=c.choice(
+            dd.get("formulation", defaults.formulation), "design.formulation", FORMULATIONS
+        ),
+        sigma1=defaults.sigma1
+        if dd.get("sigma1") == "auto"
+        else c.number(dd.get("sigma1", defaults.sigma1), "design.sigma1", positive=True),
+        sigma1_auto=dd.get("sigma1") == "auto",
+        margin=c.number(dd.get("margin", defaults.margin), "design.margin", positive=True),
+        input_bound=c.number(
+            dd.get("input_bound", defaults.input_bound), "design.input_bound", positive=True
+        ),
+        y_max=c.number(dd.get("y_max", defaults.y_max), "design.y_max", positive=True),
+    )
+    sd = c.mapping(top.get("solver") or {}, "solver", list(SCHEMA["solver"]))
+    solver = SolverOptions(
+        name=c.choice(sd.get("name", "auto"), "solver.name", SOLVERS),
+        fallback=c.boolean(sd.get("fallback", True), "solver.fallback"),
+        verbose=c.boolean(sd.get("verbose", False), "solver.verbose"),
+    )
+    prob = Problem(
+        name=name,
+        A=tuple(As),
+        B=tuple(Bs),
+        H=H,
+        h=h,
+        S=S,
+        s=s,
+        u_max=u_max,
+        K=K,
+        design=design,
+        solver=solver,
+        description=description,
+        parameters=parameters,
+        vertex_params=vparams,
+        source=source,
+    )
+    return prob

@@ -44,7 +44,7 @@ def per_point() -> dict[str, float]:
     from lmisafe.methods.loading import problem_from_dict
     from lmisafe.model.loading import read_problem_dict
     from lmisafe.model.overrides import apply_overrides
-    from lmisafe.studies.pipeline import design
+    from lmisafe.studies.design import design
     from lmisafe.studies.sweep import parse_values, sweep_grid
 
     data = read_problem_dict(EX1)

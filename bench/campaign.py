@@ -201,7 +201,8 @@ def run_one(seed: int, k: int, solver: str | None = None) -> dict[str, Any]:
     from lmisafe.checking.certificate import certificate_to_json, parse_certificate
     from lmisafe.checking.verify import verify_certificate
     from lmisafe.methods.loading import problem_from_dict
-    from lmisafe.studies.pipeline import build_formulation, design
+    from lmisafe.studies.design import design
+    from lmisafe.studies.pipeline import build_formulation
 
     raw = random_problem(seed, k)
     if solver is not None:  # --solver: the first solver for every problem

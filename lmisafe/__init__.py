@@ -39,10 +39,9 @@ _LAZY: dict[str, str] = {
     "Problem": "model.problem",
     "load_problem": "methods.loading",
     "problem_from_dict": "methods.loading",
-    "design": "studies.pipeline",
+    "design": "studies.design",
     "read_certificate": "checking.certificate",
     "verify_certificate": "checking.verify",
-    "sets": "model.sets",
     "sweep_grid": "studies.sweep",
     "bisect": "studies.sweep",
     "InputError": "errors",
@@ -53,13 +52,19 @@ _LAZY: dict[str, str] = {
 }
 
 
+#: Submodules offered at the top level (``lmisafe.sets``).
+_SUBMODULES = {"sets": "model.sets"}
+
+
 def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f".{_SUBMODULES[name]}", __name__)
     if name in _LAZY:
         import importlib
 
         target = _LAZY[name]
-        if target.endswith(f".{name}"):  # a submodule
-            return importlib.import_module(f".{target}", __name__)
         mod = importlib.import_module(f".{target}", __name__)
         return getattr(mod, name)
     raise AttributeError(f"module 'lmisafe' has no attribute {name!r}")

@@ -240,7 +240,8 @@ def test_solver_auto_records_its_choice_and_reason() -> None:
 def test_direct_re_solve_with_new_data_matches_a_fresh_cvxpy_solve() -> None:
     """The re-applied parameter map (sweep path) gives what a fresh program gives."""
     from lmisafe.solving import direct
-    from lmisafe.studies.pipeline import build_formulation, design
+    from lmisafe.studies.design import design
+    from lmisafe.studies.pipeline import build_formulation
 
     base = lmisafe.load_problem(PROBLEMS / "example1.yaml")
     form = build_formulation(base)

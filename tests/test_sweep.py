@@ -370,14 +370,14 @@ def test_bad_input_exit_2(ex1, tmp_path, args):
 def test_failed_point_exit_3(ex1, tmp_path, monkeypatch):
     import lmisafe.studies.pipeline as pipeline
 
-    real = pipeline.design
+    real = pipeline.design_once
 
     def flaky(problem, formulation=None, **kw):
         if problem.h > 0.4:
             return pipeline.DesignResult("failed", "numerical failure (test)", problem)
         return real(problem, formulation, **kw)
 
-    monkeypatch.setattr(pipeline, "design", flaky)
+    monkeypatch.setattr(pipeline, "design_once", flaky)
     r = runner.invoke(
         app,
         ["sweep", str(_file(ex1, tmp_path)), "-p", "initial.h", "--values", "0.3,0.5", "--json"],

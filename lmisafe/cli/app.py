@@ -19,6 +19,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
+from lmisafe.cli.output import emit_json
 from lmisafe.errors import InputError, LmisafeError
 
 app = typer.Typer(
@@ -114,13 +115,6 @@ def overrides_from(sets: list[str] | None, **named: str | None) -> list[str]:
     return list(sets or []) + extra
 
 
-def emit_json(payload: Any) -> None:
-    from lmisafe.checking.certificate import certificate_to_json
-
-    sys.stdout.write(certificate_to_json(payload))
-    sys.stdout.flush()
-
-
 @app.command()
 def design(
     file: Annotated[Path, typer.Argument(help="YAML problem file.")],
@@ -160,7 +154,7 @@ def design(
         )
         from lmisafe.methods import IGNORES, USES, all_methods, get_method
         from lmisafe.methods.loading import load_problem
-        from lmisafe.studies.pipeline import design as run_design
+        from lmisafe.studies.design import design as run_design
 
         ov = overrides_from(
             sets, **{"design.method": method, "design.objective": objective, "solver.name": solver}
@@ -224,7 +218,7 @@ def verify(
     numbers, unknown method or version).
     """
     with guarded():
-        from lmisafe.cli.entry import run_verify
+        from lmisafe.cli.verify_cmd import run_verify
 
         code = run_verify(cert, exact=exact, json_out=json_out, quiet=quiet)
     raise typer.Exit(code)

@@ -5,8 +5,9 @@ the pydantic machinery recent Typer versions build for every option) costs more 
 own import.  So :func:`main` recognizes exactly the plain forms
 ``verify CERT [--exact] [--json] [--quiet|-q]`` and runs :func:`run_verify` directly;
 anything else (``--help``, an unknown option, a missing argument, every other verb) goes to
-the Typer app in ``cli.py``, which calls the same :func:`run_verify`.  One implementation,
-two ways in; ``tests/test_verify_cli.py`` checks that both give the same output and exit code.
+the Typer app (:mod:`lmisafe.cli.app`); both call :func:`lmisafe.cli.verify_cmd.run_verify`.
+One implementation, two ways in; ``tests/test_verify_cli.py`` checks that both give the same
+output and exit code.
 """
 
 from __future__ import annotations
@@ -14,61 +15,12 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import Any
+
+from lmisafe.cli.verify_cmd import run_verify
 
 __all__ = ["main", "run_verify"]
 
 VERIFY_FLAGS = {"--exact": "exact", "--json": "json_out", "--quiet": "quiet", "-q": "quiet"}
-
-
-def _emit_json(payload: Any) -> None:
-    from lmisafe.checking.certificate import certificate_to_json
-
-    sys.stdout.write(certificate_to_json(payload))
-    sys.stdout.flush()
-
-
-def run_verify(
-    cert: Path, *, exact: bool = False, json_out: bool = False, quiet: bool = False
-) -> int:
-    """The ``verify`` command: read, re-check, print; returns the exit code (0 valid, 1 not).
-
-    A malformed certificate raises :class:`~lmisafe.errors.InputError` (exit 2) for the
-    caller to report; with ``json_out`` a ``{"status": "malformed", ...}`` report is written
-    to stdout first, so a script reading stdout always gets JSON.
-    """
-    from lmisafe.checking.certificate import read_certificate
-    from lmisafe.checking.verify import verify_certificate
-    from lmisafe.errors import InputError
-
-    try:
-        data = read_certificate(cert)
-        report = verify_certificate(data, exact=exact, source=str(cert))
-    except InputError as e:
-        if json_out:
-            _emit_json(
-                {
-                    "status": "malformed",
-                    "valid": False,
-                    "message": str(e),
-                    "source": e.source,
-                    "field": e.field,
-                    "expected": e.expected,
-                    "found": e.found,
-                }
-            )
-        raise
-    if json_out:
-        _emit_json(report.to_dict())
-    elif not quiet:
-        from rich.console import Console
-
-        from lmisafe.cli.report import print_report
-
-        print_report(Console(highlight=False, soft_wrap=True, emoji=False), report, str(cert))
-    elif not report.valid:
-        sys.stderr.write(f"{cert}: {report.message}\n")
-    return report.return_code
 
 
 def _parse_verify(args: list[str]) -> tuple[Path, dict[str, bool]] | None:

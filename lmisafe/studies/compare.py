@@ -3,7 +3,7 @@ searched) and the exact one, with and without saturation.
 
 For a co-design problem under saturation (Theorem 4) the same three variants are also run
 with the saturation removed (Corollary 5): the difference is the price of saturation.  Every
-number comes from a verified certificate (:func:`lmisafe.pipeline.design`); a variant that
+number comes from a verified certificate (:func:`lmisafe.studies.design.design`); a variant that
 does not certify shows its status.  The barrier is measured as a set
 (:func:`lmisafe.objectives.barrier_measures`): trace and log det of (P/p)^-1, vol(B)/vol(S),
 and the largest certifiable h (a separate ``max-h`` run of the same variant).
@@ -109,7 +109,7 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
 
     import_cvxpy()  # (its import time stays out of the first row's timing)
 
-    from lmisafe.studies.pipeline import design
+    from lmisafe.studies.design import design
 
     if not supported(get_method(problem.method)):
         names = [m.name for m in all_methods() if supported(m)]

@@ -1,11 +1,7 @@
-"""``design()``: problem -> formulation -> solve policy -> certificate -> independent check.
+"""One program, end to end: problem -> formulation -> solve policy -> certificate -> check.
 
-This is the Python API the ``lmisafe design`` command is a thin layer over::
-
-    import lmisafe
-    prob = lmisafe.load_problem("problems/example2.yaml")
-    res = lmisafe.design(prob)
-    res.status, res.certificate["barrier"]["P"]
+:func:`design_once` is what every design, sweep point and search step runs;
+:func:`lmisafe.studies.design.design` (``lmisafe.design``) adds the searches.
 """
 
 from __future__ import annotations
@@ -25,7 +21,7 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.solving.policy import Attempt
 
-__all__ = ["DesignResult", "build_formulation", "design"]
+__all__ = ["DesignResult", "build_formulation", "closed_loop_precheck", "design_once"]
 
 RETURN_CODES = {"feasible": 0, "infeasible": 1, "failed": 3}
 
@@ -127,13 +123,15 @@ def closed_loop_precheck(problem: Problem) -> str | None:
     )
 
 
-def design(
+def design_once(
     problem: Problem,
     formulation: Formulation | None = None,
     *,
     solver_margins: bool = True,
 ) -> DesignResult:
-    """Solve the problem's method and return a verified certificate, or say why not.
+    """One program: solve the problem's method and return a verified certificate, or say
+    why not.  (:func:`lmisafe.studies.design.design` is the public entry: it also runs the
+    searches that need a sequence of programs.)
 
     Parameters
     ----------
@@ -158,10 +156,6 @@ def design(
     why = closed_loop_precheck(problem)
     if why is not None:
         return DesignResult("infeasible", why, problem)
-    if formulation is None and _searched(problem):  # paper max-h, sigma1 auto: lmisafe.search
-        from lmisafe.studies.search import design_searched
-
-        return design_searched(problem)
     form = formulation if formulation is not None else build_formulation(problem)
     if formulation is not None:
         form.set_data(problem)
@@ -197,9 +191,3 @@ def design(
         res.report = report
         res.problem = holder["problem"]
     return res
-
-
-def _searched(problem: Problem) -> bool:
-    """Whether the problem needs a sequence of solves (:mod:`lmisafe.search`)."""
-    d = problem.design
-    return d.formulation == "paper" and (d.sigma1_auto or d.objective == "max-h")

@@ -5,10 +5,10 @@
   feasible at every h' < h ((22) only loosens, nothing else involves h), so feasibility is
   monotone in h and bisection on [0, h_geo] is exact up to its tolerance.  h_geo is the
   geometric bound E(H, h) ⊆ E(S, s) (no barrier fits between I and S beyond it).  Every step
-  is a full :func:`lmisafe.pipeline.design` (solver policy + independent check) on the same
-  compiled formulation (h is a cvxpy Parameter); a numerical failure counts as "not
-  certified" (said in the message).  The result is the verified certificate at the lower
-  end of the final bracket: its ``problem.initial.h`` is the largest certified level.
+  is a full :func:`lmisafe.studies.pipeline.design_once` (solver policy + independent
+  check) on the same compiled formulation (h is a cvxpy Parameter); a numerical failure
+  counts as "not certified" (said in the message).  The result is the verified certificate
+  at the lower end of the final bracket: its ``problem.initial.h`` is the largest certified level.
   (The exact formulation does not need this: h enters linearly, one SDP.)
 * :func:`best_sigma1` — ``design.sigma1: auto`` (paper formulation; Remark 2 fixes
   sigma1 = 1).  Each sigma1 > 0 is a convex problem.  The search is a grid on log sigma1,
@@ -46,10 +46,10 @@ import numpy as np
 from lmisafe.methods.objectives import barrier_measures
 from lmisafe.model.problem import Problem
 from lmisafe.model.sets import containment_ratio
+from lmisafe.studies.pipeline import DesignResult, build_formulation, design_once
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
-    from lmisafe.studies.pipeline import DesignResult
 
 __all__ = ["best_sigma1", "design_searched", "h_upper", "largest_h"]
 
@@ -90,11 +90,9 @@ def _steps(problem: Problem) -> Problem:
 def _solve(
     problem: Problem, form: Formulation | None, count: _Counter
 ) -> tuple[DesignResult, Formulation]:
-    from lmisafe.studies.pipeline import build_formulation, design
-
     if form is None:
         form = build_formulation(problem)
-    res = design(problem, formulation=form)
+    res = design_once(problem, formulation=form)
     count.add(res.status)
     return res, form
 
@@ -115,8 +113,6 @@ def largest_h(
     how :func:`best_sigma1` prunes).  Returns the DesignResult at the largest certified h, or
     the last unsuccessful one.
     """
-    from lmisafe.studies.pipeline import DesignResult
-
     count = count if count is not None else _Counter()
     problem = _steps(problem)
     hi = h_upper(problem)
@@ -190,8 +186,6 @@ def best_sigma1(problem: Problem) -> DesignResult:
         pr = _steps(_fixed(problem, sigma1=float(sigma1), sigma1_auto=False))
         if objective == "max-h":
             if form is None:
-                from lmisafe.studies.pipeline import build_formulation
-
                 form = build_formulation(pr)
             floor = best[0] if best is not None else None
             res = largest_h(pr, form, floor=floor, count=count)
@@ -230,8 +224,6 @@ def best_sigma1(problem: Problem) -> DesignResult:
                 if consider(cand):
                     break
     if best is None:
-        from lmisafe.studies.pipeline import DesignResult
-
         assert last is not None
         status = "infeasible" if count.statuses.get("infeasible") else last.status
         lo, hi = center * min(SIGMA1_GRID), center * max(SIGMA1_GRID)
@@ -258,7 +250,7 @@ def best_sigma1(problem: Problem) -> DesignResult:
 
 
 def design_searched(problem: Problem) -> DesignResult:
-    """Dispatch for :func:`lmisafe.pipeline.design`: sigma1 auto and/or paper max-h."""
+    """The searches of :func:`lmisafe.studies.design.design`: sigma1 auto, paper max-h."""
     if problem.design.sigma1_auto:
         return best_sigma1(problem)
     return largest_h(problem)

@@ -4,7 +4,7 @@ One process, one compiled problem.  Every point is the base problem (a raw YAML 
 :class:`~lmisafe.problem.Problem`) with one override applied by
 :func:`~lmisafe.problem.apply_overrides` and validated by
 :func:`~lmisafe.problem.problem_from_dict`, exactly as ``lmisafe design --set PATH=VALUE``
-would, then solved by :func:`lmisafe.pipeline.design` (the core solve policy and the
+would, then solved by :func:`lmisafe.studies.pipeline.design_once` (the core solve policy and the
 independent check: a ``feasible`` row always passed it).
 
 Which program is solved at each point (``path``)
@@ -570,14 +570,14 @@ class Sweeper:
 
     def solve(self, value: float, problem: Problem | None = None) -> SweepRow:
         """Solve one point with the core policy and the independent check."""
-        from lmisafe.studies.pipeline import build_formulation, design
+        from lmisafe.studies.pipeline import build_formulation, design_once
 
         if self.form is None:
             raise RuntimeError("Sweeper.prepare() was not called")
         t0 = time.perf_counter()
         prob = problem if problem is not None else self.problem(value)
         form = self.form if self.path == "parameter" else build_formulation(prob)
-        res = design(prob, formulation=form, solver_margins=self.certs_dir is not None)
+        res = design_once(prob, formulation=form, solver_margins=self.certs_dir is not None)
         wall = (time.perf_counter() - t0) * 1e3
         times = [a.solve_time for a in res.attempts if a.solve_time is not None]
         last = res.attempts[-1] if res.attempts else None

@@ -1,0 +1,54 @@
+"""The ``verify`` command itself, Typer-free: the fast entry path and the Typer app both call
+:func:`run_verify` (one implementation, two ways in)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from lmisafe.cli.output import emit_json
+
+__all__ = ["run_verify"]
+
+
+def run_verify(
+    cert: Path, *, exact: bool = False, json_out: bool = False, quiet: bool = False
+) -> int:
+    """The ``verify`` command: read, re-check, print; returns the exit code (0 valid, 1 not).
+
+    A malformed certificate raises :class:`~lmisafe.errors.InputError` (exit 2) for the
+    caller to report; with ``json_out`` a ``{"status": "malformed", ...}`` report is written
+    to stdout first, so a script reading stdout always gets JSON.
+    """
+    from lmisafe.checking.certificate import read_certificate
+    from lmisafe.checking.verify import verify_certificate
+    from lmisafe.errors import InputError
+
+    try:
+        data = read_certificate(cert)
+        report = verify_certificate(data, exact=exact, source=str(cert))
+    except InputError as e:
+        if json_out:
+            emit_json(
+                {
+                    "status": "malformed",
+                    "valid": False,
+                    "message": str(e),
+                    "source": e.source,
+                    "field": e.field,
+                    "expected": e.expected,
+                    "found": e.found,
+                }
+            )
+        raise
+    if json_out:
+        emit_json(report.to_dict())
+    elif not quiet:
+        from rich.console import Console
+
+        from lmisafe.cli.report import print_report
+
+        print_report(Console(highlight=False, soft_wrap=True, emoji=False), report, str(cert))
+    elif not report.valid:
+        sys.stderr.write(f"{cert}: {report.message}\n")
+    return report.return_code

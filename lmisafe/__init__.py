@@ -18,12 +18,11 @@ from typing import Any
 __version__ = "0.1.0"
 
 __all__ = [
-    "CertificateRejected",
-    "Infeasible",
     "InputError",
     "LmisafeError",
     "Problem",
     "SolverFailure",
+    "Status",
     "__version__",
     "bisect",
     "design",
@@ -46,9 +45,8 @@ _LAZY: dict[str, str] = {
     "bisect": "studies.sweep",
     "InputError": "errors",
     "LmisafeError": "errors",
-    "Infeasible": "errors",
     "SolverFailure": "errors",
-    "CertificateRejected": "errors",
+    "Status": "status",
 }
 
 

@@ -1,18 +1,16 @@
-"""The exception family of lmisafe and the exit code each one maps to.
+"""The exception family of lmisafe; each carries the exit code of its :class:`Status`.
 
-One place maps outcomes to exit codes (``cli.py`` reads ``exit_code``), the same for every verb:
-
-* 0 success (feasible and verified, certificate valid),
-* 1 the answer is no (:class:`Infeasible`, :class:`CertificateRejected`),
-* 2 bad input or usage (:class:`InputError`),
-* 3 solver or numerical failure (:class:`SolverFailure`): nothing trusted was produced.
+Verdicts (feasible, infeasible, valid, rejected) are results, not exceptions; what is raised
+is what stops a command: bad input or usage (:class:`InputError`, ``bad-input``, exit 2) and
+a failure that left nothing trusted (:class:`SolverFailure`, ``failed``, exit 3).  The one
+map from outcome to exit code is :mod:`lmisafe.status`.
 """
 
 from __future__ import annotations
 
+from lmisafe.status import Status
+
 __all__ = [
-    "CertificateRejected",
-    "Infeasible",
     "InputError",
     "LmisafeError",
     "SolverFailure",
@@ -24,7 +22,7 @@ __all__ = [
 class LmisafeError(Exception):
     """Base class: every error lmisafe raises on purpose carries an exit code."""
 
-    exit_code = 3
+    exit_code = Status.FAILED.exit_code
 
 
 class InputError(LmisafeError, ValueError):
@@ -43,7 +41,7 @@ class InputError(LmisafeError, ValueError):
         What the field should hold and what it holds.
     """
 
-    exit_code = 2
+    exit_code = Status.BAD_INPUT.exit_code
 
     def __init__(
         self,
@@ -73,22 +71,10 @@ class InputError(LmisafeError, ValueError):
         super().__init__(f"{head}: {body}" if head else body)
 
 
-class Infeasible(LmisafeError):
-    """The solvers established that the conditions have no solution (exit 1)."""
-
-    exit_code = 1
-
-
-class CertificateRejected(LmisafeError):
-    """A certificate (or a solver's candidate) failed the independent re-check (exit 1)."""
-
-    exit_code = 1
-
-
 class SolverFailure(LmisafeError):
     """Solver or numerical failure after the fallback: nothing trusted was produced (exit 3)."""
 
-    exit_code = 3
+    exit_code = Status.FAILED.exit_code
 
 
 def require_mapping(

@@ -16,7 +16,6 @@ writers never share a temporary file.
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -195,7 +194,3 @@ def check_header(data: dict[str, Any], source: str = "<certificate>") -> None:
             expected=f"{VERSION} (supported versions: {VERSION})",
             found=repr(data.get("version")),
         )
-
-
-def finite_float(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)

@@ -560,6 +560,3 @@ def plot(
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point."""
     app(args=argv, prog_name="lmisafe")
-
-
-CommandFn = Callable[..., None]

@@ -25,7 +25,6 @@ from lmisafe.linalg import matmul as mm
 __all__ = [
     "Condition",
     "containment_conditions",
-    "eye",
     "given_gain_condition",
     "lyapunov_block",
     "scalar",
@@ -66,19 +65,6 @@ class Condition:
 
 def is_exact(x: Any) -> bool:
     return isinstance(x, Fraction) or (isinstance(x, np.ndarray) and x.dtype == object)
-
-
-def eye(n: int, exact: bool) -> np.ndarray:
-    if not exact:
-        return np.eye(n)
-    out = np.full((n, n), Fraction(0), dtype=object)
-    for i in range(n):
-        out[i, i] = Fraction(1)
-    return out
-
-
-def zeros(shape: tuple[int, int], exact: bool) -> np.ndarray:
-    return np.full(shape, Fraction(0), dtype=object) if exact else np.zeros(shape)
 
 
 def scalar(x: Any) -> np.ndarray:

@@ -1,5 +1,14 @@
 """The certificate: a schema-versioned JSON document that embeds its problem.
 
+:class:`Certificate` is the one builder and the one reader: the pipeline builds one with
+:meth:`Certificate.build`, ``verify``, ``simulate``, ``plot``, ``report`` and ``compare`` read
+it through its typed accessors (every missing key, wrong shape or non-finite number is an
+:class:`~lmisafe.errors.InputError` naming the file and the field), and it writes itself
+atomically (:meth:`Certificate.write`).  Its JSON form, :attr:`Certificate.document`, is what
+``lmisafe.design(...).certificate`` returns and what the published schema
+(:mod:`lmisafe.checking.schema`, generated from :data:`SECTIONS` and the method registry)
+describes.
+
 Keys (version 1): ``format`` ("lmisafe-certificate"), ``version``, ``method``, ``objective``,
 ``formulation``, ``problem`` (the YAML problem's shape, vertices explicit), ``controller.K``,
 ``barrier`` (``P``, ``p``; more for some methods), ``multipliers`` (``G``, ``T``, ``sigma1``,
@@ -16,18 +25,25 @@ writers never share a temporary file.
 from __future__ import annotations
 
 import json
+import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
 
 from lmisafe.errors import InputError, require_mapping
 
+if TYPE_CHECKING:
+    from lmisafe.model.problem import Problem
+
 __all__ = [
     "FORMAT",
+    "SECTIONS",
     "VERSION",
+    "Certificate",
     "atomic_write",
     "atomic_write_text",
     "certificate_to_json",
@@ -39,6 +55,31 @@ __all__ = [
 
 FORMAT = "lmisafe-certificate"
 VERSION = 1
+
+#: The top-level keys of a version-1 certificate, in the order they are written, and what
+#: each holds (the published schema's descriptions come from here).  ``format``, ``version``,
+#: ``method`` and ``problem`` are required; a method's fields (registry) say which of
+#: ``controller``, ``barrier``, ``multipliers`` it needs.
+SECTIONS: dict[str, str] = {
+    "format": "the constant 'lmisafe-certificate'",
+    "version": "the format version (1)",
+    "lmisafe_version": "the lmisafe that wrote it (informational)",
+    "method": "the registered method whose conditions the certificate satisfies",
+    "objective": "the design objective (informational)",
+    "formulation": "paper or exact: which conditions apply (absent: paper)",
+    "margin": "the margin every strict LMI was imposed with (informational)",
+    "problem": "the problem it is a certificate for, vertices explicit",
+    "controller": "the gain K",
+    "barrier": "the barrier matrix and level (P, p; P_vertices, V for Theorem 3)",
+    "multipliers": "the S-procedure and sector multipliers the conditions read",
+    "variables": "the solver's variables (W, Y, Z, R...), informational",
+    "op1": "OP1 (21) details (Theorem 3), informational",
+    "search": "the search that chose h or sigma1, informational",
+    "solver_margins": "each LMI's smallest eigenvalue in the solver's coordinates",
+    "solver": "the solver, its status, times and every attempt, informational",
+    "margins": "the independent check's per-condition margins (P-coordinates)",
+}
+REQUIRED = ("format", "version", "method", "problem")
 
 
 def jsonable(x: Any) -> Any:
@@ -194,3 +235,246 @@ def check_header(data: dict[str, Any], source: str = "<certificate>") -> None:
             expected=f"{VERSION} (supported versions: {VERSION})",
             found=repr(data.get("version")),
         )
+
+
+# --------------------------------------------------------------------------- typed reads
+
+
+def lookup(cert: Mapping[str, Any], path: str, source: str) -> Any:
+    """The value at a dotted ``path`` (InputError naming it when missing)."""
+    node: Any = cert
+    for part in path.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            raise InputError(
+                "", source=source, field=path, expected="a value", found="nothing (missing key)"
+            )
+        node = node[part]
+    return node
+
+
+def number(x: Any, source: str, path: str) -> float:
+    """A finite JSON number as float (InputError naming ``path`` otherwise)."""
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        raise InputError(
+            "", source=source, field=path, expected="a finite number", found=repr(x)[:40]
+        )
+    try:
+        v = float(x)
+    except OverflowError:
+        v = math.inf
+    if not math.isfinite(v):
+        raise InputError(
+            "", source=source, field=path, expected="a finite number", found=repr(x)[:40]
+        )
+    return v
+
+
+def matrix(x: Any, shape: tuple[int, int], source: str, path: str) -> np.ndarray:
+    """A list of rows of the given shape, finite entries, as a float array."""
+    if isinstance(x, np.ndarray):
+        x = x.tolist()
+    if (
+        not isinstance(x, list)
+        or len(x) != shape[0]
+        or not all(isinstance(r, list) and len(r) == shape[1] for r in x)
+    ):
+        found = f"{type(x).__name__}, not a list of lists"
+        if isinstance(x, list) and all(isinstance(r, list) for r in x):
+            found = f"{len(x)} rows of lengths {sorted({len(r) for r in x})}"
+        raise InputError(
+            "", source=source, field=path, expected=f"a matrix of shape {shape}", found=found
+        )
+    return np.array(
+        [
+            [number(v, source, f"{path}[{i}][{j}]") for j, v in enumerate(r)]
+            for i, r in enumerate(x)
+        ],
+        dtype=float,
+    )
+
+
+def check_symmetric(M: np.ndarray, source: str, path: str) -> None:
+    """InputError unless ``M`` is exactly symmetric as stored."""
+    bad = np.argwhere(M != M.T)
+    if bad.size:
+        i, j = (int(k) for k in bad[0])
+        raise InputError(
+            "",
+            source=source,
+            field=path,
+            expected="a symmetric matrix",
+            found=f"[{i}][{j}] = {M[i, j]!r} but [{j}][{i}] = {M[j, i]!r}",
+        )
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """A certificate document with its typed reader and its writer.
+
+    Attributes
+    ----------
+    document : dict
+        The JSON document (plain types: lists of rows for matrices), keys as in
+        :data:`SECTIONS`.
+    source : str
+        Where it came from (the file), named in every error message.
+    """
+
+    document: dict[str, Any]
+    source: str = "<certificate>"
+
+    # -- reading ----------------------------------------------------------------------
+    @classmethod
+    def read(cls, path: str | os.PathLike[str]) -> Certificate:
+        """Read and structurally check a certificate file (:func:`read_certificate`)."""
+        return cls(read_certificate(path), str(path))
+
+    @classmethod
+    def parse(cls, text: str, source: str = "<certificate>") -> Certificate:
+        """Parse certificate JSON text (:func:`parse_certificate`)."""
+        return cls(parse_certificate(text, source), source)
+
+    @classmethod
+    def of(cls, data: Mapping[str, Any], source: str = "<certificate>") -> Certificate:
+        """A parsed mapping (e.g. ``design(...).certificate``), its header checked."""
+        require_mapping(data, source, "(top level)")
+        check_header(dict(data), source)
+        return cls(dict(data), source)
+
+    # -- building and writing ---------------------------------------------------------
+    @classmethod
+    def build(
+        cls,
+        *,
+        method: str,
+        objective: str,
+        formulation: str,
+        margin: float,
+        problem: Mapping[str, Any],
+        sections: Mapping[str, Any],
+        lmisafe_version: str,
+    ) -> Certificate:
+        """The certificate of a solved design: header, the embedded problem (the YAML
+        shape, :meth:`~lmisafe.model.problem.Problem.to_dict`) and the method's sections
+        (numpy arrays become lists)."""
+        doc: dict[str, Any] = {
+            "format": FORMAT,
+            "version": VERSION,
+            "lmisafe_version": lmisafe_version,
+            "method": method,
+            "objective": objective,
+            "formulation": formulation,
+            "margin": margin,
+            "problem": jsonable(dict(problem)),
+        }
+        for key, value in sections.items():
+            if key not in SECTIONS or key in REQUIRED:
+                raise ValueError(f"not a certificate section: {key!r}")
+            doc[key] = jsonable(value)
+        return cls(doc, "candidate")
+
+    def with_sections(self, **sections: Any) -> Certificate:
+        """A copy with top-level sections added or replaced (e.g. ``margins``, ``search``)."""
+        bad = [k for k in sections if k not in SECTIONS or k in REQUIRED]
+        if bad:
+            raise ValueError(f"not a certificate section: {bad}")
+        return Certificate({**self.document, **jsonable(sections)}, self.source)
+
+    def to_json(self) -> str:
+        """The JSON text (:func:`certificate_to_json`)."""
+        return certificate_to_json(self.document)
+
+    def write(self, path: str | os.PathLike[str]) -> None:
+        """Write the file atomically (:func:`atomic_write_text`)."""
+        atomic_write_text(path, self.to_json())
+
+    # -- typed access -----------------------------------------------------------------
+    def lookup(self, path: str) -> Any:
+        """The value at a dotted path (InputError naming the file and the field)."""
+        return lookup(self.document, path, self.source)
+
+    def number(self, path: str) -> float:
+        """A finite number at ``path``."""
+        return number(self.lookup(path), self.source, path)
+
+    def matrix(self, path: str, shape: tuple[int, int]) -> np.ndarray:
+        """A matrix of ``shape`` at ``path``."""
+        return matrix(self.lookup(path), shape, self.source, path)
+
+    def section(self, name: str) -> Mapping[str, Any]:
+        """A top-level section as a mapping (empty when absent; InputError if not a mapping)."""
+        value = self.document.get(name)
+        if value is None:
+            return {}
+        require_mapping(value, self.source, name)
+        return value
+
+    @property
+    def method(self) -> str:
+        """The certificate's method name (InputError unless a string)."""
+        name = self.document.get("method")
+        if not isinstance(name, str):
+            raise InputError(
+                "", source=self.source, field="method", expected="a method name", found=repr(name)
+            )
+        return name
+
+    @property
+    def objective(self) -> str:
+        return str(self.document.get("objective", ""))
+
+    @property
+    def formulation(self) -> str:
+        """``paper`` or ``exact`` (a certificate without the key is a paper one)."""
+        return str(self.document.get("formulation", "paper"))
+
+    def embedded_problem(self, method: str | None = None) -> Problem:
+        """The embedded problem, validated for ``method`` (the certificate's own when it
+        names one; ``None``: the default method for the problem, as ``simulate`` reads any
+        certificate).  The problem's own ``design.method``, if stated, must agree."""
+        from lmisafe.methods.loading import problem_from_dict
+
+        raw = self.lookup("problem")
+        require_mapping(raw, self.source, "problem")
+        design = raw.get("design")
+        if design is None:
+            design = {}
+        require_mapping(design, self.source, "problem.design")
+        data = dict(raw)
+        if method is not None:
+            stated = design.get("method")
+            if stated not in (None, "auto", method):
+                raise InputError(
+                    "",
+                    source=self.source,
+                    field="problem.design.method",
+                    expected=f"{method!r} (the certificate's method) or nothing",
+                    found=repr(stated),
+                )
+            data["design"] = {**design, "method": method}
+        return problem_from_dict(data, source=f"{self.source}: problem")
+
+    def barrier_measures(self) -> dict[str, float]:
+        """Size of the barrier set B = E(P, p), comparable across formulations.
+
+        Returns ``trace_W`` (trace P^-1, the paper's objective), ``trace_B`` =
+        trace (P/p)^-1, ``logdet_B`` = log det (P/p)^-1, ``h`` (the initial level) and
+        ``volume_ratio`` = vol(B) / vol(S).
+        """
+        from lmisafe.model.sets import volume
+
+        P = np.asarray(self.lookup("barrier.P"), dtype=float)
+        p = self.number("barrier.p")
+        W = np.linalg.inv(P)
+        W = (W + W.T) / 2
+        _sign, logdet = np.linalg.slogdet(p * W)
+        S = np.asarray(self.lookup("problem.safe.S"), dtype=float)
+        return {
+            "trace_W": float(np.trace(W)),
+            "trace_B": float(p * np.trace(W)),
+            "logdet_B": float(logdet),
+            "h": self.number("problem.initial.h"),
+            "volume_ratio": volume(P, p) / volume(S, self.number("problem.safe.s")),
+        }

@@ -51,12 +51,11 @@ from typing import Any
 
 import numpy as np
 
-from lmisafe.checking.certificate import check_header
-from lmisafe.errors import InputError, require_mapping
+from lmisafe.checking.certificate import Certificate, check_symmetric, matrix
+from lmisafe.errors import InputError
 from lmisafe.linalg import exact_pd, exact_psd, float_min_eig, to_bounded, to_fractions
 from lmisafe.methods import USES, Method, get_method
 from lmisafe.methods.conditions import Condition
-from lmisafe.methods.loading import problem_from_dict
 from lmisafe.model.problem import Problem
 
 __all__ = [
@@ -212,95 +211,8 @@ class Report:
 # --------------------------------------------------------------------------- values
 
 
-def _lookup(cert: Mapping[str, Any], path: str, source: str) -> Any:
-    node: Any = cert
-    for part in path.split("."):
-        if not isinstance(node, Mapping) or part not in node:
-            raise InputError(
-                "", source=source, field=path, expected="a value", found="nothing (missing key)"
-            )
-        node = node[part]
-    return node
-
-
-def _number(x: Any, source: str, path: str) -> float:
-    if isinstance(x, np.generic):
-        x = x.item()
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        raise InputError(
-            "", source=source, field=path, expected="a finite number", found=repr(x)[:40]
-        )
-    try:
-        v = float(x)
-    except OverflowError:
-        v = math.inf
-    if not math.isfinite(v):
-        raise InputError(
-            "", source=source, field=path, expected="a finite number", found=repr(x)[:40]
-        )
-    return v
-
-
-def _matrix(x: Any, shape: tuple[int, int], source: str, path: str) -> np.ndarray:
-    if isinstance(x, np.ndarray):
-        x = x.tolist()
-    if (
-        not isinstance(x, list)
-        or len(x) != shape[0]
-        or not all(isinstance(r, list) and len(r) == shape[1] for r in x)
-    ):
-        found = f"{type(x).__name__}, not a list of lists"
-        if isinstance(x, list) and all(isinstance(r, list) for r in x):
-            found = f"{len(x)} rows of lengths {sorted({len(r) for r in x})}"
-        raise InputError(
-            "", source=source, field=path, expected=f"a matrix of shape {shape}", found=found
-        )
-    return np.array(
-        [
-            [_number(v, source, f"{path}[{i}][{j}]") for j, v in enumerate(r)]
-            for i, r in enumerate(x)
-        ],
-        dtype=float,
-    )
-
-
-def _check_symmetric(M: np.ndarray, source: str, path: str) -> None:
-    bad = np.argwhere(M != M.T)
-    if bad.size:
-        i, j = (int(k) for k in bad[0])
-        raise InputError(
-            "",
-            source=source,
-            field=path,
-            expected="a symmetric matrix",
-            found=f"[{i}][{j}] = {M[i, j]!r} but [{j}][{i}] = {M[j, i]!r}",
-        )
-
-
-def _problem_for(cert: Mapping[str, Any], method: Method, source: str) -> Problem:
-    """The embedded problem, validated for the certificate's method."""
-    raw = _lookup(cert, "problem", source)
-    require_mapping(raw, source, "problem")
-    design = raw.get("design")
-    if design is None:
-        design = {}
-    require_mapping(design, source, "problem.design")
-    stated = design.get("method")
-    if stated not in (None, "auto", method.name):
-        raise InputError(
-            "",
-            source=source,
-            field="problem.design.method",
-            expected=f"{method.name!r} (the certificate's method) or nothing",
-            found=repr(stated),
-        )
-    data = dict(raw)
-    data["design"] = {**design, "method": method.name}
-    return problem_from_dict(data, source=f"{source}: problem")
-
-
 def certificate_values(
-    cert: Mapping[str, Any], source: str = "<certificate>"
+    cert: Mapping[str, Any] | Certificate, source: str = "<certificate>"
 ) -> tuple[Method, Problem, dict[str, Any]]:
     """The method, the embedded problem and the numbers (float64) the conditions read.
 
@@ -315,15 +227,9 @@ def certificate_values(
         missing keys, wrong shapes, non-finite numbers, an asymmetric P, a problem that does
         not validate for the method.
     """
-    require_mapping(cert, source, "(top level)")
-    check_header(dict(cert), source)
-    method_name = cert.get("method")
-    if not isinstance(method_name, str):
-        raise InputError(
-            "", source=source, field="method", expected="a method name", found=repr(method_name)
-        )
-    method = get_method(method_name, source=source)
-    problem = _problem_for(cert, method, source)
+    c = cert if isinstance(cert, Certificate) else Certificate.of(cert, source)
+    method = get_method(c.method, source=c.source)
+    problem = c.embedded_problem(method.name)
     dims = {"nx": problem.n_x, "nu": problem.n_u, "N": problem.N}
     v: dict[str, Any] = {
         "A": list(problem.A),
@@ -336,45 +242,45 @@ def certificate_values(
     }
     if problem.K is not None:
         v["K_given"] = problem.K
-    formulation = cert.get("formulation", "paper")
+    formulation = c.formulation
     if formulation not in method.formulations or formulation != problem.design.formulation:
         raise InputError(
             "",
-            source=source,
+            source=c.source,
             field="formulation",
             expected=f"one of {', '.join(method.formulations)} for {method.name}, the same "
             f"as problem.design.formulation ({problem.design.formulation!r})",
             found=repr(formulation),
         )
     for name, fld in method.fields_for(formulation).items():
-        raw = _lookup(cert, fld.path, source)
         shape = tuple(dims[d] if isinstance(d, str) else d for d in fld.shape)
         if fld.per_vertex:
+            raw = c.lookup(fld.path)
             if not isinstance(raw, list) or len(raw) != problem.N:
                 found = f"{len(raw)} items" if isinstance(raw, list) else type(raw).__name__
                 raise InputError(
                     "",
-                    source=source,
+                    source=c.source,
                     field=fld.path,
                     expected=f"a list of {problem.N} matrices (one per vertex)",
                     found=found,
                 )
-            mats = [_matrix(m, shape, source, f"{fld.path}[{i}]") for i, m in enumerate(raw)]  # type: ignore[arg-type]
+            mats = [matrix(m, shape, c.source, f"{fld.path}[{i}]") for i, m in enumerate(raw)]  # type: ignore[arg-type]
             if fld.symmetric:
                 for i, m in enumerate(mats):
-                    _check_symmetric(m, source, f"{fld.path}[{i}]")
+                    check_symmetric(m, c.source, f"{fld.path}[{i}]")
             v[name] = mats
         elif shape == ():
-            v[name] = _number(raw, source, fld.path)
+            v[name] = c.number(fld.path)
         else:
-            m = _matrix(raw, shape, source, fld.path)  # type: ignore[arg-type]
+            m = c.matrix(fld.path, shape)  # type: ignore[arg-type]
             if fld.symmetric:
-                _check_symmetric(m, source, fld.path)
+                check_symmetric(m, c.source, fld.path)
             v[name] = m
     if method.saturation == USES and problem.u_max is None:
         raise InputError(
             "",
-            source=source,
+            source=c.source,
             field="problem.saturation",
             expected=f"saturation limits for {method.name}",
             found="none",
@@ -536,7 +442,7 @@ def semantic_slacks(v: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 
 def verify_certificate(
-    cert: Mapping[str, Any], *, exact: bool = False, source: str = "<certificate>"
+    cert: Mapping[str, Any] | Certificate, *, exact: bool = False, source: str = "<certificate>"
 ) -> Report:
     """Re-check a certificate (a parsed JSON mapping) without any solver.
 

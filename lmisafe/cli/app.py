@@ -147,11 +147,7 @@ def design(
     Exit 0 feasible and verified, 1 infeasible, 2 bad input, 3 solver failure.
     """
     with guarded(json_out):
-        from lmisafe.checking.certificate import (
-            atomic_write_text,
-            certificate_to_json,
-            check_output_dir,
-        )
+        from lmisafe.checking.certificate import Certificate, check_output_dir
         from lmisafe.methods import IGNORES, USES, all_methods, get_method
         from lmisafe.methods.loading import load_problem
         from lmisafe.studies.design import design as run_design
@@ -185,7 +181,7 @@ def design(
             raise typer.Exit(result.return_code)
         cert = result.certificate
         if out is not None:
-            atomic_write_text(out, certificate_to_json(cert))
+            Certificate.of(cert).write(out)
         if json_out:
             emit_json(cert)
         elif not quiet:
@@ -489,17 +485,17 @@ def simulate(
     """
     with guarded(json_out):
         from lmisafe.checking.certificate import (
+            Certificate,
             atomic_write_text,
             certificate_to_json,
             check_output_dir,
-            read_certificate,
         )
         from lmisafe.studies.simulate import closed_loop_from_certificate
         from lmisafe.studies.simulate import simulate as run_simulation
 
         if out is not None:
             check_output_dir(out)
-        loop = closed_loop_from_certificate(read_certificate(cert), source=str(cert))
+        loop = closed_loop_from_certificate(Certificate.read(cert))
         rep = run_simulation(loop, samples=samples, alpha=alpha, t_final=t_final, seed=seed)
         if out is not None:
             atomic_write_text(out, certificate_to_json(rep.to_dict()))
@@ -539,11 +535,11 @@ def plot(
     Exit 0 written, 2 bad input.
     """
     with guarded():
-        from lmisafe.checking.certificate import read_certificate
+        from lmisafe.checking.certificate import Certificate
         from lmisafe.cli.plot import parse_dims, plot_certificates
         from lmisafe.studies.simulate import closed_loop_from_certificate
 
-        loops = [closed_loop_from_certificate(read_certificate(c), source=str(c)) for c in certs]
+        loops = [closed_loop_from_certificate(Certificate.read(c)) for c in certs]
         plot_certificates(
             loops,
             out,

@@ -6,10 +6,12 @@ Presentation only: takes results and certificates, computes nothing but display 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lmisafe.checking.certificate import Certificate
 from lmisafe.methods import get_method
 from lmisafe.model.sets import semi_axes
 
@@ -84,48 +86,50 @@ def print_report(console: Console, report: Report, source: str) -> None:
         console.print(f"certified: {report.certified}")
 
 
-def print_design(console: Console, cert: dict[str, Any], report: Report, title: str) -> None:
-    prob = cert["problem"]
+def print_design(
+    console: Console, cert: Mapping[str, Any] | Certificate, report: Report, title: str
+) -> None:
+    """The design report: K, the barrier, the multipliers, the solver, the check's margins."""
+    c = cert if isinstance(cert, Certificate) else Certificate.of(cert)
+    prob = c.section("problem")
     console.print(
-        f"[bold]{prob['name']}[/]: {title}  (objective {cert['objective']}, "
-        f"formulation {cert.get('formulation', 'paper')}, margin {cert['margin']:g})"
+        f"[bold]{prob['name']}[/]: {title}  (objective {c.objective}, "
+        f"formulation {c.formulation}, margin {c.number('margin'):g})"
     )
-    if cert["objective"] == "max-h" or "search" in cert:
-        s1 = cert.get("search", {}).get("sigma1")
+    search = c.section("search")
+    if c.objective == "max-h" or search:
+        s1 = search.get("sigma1")
         console.print(
-            f"initial level h = {prob['initial']['h']:.6g}"
-            + (" (the largest certified)" if cert["objective"] == "max-h" else "")
+            f"initial level h = {c.number('problem.initial.h'):.6g}"
+            + (" (the largest certified)" if c.objective == "max-h" else "")
             + (f", sigma1 = {s1:.4g} (searched)" if s1 is not None else "")
         )
-    K = cert["controller"]["K"]
-    console.print("K =\n" + format_matrix(K))
-    bar = cert["barrier"]
+    console.print("K =\n" + format_matrix(c.lookup("controller.K")))
+    bar = c.section("barrier")
+    p = c.number("barrier.p")
     if "P" in bar:
         P = np.asarray(bar["P"], dtype=float)
         console.print("P = W^-1 =\n" + format_matrix(P))
-        console.print(f"p = {bar['p']:.6g}")
-        axes, _ = semi_axes(P, float(bar["p"]))
+        console.print(f"p = {p:.6g}")
+        axes, _ = semi_axes(P, p)
         console.print("semi-axes of B = E(P, p): " + ", ".join(f"{a:.4f}" for a in axes))
     if "V" in bar:  # Theorem 3: P(alpha) = sum alpha_i P_i and OP1's V (21)
         for i, Pi in enumerate(bar["P_vertices"]):
             console.print(f"P_{i + 1} =\n" + format_matrix(Pi))
-        console.print(f"p = {bar['p']:.6g}")
+        console.print(f"p = {p:.6g}")
         console.print("V (OP1, V >= P_i) =\n" + format_matrix(bar["V"]))
-        axes, _ = semi_axes(np.asarray(bar["V"], dtype=float), float(bar["p"]))
+        axes, _ = semi_axes(np.asarray(bar["V"], dtype=float), p)
         console.print("semi-axes of E(V, p): " + ", ".join(f"{a:.4f}" for a in axes))
-    mult = cert.get("multipliers", {})
+    mult = c.section("multipliers")
     if "G" in mult:
         console.print("G =\n" + format_matrix(mult["G"]))
     if "T" in mult:
-        console.print(
-            "T = Y^-1 = diag("
-            + ", ".join(f"{np.asarray(mult['T'])[j, j]:.4g}" for j in range(len(mult["T"])))
-            + ")"
-        )
-    notes = get_method(cert["method"]).report_notes
-    for line in notes(cert) if notes is not None else []:
+        T = np.asarray(mult["T"], dtype=float)
+        console.print("T = Y^-1 = diag(" + ", ".join(f"{T[j, j]:.4g}" for j in range(len(T))) + ")")
+    notes = get_method(c.method).report_notes
+    for line in notes(c.document) if notes is not None else []:
         console.print(line)
-    s = cert["solver"]
+    s = c.section("solver")
     st = s.get("solve_time")
     console.print(
         f"solver: {s['name']}{' (chosen by solver.name auto)' if s.get('auto') else ''}"

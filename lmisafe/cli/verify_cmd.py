@@ -20,13 +20,12 @@ def run_verify(
     caller to report; with ``json_out`` a ``{"status": "malformed", ...}`` report is written
     to stdout first, so a script reading stdout always gets JSON.
     """
-    from lmisafe.checking.certificate import read_certificate
+    from lmisafe.checking.certificate import Certificate
     from lmisafe.checking.verify import verify_certificate
     from lmisafe.errors import InputError
 
     try:
-        data = read_certificate(cert)
-        report = verify_certificate(data, exact=exact, source=str(cert))
+        report = verify_certificate(Certificate.read(cert), exact=exact)
     except InputError as e:
         if json_out:
             emit_json(

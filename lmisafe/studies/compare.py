@@ -19,9 +19,9 @@ import time
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
+from lmisafe.checking.certificate import Certificate
 from lmisafe.errors import InputError
 from lmisafe.methods import Method, all_methods, get_method
-from lmisafe.methods.objectives import barrier_measures
 from lmisafe.model.problem import Problem
 
 __all__ = ["CompareRow", "compare", "to_markdown"]
@@ -141,7 +141,7 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
         if main.design.formulation == "exact":
             row.sigma1 = None
         if cert is not None:
-            m = barrier_measures(cert)
+            m = Certificate.of(cert).barrier_measures()
             row.trace_W, row.trace_B = m["trace_W"], m["trace_B"]
             row.logdet_B, row.volume_ratio = m["logdet_B"], m["volume_ratio"]
             if main.design.sigma1_auto:

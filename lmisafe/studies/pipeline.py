@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from lmisafe import __version__
-from lmisafe.checking.certificate import FORMAT, VERSION, jsonable
+from lmisafe.checking.certificate import Certificate
 from lmisafe.checking.verify import Report, verify_certificate
 from lmisafe.methods import get_method
 from lmisafe.model.problem import Problem
@@ -70,21 +70,11 @@ def _certificate(
     att: Attempt,
     form: Formulation,
     solver_margins: bool = True,
-) -> dict[str, Any]:
-    cert: dict[str, Any] = {
-        "format": FORMAT,
-        "version": VERSION,
-        "lmisafe_version": __version__,
-        "method": problem.method,
-        "objective": problem.design.objective,
-        "formulation": problem.design.formulation,
-        "margin": problem.design.margin,
-        "problem": problem.to_dict(),
-    }
-    cert.update(jsonable(parts))
+) -> Certificate:
+    sections = dict(parts)
     if solver_margins:  # for the record only (the check never reads them)
-        cert["solver_margins"] = jsonable(form.solver_margins())
-    cert["solver"] = {
+        sections["solver_margins"] = form.solver_margins()
+    sections["solver"] = {
         "name": att.solver,
         "status": att.status,
         "bounded": att.bounded,
@@ -93,7 +83,15 @@ def _certificate(
         "wall_time": att.wall_time,
         "iterations": att.iterations,
     }
-    return cert
+    return Certificate.build(
+        method=problem.method,
+        objective=problem.design.objective,
+        formulation=problem.design.formulation,
+        margin=problem.design.margin,
+        problem=problem.to_dict(),
+        sections=sections,
+        lmisafe_version=__version__,
+    )
 
 
 def closed_loop_precheck(problem: Problem) -> str | None:
@@ -167,7 +165,7 @@ def design_once(
             changes = parts.pop("problem_changes", None)  # exact max-h: the certified h
             certified = problem.with_changes(**changes) if changes else problem
             cert = _certificate(certified, parts, att, form, solver_margins)
-            report = verify_certificate(cert, source="candidate")
+            report = verify_certificate(cert)
         except (ValueError, ArithmeticError, TypeError) as e:  # singular W, NaN, ...
             att.message = (att.message + f" candidate unusable: {e}").strip()
             return False, None
@@ -183,11 +181,11 @@ def design_once(
     if outcome.verdict == "feasible":
         cert = outcome.accepted
         report = holder["report"]
-        cert["margins"] = [r.to_dict() for r in report.results]
-        cert["solver"]["attempts"] = [a.to_dict() for a in outcome.attempts]
+        solver = {**cert.section("solver"), "attempts": [a.to_dict() for a in outcome.attempts]}
         if outcome.auto is not None:  # solver.name: auto -- what it chose and why
-            cert["solver"]["auto"] = outcome.auto
-        res.certificate = cert
+            solver["auto"] = outcome.auto
+        cert = cert.with_sections(margins=[r.to_dict() for r in report.results], solver=solver)
+        res.certificate = cert.document
         res.report = report
         res.problem = holder["problem"]
     return res

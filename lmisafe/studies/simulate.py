@@ -49,9 +49,8 @@ from typing import Any
 
 import numpy as np
 
-from lmisafe.checking.verify import _lookup, _matrix, _number
+from lmisafe.checking.certificate import Certificate, matrix
 from lmisafe.errors import InputError, SolverFailure
-from lmisafe.methods.loading import problem_from_dict
 from lmisafe.model.problem import Problem
 from lmisafe.model.sets import boundary_points
 
@@ -147,7 +146,7 @@ def _spd(M: np.ndarray, source: str, path: str) -> np.ndarray:
 
 
 def closed_loop_from_certificate(
-    cert: Mapping[str, Any], source: str = "<certificate>"
+    cert: Mapping[str, Any] | Certificate, source: str = "<certificate>"
 ) -> ClosedLoop:
     """Read the closed loop and its barrier from a certificate mapping, without verifying it.
 
@@ -160,33 +159,26 @@ def closed_loop_from_certificate(
         Missing keys, wrong shapes, non-finite numbers, or a barrier matrix that is not
         positive definite (exit 2).
     """
-    raw = _lookup(cert, "problem", source)
-    if not isinstance(raw, Mapping):
-        raise InputError(
-            "", source=source, field="problem", expected="a mapping", found=type(raw).__name__
-        )
-    prob = problem_from_dict(raw, source=f"{source}: problem")
+    c = cert if isinstance(cert, Certificate) else Certificate(dict(cert), source)
+    source = c.source
+    prob = c.embedded_problem()
     n, nu = prob.n_x, prob.n_u
-    ctl = cert.get("controller")
-    if isinstance(ctl, Mapping) and "K" in ctl:
-        K = _matrix(ctl["K"], (nu, n), source, "controller.K")
+    ctl = c.section("controller")
+    if "K" in ctl:
+        K = c.matrix("controller.K", (nu, n))
     elif prob.K is not None:
         K = prob.K
     else:
         raise InputError(
             "", source=source, field="controller.K", expected=f"a gain ({nu}, {n})", found="none"
         )
-    bar = _lookup(cert, "barrier", source)
-    if not isinstance(bar, Mapping):
-        raise InputError(
-            "", source=source, field="barrier", expected="a mapping", found=type(bar).__name__
-        )
-    p = _number(_lookup(cert, "barrier.p", source), source, "barrier.p")
+    bar = c.section("barrier")
+    p = c.number("barrier.p")
     if p <= 0:
         raise InputError("", source=source, field="barrier.p", expected="p > 0", found=f"{p:g}")
     P = Pv = V = None
     if "P" in bar:
-        P = _spd(_matrix(bar["P"], (n, n), source, "barrier.P"), source, "barrier.P")
+        P = _spd(c.matrix("barrier.P", (n, n)), source, "barrier.P")
     elif "P_vertices" in bar:
         raw_pv = bar["P_vertices"]
         if not isinstance(raw_pv, list) or len(raw_pv) != prob.N:
@@ -199,11 +191,11 @@ def closed_loop_from_certificate(
                 + (f" of length {len(raw_pv)}" if isinstance(raw_pv, list) else ""),
             )
         Pv = tuple(
-            _spd(_matrix(m, (n, n), source, f"barrier.P_vertices[{i}]"), source, "barrier.P")
+            _spd(matrix(m, (n, n), source, f"barrier.P_vertices[{i}]"), source, "barrier.P")
             for i, m in enumerate(raw_pv)
         )
         if "V" in bar:
-            V = _spd(_matrix(bar["V"], (n, n), source, "barrier.V"), source, "barrier.V")
+            V = _spd(c.matrix("barrier.V", (n, n)), source, "barrier.V")
     else:
         raise InputError(
             "",
@@ -212,10 +204,9 @@ def closed_loop_from_certificate(
             expected="barrier.P or barrier.P_vertices",
             found="neither",
         )
-    mult = cert.get("multipliers")
     G = None
-    if isinstance(mult, Mapping) and "G" in mult:
-        G = _matrix(mult["G"], (nu, n), source, "multipliers.G")
+    if "G" in c.section("multipliers"):
+        G = c.matrix("multipliers.G", (nu, n))
     return ClosedLoop(
         problem=prob,
         K=K,
@@ -224,8 +215,8 @@ def closed_loop_from_certificate(
         P_vertices=Pv,
         V=V,
         G=G,
-        method=str(cert.get("method", "")),
-        objective=str(cert.get("objective", "")),
+        method=str(c.document.get("method", "")),
+        objective=c.objective,
     )
 
 

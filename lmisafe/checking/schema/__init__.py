@@ -24,17 +24,30 @@ def certificate_schema() -> dict[str, Any]:
 
 
 def build_certificate_schema() -> dict[str, Any]:
-    """The schema generated from the method registry (the shipped file must equal it).
+    """The schema generated from the Certificate type and the method registry (the shipped
+    file must equal it).
 
-    The method-independent part (problem, matrices, header) is kept from the shipped file;
-    the ``method`` enum and one rule per (method, formulation) are derived from each
+    From :mod:`lmisafe.checking.certificate`: the header constants (``format``,
+    ``version``), the required keys and every top-level key with its description
+    (:data:`~lmisafe.checking.certificate.SECTIONS`).  From the registry: the ``method`` enum
+    and one rule per (method, formulation) derived from each
     :class:`~lmisafe.methods.Method`'s fields, so a method cannot be added without its
-    schema.  Regenerate the file with ``python -m lmisafe.schemas``.
+    schema.  The shapes inside the sections (the problem, matrices) are kept from the shipped
+    file.  Regenerate it with ``python -m lmisafe.checking.schema``.
     """
+    from lmisafe.checking.certificate import FORMAT, REQUIRED, SECTIONS, VERSION
     from lmisafe.methods import REGISTRY, _load_all
 
     _load_all()
     schema = certificate_schema()
+    shipped = schema["properties"]
+    props: dict[str, Any] = {}
+    for key, text in SECTIONS.items():
+        props[key] = {**shipped.get(key, {"type": "object"}), "description": text}
+    props["format"] = {"const": FORMAT, "description": SECTIONS["format"]}
+    props["version"] = {"const": VERSION, "description": SECTIONS["version"]}
+    schema["properties"] = props
+    schema["required"] = list(REQUIRED)
     schema["properties"]["method"]["enum"] = sorted(REGISTRY)
     rules: list[dict[str, Any]] = []
     for name in sorted(REGISTRY):

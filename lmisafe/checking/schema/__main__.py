@@ -1,4 +1,4 @@
-"""``python -m lmisafe.schemas``: regenerate the shipped certificate schema from the registry."""
+"""``python -m lmisafe.checking.schema``: regenerate the shipped certificate schema."""
 
 from lmisafe.checking.schema import CERTIFICATE_SCHEMA, build_certificate_schema, schema_text
 

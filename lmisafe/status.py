@@ -19,7 +19,10 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-__all__ = ["EXIT_CODES", "Status", "worst"]
+__all__ = ["EXIT_CODES", "INTERRUPTED", "Status", "worst"]
+
+#: Exit code of a run stopped by Ctrl-C (128 + SIGINT, the shell's convention).
+INTERRUPTED = 130
 
 
 class Status(StrEnum):

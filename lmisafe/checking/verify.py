@@ -57,6 +57,7 @@ from lmisafe.linalg import exact_pd, exact_psd, float_min_eig, to_bounded, to_fr
 from lmisafe.methods import USES, Method, get_method
 from lmisafe.methods.conditions import Condition
 from lmisafe.model.problem import Problem
+from lmisafe.status import Status
 
 __all__ = [
     "ConditionResult",
@@ -66,8 +67,6 @@ __all__ = [
     "semantic_slacks",
     "verify_certificate",
 ]
-
-PASSING = ("pass", "proved")
 
 
 def _finite(x: float | None) -> float | None:
@@ -80,7 +79,7 @@ class ConditionResult:
 
     Attributes
     ----------
-    status : str
+    status : Status
         ``pass``, ``fail``, ``inconclusive`` (float mode) or ``proved``, ``violated`` (exact).
     min_eig : float
         The smallest eigenvalue of M computed in float64 (in exact mode, of M rounded to
@@ -97,14 +96,14 @@ class ConditionResult:
     equation: str
     kind: str
     strict: bool
-    status: str
+    status: Status
     min_eig: float
     bound: float
     pivot: float | None = None
 
     @property
     def ok(self) -> bool:
-        return self.status in PASSING
+        return self.status.ok
 
     @property
     def margin(self) -> float:
@@ -156,22 +155,23 @@ class Report:
         return bool(self.results) and all(r.ok for r in self.results)
 
     @property
-    def status(self) -> str:
+    def status(self) -> Status:
         if self.valid:
-            return "valid"
-        if any(r.status in ("fail", "violated") for r in self.results) or not self.results:
-            return "rejected"
-        return "inconclusive"
+            return Status.VALID
+        bad = (Status.FAIL, Status.VIOLATED)
+        if any(r.status in bad for r in self.results) or not self.results:
+            return Status.REJECTED
+        return Status.INCONCLUSIVE
 
     @property
     def return_code(self) -> int:
-        return 0 if self.valid else 1
+        return self.status.exit_code
 
     @property
     def failures(self) -> list[ConditionResult]:
         """The conditions that did not pass, failed ones first."""
         bad = [r for r in self.results if not r.ok]
-        return sorted(bad, key=lambda r: r.status == "inconclusive")
+        return sorted(bad, key=lambda r: r.status is Status.INCONCLUSIVE)
 
     @property
     def min_margin(self) -> float:
@@ -188,7 +188,7 @@ class Report:
         bad = self.failures
         parts = [r.describe() for r in bad[:5]]
         more = f" and {len(bad) - 5} more" if len(bad) > 5 else ""
-        if self.status == "inconclusive":
+        if self.status is Status.INCONCLUSIVE:
             return (
                 f"certificate not confirmed ({self.mode}): " + "; ".join(parts) + more + "; "
                 "within float rounding of the boundary: run with --exact for a proof either way"
@@ -295,11 +295,11 @@ def certificate_values(
 def _decide_float(c: Condition) -> ConditionResult:
     lam, bound = float_min_eig(c.matrix)
     if lam > bound:
-        status = "pass"
+        status = Status.PASS
     elif lam < -bound:
-        status = "fail"
+        status = Status.FAIL
     else:  # within rounding of the boundary (or non-finite): only the exact check decides
-        status = "inconclusive"
+        status = Status.INCONCLUSIVE
     return ConditionResult(c.name, c.equation, c.kind, c.strict, status, lam, bound)
 
 
@@ -324,7 +324,7 @@ def _decide_exact(c: Condition) -> ConditionResult:
         c.equation,
         c.kind,
         c.strict,
-        "proved" if ok else "violated",
+        Status.PROVED if ok else Status.VIOLATED,
         _float_estimate(c.matrix),
         0.0,
         pivot,
@@ -479,7 +479,7 @@ def verify_certificate(
     except ZeroDivisionError:
         # only the barrier level p can divide (h, s > 0 are checked on input): p = 0 is the
         # empty-interior barrier E(P, 0) = {0}, which cannot contain I = E(H, h), h > 0
-        status = "violated" if exact else "fail"
+        status = Status.VIOLATED if exact else Status.FAIL
         report.results = [ConditionResult("p > 0", "12", "scalar", True, status, 0.0, 0.0)]
         return report
     report.results = check_conditions(conds, exact)

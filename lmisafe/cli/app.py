@@ -21,6 +21,7 @@ from rich.markup import escape
 
 from lmisafe.cli.output import emit_json
 from lmisafe.errors import InputError, LmisafeError
+from lmisafe.status import INTERRUPTED, Status
 
 app = typer.Typer(
     name="lmisafe",
@@ -51,13 +52,13 @@ def guarded(json_out: bool = False) -> Iterator[None]:
         err.print(f"[red]error:[/] {escape(str(e))}", markup=True)
         if json_out:  # --json: stdout still carries one JSON object, whatever happened
             payload: dict[str, Any] = {
-                "status": "error",
+                "status": Status.FAILED,
                 "exit_code": e.exit_code,
                 "message": str(e),
             }
             if isinstance(e, InputError):
                 payload.update(
-                    status="bad-input",
+                    status=Status.BAD_INPUT,
                     source=e.source,
                     field=e.field,
                     expected=e.expected,
@@ -69,7 +70,7 @@ def guarded(json_out: bool = False) -> Iterator[None]:
         raise
     except KeyboardInterrupt:
         err.print("interrupted")
-        raise typer.Exit(130) from None
+        raise typer.Exit(INTERRUPTED) from None
     except Exception as e:  # pragma: no cover - a bug, reported without a traceback
         if os.environ.get("LMISAFE_DEBUG"):
             raise
@@ -77,7 +78,7 @@ def guarded(json_out: bool = False) -> Iterator[None]:
             f"[red]internal error:[/] {type(e).__name__}: {e} "
             "(set LMISAFE_DEBUG=1 for the traceback)"
         )
-        raise typer.Exit(3) from None
+        raise typer.Exit(Status.FAILED.exit_code) from None
 
 
 SetOpt = Annotated[
@@ -167,7 +168,7 @@ def design(
                 f"saturation limits are not used ({users} use them)"
             )
         result = run_design(problem)
-        if result.status != "feasible" or result.certificate is None:
+        if not result.feasible or result.certificate is None:
             if json_out:
                 emit_json(
                     {
@@ -176,7 +177,7 @@ def design(
                         "attempts": [a.to_dict() for a in result.attempts],
                     }
                 )
-            if not quiet or result.status == "failed":
+            if not quiet or result.status is Status.FAILED:
                 err.print(f"{problem.name}: {result.message}")
             raise typer.Exit(result.return_code)
         cert = result.certificate
@@ -436,11 +437,12 @@ def _sweep_summary(result: Any) -> str:
 def _print_sweep(console: Console, result: Any) -> None:
     from rich.table import Table
 
+    from lmisafe.cli.report import style
+
     rows = result.rows if hasattr(result, "rows") else result.probes
     t = Table(title=f"{result.param} ({result.path})", title_justify="left")
     for col in ("value", "status", "objective", "margin", "solve ms", "wall ms", "solver"):
         t.add_column(col, justify="left" if col in ("status", "solver") else "right")
-    styles = {"feasible": "green", "infeasible": "red", "failed": "yellow"}
 
     def num(x: float | None, fmt: str) -> str:
         return "" if x is None else format(x, fmt)
@@ -448,7 +450,7 @@ def _print_sweep(console: Console, result: Any) -> None:
     for r in rows:
         t.add_row(
             f"{r.value:.6g}",
-            f"[{styles[r.status]}]{r.status}{'*' if r.implied else ''}[/]",
+            f"[{style(r.status)}]{r.status}{'*' if r.implied else ''}[/]",
             num(r.objective, ".5g"),
             num(r.min_margin, ".2g"),
             num(r.solve_ms, ".2f"),

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from lmisafe.cli.verify_cmd import run_verify
+from lmisafe.status import INTERRUPTED, Status
 
 __all__ = ["main", "run_verify"]
 
@@ -51,14 +52,14 @@ def _run_fast(cert: Path, flags: dict[str, bool]) -> int:
         return e.exit_code
     except KeyboardInterrupt:
         sys.stderr.write("interrupted\n")
-        return 130
+        return INTERRUPTED
     except Exception as e:  # pragma: no cover - a bug, reported like cli.guarded() does
         if os.environ.get("LMISAFE_DEBUG"):
             raise
         sys.stderr.write(
             f"internal error: {type(e).__name__}: {e} (set LMISAFE_DEBUG=1 for the traceback)\n"
         )
-        return 3
+        return Status.FAILED.exit_code
 
 
 def main(argv: list[str] | None = None) -> None:

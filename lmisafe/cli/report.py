@@ -14,6 +14,7 @@ import numpy as np
 from lmisafe.checking.certificate import Certificate
 from lmisafe.methods import get_method
 from lmisafe.model.sets import semi_axes
+from lmisafe.status import Status
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -22,6 +23,14 @@ if TYPE_CHECKING:
     from lmisafe.checking.verify import Report
 
 __all__ = ["format_matrix", "print_design", "print_report", "print_simulation"]
+
+
+def style(status: str) -> str:
+    """The rich colour of a verdict: success green, "no" red, undecided or failed yellow."""
+    s = Status(status)
+    if s is Status.INCONCLUSIVE or s.exit_code == 3:
+        return "yellow"
+    return "green" if s.ok else "red"
 
 
 def format_matrix(M: Any, digits: int = 4) -> str:
@@ -42,14 +51,14 @@ def margins_table(report: Report, title: str) -> Table:
     t.add_column("min pivot" if exact else "± bound", justify="right", no_wrap=True)
     t.add_column("verdict", no_wrap=True)
     for r in report.results:
-        style = "green" if r.ok else ("yellow" if r.status == "inconclusive" else "red")
+        colour = style(r.status)
         extra = r.pivot if exact else r.bound
         t.add_row(
             r.name,
             r.equation,
             f"{r.min_eig:.4g}",
             "" if extra is None else f"{extra:.2g}",
-            f"[{style}]{r.status}[/]",
+            f"[{colour}]{r.status}[/]",
         )
     return t
 
@@ -65,11 +74,11 @@ def slacks_table(report: Report) -> Table:
     t.add_column("limit", justify="right", no_wrap=True)
     for sl in report.slacks:
         v = sl["value"]
-        style = {True: "green", False: "red"}.get(sl["holds"], "yellow")
+        colour = {True: "green", False: "red"}.get(sl["holds"], "yellow")
         t.add_row(
             sl["check"],
             sl["quantity"],
-            f"[{style}]{'n/a' if v is None else format(v, '.4g')}[/]",
+            f"[{colour}]{'n/a' if v is None else format(v, '.4g')}[/]",
             f"{sl['relation']} {sl['limit']:g}",
         )
     return t
@@ -80,8 +89,8 @@ def print_report(console: Console, report: Report, source: str) -> None:
     console.print(margins_table(report, f"{source}: {report.method} ({report.mode})"))
     if report.slacks:
         console.print(slacks_table(report))
-    style = {"valid": "green", "inconclusive": "yellow"}.get(report.status, "red")
-    console.print(f"[{style}]{report.message}[/]")
+    colour = style(report.status)
+    console.print(f"[{colour}]{report.message}[/]")
     if report.valid:
         console.print(f"certified: {report.certified}")
 
@@ -154,8 +163,7 @@ def print_compare(console: Console, rows: list[Any], title: str) -> None:
         width = max(len(h), *(len(c[i]) for c in cells)) if cells else len(h)
         t.add_column(h, justify="left" if i < 4 else "right", no_wrap=True, min_width=width)
     for c in cells:
-        style = "green" if c[3] == "feasible" else "red"
-        t.add_row(*c[:3], f"[{style}]{c[3]}[/]", *c[4:])
+        t.add_row(*c[:3], f"[{style(c[3])}]{c[3]}[/]", *c[4:])
     wide = Console(file=console.file, width=max(console.width, 140), highlight=False)
     wide.print(t)
     console.print(
@@ -204,5 +212,4 @@ def print_simulation(console: Console, rep: Any, source: str) -> None:
         f"worst initial point: x0 = [{', '.join(f'{v:.6g}' for v in w.x0)}] ({w.label}, "
         f"∂{w.start}), max x'Sx/s = {w.max_safe_level:.6f}"
     )
-    style = "green" if rep.safe else "red"
-    console.print(f"[{style}]{rep.message}[/]")
+    console.print(f"[{style(rep.status)}]{rep.message}[/]")

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from lmisafe.cli.output import emit_json
+from lmisafe.status import Status
 
 __all__ = ["run_verify"]
 
@@ -30,7 +31,7 @@ def run_verify(
         if json_out:
             emit_json(
                 {
-                    "status": "malformed",
+                    "status": Status.MALFORMED,
                     "valid": False,
                     "message": str(e),
                     "source": e.source,

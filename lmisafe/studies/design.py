@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from lmisafe.status import Status
 from lmisafe.studies.pipeline import DesignResult, closed_loop_precheck, design_once
 from lmisafe.studies.search import design_searched
 
@@ -57,6 +58,6 @@ def design(
     if formulation is None and searched(problem):
         why = closed_loop_precheck(problem)
         if why is not None:
-            return DesignResult("infeasible", why, problem)
+            return DesignResult(Status.INFEASIBLE, why, problem)
         return design_searched(problem)
     return design_once(problem, formulation, solver_margins=solver_margins)

@@ -16,14 +16,13 @@ from lmisafe.checking.certificate import Certificate
 from lmisafe.checking.verify import Report, verify_certificate
 from lmisafe.methods import get_method
 from lmisafe.model.problem import Problem
+from lmisafe.status import Status
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.solving.policy import Attempt
 
 __all__ = ["DesignResult", "build_formulation", "closed_loop_precheck", "design_once"]
-
-RETURN_CODES = {"feasible": 0, "infeasible": 1, "failed": 3}
 
 
 @dataclass
@@ -32,9 +31,10 @@ class DesignResult:
 
     Attributes
     ----------
-    status : str
+    status : Status
         ``feasible`` (a certificate that passed the independent check), ``infeasible`` or
-        ``failed`` (solver or numerical failure; nothing trusted).
+        ``failed`` (solver or numerical failure; nothing trusted).  A ``str`` enum: it
+        equals those strings.
     message : str
     certificate : dict or None
         The certificate (plain JSON types), only when feasible.
@@ -43,20 +43,23 @@ class DesignResult:
     attempts : list of Attempt
     """
 
-    status: str
+    status: Status
     message: str
     problem: Problem
     certificate: dict[str, Any] | None = None
     report: Report | None = None
     attempts: list[Attempt] = field(default_factory=list)
 
+    def __post_init__(self) -> None:
+        self.status = Status(self.status)
+
     @property
     def return_code(self) -> int:
-        return RETURN_CODES[self.status]
+        return self.status.exit_code
 
     @property
     def feasible(self) -> bool:
-        return self.status == "feasible"
+        return self.status is Status.FEASIBLE
 
 
 def build_formulation(problem: Problem) -> Formulation:
@@ -153,7 +156,7 @@ def design_once(
 
     why = closed_loop_precheck(problem)
     if why is not None:
-        return DesignResult("infeasible", why, problem)
+        return DesignResult(Status.INFEASIBLE, why, problem)
     form = formulation if formulation is not None else build_formulation(problem)
     if formulation is not None:
         form.set_data(problem)
@@ -177,8 +180,8 @@ def design_once(
         return True, cert
 
     outcome = run_policy(form, problem, gate)
-    res = DesignResult(outcome.verdict, outcome.message, problem, attempts=outcome.attempts)
-    if outcome.verdict == "feasible":
+    res = DesignResult(Status(outcome.verdict), outcome.message, problem, attempts=outcome.attempts)
+    if res.feasible:
         cert = outcome.accepted
         report = holder["report"]
         solver = {**cert.section("solver"), "attempts": [a.to_dict() for a in outcome.attempts]}

@@ -53,6 +53,7 @@ from lmisafe.checking.certificate import Certificate, matrix
 from lmisafe.errors import InputError, SolverFailure
 from lmisafe.model.problem import Problem
 from lmisafe.model.sets import boundary_points
+from lmisafe.status import Status
 
 __all__ = [
     "ALPHA_MODES",
@@ -546,8 +547,13 @@ class SimulationReport:
         return not self.violations
 
     @property
+    def status(self) -> Status:
+        """``pass`` (no trajectory left S) or ``fail`` (one did: the claim is falsified)."""
+        return Status.PASS if self.safe else Status.FAIL
+
+    @property
     def return_code(self) -> int:
-        return 0 if self.safe else 1
+        return self.status.exit_code
 
     @property
     def message(self) -> str:

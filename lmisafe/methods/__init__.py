@@ -268,5 +268,24 @@ def resolve(problem: Problem) -> Problem:
     return problem
 
 
+#: Modules of this package that define no method (shared LMIs and helpers).  Every other
+#: module in ``lmisafe/methods/`` is a method module, imported by :func:`_load_all` for its
+#: ``register(...)`` calls: adding a method is adding one module.
+SHARED_MODULES = frozenset({"conditions", "containment", "formulation", "loading", "objectives"})
+
+
 def _load_all() -> None:
-    from lmisafe.methods import corollary5, theorem3, theorem4  # noqa: F401  (registration)
+    """Import every method module (once) so that the registry is complete."""
+    global _LOADED
+    if _LOADED:
+        return
+    import importlib
+    import pkgutil
+
+    for info in pkgutil.iter_modules(__path__):
+        if not info.ispkg and info.name not in SHARED_MODULES and not info.name.startswith("_"):
+            importlib.import_module(f"{__name__}.{info.name}")
+    _LOADED = True
+
+
+_LOADED = False

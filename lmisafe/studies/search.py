@@ -1,9 +1,12 @@
 """Searches over a scalar that one convex program cannot optimize: h and sigma1 (paper).
 
 * :func:`largest_h` — objective ``max-h`` with the paper's formulation.  h multiplies the
-  variable sigma2 in (22), so h cannot be a variable of one SDP; but a point feasible at h is
-  feasible at every h' < h ((22) only loosens, nothing else involves h), so feasibility is
-  monotone in h and bisection on [0, h_geo] is exact up to its tolerance.  h_geo is the
+  variable sigma2 in (22), so h cannot be a variable of one SDP; but feasibility is monotone
+  (decreasing) in h -- the method registry states it with its proof from (22)
+  (:meth:`lmisafe.methods.Method.monotone_in` for ``initial.h``, see
+  :data:`lmisafe.methods.containment.SET_MONOTONE`), and :func:`largest_h` reads it from
+  there -- so bisection on [0, h_geo] (:func:`lmisafe.studies.bisection.find_boundary`) is
+  exact up to its tolerance.  h_geo is the
   geometric bound E(H, h) ⊆ E(S, s) (no barrier fits between I and S beyond it).  Every step
   is a full :func:`lmisafe.studies.pipeline.design_once` (solver policy + independent
   check) on the same compiled formulation (h is a cvxpy Parameter); a numerical failure
@@ -26,8 +29,8 @@
   included, no second-solver fallback: see :func:`_steps`).
 
 A certificate from a search carries a ``search`` section (what was searched, the bracket or
-grid, the number of solves); verification ignores it.  This bisection is small and focused
-on h; ``lmisafe sweep`` may share it later.
+grid, the number of solves); verification ignores it.  The bisection is the one
+``lmisafe sweep --bisect`` uses (:mod:`lmisafe.studies.bisection`).
 
 References
 ----------
@@ -43,9 +46,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lmisafe.methods import get_method
 from lmisafe.methods.objectives import barrier_measures
 from lmisafe.model.problem import Problem
 from lmisafe.model.sets import containment_ratio
+from lmisafe.status import Status
+from lmisafe.studies.bisection import Side, feasible_side, find_boundary
 from lmisafe.studies.pipeline import DesignResult, build_formulation, design_once
 
 if TYPE_CHECKING:
@@ -54,6 +60,8 @@ if TYPE_CHECKING:
 __all__ = ["best_sigma1", "design_searched", "h_upper", "largest_h"]
 
 H_REL_TOL = 1e-3
+#: The h search gives up when nothing is certified down to this fraction of h_geo.
+H_RESOLUTION = 1e-9
 SIGMA1_GRID = tuple(10.0 ** (k / 4) for k in range(-6, 5))  # times 1/s
 SIGMA1_REFINE = 4
 
@@ -97,6 +105,18 @@ def _solve(
     return res, form
 
 
+def _h_side(problem: Problem) -> Side:
+    """``below``: feasibility decreases in h, as the problem's method declares (module
+    docstring); a method whose paper formulation does not declare it cannot be bisected."""
+    direction, reason = get_method(problem.method).monotone_in(
+        "initial.h", problem.design.formulation
+    )
+    side = feasible_side(direction)
+    if side != "below":
+        raise RuntimeError(f"bisection on h needs feasibility decreasing in h: {reason}")
+    return side
+
+
 def largest_h(
     problem: Problem,
     form: Formulation | None = None,
@@ -107,6 +127,10 @@ def largest_h(
 ) -> DesignResult:
     """Bisection on h for the paper formulation (see the module docstring).
 
+    The bracket starts as [0, h_geo] (neither end solved) and is halved until it is at most
+    ``rel_tol`` times its upper end wide (or the upper end is below ``H_RESOLUTION * h_geo``:
+    nothing certified); a numerical failure counts as not certified and is counted.
+
     ``start`` is the first level probed (default: the problem's h, if below h_geo);
     ``floor`` a level known to be certified (its certificate is not kept: the search
     re-certifies ``floor * (1 + rel_tol)`` first and gives up early when that fails, which is
@@ -115,30 +139,34 @@ def largest_h(
     """
     count = count if count is not None else _Counter()
     problem = _steps(problem)
-    hi = h_upper(problem)
-    lo = 0.0
-    best: DesignResult | None = None
+    h_geo = h_upper(problem)
+    solved: dict[float, DesignResult] = {}
     last: DesignResult | None = None
-    failed = 0
-    probe = start if start is not None else problem.h
+
+    def probe(h: float) -> Status:
+        nonlocal form, last
+        res, form = _solve(problem.with_changes(h=h), form, count)
+        solved[h] = last = res
+        return res.status
+
+    first = start if start is not None else problem.h
     if floor is not None:
-        probe = floor * (1 + rel_tol)
-    if not 0 < probe < hi:
-        probe = hi / 2
-    while True:
-        res, form = _solve(problem.with_changes(h=probe), form, count)
-        last = res
-        if res.feasible:
-            lo, best = probe, res
-        else:
-            failed += res.status == "failed"
-            hi = probe
-            if floor is not None and best is None:
-                break  # not better than the floor: pruned
-        if hi - lo <= rel_tol * hi or hi < 1e-9 * h_upper(problem):
-            break
-        probe = (lo + hi) / 2
-    if best is None:
+        first = floor * (1 + rel_tol)
+    found = find_boundary(
+        probe,
+        0.0,
+        h_geo,
+        side=_h_side(problem),
+        probe_ends=False,
+        rel_tol=rel_tol,
+        resolution=H_RESOLUTION * h_geo,
+        failures="as-infeasible",
+        start=first,
+        prune=floor is not None,
+    )
+    lo, hi, failed = found.feasible, found.infeasible, found.failures
+    assert hi is not None  # the ends are not probed: h_geo at worst
+    if lo is None:
         assert last is not None
         return DesignResult(
             last.status,
@@ -146,6 +174,7 @@ def largest_h(
             problem,
             attempts=last.attempts,
         )
+    best = solved[lo]
     assert best.certificate is not None
     best.certificate["search"] = {
         "kind": "bisection on h (paper formulation, monotone feasibility)",
@@ -225,7 +254,7 @@ def best_sigma1(problem: Problem) -> DesignResult:
                     break
     if best is None:
         assert last is not None
-        status = "infeasible" if count.statuses.get("infeasible") else last.status
+        status = Status.INFEASIBLE if count.statuses.get("infeasible") else last.status
         lo, hi = center * min(SIGMA1_GRID), center * max(SIGMA1_GRID)
         return DesignResult(
             status,

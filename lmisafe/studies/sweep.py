@@ -25,27 +25,24 @@ same atoms, same variables, the same Parameters in the same places and *equal co
 Monotonicity (``implied`` rows)
 -------------------------------
 For the methods whose programs are the paper's (``theorem4``, ``theorem4-analysis``,
-``corollary5``, formulation ``paper``), feasibility of the LMIs is monotone in these fields
-(each method declares them: ``Method.monotone``, read by :func:`monotonicity`):
+``corollary5``, formulation ``paper``), feasibility of the LMIs is monotone in some fields:
+``initial.h``, ``design.margin`` (decreasing), ``safe.s``, ``saturation.u_max`` and
+``saturation.u_max[j]`` (increasing).  Each method declares them with the equation that
+proves each (``Method.monotone``: :data:`lmisafe.methods.containment.SET_MONOTONE` and
+``U_MAX_MONOTONE``, (22)-(27)), read here by :func:`monotonicity`; they hold for the
+Y-bounded variant of the solve policy too (the bound does not involve these fields).
 
-* ``initial.h`` -- decreasing: (22) ``p - sigma2 h >= margin`` with ``sigma2 > 0`` (forced by
-  (24)); any solution at h is one at every smaller h;
-* ``design.margin`` -- decreasing: every strict condition is ``M >= margin I``;
-* ``safe.s`` -- increasing: (23) ``sigma1 s - p >= margin`` with ``sigma1 > 0``;
-* ``saturation.u_max`` and ``saturation.u_max[j]`` -- increasing: a larger mu_0(j) adds
-  ``diag(0, d)``, d >= 0, to (27).
-
-The same holds for the Y-bounded variant of the solve policy (the bound does not involve these
-fields), so an ``infeasible`` verdict at one value implies it, with the same meaning, at
+So an ``infeasible`` verdict at one value implies it, with the same meaning, at
 every harder value.  A grid is therefore solved from the easiest value to the hardest, and
 once a value is *proved* infeasible the harder ones are reported ``infeasible`` with
 ``implied`` set (and ``implied_by`` the proving value) instead of being solved.  No other
 field is treated as monotone (``design.sigma1`` is not: it relaxes (23) and tightens (25)).
 
-Bisection assumes feasibility is monotone in the field over ``[lo, hi]``.  For a field in the
-method's ``monotone``, end points that contradict the known direction are reported as a
-contradiction (a verdict must be numerically wrong: exit 3); for another field the direction
-is read off the end points.
+Bisection (:func:`bisect`, on :func:`lmisafe.studies.bisection.find_boundary`, the one
+bisection of lmisafe) assumes feasibility is monotone in the field over ``[lo, hi]``.  For a
+field in the method's ``monotone``, end points that contradict the known direction are
+reported as a contradiction (a verdict must be numerically wrong: exit 3); for another field
+the direction is read off the end points.
 
 References
 ----------
@@ -69,6 +66,7 @@ from lmisafe.methods import get_method
 from lmisafe.methods.loading import problem_from_dict
 from lmisafe.model.overrides import apply_overrides
 from lmisafe.model.problem import Problem
+from lmisafe.studies.bisection import Stop, feasible_side, find_boundary
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
@@ -707,10 +705,22 @@ def bisect(
     """Bisection for the feasibility boundary of ``param`` in ``[lo, hi]``.
 
     Assumes feasibility is monotone in ``param`` on the range.  Probes both ends, then
-    halves the bracket until it is at most ``tol`` wide.  A field in the method's ``monotone`` whose
-    ends contradict its known direction is reported (``contradiction``, return code 3); for
-    other fields the direction is taken from the ends.  A probe that fails numerically
+    halves the bracket until it is at most ``tol`` wide
+    (:func:`lmisafe.studies.bisection.find_boundary`).  A field in the method's ``monotone``
+    whose ends contradict its known direction is reported (``contradiction``, return code 3);
+    for other fields the direction is taken from the ends.  A probe that fails numerically
     stops the search (return code 3) with the bracket found so far.
+
+    Parameters
+    ----------
+    base, param, source, certs_dir, keep_certificates
+        As for :class:`Sweeper`.
+    lo, hi, tol : float
+        The range (``lo < hi``) and the absolute tolerance (> 0) on the bracket's width.
+    on_probe : callable, optional
+        Called with each probe's row as it is solved.
+    max_probes : int
+        The most probes inside the range (the two end probes not counted).
 
     Returns
     -------
@@ -725,54 +735,46 @@ def bisect(
     _check_certs_dir(certs_dir)
     sw.prepare(p_lo, p_hi)
     out = BisectResult(param, lo, hi, tol, sw.path, sw.path_reason, sw.monotone)
+    ends = {lo: p_lo, hi: p_hi}  # validated above
 
-    def probe(v: float, p: Problem | None = None) -> SweepRow:
-        row = sw.solve(v, p)
+    def probe(v: float) -> str:
+        row = sw.solve(v, ends.get(v))
         out.probes.append(row)
         if on_probe is not None:
             on_probe(row)
-        return row
+        return row.status
 
-    a, b = probe(lo, p_lo), probe(hi, p_hi)
-    if "failed" in (a.status, b.status):
+    found = find_boundary(
+        probe,
+        lo,
+        hi,
+        side=feasible_side(sw.monotone),
+        side_reason=f"feasibility is {sw.monotone} in {param} ({sw.monotone_reason})",
+        abs_tol=tol,
+        failures="stop",
+        max_probes=max_probes,
+    )
+    if found.stop is Stop.FAILED and found.infeasible is None:
         out.message = "a probe at an end of the range failed numerically; no bracket"
         return out
-    if a.status == b.status:
-        if a.status == "feasible":
-            out.feasible = hi if sw.monotone != "increasing" else lo
-            out.feasible_side = "above" if sw.monotone == "increasing" else "below"
-        else:
-            out.infeasible = lo if sw.monotone != "increasing" else hi
-            out.feasible_side = "above" if sw.monotone == "increasing" else "below"
-        out.message = f"{a.status} at both ends: the boundary is not in [{lo!r}, {hi!r}]"
-        return out
-    side = "below" if a.status == "feasible" else "above"
-    out.feasible_side = side
-    expected = {"decreasing": "below", "increasing": "above"}.get(sw.monotone or "")
-    if expected is not None and side != expected:
-        out.contradiction = (
-            f"{a.status} at {lo!r} but {b.status} at {hi!r}, while feasibility is "
-            f"{sw.monotone} in {param} ({sw.monotone_reason}): a verdict is numerically wrong"
+    out.feasible, out.infeasible = found.feasible, found.infeasible
+    if found.stop is Stop.NO_BOUNDARY:
+        out.feasible_side = found.side or "below"
+        out.message = (
+            f"{out.probes[0].status} at both ends: the boundary is not in [{lo!r}, {hi!r}]"
         )
-        out.message = out.contradiction
         return out
-    feas, infeas = (lo, hi) if side == "below" else (hi, lo)
-    n = 0
-    while abs(feas - infeas) > tol and n < max_probes:
-        mid = (feas + infeas) / 2
-        if mid in (feas, infeas):
-            break
-        r = probe(mid)
-        n += 1
-        if r.status == "feasible":
-            feas = mid
-        elif r.status == "infeasible":
-            infeas = mid
-        else:
-            out.feasible, out.infeasible = feas, infeas
-            out.message = f"probe at {mid!r} failed numerically; stopped with a wider bracket"
-            return out
-    out.feasible, out.infeasible = feas, infeas
+    out.feasible_side = found.side
+    if found.contradiction is not None:
+        out.contradiction = out.message = found.contradiction
+        return out
+    if found.stop is Stop.FAILED:
+        out.message = (
+            f"probe at {found.probes[-1][0]!r} failed numerically; stopped with a wider bracket"
+        )
+        return out
+    feas, infeas = found.feasible, found.infeasible
+    assert feas is not None and infeas is not None
     out.message = (
         f"feasible (verified) at {feas!r}, infeasible at {infeas!r}: the boundary of "
         f"{param} is within {abs(feas - infeas):.3g}"

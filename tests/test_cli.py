@@ -1,4 +1,5 @@
-"""The CLI through Typer's CliRunner: exit codes, --json, --out, --quiet."""
+"""The CLI through Typer's CliRunner: exit codes, --json, --out, --quiet; bad outputs are
+exit 2 *before* any work, ambiguous JSON is refused, simulation/plot options are bounded."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 from typer.testing import CliRunner
 
 from lmisafe.cli.app import app
@@ -122,3 +124,102 @@ def test_compare_prints_a_table(problems_dir):
     r = runner.invoke(app, ["compare", str(problems_dir / "nominal.yaml")])
     assert r.exit_code == 0, r.output
     assert "corollary5" in r.output and "exact" in r.output and "feasible" in r.output
+
+
+# --------------------------------------------------------------------------- contracts
+
+
+@pytest.fixture
+def cert_file(tmp_path, example1_cert):
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps(example1_cert))
+    return f
+
+
+def test_out_directory_is_bad_input_for_every_verb(tmp_path, problems_dir, cert_file):
+    ex1 = str(problems_dir / "example1.yaml")
+    d = tmp_path / "adir"
+    d.mkdir()
+    cases = [
+        ["design", ex1, "--out", str(d)],
+        ["sweep", ex1, "--param", "initial.h", "--values", "0.1,0.2", "--out", str(d) + ".csv"],
+        ["simulate", str(cert_file), "--out", str(d)],
+        ["plot", str(cert_file), "-o", str(tmp_path / "missing" / "x.png")],
+    ]
+    (tmp_path / "adir.csv").mkdir()
+    for args in cases:
+        r = runner.invoke(app, args)
+        assert r.exit_code == 2, (args, r.output)
+        assert "--out" in r.output and "Traceback" not in r.output
+
+
+def test_sweep_certs_dir_parent_must_exist(tmp_path, problems_dir):
+    target = str(tmp_path / "nope" / "certs")  # the sweep may create certs/, not nope/
+    args = ["sweep", str(problems_dir / "example1.yaml"), "--param", "initial.h"]
+    r = runner.invoke(app, [*args, "--values", "0.1", "--certs", target])
+    assert r.exit_code == 2, r.output
+
+
+def test_duplicate_json_keys_refused(tmp_path, example1_cert):
+    text = json.dumps(example1_cert)
+    f = tmp_path / "dup.json"
+    f.write_text(text[:-1] + ', "method": "corollary5"}')
+    r = runner.invoke(app, ["verify", str(f)])
+    assert r.exit_code == 2 and "duplicate key" in r.output
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["simulate", "{c}", "--seed", "-1"],
+        ["simulate", "{c}", "--samples", "100000000"],
+        ["simulate", "{c}", "--t-final", "1e300"],
+        ["plot", "{c}", "-o", "{d}/x.png", "--trajectories", "2", "--t-final", "-1"],
+    ],
+)
+def test_simulation_options_bounded(tmp_path, cert_file, args):
+    args = [a.format(c=cert_file, d=tmp_path) for a in args]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 2, r.output
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_unsaturated_method_on_saturated_problem_warns_even_quiet(problems_dir):
+    r = runner.invoke(
+        app, ["design", str(problems_dir / "example1.yaml"), "--method", "corollary5", "--quiet"]
+    )
+    assert r.exit_code == 0
+    assert "saturation limits are not used" in r.stderr
+
+
+def test_strict_not_fooled_by_zeros_at_rational_test_points(tmp_path):
+    """An entry equal to its corner values at t = 1/4, 1/2, 3/4 but not elsewhere: the
+    irrational test fractions catch it."""
+    f = tmp_path / "h.yaml"
+    f.write_text(
+        "name: h\nsystem:\n  parameters: {m: [0, 1]}\n"
+        '  A: [[0, 1], ["-1 + 1000*sqrt((m*(m-0.25)*(m-0.5)*(m-0.75)*(m-1))**2)", -1]]\n'
+        "  B: [[0], [1]]\ninitial: {H: [[1, 0], [0, 1]], h: 0.1}\n"
+        "safe: {S: [[1, 0], [0, 1]], s: 1}\n"
+    )
+    r = runner.invoke(app, ["design", str(f), "--strict", "--quiet"])
+    assert r.exit_code == 2 and "not affine in m" in r.output
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["design", "{ex1}", "--set", "initial.h=abc", "--json"],
+        ["sweep", "{ex1}", "--param", "initial.hh", "--values", "0.1", "--json"],
+        ["compare", "{ex1}", "--set", "safe.s=-1", "--json"],
+        ["simulate", "{missing}", "--json"],
+    ],
+)
+def test_json_mode_bad_input_still_prints_one_json_object(tmp_path, problems_dir, args):
+    args = [
+        a.format(ex1=problems_dir / "example1.yaml", missing=tmp_path / "no.json") for a in args
+    ]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 2, r.output
+    d = json.loads(r.stdout)
+    assert d["status"] == "bad-input" and d["exit_code"] == 2 and d["message"]

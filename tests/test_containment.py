@@ -1,5 +1,5 @@
-"""Beyond the paper (issue 8): the exact formulation, the objectives, the sigma1 and h
-searches, and ``lmisafe compare``.
+"""The two containment formulations (methods/containment.py): the exact one dominates the
+paper's; the objectives, the sigma1 and h searches (studies/search.py), ``lmisafe compare``.
 
 The claim under test (derived in ``lmisafe.methods.theorem4``): every point of the paper's
 LMIs maps to a point of the exact formulation with the same barrier set, so the exact

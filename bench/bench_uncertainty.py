@@ -9,7 +9,7 @@ import time
 
 from lmisafe import problem_from_dict
 from lmisafe.errors import InputError
-from lmisafe.model.uncertainty import EXPR_LIMITS
+from lmisafe.model.expressions import EXPR_LIMITS
 
 L = EXPR_LIMITS["length"]
 HOSTILE = [

@@ -18,7 +18,7 @@ import lmisafe
 from lmisafe.checking.certificate import certificate_to_json
 from lmisafe.cli.app import app
 from lmisafe.errors import InputError
-from lmisafe.model.uncertainty import EXPR_LIMITS, compile_expression
+from lmisafe.model.expressions import EXPR_LIMITS, compile_expression
 
 runner = CliRunner()
 PAPER_P = np.array([[1.5953, 0.4833], [0.4833, 1.3924]])

@@ -32,14 +32,9 @@ images of p's corners as its corners, and the same vertices are exactly right.  
 Example 2 is this case: A and B depend on m only through 1/m, and 1/m maps [0.5, 1.5] onto
 [2/3, 2].
 
-Expressions are untrusted input, parsed by :func:`compile_expression` with :mod:`ast` and an
-allow-list -- never ``eval``/``exec``: numbers, declared parameter names, ``+ - * / **``,
-unary minus/plus, parentheses and ``sqrt(...)``; nothing else (no attribute access, calls,
-subscripts, strings, comprehensions, lambdas).  Work is bounded: at most
-``EXPR_LIMITS["length"]`` characters, nesting depth ``EXPR_LIMITS["depth"]``, exponents of
-absolute value at most ``EXPR_LIMITS["exponent"]``, every intermediate value finite.  Each
-refusal is an :class:`~lmisafe.errors.InputError` naming the entry (``system.A[1][0]``) and
-why.
+The entries are checked and evaluated by the safe expression evaluator of
+:mod:`lmisafe.model.expressions` (an :mod:`ast` allow-list, never ``eval``), which also gives
+their symbolic form.
 
 References
 ----------
@@ -48,43 +43,39 @@ Lacerda & Silva, polytopic model (1)-(4) and Example 2, eq. (31).
 
 from __future__ import annotations
 
-import ast
 import itertools
 import keyword
-import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from fractions import Fraction
 from typing import Any
 
 import numpy as np
 
 from lmisafe.errors import InputError
+from lmisafe.model.expressions import (
+    FUNCTIONS,
+    EvalFailure,
+    Expression,
+    Laurent,
+    compile_expression,
+    exponents,
+    shorten,
+)
 
 __all__ = [
-    "EXPR_LIMITS",
-    "FUNCTIONS",
     "PARAMETER_LIMITS",
-    "Expression",
     "Interval",
     "ParametricSystem",
     "box_corners",
-    "compile_expression",
     "expand",
 ]
 
-#: Bounds on one expression (checked before any evaluation).
-EXPR_LIMITS = {"length": 256, "depth": 32, "exponent": 64}
 #: Bounds on the parameter declaration: ``uncertain`` = parameters with lo < hi (2^12 = 4096
 #: vertices, the vertex limit of a problem file); ``declared`` counts constants too.
 PARAMETER_LIMITS = {"uncertain": 12, "declared": 64}
-#: The functions an expression may call (added deliberately, one by one).
-FUNCTIONS = {"sqrt": np.sqrt}
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,31}$")
-_OPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
-_ALLOWED = "numbers, parameter names, + - * / **, parentheses and sqrt(...)"
 # Line fractions t at which the numerical check compares f(lo + t (hi - lo)) with the
 # interpolation (1 - t) f(lo) + t f(hi): the edge midpoint, the quarter points, and two
 # irrational fractions (1/pi, the golden-ratio conjugate) that a hand-made entry is unlikely
@@ -93,9 +84,6 @@ _FRACTIONS = (0.5, 0.25, 0.75, 0.3183098861837907, 0.6180339887498949)
 _MAX_BASES = 64  # corners of the other parameters used as line bases (all when fewer)
 _INTERIOR_BASES = 3
 _RTOL = 1e-9
-# Bounds on the symbolic (Laurent polynomial) form; beyond them it is not attempted.
-_MAX_TERMS = 256
-_MAX_BITS = 4096
 
 
 # --------------------------------------------------------------------------- parameters
@@ -123,369 +111,6 @@ def box_corners(intervals: Sequence[Interval]) -> list[dict[str, float]]:
     choices = [(iv.lo, iv.hi) if iv.uncertain else (iv.lo,) for iv in intervals]
     names = [iv.name for iv in intervals]
     return [dict(zip(names, combo, strict=True)) for combo in itertools.product(*choices)]
-
-
-# --------------------------------------------------------------------------- expressions
-
-
-class _Refused(Exception):
-    """An expression refused while parsing or evaluating (converted to InputError)."""
-
-
-class _EvalFailure(Exception):
-    def __init__(self, why: str, index: int) -> None:
-        super().__init__(why)
-        self.why = why
-        self.index = index
-
-
-_Laurent = dict[tuple[tuple[str, int], ...], Fraction]
-
-
-@dataclass(frozen=True)
-class Expression:
-    """One checked entry of A or B: a number or an allow-listed expression tree.
-
-    Attributes
-    ----------
-    text : str
-        The entry as written (numbers as ``repr``).
-    names : frozenset of str
-        The parameter names it uses.
-    """
-
-    text: str
-    tree: ast.expr
-    names: frozenset[str]
-
-    def evaluate(self, values: Mapping[str, np.ndarray], size: int) -> np.ndarray:
-        """The entry at ``size`` points (``values[name]`` of shape ``(size,)``).
-
-        Raises ``_EvalFailure`` (why, first bad point) on a non-finite or non-real result.
-        """
-        with np.errstate(all="ignore"):
-            out = _eval(self.tree, values, size)
-        return np.broadcast_to(out, (size,)).astype(float, copy=True)
-
-    def laurent(self, constants: Mapping[str, float]) -> _Laurent | None:
-        """The entry as a Laurent polynomial in the uncertain parameters, exact rational
-        coefficients (constants substituted), or ``None`` when it is not one (sqrt, division
-        by a sum) or is too large to expand."""
-        try:
-            return _laurent(self.tree, constants)
-        except _GiveUp:
-            return None
-
-
-def _nodes_depth(tree: ast.Expression) -> int:
-    """Nesting depth of the sub-expressions (``m`` is 1, ``-m`` 2, ``-(m + 1)`` 3)."""
-    deepest, stack = 0, [(tree.body, 1)]
-    while stack:
-        node, d = stack.pop()
-        deepest = max(deepest, d)
-        if deepest > EXPR_LIMITS["depth"]:
-            return deepest
-        stack.extend(
-            (child, d + 1) for child in ast.iter_child_nodes(node) if isinstance(child, ast.expr)
-        )
-    return deepest
-
-
-def _check_tree(node: ast.AST, names: Sequence[str], used: set[str]) -> None:
-    """Refuse anything outside the allow-list (recursion depth bounded by the depth check)."""
-    if isinstance(node, ast.Expression):
-        _check_tree(node.body, names, used)
-    elif isinstance(node, ast.Constant):
-        v = node.value
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            kind = "text" if isinstance(v, str | bytes) else type(v).__name__
-            raise _Refused(f"{kind} {_short(repr(v))} is not allowed (only {_ALLOWED})")
-        try:
-            x = float(v)
-        except OverflowError:
-            raise _Refused("a number too large") from None
-        if not math.isfinite(x):
-            raise _Refused(f"the number {_short(repr(v))} is not finite")
-    elif isinstance(node, ast.Name):
-        if node.id not in names:
-            if node.id in FUNCTIONS:
-                raise _Refused(f"{node.id} is a function: write {node.id}(...)")
-            declared = ", ".join(names) if names else "none"
-            raise _Refused(
-                f"unknown name {node.id!r} (declared parameters: {declared}; "
-                f"an expression may use only {_ALLOWED})"
-            )
-        used.add(node.id)
-    elif isinstance(node, ast.BinOp):
-        if type(node.op) not in _OPS:
-            hint = "; write ** for a power" if isinstance(node.op, ast.BitXor) else ""
-            raise _Refused(
-                f"the operator {type(node.op).__name__} is not allowed (only + - * / **){hint}"
-            )
-        _check_tree(node.left, names, used)
-        _check_tree(node.right, names, used)
-    elif isinstance(node, ast.UnaryOp):
-        if not isinstance(node.op, ast.USub | ast.UAdd):
-            raise _Refused(f"the operator {type(node.op).__name__} is not allowed")
-        _check_tree(node.operand, names, used)
-    elif isinstance(node, ast.Call):
-        func = node.func
-        if not isinstance(func, ast.Name) or func.id not in FUNCTIONS:
-            what = func.id if isinstance(func, ast.Name) else "this expression"
-            if isinstance(func, ast.Attribute):
-                what = "a method (a.b(...))"
-            raise _Refused(
-                f"calling {what} is not allowed (the only function is "
-                + ", ".join(f"{f}(...)" for f in FUNCTIONS)
-                + ")"
-            )
-        if node.keywords or len(node.args) != 1 or isinstance(node.args[0], ast.Starred):
-            raise _Refused(f"{func.id}(...) takes exactly one argument")
-        _check_tree(node.args[0], names, used)
-    else:
-        what = {
-            ast.Attribute: "attribute access (a.b)",
-            ast.Subscript: "indexing (a[i])",
-            ast.Lambda: "a lambda",
-            ast.ListComp: "a comprehension",
-            ast.SetComp: "a comprehension",
-            ast.DictComp: "a comprehension",
-            ast.GeneratorExp: "a comprehension",
-            ast.Compare: "a comparison",
-            ast.BoolOp: "and/or",
-            ast.IfExp: "if/else",
-            ast.NamedExpr: "an assignment (:=)",
-            ast.JoinedStr: "an f-string",
-            ast.List: "a list",
-            ast.Tuple: "a tuple",
-            ast.Dict: "a mapping",
-            ast.Set: "a set",
-        }.get(type(node), type(node).__name__)
-        raise _Refused(f"{what} is not allowed (only {_ALLOWED})")
-
-
-def _short(text: str, n: int = 40) -> str:
-    return text if len(text) <= n else text[: n - 3] + "..."
-
-
-def compile_expression(
-    entry: Any, names: Sequence[str], *, field: str, source: str | None = None
-) -> Expression:
-    """Check one matrix entry (a number or an expression string) against the allow-list.
-
-    Parameters
-    ----------
-    entry : int, float or str
-        As read from the problem file.
-    names : sequence of str
-        The declared parameter names (the only names an expression may use).
-    field, source : str
-        Where the entry comes from, for the error message (``system.A[1][0]``, the file).
-
-    Raises
-    ------
-    InputError
-        Naming the entry and why (not a number or expression, too long, too deep, a
-        construct outside the allow-list, an unknown name).
-    """
-
-    def refuse(why: str) -> InputError:
-        return InputError(why, source=source, field=field)
-
-    if isinstance(entry, bool) or not isinstance(entry, int | float | str):
-        kind = "a boolean" if isinstance(entry, bool) else type(entry).__name__
-        if entry is None:
-            kind = "nothing (null)"
-        elif isinstance(entry, list | dict):
-            kind = "a list" if isinstance(entry, list) else "a mapping"
-        raise refuse(f"expected a number or an expression string but found {kind}")
-    if not isinstance(entry, str):  # a YAML number: no parsing needed
-        try:
-            x = float(entry)
-        except OverflowError:
-            raise refuse("expected a finite number but found a number too large") from None
-        if not math.isfinite(x):
-            raise refuse(f"expected a finite number but found {entry!r}")
-        return Expression(text=repr(entry), tree=ast.Constant(x), names=frozenset())
-    text = entry
-    if len(text) > EXPR_LIMITS["length"]:
-        raise refuse(
-            f"the expression is {len(text)} characters long, over the limit of "
-            f"{EXPR_LIMITS['length']}"
-        )
-    text = text.strip()
-    if not text:
-        raise refuse("expected a number or an expression but found an empty string")
-    try:
-        tree = ast.parse(text, mode="eval")
-    except SyntaxError as e:
-        raise refuse(f"{_short(text)!r} is not a valid expression ({e.msg})") from None
-    except (ValueError, RecursionError, MemoryError):
-        raise refuse(f"{_short(text)!r} is not a valid expression") from None
-    if _nodes_depth(tree) > EXPR_LIMITS["depth"]:
-        raise refuse(f"the expression is nested deeper than {EXPR_LIMITS['depth']} levels")
-    used: set[str] = set()
-    try:
-        _check_tree(tree, names, used)
-    except _Refused as e:
-        raise refuse(f"{_short(text)!r}: {e}") from None
-    return Expression(text=text, tree=tree.body, names=frozenset(used))
-
-
-def _number(node: ast.Constant) -> float:
-    """A checked numeric constant as a float (the allow-list admits only int and float)."""
-    assert isinstance(node.value, int | float)
-    return float(node.value)
-
-
-def _fail_at(mask: np.ndarray, why: str) -> _EvalFailure:
-    return _EvalFailure(why, int(np.flatnonzero(np.broadcast_to(mask, mask.shape))[0]))
-
-
-def _eval(node: ast.expr, values: Mapping[str, np.ndarray], size: int) -> np.ndarray:
-    """Evaluate a checked tree on float arrays; every intermediate value must be finite."""
-    if isinstance(node, ast.Constant):
-        return np.asarray(_number(node))
-    if isinstance(node, ast.Name):
-        return values[node.id]
-    if isinstance(node, ast.UnaryOp):
-        x = _eval(node.operand, values, size)
-        return -x if isinstance(node.op, ast.USub) else x
-    if isinstance(node, ast.Call):
-        x = _eval(node.args[0], values, size)
-        bad = x < 0
-        if np.any(bad):
-            raise _fail_at(np.broadcast_to(bad, (size,)), "takes the square root of a negative")
-        return np.asarray(FUNCTIONS["sqrt"](x))
-    assert isinstance(node, ast.BinOp)
-    a = _eval(node.left, values, size)
-    b = _eval(node.right, values, size)
-    if isinstance(node.op, ast.Add):
-        r = a + b
-    elif isinstance(node.op, ast.Sub):
-        r = a - b
-    elif isinstance(node.op, ast.Mult):
-        r = a * b
-    elif isinstance(node.op, ast.Div):
-        zero = np.broadcast_to(b == 0, (size,))
-        if np.any(zero):
-            raise _fail_at(zero, "divides by zero")
-        r = a / b
-    else:
-        big = np.broadcast_to(np.abs(b) > EXPR_LIMITS["exponent"], (size,))
-        if np.any(big):
-            e = float(np.broadcast_to(b, (size,))[np.flatnonzero(big)[0]])
-            raise _fail_at(
-                big,
-                f"has the exponent {e:.6g}, larger than {EXPR_LIMITS['exponent']} "
-                "in absolute value",
-            )
-        bb = np.broadcast_to(b, (size,))
-        aa = np.broadcast_to(a, (size,))
-        zero = (aa == 0) & (bb < 0)
-        if np.any(zero):
-            raise _fail_at(zero, "divides by zero (0 to a negative power)")
-        frac = (aa < 0) & (bb != np.round(bb))
-        if np.any(frac):
-            raise _fail_at(frac, "is not a real number (a negative number to a fractional power)")
-        r = np.power(a, b)
-    r = np.asarray(r)
-    bad = ~np.isfinite(np.broadcast_to(r, (size,)))
-    if np.any(bad):
-        raise _fail_at(bad, "overflows (a value too large for a float)")
-    return r
-
-
-# --------------------------------------------------------------------------- symbolic form
-
-
-class _GiveUp(Exception):
-    pass
-
-
-def _lcheck(p: _Laurent) -> _Laurent:
-    if len(p) > _MAX_TERMS:
-        raise _GiveUp
-    for mono, c in p.items():
-        if c.numerator.bit_length() + c.denominator.bit_length() > _MAX_BITS:
-            raise _GiveUp
-        if any(abs(e) > EXPR_LIMITS["exponent"] for _, e in mono):
-            raise _GiveUp
-    return p
-
-
-def _lmul(p: _Laurent, q: _Laurent) -> _Laurent:
-    if len(p) * len(q) > 4 * _MAX_TERMS:
-        raise _GiveUp
-    out: dict[tuple[tuple[str, int], ...], Fraction] = {}
-    for m1, c1 in p.items():
-        for m2, c2 in q.items():
-            exps = dict(m1)
-            for name, e in m2:
-                exps[name] = exps.get(name, 0) + e
-            mono = tuple(sorted((n, e) for n, e in exps.items() if e))
-            out[mono] = out.get(mono, Fraction(0)) + c1 * c2
-    return _lcheck({m: c for m, c in out.items() if c})
-
-
-def _ladd(p: _Laurent, q: _Laurent, sign: int = 1) -> _Laurent:
-    out = dict(p)
-    for m, c in q.items():
-        out[m] = out.get(m, Fraction(0)) + sign * c
-    return _lcheck({m: c for m, c in out.items() if c})
-
-
-def _laurent(node: ast.expr, constants: Mapping[str, float]) -> _Laurent:
-    if isinstance(node, ast.Constant):
-        c = Fraction(_number(node))
-        return {(): c} if c else {}
-    if isinstance(node, ast.Name):
-        if node.id in constants:
-            c = Fraction(constants[node.id])
-            return {(): c} if c else {}
-        return {((node.id, 1),): Fraction(1)}
-    if isinstance(node, ast.UnaryOp):
-        x = _laurent(node.operand, constants)
-        return {m: -c for m, c in x.items()} if isinstance(node.op, ast.USub) else x
-    if isinstance(node, ast.BinOp):
-        a = _laurent(node.left, constants)
-        b = _laurent(node.right, constants)
-        if isinstance(node.op, ast.Add | ast.Sub):
-            return _ladd(a, b, 1 if isinstance(node.op, ast.Add) else -1)
-        if isinstance(node.op, ast.Mult):
-            return _lmul(a, b)
-        if isinstance(node.op, ast.Div):
-            return _lmul(a, _linverse(b))
-        if isinstance(node.op, ast.Pow):
-            if not b:
-                return {(): Fraction(1)}
-            if len(b) != 1 or () not in b or b[()].denominator != 1:
-                raise _GiveUp  # not a constant integer exponent
-            e = int(b[()])
-            if abs(e) > EXPR_LIMITS["exponent"]:
-                raise _GiveUp
-            base = a if e >= 0 else _linverse(a)
-            out: _Laurent = {(): Fraction(1)}
-            for _ in range(abs(e)):
-                out = _lmul(out, base)
-            return out
-    if isinstance(node, ast.Call):  # sqrt: only of a constant (taken at float precision)
-        x = _laurent(node.args[0], constants)
-        if set(x) <= {()} and x.get((), 0) >= 0:
-            c = Fraction(math.sqrt(x.get((), Fraction(0))))
-            return {(): c} if c else {}
-    raise _GiveUp  # sqrt of a parameter: not a Laurent polynomial
-
-
-def _linverse(p: _Laurent) -> _Laurent:
-    if len(p) != 1:
-        raise _GiveUp  # division by zero or by a sum: not a Laurent polynomial
-    ((mono, c),) = p.items()
-    return _lcheck({tuple((n, -e) for n, e in mono): 1 / c})
-
-
-def _exponents(p: _Laurent, name: str) -> set[int]:
-    return {dict(mono).get(name, 0) for mono in p}
 
 
 # --------------------------------------------------------------------------- expansion
@@ -548,7 +173,7 @@ def parse_intervals(raw: Any, *, source: str | None = None, fld: str) -> tuple[I
                 where,
                 "a parameter name: a letter, then letters, digits or _ (at most 32, "
                 "not a Python keyword or " + ", ".join(FUNCTIONS) + ")",
-                _short(repr(name)),
+                shorten(repr(name)),
             )
         bounds = value if isinstance(value, list) else [value, value]
         if len(bounds) != 2:
@@ -572,7 +197,7 @@ def _constant(entry: Any, *, field: str, source: str | None) -> float:
     expr = compile_expression(entry, (), field=field, source=source)
     try:
         return float(expr.evaluate({}, 1)[0])
-    except _EvalFailure as e:
+    except EvalFailure as e:
         raise InputError(f"{expr.text!r} {e.why}", source=source, field=field) from None
 
 
@@ -591,7 +216,7 @@ def _evaluate(
 ) -> np.ndarray:
     try:
         return expr.evaluate(values, size)
-    except _EvalFailure as e:
+    except EvalFailure as e:
         raise InputError(
             f"{expr.text!r} {e.why} {_where(intervals, values, e.index)}, inside the "
             "declared parameter box; the system must be defined for every parameter value",
@@ -752,7 +377,7 @@ def expand(
         if p is None:
             continue
         for iv in unc:
-            e_set = _exponents(p, iv.name)
+            e_set = exponents(p, iv.name)
             if any(e < 0 for e in e_set) and iv.lo <= 0 <= iv.hi:
                 raise InputError(
                     f"{exprs[fld].text!r} divides by {iv.name}, which is 0 inside its interval "
@@ -773,7 +398,7 @@ def expand(
             # The exact symbolic form decides when there is one (a numerical witness against
             # it can only be rounding); otherwise the numerical check decides.
             if p is not None:
-                if not _exponents(p, iv.name) <= {0, 1}:
+                if not exponents(p, iv.name) <= {0, 1}:
                     bad.append(fld)
             elif (fld, iv.name) in witness:
                 bad.append(fld)
@@ -793,7 +418,7 @@ def expand(
             if p is None:
                 provable = False
                 break
-            powers |= _exponents(p, iv.name) - {0}
+            powers |= exponents(p, iv.name) - {0}
         if provable and len(powers) == 1:
             (e,) = powers
             if e != 1 and _monotone_power(iv, e):
@@ -826,8 +451,8 @@ def _warning(
     ex: Expression,
     iv: Interval,
     witness: str | None,
-    p: _Laurent | None,
-    sym: Mapping[str, _Laurent | None],
+    p: Laurent | None,
+    sym: Mapping[str, Laurent | None],
     users: Sequence[str],
 ) -> str:
     """The coverage warning for one entry, in words, with a suggested fix."""
@@ -838,12 +463,12 @@ def _warning(
         f"contain its values in between, so a certificate may not hold for every {iv.name} "
         f"in {_interval_text(iv)}"
     )
-    powers = (_exponents(p, iv.name) - {0}) if p is not None else None
+    powers = (exponents(p, iv.name) - {0}) if p is not None else None
     all_powers: set[int] = set()
     for u in users:
         pu = sym.get(u)
         if pu is not None:
-            all_powers |= _exponents(pu, iv.name) - {0}
+            all_powers |= exponents(pu, iv.name) - {0}
     analysed = all(sym.get(u) is not None for u in users)  # else: entries we cannot read
     if powers is not None and len(powers) == 1 and len(all_powers) > 1:
         (e,) = powers

@@ -19,9 +19,9 @@ import pytest
 from typer.testing import CliRunner
 
 import lmisafe
+from lmisafe.checking.certificate import Certificate
 from lmisafe.cli.app import app
 from lmisafe.methods.loading import problem_from_dict
-from lmisafe.methods.objectives import barrier_measures
 from lmisafe.studies.search import H_REL_TOL
 
 runner = CliRunner()
@@ -76,7 +76,8 @@ def _assert_dominates(problem, objective, key):
     exact = _design(problem, objective=objective, formulation="exact")
     if paper.feasible:
         assert exact.feasible, (problem.name, exact.message)
-        pm, em = barrier_measures(paper.certificate), barrier_measures(exact.certificate)
+        pm = Certificate.of(paper.certificate).barrier_measures()
+        em = Certificate.of(exact.certificate).barrier_measures()
         assert em[key] >= pm[key] - REL * abs(pm[key]), (problem.name, objective, pm, em)
         assert _verifies(exact.certificate)
     return paper, exact
@@ -155,7 +156,8 @@ def test_sigma1_auto_exact_never_worse(problems_dir):
     for objective, key in (("max-trace", "trace_B"), ("max-logdet", "logdet_B")):
         a = _design(pr, objective=objective, sigma1_auto=True)
         e = _design(pr, objective=objective, formulation="exact")
-        assert barrier_measures(e.certificate)[key] >= barrier_measures(a.certificate)[key]
+        me, ma = (Certificate.of(r.certificate).barrier_measures() for r in (e, a))
+        assert me[key] >= ma[key]
         assert _verifies(a.certificate)
 
 

@@ -5,7 +5,8 @@ For a co-design problem under saturation (Theorem 4) the same three variants are
 with the saturation removed (Corollary 5): the difference is the price of saturation.  Every
 number comes from a verified certificate (:func:`lmisafe.studies.design.design`); a variant that
 does not certify shows its status.  The barrier is measured as a set
-(:func:`lmisafe.objectives.barrier_measures`): trace and log det of (P/p)^-1, vol(B)/vol(S),
+(:meth:`~lmisafe.checking.certificate.Certificate.barrier_measures`): trace and log det of
+(P/p)^-1, vol(B)/vol(S),
 and the largest certifiable h (a separate ``max-h`` run of the same variant).
 
 References

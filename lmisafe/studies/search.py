@@ -19,8 +19,9 @@
   [10^-1.5, 10] / s in quarter decades (visited from the centre outwards), then a pattern
   refinement: four times, halve the
   step and try best * 10^(±step).  It compares the barrier *set* each certificate certifies
-  (:func:`lmisafe.objectives.barrier_measures`: trace or log det of (P/p)^-1, or the largest
-  h for max-h), not the raw W, which a smaller sigma1 inflates while shrinking p.  For
+  (:meth:`~lmisafe.checking.certificate.Certificate.barrier_measures`: trace or log det of
+  (P/p)^-1, or the largest h for max-h), not the raw W, which a smaller sigma1 inflates
+  while shrinking p.  For
   ``feasibility`` it stops at the first sigma1 (from the centre outwards) that certifies.
   It is a heuristic: the result is the best sigma1 *evaluated*, and the certificate is a
   verified certificate of the paper's LMIs for that fixed sigma1.  For max-h, a candidate
@@ -46,8 +47,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lmisafe.checking.certificate import Certificate
 from lmisafe.methods import get_method
-from lmisafe.methods.objectives import barrier_measures
 from lmisafe.model.problem import Problem
 from lmisafe.model.sets import containment_ratio
 from lmisafe.status import Status
@@ -194,7 +195,7 @@ def largest_h(
 def _score(res: DesignResult, objective: str) -> float:
     if not res.feasible or res.certificate is None:
         return -np.inf
-    m = barrier_measures(res.certificate)
+    m = Certificate.of(res.certificate).barrier_measures()
     return {"max-trace": m["trace_B"], "max-logdet": m["logdet_B"], "max-h": m["h"]}.get(
         objective, 0.0
     )

@@ -13,7 +13,8 @@ import time
 from pathlib import Path
 
 import lmisafe
-from lmisafe.studies.simulate import closed_loop_from_certificate, simulate
+from lmisafe.studies.simulate import simulate
+from lmisafe.studies.trajectories import closed_loop_from_certificate
 
 ROOT = Path(__file__).resolve().parent.parent
 

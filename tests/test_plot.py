@@ -16,7 +16,8 @@ from lmisafe.cli.app import app
 from lmisafe.cli.plot import parse_dims, plot_certificates
 from lmisafe.errors import InputError
 from lmisafe.model.sets import projection
-from lmisafe.studies.simulate import closed_loop_from_certificate, sample_trajectories
+from lmisafe.studies.simulate import sample_trajectories
+from lmisafe.studies.trajectories import closed_loop_from_certificate
 
 runner = CliRunner()
 

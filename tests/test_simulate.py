@@ -13,13 +13,8 @@ from typer.testing import CliRunner
 
 from lmisafe.checking.certificate import atomic_write_text, certificate_to_json
 from lmisafe.cli.app import app
-from lmisafe.studies.simulate import (
-    SAFE_TOL,
-    closed_loop_from_certificate,
-    initial_points,
-    integrate,
-    simulate,
-)
+from lmisafe.studies.simulate import SAFE_TOL, initial_points, simulate
+from lmisafe.studies.trajectories import closed_loop_from_certificate, integrate
 
 runner = CliRunner()
 
@@ -205,7 +200,7 @@ def test_switching_both_signs_against_closed_form():
 def test_graze_inside_one_step_is_found_on_the_grid():
     """A double crossing between two step ends (no sign change there) is located on the dense
     grid and bisected to the true crossing time."""
-    from lmisafe.studies.simulate import _first_excursion
+    from lmisafe.studies.trajectories import _first_excursion
 
     def dense(t):
         return np.array([1.2 * np.sin(t), np.cos(t)])

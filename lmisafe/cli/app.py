@@ -492,8 +492,8 @@ def simulate(
             certificate_to_json,
             check_output_dir,
         )
-        from lmisafe.studies.simulate import closed_loop_from_certificate
         from lmisafe.studies.simulate import simulate as run_simulation
+        from lmisafe.studies.trajectories import closed_loop_from_certificate
 
         if out is not None:
             check_output_dir(out)
@@ -539,7 +539,7 @@ def plot(
     with guarded():
         from lmisafe.checking.certificate import Certificate
         from lmisafe.cli.plot import parse_dims, plot_certificates
-        from lmisafe.studies.simulate import closed_loop_from_certificate
+        from lmisafe.studies.trajectories import closed_loop_from_certificate
 
         loops = [closed_loop_from_certificate(Certificate.read(c)) for c in certs]
         plot_certificates(

@@ -34,7 +34,8 @@ import numpy as np
 from lmisafe.errors import InputError
 from lmisafe.methods import REGISTRY
 from lmisafe.model.sets import ellipse_2d, projection
-from lmisafe.studies.simulate import ClosedLoop, sample_trajectories
+from lmisafe.studies.simulate import sample_trajectories
+from lmisafe.studies.trajectories import ClosedLoop
 
 __all__ = ["FORMATS", "parse_dims", "plot_certificates"]
 

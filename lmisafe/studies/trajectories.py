@@ -1,0 +1,464 @@
+"""The saturated closed loop (4)-(5) read from a certificate, and one trajectory of it.
+
+:func:`closed_loop_from_certificate` reads from a certificate (any method, valid or not: nothing
+here trusts it) the closed loop
+
+    x' = A(α) x + B(α) sat(K x),   A(α) = Σ α_i A_i,  B(α) = Σ α_i B_i,  α in Λ_N,
+
+with the component-wise saturation sat(u_(j)) = sign(u_(j)) min(|u_(j)|, mu_0(j)) (no saturation
+when the problem has none), and its barrier B = E(P(α), p).  :func:`integrate` integrates one
+trajectory of it at a fixed α.
+
+Non-smooth right-hand side.  sat(Kx) makes the vector field only piecewise affine (Lipschitz, so
+solutions are unique) with switching surfaces K_(j) x = ±mu_0(j).  A Runge-Kutta step that
+straddles a kink has an invalid error estimate, so the integration is split into *modes*: the
+saturation pattern m_j in {-1, 0, +1} is frozen, which makes the field affine and analytic,
+x' = (A + B diag(m = 0) K) x + B (m mu_0), and ``solve_ivp`` (DOP853, rtol 1e-10, atol 1e-12)
+integrates it with terminal events at the surfaces through which the trajectory *leaves* the
+mode's region (directional events, so the restart point on a surface does not re-fire).  At an
+event the pattern of the crossed component switches to the region being entered and the
+integration restarts from the event state.  Every step is therefore taken on a smooth field,
+and the frozen field agrees with the true one on the mode's closed region, so the computed
+solution is the true one up to the integrator's tolerance.  A double crossing within one step
+(a graze: no sign change at the step ends) is caught when the dense grid samples it (the segment
+is then cut at the bisected crossing); one that falls between grid points is shallower than the
+curvature over one grid interval, and since sat is 1-Lipschitz its effect on x is bounded by
+||B|| x depth x duration of the excursion, negligible at these tolerances.  A tangential touch can
+make a restart fire again immediately; after a few zero-length segments the run takes one short
+step on the true field with a small ``max_step`` and counts it in ``tangent_steps``.
+
+The trajectory is sampled on the dense output of every segment (its steps plus a uniform grid),
+and a non-terminal event records the first crossing x'Sx/s = 1.  A run stops early when x'Sx/s
+reaches ``escape_level`` (default 100): it has left S for good.
+
+References
+----------
+M. J. Lacerda and F. A. Silva, "Safe control design for uncertain linear systems under input
+saturation using Lyapunov barrier functions", eqs. (1)-(5), (10)-(12), Theorems 3 and 4.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lmisafe.checking.certificate import Certificate, matrix
+from lmisafe.errors import InputError, SolverFailure
+from lmisafe.model.problem import Problem
+
+__all__ = [
+    "ATOL",
+    "RTOL",
+    "ClosedLoop",
+    "Trajectory",
+    "closed_loop_from_certificate",
+    "integrate",
+]
+
+RTOL = 1e-10
+ATOL = 1e-12
+MAX_SEGMENTS = 20000
+
+
+# --------------------------------------------------------------------------- the closed loop
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoop:
+    """What a certificate says about the closed loop, read by keys (no verification).
+
+    Attributes
+    ----------
+    problem : Problem
+        The embedded problem (vertices, I, S, mu_0).
+    K : ndarray
+        The gain of (5) (``controller.K``, else the problem's given K).
+    p : float
+        Barrier level of (12).
+    P : ndarray or None
+        A common barrier matrix (Theorem 4, Corollary 5: ``barrier.P``).
+    P_vertices : tuple of ndarray or None
+        Theorem 3: the vertex matrices P_i of P(α) = Σ α_i P_i (``barrier.P_vertices``).
+    V : ndarray or None
+        Theorem 3: the OP1 (21) matrix, E(V, p) ⊆ ∩_i E(P_i, p) (``barrier.V``).
+    G : ndarray or None
+        The sector multiplier of Lemma 1 (``multipliers.G``); D_u of (8) uses K - G.
+    method, objective : str
+    """
+
+    problem: Problem
+    K: np.ndarray
+    p: float
+    P: np.ndarray | None = None
+    P_vertices: tuple[np.ndarray, ...] | None = None
+    V: np.ndarray | None = None
+    G: np.ndarray | None = None
+    method: str = ""
+    objective: str = ""
+
+    def vertex_alpha(self, i: int) -> np.ndarray:
+        a = np.zeros(self.problem.N)
+        a[i] = 1.0
+        return a
+
+    def system(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A(α), B(α) of (1)."""
+        A = sum(a * Ai for a, Ai in zip(alpha, self.problem.A, strict=True))
+        B = sum(a * Bi for a, Bi in zip(alpha, self.problem.B, strict=True))
+        return np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+
+    def barrier_matrix(self, alpha: np.ndarray) -> np.ndarray:
+        """P(α): the common P, or Σ α_i P_i for a Theorem 3 certificate."""
+        if self.P is not None:
+            return self.P
+        assert self.P_vertices is not None
+        return np.asarray(
+            sum(a * Pi for a, Pi in zip(alpha, self.P_vertices, strict=True)), dtype=float
+        )
+
+
+def _spd(M: np.ndarray, source: str, path: str) -> np.ndarray:
+    M = (M + M.T) / 2
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise InputError(
+            "",
+            source=source,
+            field=path,
+            expected="a positive definite matrix (an ellipsoid to start from)",
+            found="a matrix that is not positive definite",
+        ) from None
+    return M
+
+
+def closed_loop_from_certificate(
+    cert: Mapping[str, Any] | Certificate, source: str = "<certificate>"
+) -> ClosedLoop:
+    """Read the closed loop and its barrier from a certificate mapping, without verifying it.
+
+    Supports ``barrier.P`` (Theorem 4, Corollary 5) and ``barrier.P_vertices`` with the
+    optional ``barrier.V`` (Theorem 3).
+
+    Raises
+    ------
+    InputError
+        Missing keys, wrong shapes, non-finite numbers, or a barrier matrix that is not
+        positive definite (exit 2).
+    """
+    c = cert if isinstance(cert, Certificate) else Certificate(dict(cert), source)
+    source = c.source
+    prob = c.embedded_problem()
+    n, nu = prob.n_x, prob.n_u
+    ctl = c.section("controller")
+    if "K" in ctl:
+        K = c.matrix("controller.K", (nu, n))
+    elif prob.K is not None:
+        K = prob.K
+    else:
+        raise InputError(
+            "", source=source, field="controller.K", expected=f"a gain ({nu}, {n})", found="none"
+        )
+    bar = c.section("barrier")
+    p = c.number("barrier.p")
+    if p <= 0:
+        raise InputError("", source=source, field="barrier.p", expected="p > 0", found=f"{p:g}")
+    P = Pv = V = None
+    if "P" in bar:
+        P = _spd(c.matrix("barrier.P", (n, n)), source, "barrier.P")
+    elif "P_vertices" in bar:
+        raw_pv = bar["P_vertices"]
+        if not isinstance(raw_pv, list) or len(raw_pv) != prob.N:
+            raise InputError(
+                "",
+                source=source,
+                field="barrier.P_vertices",
+                expected=f"a list of {prob.N} matrices (one per vertex)",
+                found=type(raw_pv).__name__
+                + (f" of length {len(raw_pv)}" if isinstance(raw_pv, list) else ""),
+            )
+        Pv = tuple(
+            _spd(matrix(m, (n, n), source, f"barrier.P_vertices[{i}]"), source, "barrier.P")
+            for i, m in enumerate(raw_pv)
+        )
+        if "V" in bar:
+            V = _spd(c.matrix("barrier.V", (n, n)), source, "barrier.V")
+    else:
+        raise InputError(
+            "",
+            source=source,
+            field="barrier",
+            expected="barrier.P or barrier.P_vertices",
+            found="neither",
+        )
+    G = None
+    if "G" in c.section("multipliers"):
+        G = c.matrix("multipliers.G", (nu, n))
+    return ClosedLoop(
+        problem=prob,
+        K=K,
+        p=p,
+        P=P,
+        P_vertices=Pv,
+        V=V,
+        G=G,
+        method=str(c.document.get("method", "")),
+        objective=c.objective,
+    )
+
+
+# --------------------------------------------------------------------------- one trajectory
+
+
+@dataclass
+class Trajectory:
+    """One integrated trajectory: times, states (len(t) x n_x) and run statistics."""
+
+    t: np.ndarray
+    x: np.ndarray
+    saturated_time: float
+    exit_time: float | None
+    escaped: bool
+    segments: int
+    tangent_steps: int
+
+
+def _mode_of(z: np.ndarray, mu: np.ndarray) -> np.ndarray:
+    return np.where(z > mu, 1, np.where(z < -mu, -1, 0))
+
+
+def _frozen_field(
+    A: np.ndarray, B: np.ndarray, K: np.ndarray, mu: np.ndarray, mode: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """x' = F x + c with the saturation pattern ``mode`` frozen."""
+    lin = (mode == 0).astype(float)
+    F = A + B @ (lin[:, None] * K)
+    c = B @ (mode * np.where(mode != 0, mu, 0.0))
+    return F, c
+
+
+def _events(
+    K: np.ndarray, mu: np.ndarray, mode: np.ndarray, Sn: np.ndarray, escape: float
+) -> tuple[list[Callable[..., float]], list[tuple[int, int] | None]]:
+    """Terminal leaving-events of the mode's region (with the pattern entered), the escape
+    event (terminal) and the crossing of the safe level 1 (not terminal)."""
+    evs: list[Callable[..., float]] = []
+    targets: list[tuple[int, int] | None] = []
+
+    def make(j: int, offset: float, direction: int) -> Callable[..., float]:
+        def g(_t: float, x: np.ndarray) -> float:
+            return float(K[j] @ x - offset)
+
+        g.terminal = True  # type: ignore[attr-defined]
+        g.direction = direction  # type: ignore[attr-defined]
+        return g
+
+    for j, m in enumerate(mode):
+        if not np.isfinite(mu[j]):  # no saturation on this input: no switching surface
+            continue
+        if m == 0:
+            evs += [make(j, mu[j], +1), make(j, -mu[j], -1)]
+            targets += [(j, 1), (j, -1)]
+        elif m == 1:
+            evs.append(make(j, mu[j], -1))
+            targets.append((j, 0))
+        else:
+            evs.append(make(j, -mu[j], +1))
+            targets.append((j, 0))
+
+    def esc(_t: float, x: np.ndarray) -> float:
+        return float(x @ Sn @ x - escape)
+
+    esc.terminal = True  # type: ignore[attr-defined]
+    esc.direction = 1  # type: ignore[attr-defined]
+
+    def cross(_t: float, x: np.ndarray) -> float:
+        return float(x @ Sn @ x - 1.0)
+
+    cross.terminal = False  # type: ignore[attr-defined]
+    cross.direction = 1  # type: ignore[attr-defined]
+    return [*evs, esc, cross], [*targets, None, None]
+
+
+def _first_excursion(
+    dense: Callable[[float], np.ndarray],
+    tt: np.ndarray,
+    X: np.ndarray,
+    K: np.ndarray,
+    mu: np.ndarray,
+    mode: np.ndarray,
+) -> tuple[float, tuple[int, int]] | None:
+    """The first time the sampled trajectory leaves the frozen mode's region (beyond a
+    relative 1e-9), located by bisection on the dense output, and the pattern it enters."""
+    from scipy.optimize import brentq
+
+    Z = X @ K.T
+    tol = 1e-9 * np.maximum(np.where(np.isfinite(mu), mu, 1.0), 1.0)
+    best: tuple[float, tuple[int, int]] | None = None
+    for j, m in enumerate(mode):
+        if not np.isfinite(mu[j]):
+            continue
+        z = Z[:, j]
+        sides: list[tuple[np.ndarray, float, int]] = []
+        if m == 0:
+            sides = [(z - mu[j], mu[j], 1), (-mu[j] - z, -mu[j], -1)]
+        else:
+            sides = [(m * (m * mu[j] - z), m * mu[j], 0)]
+        for g, level, enter in sides:
+            bad = np.nonzero(g > tol[j])[0]
+            if not len(bad) or bad[0] == 0:
+                continue
+            k = int(bad[0])
+            a, b = float(tt[k - 1]), float(tt[k])
+            fa = float(K[j] @ dense(a) - level)
+            fb = float(K[j] @ dense(b) - level)
+            if fa * fb < 0:
+                t_root = float(
+                    brentq(lambda tau, c=K[j], lv=level: float(c @ dense(tau) - lv), a, b)
+                )
+            else:
+                t_root = a
+            if best is None or t_root < best[0]:
+                best = (t_root, (j, enter))
+    return best
+
+
+def integrate(
+    A: np.ndarray,
+    B: np.ndarray,
+    K: np.ndarray,
+    u_max: np.ndarray | None,
+    x0: np.ndarray,
+    t_final: float,
+    Sn: np.ndarray,
+    *,
+    escape_level: float = 100.0,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> Trajectory:
+    """Integrate x' = A x + B sat(K x) from x0 over [0, t_final], mode by mode.
+
+    Parameters
+    ----------
+    A, B, K : ndarray
+        The system at one α and the gain.
+    u_max : ndarray or None
+        mu_0(j); ``None`` means no saturation (x' = (A + B K) x).
+    Sn : ndarray
+        S / s: the safe set is {x'Sn x <= 1}; used for the escape and crossing events.
+
+    Returns
+    -------
+    Trajectory
+        Dense samples of every segment, the saturated time and the first exit time from S.
+    """
+    from scipy.integrate import solve_ivp
+
+    nu = K.shape[0]
+    mu = np.full(nu, np.inf) if u_max is None else np.asarray(u_max, dtype=float)
+    x = np.asarray(x0, dtype=float).copy()
+    t = 0.0
+    mode = _mode_of(K @ x, mu)
+    ts: list[np.ndarray] = [np.array([0.0])]
+    xs: list[np.ndarray] = [x[None, :]]
+    sat_time = 0.0
+    exit_time: float | None = 0.0 if x @ Sn @ x > 1.0 else None
+    escaped = False
+    segments = 0
+    tangent = 0
+    idle = 0
+    tiny = 1e-12 * max(1.0, t_final)
+    while t < t_final and not escaped:
+        segments += 1
+        if segments > MAX_SEGMENTS:
+            raise SolverFailure(
+                f"more than {MAX_SEGMENTS} saturation switches in one run (from x0 = "
+                f"{np.array2string(np.asarray(x0), precision=6)}); the trajectory chatters"
+            )
+        if idle > 4:  # tangential touches: one short step on the true (kinked) field
+            tangent += 1
+            idle = 0
+            dt = min(1e-6 * max(1.0, t_final), t_final - t)
+
+            def true_field(_t: float, y: np.ndarray) -> np.ndarray:
+                u = K @ y
+                return A @ y + B @ np.clip(u, -mu, mu)
+
+            sol = solve_ivp(
+                true_field, (t, t + dt), x, method="DOP853", rtol=rtol, atol=atol, max_step=dt / 8
+            )
+            if not sol.success:
+                raise SolverFailure(f"integration failed: {sol.message}")
+            x = sol.y[:, -1]
+            if mode.any():
+                sat_time += dt
+            t = t + dt
+            ts.append(sol.t[1:])
+            xs.append(sol.y[:, 1:].T)
+            mode = _mode_of(K @ x, mu)
+            continue
+        F, c = _frozen_field(A, B, K, mu, mode)
+        evs, targets = _events(K, mu, mode, Sn, escape_level)
+        sol = solve_ivp(
+            lambda _t, y, F=F, c=c: F @ y + c,
+            (t, t_final),
+            x,
+            method="DOP853",
+            rtol=rtol,
+            atol=atol,
+            events=evs,
+            dense_output=True,
+        )
+        if sol.status < 0:
+            raise SolverFailure(f"integration failed: {sol.message}")
+        t_end = float(sol.t[-1])
+        grid = np.linspace(t, t_end, max(8, 4 * len(sol.t)))
+        tt = np.unique(np.concatenate([sol.t, grid]))
+        X = sol.sol(tt).T if len(tt) > 1 else x[None, :]
+        # A double crossing inside one step has no sign change at the step ends, so the
+        # directional events miss it; the dense grid catches any excursion it samples.
+        graze = _first_excursion(sol.sol, tt, X, K, mu, mode)
+        switched: list[tuple[int, int]] = []
+        if graze is not None:
+            t_end, switched = graze[0], [graze[1]]
+            keep = tt < t_end
+            tt = np.append(tt[keep], t_end)
+            X = np.vstack([X[keep], sol.sol(t_end)[None, :]])
+        ts.append(tt[1:])
+        xs.append(X[1:])
+        cross_t = [tc for tc in sol.t_events[-1] if tc <= t_end]
+        if exit_time is None and cross_t:
+            exit_time = float(cross_t[0])
+        if mode.any():
+            sat_time += t_end - t
+        idle = idle + 1 if t_end - t <= tiny else 0
+        x = X[-1].copy()
+        t = t_end
+        if graze is None and sol.status == 1:  # a terminal event
+            if len(sol.t_events[-2]):
+                escaped = True
+                break
+            switched = [
+                tgt
+                for k, tgt in enumerate(targets)
+                if tgt is not None and len(sol.t_events[k]) and sol.t_events[k][-1] >= t_end - tiny
+            ]
+        if switched:
+            z = K @ x
+            on = np.abs(np.abs(z) - mu) <= 1e-9 * np.maximum(mu, 1.0)
+            new = np.where(on, mode, _mode_of(z, mu))
+            for j, m in switched:
+                new[j] = m
+            mode = new
+    return Trajectory(
+        t=np.concatenate(ts),
+        x=np.concatenate(xs),
+        saturated_time=sat_time,
+        exit_time=exit_time,
+        escaped=escaped,
+        segments=segments,
+        tangent_steps=tangent,
+    )

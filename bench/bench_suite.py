@@ -125,7 +125,7 @@ def _timed(fn: Any) -> tuple[Any, float]:
 
 def breakdown_case(problem: Any, repeats: int) -> dict[str, float]:
     from lmisafe.checking.verify import verify_certificate
-    from lmisafe.solving.policy import _call
+    from lmisafe.solving.policy import _call, solve_auxiliary
     from lmisafe.studies.pipeline import _certificate, build_formulation
 
     keys = ("build", "compile", "solver", "solve rest", "extract", "certificate", "verify")
@@ -139,7 +139,7 @@ def breakdown_case(problem: Any, repeats: int) -> dict[str, float]:
         form, t_build = _timed(lambda: build_formulation(problem))
         att = _call(form, solver, False, False)
         t0 = time.perf_counter()
-        parts = form.extract()
+        parts = form.extract(solve_auxiliary)
         t1 = time.perf_counter()
         cert = _certificate(problem, dict(parts), att, form)
         t2 = time.perf_counter()

@@ -164,9 +164,18 @@ def _affine_certificate_radius(prob: Any) -> tuple[float, float, float] | None:
     return c0, na, radius
 
 
-#: SCS as the cross-checking solver: the policy's settings (solving.policy.SCS_SETTINGS) with a
+#: SCS as the cross-checking solver: the policy's settings (SolverSettings().scs) with a
 #: time limit, so that one slow problem does not dominate the campaign.
 CROSS_SCS: dict[str, Any] = {"time_limit_secs": 10.0}
+
+
+def _cross_settings() -> Any:
+    """The policy's default settings, SCS with :data:`CROSS_SCS` on top."""
+    from dataclasses import replace
+
+    from lmisafe.solving.settings import DEFAULT_SETTINGS
+
+    return replace(DEFAULT_SETTINGS, scs={**DEFAULT_SETTINGS.scs, **CROSS_SCS})
 
 
 def _other_solver(form: Any, problem: Any, solver: str, bounded: bool) -> dict[str, Any]:
@@ -175,17 +184,13 @@ def _other_solver(form: Any, problem: Any, solver: str, bounded: bool) -> dict[s
     from lmisafe.solving import policy as solve
     from lmisafe.studies.pipeline import _certificate
 
-    saved = dict(solve.SCS_SETTINGS)
-    solve.SCS_SETTINGS.update(CROSS_SCS)  # the policy's SCS settings, with a time limit
-    try:
-        att = solve._call(form, solver, bounded, False)
-    finally:
-        solve.SCS_SETTINGS.clear()
-        solve.SCS_SETTINGS.update(saved)
+    settings = _cross_settings()
+    att = solve._call(form, solver, bounded, False, settings)
     out: dict[str, Any] = {"solver": solver, "bounded": bounded, "status": att.status}
     if att.status in ("optimal", "optimal_inaccurate"):
         try:
-            cert = _certificate(problem, form.extract(), att, form)
+            parts = form.extract(lambda prob, name: solve.solve_auxiliary(prob, name, settings))
+            cert = _certificate(problem, parts, att, form)
             rep = verify_certificate(cert, source="cross-check")
             out["point_valid"] = rep.valid
             if rep.valid:

@@ -20,6 +20,7 @@ from typer.testing import CliRunner
 import lmisafe
 from lmisafe.cli.app import app
 from lmisafe.methods.theorem3 import op1
+from lmisafe.solving.policy import solve_auxiliary
 
 runner = CliRunner()
 PAPER_K = [[-0.1231, -1.0461]]
@@ -95,11 +96,41 @@ def test_op1_V_dominates_each_P_i_and_is_least_trace(t3):
     assert t3["op1"]["status"] == "optimal"
     assert t3["op1"]["lift"] < 1e-6
     # The same SDP by the other solver gives the same trace (SCS at 1e-9 tolerance: 1e-5).
-    V_scs, info = op1(list(Ps), "scs")
+    V_scs, info = op1(list(Ps), solve_auxiliary, "scs")
     assert info["status"] in ("optimal", "optimal_inaccurate")
     assert abs(np.trace(V_scs) - np.trace(V)) <= 1e-5 * np.trace(V)
     # and it beats the trivial dominating matrix max_i lambda_max(P_i) I
     assert np.trace(V) <= 2 * max(np.linalg.eigvalsh(P).max() for P in Ps) + 1e-12
+
+
+def test_op1_falls_back_when_the_solve_returns_no_point(t3):
+    """A solve that reports no usable point (a solver error): V = max_i lambda_max(P_i) I,
+    lifted, still dominating every P_i."""
+    Ps, _p, _V, _ = arrays(t3)
+    V, info = op1(list(Ps), lambda prob, name: (False, "solver_error"))
+    assert info["status"] == "fallback" and info["trace"] is None
+    lam = max(np.linalg.eigvalsh(P).max() for P in Ps)
+    np.testing.assert_allclose(V, (lam + info["lift"]) * np.eye(len(V)), rtol=0, atol=0)
+    assert min(np.linalg.eigvalsh(V - P).min() for P in Ps) > 0
+
+
+def test_theorem3_extraction_takes_the_policys_auxiliary_solver(problems_dir):
+    """OP1 is solved by the solve policy's function: the policy hands it to the formulation
+    (``aux_solve``); without one the extraction says so instead of solving on its own."""
+    from lmisafe.solving.policy import _call
+    from lmisafe.studies.pipeline import build_formulation
+
+    prob = lmisafe.load_problem(problems_dir / "example2-theorem3.yaml")
+    form = build_formulation(prob)
+    assert form.aux_solve is None
+    assert _call(form, "clarabel", False, False).status == "optimal"
+    with pytest.raises(RuntimeError, match="OP1"):
+        form.extract()
+    parts = form.extract(solve_auxiliary)
+    assert parts["op1"]["status"] == "optimal"
+    res = lmisafe.design(prob, formulation=form)
+    assert res.status == "feasible" and form.aux_solve is not None
+    assert res.certificate["op1"]["status"] == "optimal"
 
 
 def test_theorem3_independent_check_at_random_alpha(t3):

@@ -2,9 +2,12 @@
 
 * :mod:`lmisafe._cvxpy`: cvxpy imported with scipy.stats deferred; the real scipy.stats and
   cvxpy's ``entropy`` work afterwards; the guards fall back to the plain import.
-* the reduced form of (22)-(25) (:data:`lmisafe.methods.containment.REDUCED`) against the
-  full 2n_x-block form: the same P (the paper's, for Example 2), the same h limit of
+* the reduced form of (22)-(25) (``formulate(problem, reduced=True)``, the default, see
+  :mod:`lmisafe.methods.containment`) against the full 2n_x-block form
+  (``reduced=False``): the same P (the paper's, for Example 2), the same h limit of
   Example 1, verified certificates for every method and formulation that uses it.
+* the direct Clarabel path (:mod:`lmisafe.solving.direct`) against ``Problem.solve``
+  (``SolverSettings(direct=False)``).
 """
 
 from __future__ import annotations
@@ -14,13 +17,16 @@ import math
 import os
 import subprocess
 import sys
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import lmisafe
-from lmisafe.methods import containment
+from lmisafe.methods import get_method
+from lmisafe.solving import policy
+from lmisafe.solving.settings import SolverSettings
 from lmisafe.studies.pipeline import DesignResult
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -86,12 +92,23 @@ def test_cvxpy_import_guard_by_environment() -> None:
 
 
 def _design(reduced: bool, path: str, *overrides: str) -> DesignResult:
-    old = containment.REDUCED
-    containment.REDUCED = reduced
-    try:
-        return lmisafe.design(lmisafe.load_problem(PROBLEMS / path, list(overrides)))
-    finally:
-        containment.REDUCED = old
+    """The design with the containments in the reduced or the full form (none of the
+    problems here needs a search, so the given formulation is the whole design)."""
+    prob = lmisafe.load_problem(PROBLEMS / path, list(overrides))
+    form = get_method(prob.method).formulate(prob, reduced=reduced)  # type: ignore[call-arg]
+    return lmisafe.design(prob, formulation=form)
+
+
+def _design_with(settings: SolverSettings, problem: lmisafe.Problem) -> DesignResult:
+    """``lmisafe.design(problem)`` with the policy run under ``settings``.
+
+    ``design`` takes no solver settings yet (lmisafe/studies/pipeline.py: design_once should
+    pass ``settings=`` to ``run_policy``); until it does, the policy is called with them
+    for the duration of this one design only.
+    """
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(policy, "run_policy", partial(policy.run_policy, settings=settings))
+        return lmisafe.design(problem)
 
 
 def _P(res: DesignResult) -> np.ndarray:
@@ -99,6 +116,31 @@ def _P(res: DesignResult) -> np.ndarray:
     assert res.certificate is not None
     assert lmisafe.verify_certificate(res.certificate).valid
     return np.asarray(res.certificate["barrier"]["P"], dtype=float)
+
+
+def test_solver_settings_are_a_read_only_value_with_the_policys_defaults() -> None:
+    import dataclasses
+
+    st = SolverSettings()
+    assert dict(st.scs) == {
+        "warm_start": False,
+        "eps_abs": 1e-9,
+        "eps_rel": 1e-9,
+        "max_iters": 100_000,
+    }
+    assert dict(st.clarabel) == {} and dict(st.ipm) == {} and st.direct is True
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        st.direct = False  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        st.scs["eps_abs"] = 1.0  # type: ignore[index]
+    given = {"max_iter": 50}
+    mine = SolverSettings(ipm=given)
+    given["max_iter"] = 1
+    assert mine.options("ipm") == {"max_iter": 50}  # a copy, not the caller's dict
+    mine.options("ipm")["max_iter"] = 2
+    assert mine.ipm["max_iter"] == 50
+    quick = dataclasses.replace(st, scs={**st.scs, "time_limit_secs": 10.0})
+    assert quick.scs["time_limit_secs"] == 10.0 and "time_limit_secs" not in st.scs
 
 
 def test_reduced_form_gives_the_papers_P_for_example2() -> None:
@@ -154,14 +196,8 @@ def test_reduced_paper_form_has_only_nx_blocks() -> None:
 
 
 def _design_direct(direct: bool, path: str, *overrides: str) -> DesignResult:
-    from lmisafe.solving import direct
-
-    old = direct.DIRECT
-    direct.DIRECT = direct
-    try:
-        return lmisafe.design(lmisafe.load_problem(PROBLEMS / path, list(overrides)))
-    finally:
-        direct.DIRECT = old
+    prob = lmisafe.load_problem(PROBLEMS / path, list(overrides))
+    return _design_with(SolverSettings(direct=direct), prob)
 
 
 @pytest.mark.parametrize(
@@ -210,6 +246,7 @@ def test_direct_clarabel_reports_infeasibility_like_cvxpy() -> None:
 
 
 def test_fallback_keeps_one_compiled_program_per_solver() -> None:
+    from lmisafe.solving import direct
     from lmisafe.solving.policy import _call
     from lmisafe.studies.pipeline import build_formulation
 
@@ -217,11 +254,12 @@ def test_fallback_keeps_one_compiled_program_per_solver() -> None:
     form = build_formulation(prob)
     _call(form, "clarabel", False, False)
     clar = form.cvx_problem(False, "clarabel")
-    chain = clar._cache.solving_chain
+    compiled = direct._COMPILED[clar]
     _call(form, "scs", False, False)
     assert form.cvx_problem(False, "scs") is not clar
     _call(form, "clarabel", False, False)
-    assert clar._cache.solving_chain is chain  # not recompiled after the SCS attempt
+    assert form.cvx_problem(False, "clarabel") is clar
+    assert direct._COMPILED[clar] is compiled  # not recompiled after the SCS attempt
 
 
 def test_solver_auto_records_its_choice_and_reason() -> None:
@@ -239,7 +277,6 @@ def test_solver_auto_records_its_choice_and_reason() -> None:
 
 def test_direct_re_solve_with_new_data_matches_a_fresh_cvxpy_solve() -> None:
     """The re-applied parameter map (sweep path) gives what a fresh program gives."""
-    from lmisafe.solving import direct
     from lmisafe.studies.design import design
     from lmisafe.studies.pipeline import build_formulation
 
@@ -248,12 +285,7 @@ def test_direct_re_solve_with_new_data_matches_a_fresh_cvxpy_solve() -> None:
     assert design(base, formulation=form).status == "feasible"
     other = base.with_changes(h=0.5)
     a = design(other, formulation=form)  # re-solve on the stashed compiled program
-    old = direct.DIRECT
-    direct.DIRECT = False
-    try:
-        b = design(other)
-    finally:
-        direct.DIRECT = old
+    b = _design_with(SolverSettings(direct=False), other)
     assert a.certificate is not None and b.certificate is not None
     np.testing.assert_allclose(
         a.certificate["barrier"]["P"], b.certificate["barrier"]["P"], rtol=1e-7

@@ -23,8 +23,8 @@ P/p ⪰ S/s.  B = E(P, p) depends on P/p only, so take p = 1:
 Both are imposed with the margin of every strict LMI (``M ⪰ margin I``), which keeps the
 independent (non-strict, semantic) checks I ⊆ B, B ⊆ S conclusive in floating point.
 
-Reduced form (the default, :data:`REDUCED`): n_x-blocks instead of 2n_x-blocks
------------------------------------------------------------------------------
+Reduced form (the default, ``reduced=True``): n_x-blocks instead of 2n_x-blocks
+-------------------------------------------------------------------------------
 An interior-point solver's work grows with the size of the PSD blocks, and the 2n_x x 2n_x
 blocks of (24), (25) carry n_x x n_x identity and data blocks.  The same feasible set of W
 (hence of P, K, G) is described by n_x-blocks (Schur complements on the data blocks, which
@@ -45,8 +45,9 @@ are positive definite: H, S > 0 and sigma1, sigma2 > 0):
 
 H^-1 and S^-1 are computed in floating point when the data are set; an error there moves the
 solver's feasible set by rounding, never the certificate's validity (the check uses H and S
-as stored).  The full 2n_x-block form is kept (``REDUCED = False``) as the reference the
-tests compare against.
+as stored).  The full 2n_x-block form is kept (``add_containment(..., reduced=False)``, or
+a method's ``formulate(problem, reduced=False)``) as the reference the tests compare
+against.
 
 References
 ----------
@@ -65,10 +66,7 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["REDUCED", "Containment", "add_containment", "round_down"]
-
-#: Build (22)-(25) in the reduced form (n_x-blocks; see the module docstring).
-REDUCED = True
+__all__ = ["Containment", "add_containment", "round_down"]
 
 
 def round_down(x: float, digits: int = 6) -> float:
@@ -92,7 +90,13 @@ class Containment:
     """
 
     def __init__(
-        self, f: Formulation, problem: Problem, W: Any, *, level_below_one: bool = False
+        self,
+        f: Formulation,
+        problem: Problem,
+        W: Any,
+        *,
+        level_below_one: bool = False,
+        reduced: bool = True,
     ) -> None:
         from lmisafe._cvxpy import import_cvxpy
 
@@ -105,7 +109,7 @@ class Containment:
         self.g: Any = None
         self.sigma2: Any = None
         self.tau: Any = None
-        self.reduced = REDUCED
+        self.reduced = reduced
         self.level_below_one = level_below_one
         self.margin = problem.design.margin
         self.problem_data = problem
@@ -233,15 +237,32 @@ class Containment:
 
 
 def add_containment(
-    f: Formulation, problem: Problem, W: Any, *, level_below_one: bool = False
+    f: Formulation,
+    problem: Problem,
+    W: Any,
+    *,
+    level_below_one: bool = False,
+    reduced: bool = True,
 ) -> Containment:
     """Add I ⊆ B ⊆ S to ``f`` in the problem's formulation (see the module docstring).
 
-    ``level_below_one``: the method also requires p < 1 (Theorem 4); the reduced paper form
-    then folds it into m = min(sigma1 s, 1), and the method must not impose it again
-    (:attr:`Containment.p` is a number, not a variable, in the reduced form).
+    Parameters
+    ----------
+    f : Formulation
+        The formulation the LMIs are added to.
+    problem : Problem
+        Its problem (formulation, objective, margin).
+    W : cvxpy expression
+        W = P^-1.
+    level_below_one : bool
+        The method also requires p < 1 (Theorem 4); the reduced paper form then folds it
+        into m = min(sigma1 s, 1), and the method must not impose it again
+        (:attr:`Containment.p` is a number, not a variable, in the reduced form).
+    reduced : bool
+        The reduced n_x-block form (default) or the full 2n_x-block form of the module
+        docstring; both describe the same feasible set of W.
     """
-    return Containment(f, problem, W, level_below_one=level_below_one)
+    return Containment(f, problem, W, level_below_one=level_below_one, reduced=reduced)
 
 
 #: Fields in which feasibility of (22)-(25) with a common W is monotone (paper formulation).

@@ -46,7 +46,7 @@ from lmisafe.methods.conditions import (
 from lmisafe.methods.containment import SET_MONOTONE, U_MAX_MONOTONE, common_w_size
 
 if TYPE_CHECKING:
-    from lmisafe.methods.formulation import Formulation
+    from lmisafe.methods.formulation import AuxSolve, Formulation
     from lmisafe.model.problem import Problem
 
 FIELDS = {
@@ -75,9 +75,13 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     return out
 
 
-def formulate(problem: Problem) -> Formulation:
+def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     """Corollary 5's LMIs in cvxpy ((22)-(25) or the exact containments, (29)), with the
-    documented input bound; objective from ``design.objective``."""
+    documented input bound; objective from ``design.objective``.
+
+    ``reduced``: the containments in their n_x-block form (default) or the full 2n_x-block
+    one (:mod:`lmisafe.methods.containment`).
+    """
     from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
@@ -91,7 +95,7 @@ def formulate(problem: Problem) -> Formulation:
     W = f.var("W", (n, n), symmetric=True)
     R = f.var("R", (nu, n))
     kap2 = f.param("input_bound2", nonneg=True)
-    sets = add_containment(f, problem, W)
+    sets = add_containment(f, problem, W, reduced=reduced)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
         f.lmi(f"(29) vertex {i + 1}", -(W @ A.T + R.T @ B.T + A @ W + B @ R))
     for j in range(nu):
@@ -107,7 +111,7 @@ def formulate(problem: Problem) -> Formulation:
         sets.set_data(pr)
         kap2.value = pr.design.input_bound**2
 
-    def extract(pr: Problem) -> dict[str, Any]:
+    def extract(pr: Problem, _aux: AuxSolve | None) -> dict[str, Any]:
         Wv = sym_value(W.value)
         Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
         out: dict[str, Any] = {

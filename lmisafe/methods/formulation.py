@@ -6,6 +6,12 @@ imposed as ``M >= margin * I`` with ``margin = design.margin``, recorded in the 
 The problem data that a sweep may change (h, s, sigma1, mu_0, a given K...) enter as cvxpy
 Parameters, so the same compiled problem is re-solved (DPP) instead of rebuilt.
 
+A method whose extraction solves a small program of its own (Theorem 3's OP1 (21)) does not
+call a solver or read its status: it is handed an :data:`AuxSolve`, the solve policy's
+:func:`lmisafe.solving.policy.solve_auxiliary` (``run_policy`` sets it as
+:attr:`Formulation.aux_solve` before a candidate is extracted), since ``methods`` cannot
+import ``solving``.
+
 Imported only by code paths that solve (it imports cvxpy).
 """
 
@@ -22,7 +28,12 @@ from lmisafe.model.problem import Problem
 import_cvxpy()  # the first import of cvxpy, without scipy.stats (see lmisafe._cvxpy)
 import cvxpy as cp  # noqa: E402
 
-__all__ = ["Formulation"]
+__all__ = ["AuxSolve", "Formulation"]
+
+#: Solves an auxiliary cvxpy Problem with the named solver (the problem's ``solver.name``;
+#: the callee picks the actual solver) and returns (usable, status): whether the variables
+#: hold a point to use, and the solver's status for the record only.
+AuxSolve = Callable[[Any, str], tuple[bool, str]]
 
 
 class Formulation:
@@ -41,6 +52,9 @@ class Formulation:
         Name -> cvxpy expression that must be > 0 (W-coordinates, the solver's own).
     params : dict
         Name -> cvxpy Parameter holding problem data; set by :meth:`set_data`.
+    aux_solve : AuxSolve or None
+        The solver :meth:`extract` hands a method's auxiliary program (Theorem 3's OP1) when
+        it is given none; set by the solve policy.
     """
 
     def __init__(self, method: str, problem: Problem) -> None:
@@ -54,7 +68,8 @@ class Formulation:
         self.params: dict[str, cp.Parameter] = {}
         self.variables: dict[str, Any] = {}
         self.objective: Any = cp.Minimize(0)
-        self._extract: Callable[[Problem], dict[str, Any]] | None = None
+        self._extract: Callable[[Problem, AuxSolve | None], dict[str, Any]] | None = None
+        self.aux_solve: AuxSolve | None = None
         self._set_data: Callable[[Problem], None] | None = None
         self._problems: dict[tuple[bool, str], cp.Problem] = {}
         self.problem_data = problem
@@ -84,7 +99,9 @@ class Formulation:
         self.lmis[name] = e
         self.constraints.append(e >= (self.margin if strict else 0.0))
 
-    def on_extract(self, fn: Callable[[Problem], dict[str, Any]]) -> None:
+    def on_extract(self, fn: Callable[[Problem, AuxSolve | None], dict[str, Any]]) -> None:
+        """``fn(problem, aux_solve)``: the certificate sections at the variables' values;
+        ``aux_solve`` (possibly None) solves any auxiliary program the method needs."""
         self._extract = fn
 
     def on_set_data(self, fn: Callable[[Problem], None]) -> None:
@@ -118,12 +135,20 @@ class Formulation:
     def has_bounded_variant(self) -> bool:
         return bool(self.bounded_constraints)
 
-    def extract(self) -> dict[str, Any]:
+    def extract(self, aux_solve: AuxSolve | None = None) -> dict[str, Any]:
         """Certificate sections (controller, barrier, multipliers, variables) from the
-        variables' current values."""
+        variables' current values.
+
+        Parameters
+        ----------
+        aux_solve : AuxSolve, optional
+            Solves an auxiliary program of the extraction (Theorem 3's OP1); default
+            :attr:`aux_solve` (set by the solve policy).  Only methods with one need it.
+        """
         if self._extract is None:
             raise RuntimeError(f"method {self.method} defines no extraction")
-        return self._extract(self.problem_data)
+        solve = aux_solve if aux_solve is not None else self.aux_solve
+        return self._extract(self.problem_data, solve)
 
     def solver_margins(self) -> list[dict[str, Any]]:
         """Smallest eigenvalue of each LMI at the current values, in the solver's coordinates

@@ -26,7 +26,8 @@ arbitrary scale of the solver's answer.  Objectives:
 
 OP1 (21), Remark 1: given the P_i, V = argmin trace(V) s.t. V - P_i >= 0 for all i, so that
 E(V, p) ⊆ ∩_i E(P_i, p) = ∩_alpha E(P(alpha), p).  It is solved after the main program as
-part of this method's extraction (a tiny second SDP, :func:`op1`); at its optimum some
+part of this method's extraction (a tiny second SDP, :func:`op1`, solved by the caller's
+:data:`~lmisafe.methods.formulation.AuxSolve`: the solve policy's); at its optimum some
 V - P_i is singular, so V is lifted by a small multiple of I (recorded) to make V - P_i >= 0
 decidable in floating point and exactly.
 
@@ -60,7 +61,7 @@ from lmisafe.methods.conditions import (
 )
 
 if TYPE_CHECKING:
-    from lmisafe.methods.formulation import Formulation
+    from lmisafe.methods.formulation import AuxSolve, Formulation
     from lmisafe.model.problem import Problem
 
 __all__ = ["conditions", "formulate", "op1", "slack_lmi"]
@@ -134,8 +135,20 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     return out
 
 
-def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.ndarray, dict]:
+def op1(
+    P_vertices: Sequence[np.ndarray], solve: AuxSolve, solver: str = "clarabel"
+) -> tuple[np.ndarray, dict]:
     """OP1 (21): V = argmin trace(V) s.t. V - P_i >= 0, i = 1..N, then lifted.
+
+    Parameters
+    ----------
+    P_vertices : sequence of ndarray
+        The P_i.
+    solve : AuxSolve
+        Solves the SDP and says whether it returned a usable point (the solve policy's
+        :func:`lmisafe.solving.policy.solve_auxiliary`; methods do not read solver statuses).
+    solver : str
+        The problem's ``solver.name``, passed on to ``solve``.
 
     Returns
     -------
@@ -158,16 +171,11 @@ def op1(P_vertices: Sequence[np.ndarray], solver: str = "clarabel") -> tuple[np.
     Vv = cp.Variable((n, n), symmetric=True, name="V")
     cons = [Vv - P >> 0 for P in P_vertices]
     prob = cp.Problem(cp.Minimize(cp.trace(Vv)), cons)
-    status = "solver_error"
     V: np.ndarray | None = None
-    try:
-        prob.solve(solver=cp.SCS if solver == "scs" else cp.CLARABEL)  # auto: Clarabel
-        status = str(prob.status)
-        if status in ("optimal", "optimal_inaccurate") and Vv.value is not None:
-            a = np.asarray(Vv.value, dtype=float)
-            V = (a + a.T) / 2.0
-    except (cp.error.SolverError, ValueError, ArithmeticError):
-        pass
+    usable, status = solve(prob, solver)
+    if usable and Vv.value is not None:
+        a = np.asarray(Vv.value, dtype=float)
+        V = (a + a.T) / 2.0
     sdp_trace = float(np.trace(V)) if V is not None else None
     if V is None or not np.all(np.isfinite(V)):
         status = "fallback"
@@ -224,10 +232,15 @@ def formulate(problem: Problem) -> Formulation:
         S.value = pr.S
         K.value = pr.K
 
-    def extract(pr: Problem) -> dict[str, Any]:
+    def extract(pr: Problem, aux_solve: AuxSolve | None) -> dict[str, Any]:
         assert pr.K is not None
+        if aux_solve is None:
+            raise RuntimeError(
+                "Theorem 3's extraction solves OP1 (21): give Formulation.extract an aux_solve "
+                "(lmisafe.solving.policy.solve_auxiliary; the solve policy sets it)"
+            )
         Pv = [sym_value(P.value) for P in Ps]
-        V, info = op1(Pv, pr.solver.name)
+        V, info = op1(Pv, aux_solve, pr.solver.name)
         return {
             "controller": {"K": np.array(pr.K, dtype=float)},
             "barrier": {"P_vertices": Pv, "p": p, "V": V},

@@ -78,7 +78,7 @@ from lmisafe.methods.conditions import (
 from lmisafe.methods.containment import SET_MONOTONE, U_MAX_MONOTONE, common_w_size
 
 if TYPE_CHECKING:
-    from lmisafe.methods.formulation import Formulation
+    from lmisafe.methods.formulation import AuxSolve, Formulation
     from lmisafe.model.problem import Problem
 
 FIELDS = {
@@ -134,9 +134,13 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     return out
 
 
-def formulate(problem: Problem) -> Formulation:
+def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     """Theorem 4's LMIs in cvxpy: (22)-(25) or their exact replacement (``formulation``),
-    (26), (27); objective from ``design.objective`` (:mod:`lmisafe.objectives`)."""
+    (26), (27); objective from ``design.objective`` (:mod:`lmisafe.objectives`).
+
+    ``reduced``: the containments in their n_x-block form (default) or the full 2n_x-block
+    one (:mod:`lmisafe.methods.containment`).
+    """
     from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
@@ -156,7 +160,7 @@ def formulate(problem: Problem) -> Formulation:
     Ks = f.param("K", (nu, n)) if analysis else None
     R = Ks @ W if Ks is not None else f.var("R", (nu, n))
 
-    sets = add_containment(f, problem, W, level_below_one=True)
+    sets = add_containment(f, problem, W, level_below_one=True, reduced=reduced)
     if not sets.exact and not sets.reduced:  # the reduced form folds p < 1 into tau > h/m
         f.scalar("p < 1", 1 - sets.p)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
@@ -181,7 +185,7 @@ def formulate(problem: Problem) -> Formulation:
             assert pr.K is not None
             Ks.value = pr.K
 
-    def extract(pr: Problem) -> dict[str, Any]:
+    def extract(pr: Problem, _aux: AuxSolve | None) -> dict[str, Any]:
         Wv = sym_value(W.value)
         yv = np.asarray(y.value, dtype=float).reshape(-1)
         Zv = np.asarray(Z.value, dtype=float).reshape(nu, n)

@@ -14,12 +14,17 @@ lmisafe reads a dual.
 :func:`solve_direct` uses the same pieces of cvxpy, in the same order, minus the duals:
 
 1. ``Problem.get_problem_data(CLARABEL)`` -- cvxpy's own compile (a non-DPP program is
-   recompiled at every call, as ``solve`` would).  For a DPP program, later calls do what
-   cvxpy's cached path does -- every reduction's ``update_parameters`` (symmetric
-   Parameters are lowered to their triangle), then the compiled program's
-   ``apply_parameters()`` (the parameter-affine map, at the current values) and the sign
-   convention of cvxpy's conic interface (A -> -A) -- without the cache-key and
-   inverse-data bookkeeping around it;
+   recompiled at every call, as ``solve`` would).  For a DPP program, what that first call
+   returned (the solving chain, the compiled parameter-affine program
+   ``data["param_prob"]``, the reductions' inverse data) is kept here, in a
+   :class:`weakref.WeakKeyDictionary` keyed on the Problem object (:data:`_COMPILED`; no
+   private state of cvxpy is read), and later calls do what cvxpy's cached path does --
+   every reduction's ``update_parameters`` (symmetric Parameters are lowered to their
+   triangle), then the compiled program's ``apply_parameters()`` (the parameter-affine map,
+   at the current values) and the sign convention of cvxpy's conic interface (A -> -A) --
+   without the cache-key and inverse-data bookkeeping around it.  A program is kept only
+   when cvxpy itself would cache it (a ``param_prob`` and no ``EvalParams`` reduction) and
+   has no quadratic objective;
 2. ``clarabel.DefaultSolver(P, q, A, b, cones, settings)`` on exactly the data cvxpy would
    pass (the same construction as cvxpy's Clarabel interface), then ``solve()``; or
    ``ipm.solve(q, A, b, zero, nonneg, psd)`` on the same (q, A, b) (programs with other
@@ -32,8 +37,9 @@ lmisafe reads a dual.
 
 The variables then hold the same values as after ``Problem.solve(solver=CLARABEL)`` with a
 fresh solver object (``tests/test_perf.py`` compares the certificates of both paths); the
-constraints' dual values are not set.  The plain path stays available (``DIRECT = False``
-here, or ``solver.name: scs``, which always goes through ``Problem.solve``).
+constraints' dual values are not set.  The plain path stays available
+(``SolverSettings(direct=False)``, :mod:`lmisafe.solving.settings`, or ``solver.name: scs``,
+which always goes through ``Problem.solve``).
 
 References
 ----------
@@ -45,17 +51,29 @@ objectives* (2024).
 from __future__ import annotations
 
 import time
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from lmisafe._cvxpy import import_cvxpy
+from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 
-__all__ = ["DIRECT", "DirectRun", "solve_direct"]
+__all__ = ["DirectRun", "solve_direct"]
 
-#: Use this path for Clarabel in the solve policy (``lmisafe.solve``).
-DIRECT = True
+
+@dataclass(frozen=True)
+class _Compiled:
+    """What the first ``get_problem_data`` of a DPP program returned, for the re-solves."""
+
+    chain: Any  # SolvingChain
+    program: Any  # ParamConeProg, data["param_prob"]
+    inverse: list[Any]  # the reductions' inverse data (the solver's own is not kept)
+
+
+#: Problem -> its compiled DPP program (an entry goes with its Problem).
+_COMPILED: weakref.WeakKeyDictionary[Any, _Compiled] = weakref.WeakKeyDictionary()
 
 
 @dataclass
@@ -72,13 +90,24 @@ class DirectRun:
 
 def solve_direct(
     prob: Any,
-    settings: dict[str, Any] | None = None,
+    settings: SolverSettings = DEFAULT_SETTINGS,
     verbose: bool = False,
     backend: str = "clarabel",
 ) -> Any:
     """Solve the cvxpy Problem ``prob`` with Clarabel, or with lmisafe's own interior-point
     method (``backend="ipm"``, :mod:`lmisafe.ipm`) on the same compiled data (see the module
     docstring).
+
+    Parameters
+    ----------
+    prob : cvxpy.Problem
+        The program (a DPP program is compiled once, on its first call).
+    settings : SolverSettings
+        The backend's options are ``settings.clarabel`` or ``settings.ipm``.
+    verbose : bool
+        The solver's own output.
+    backend : str
+        ``clarabel`` or ``ipm``.
 
     Returns
     -------
@@ -91,29 +120,36 @@ def solve_direct(
     import clarabel
     import cvxpy.settings as s
     import scipy.sparse as sp
+    from cvxpy.reductions.eval_params import EvalParams
     from cvxpy.reductions.solution import Solution, failure_solution
     from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver_cones
     from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 
     from lmisafe.solving import ipm
 
-    opts = dict(settings or {})
+    if backend not in ("clarabel", "ipm"):
+        raise ValueError(f"solve_direct has no backend {backend!r} (clarabel or ipm)")
+    opts = settings.options(backend)
     t0 = time.perf_counter()
-    stash = getattr(prob, "_lmisafe_compiled", None)
+    stash = _COMPILED.get(prob)
     if stash is None:
         data, chain, inverse = prob.get_problem_data(cp.CLARABEL, solver_opts=opts)
         q, A, b, dims = data[s.C], data[s.A], data[s.B], data[ConicSolver.DIMS]
         offset, var_id = inverse[-1][s.OFFSET], inverse[-1][chain.solver.VAR_ID]
-        program = prob._cache.param_prog
-        if program is not None and s.P not in data and prob._cache.solving_chain is chain:
-            prob._lmisafe_compiled = (chain, program, list(inverse[:-1]))  # DPP: re-apply
+        program = data.get(s.PARAM_PROB)
+        if (
+            program is not None
+            and s.P not in data
+            and not any(isinstance(red, EvalParams) for red in chain.reductions)
+        ):  # DPP, as cvxpy's own cache decides: re-apply the parameters next time
+            _COMPILED[prob] = _Compiled(chain, program, list(inverse[:-1]))
     else:  # what get_problem_data's cached path does, minus its bookkeeping
-        chain, program, inv_chain = stash
+        chain, program = stash.chain, stash.program
         for red in chain.reductions:
             red.update_parameters(prob)
         q, offset, A, b = program.apply_parameters()
         A, dims, var_id = -A, program.cone_dims, program.x.id
-        inverse = [*inv_chain, None]
+        inverse = [*stash.inverse, None]
     t1 = time.perf_counter()
     solver = chain.solver
     note = ""

@@ -14,6 +14,12 @@ Every returned point goes through ``gate`` (the independent re-check); only a po
 passes is *feasible*.  *Infeasible* means a solver reported primal infeasibility (of the
 plain problem, or of the bounded variant, which is then stated in the message) and no
 attempt produced a verified point.  Anything else is a numerical *failure*.
+
+The solvers' options come in as one value, :class:`~lmisafe.solving.settings.SolverSettings`
+(``run_policy(..., settings=...)``).  An auxiliary program of a method's extraction (Theorem
+3's OP1 (21)) is solved by :func:`solve_auxiliary`, which the policy hands the formulation
+(:attr:`~lmisafe.methods.formulation.Formulation.aux_solve`) before it extracts a candidate:
+the statuses of every solve are read here.
 """
 
 from __future__ import annotations
@@ -25,24 +31,14 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from lmisafe.methods import get_method
-from lmisafe.methods.formulation import Formulation
+from lmisafe.methods.formulation import AuxSolve, Formulation
 from lmisafe.model.problem import Problem
+from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 
-__all__ = ["Attempt", "SolveOutcome", "run_policy"]
+__all__ = ["Attempt", "SolveOutcome", "run_policy", "solve_auxiliary"]
 
-SCS_SETTINGS: dict[str, Any] = {
-    "warm_start": False,
-    "eps_abs": 1e-9,
-    "eps_rel": 1e-9,
-    "max_iters": 100_000,
-}
-
-
-#: Clarabel's settings for every call (its defaults otherwise).
-CLARABEL_SETTINGS: dict[str, Any] = {}
-
-#: lmisafe.ipm's settings for every call (``lmisafe.ipm.SETTINGS`` otherwise).
-IPM_SETTINGS: dict[str, Any] = {}
+#: Statuses with a point worth handing to the independent check.
+POINT_STATUSES = ("optimal", "optimal_inaccurate")
 
 
 @dataclass
@@ -85,12 +81,18 @@ class SolveOutcome:
     auto: dict[str, str] | None = None
 
 
-def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
+def _call(
+    form: Formulation,
+    solver: str,
+    bounded: bool,
+    verbose: bool,
+    settings: SolverSettings = DEFAULT_SETTINGS,
+) -> Attempt:
     """One solver call. cvxpy's warnings ("Solution may be inaccurate", DPP notes) are hints
     about this one attempt: they go into its record instead of the user's stderr."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        att = _solve_once(form, solver, bounded, verbose)
+        att = _solve_once(form, solver, bounded, verbose, settings)
     notes = sorted({str(w.message).split(".")[0] for w in caught})
     if notes:
         att.message = "; ".join(
@@ -99,20 +101,19 @@ def _call(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attem
     return att
 
 
-def _solve_once(form: Formulation, solver: str, bounded: bool, verbose: bool) -> Attempt:
+def _solve_once(
+    form: Formulation, solver: str, bounded: bool, verbose: bool, settings: SolverSettings
+) -> Attempt:
     from lmisafe._cvxpy import import_cvxpy
-    from lmisafe.solving.direct import DIRECT, solve_direct
+    from lmisafe.solving.direct import solve_direct
 
     cp = import_cvxpy()
     if solver not in ("clarabel", "ipm", "scs"):
         raise ValueError(f"no solver named {solver!r} (auto is resolved by run_policy)")
     prob = form.cvx_problem(bounded, solver)
-    kwargs: dict[str, Any] = {"verbose": verbose}
-    if solver == "scs":
-        kwargs.update(SCS_SETTINGS)
-    if (solver == "clarabel" and DIRECT) or solver == "ipm":
+    kwargs: dict[str, Any] = {"verbose": verbose, **settings.options(solver)}
+    if (solver == "clarabel" and settings.direct) or solver == "ipm":
         t0 = time.perf_counter()
-        settings = CLARABEL_SETTINGS if solver == "clarabel" else IPM_SETTINGS
         try:
             run = solve_direct(prob, settings, verbose, backend=solver)
         except cp.error.SolverError as e:
@@ -213,13 +214,76 @@ def choose_solver(problem: Problem) -> tuple[str, str]:
     )
 
 
+def solve_auxiliary(
+    prob: Any, solver: str, settings: SolverSettings = DEFAULT_SETTINGS
+) -> tuple[bool, str]:
+    """Solve an auxiliary cvxpy Problem of a method's extraction (Theorem 3's OP1 (21)).
+
+    Parameters
+    ----------
+    prob : cvxpy.Problem
+        A small program built by the method (a fresh one per call).
+    solver : str
+        The problem's ``solver.name``: SCS for ``scs``, Clarabel otherwise (``auto`` and
+        ``ipm`` included), through ``Problem.solve`` with ``settings``' options.
+    settings : SolverSettings
+        The policy's settings.
+
+    Returns
+    -------
+    usable : bool
+        Whether the variables hold a point: status ``optimal`` or ``optimal_inaccurate``.
+        A solver error (or numerical trouble inside the solver) is not usable; the method
+        then falls back to a point it can build without a solver.
+    status : str
+        The solver's status (``solver_error`` after an error), for the record.
+    """
+    from lmisafe._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
+    name = "scs" if solver == "scs" else "clarabel"
+    try:
+        prob.solve(solver=cp.SCS if name == "scs" else cp.CLARABEL, **settings.options(name))
+    except (cp.error.SolverError, ValueError, ArithmeticError):
+        return False, "solver_error"
+    status = str(prob.status)
+    return status in POINT_STATUSES, status
+
+
+def _auxiliary_solver(settings: SolverSettings) -> AuxSolve:
+    """:func:`solve_auxiliary` with ``settings`` (what the policy hands a formulation)."""
+
+    def solve(prob: Any, solver: str) -> tuple[bool, str]:
+        return solve_auxiliary(prob, solver, settings)
+
+    return solve
+
+
 def run_policy(
-    form: Formulation, problem: Problem, gate: Callable[[Attempt], tuple[bool, Any]]
+    form: Formulation,
+    problem: Problem,
+    gate: Callable[[Attempt], tuple[bool, Any]],
+    settings: SolverSettings = DEFAULT_SETTINGS,
 ) -> SolveOutcome:
     """Run the fallback policy on ``form`` (already loaded with ``problem``'s data).
 
-    ``gate(attempt)`` is called after every solve that returned a point; it extracts the
-    candidate, re-checks it independently and returns (passed, candidate).
+    Parameters
+    ----------
+    form : Formulation
+        The program; its :attr:`~lmisafe.methods.formulation.Formulation.aux_solve` is set
+        to :func:`solve_auxiliary` with ``settings``, so that ``form.extract()`` inside
+        ``gate`` solves an auxiliary program (Theorem 3's OP1) under this policy.
+    problem : Problem
+        The problem (its ``solver`` section: first solver, fallback, verbosity).
+    gate : callable
+        ``gate(attempt)`` is called after every solve that returned a point; it extracts
+        the candidate, re-checks it independently and returns (passed, candidate).
+    settings : SolverSettings
+        Every solver call's options (default :data:`~lmisafe.solving.settings.DEFAULT_SETTINGS`).
+
+    Returns
+    -------
+    SolveOutcome
     """
     first = problem.solver.name
     auto = None
@@ -233,11 +297,12 @@ def run_policy(
     if problem.solver.fallback:
         plan.append((second, False))
     out = SolveOutcome("failed", auto=auto)
+    form.aux_solve = _auxiliary_solver(settings)
     infeasible_by: Attempt | None = None
     for solver, bounded in plan:
-        att = _call(form, solver, bounded, problem.solver.verbose)
+        att = _call(form, solver, bounded, problem.solver.verbose, settings)
         out.attempts.append(att)
-        if att.status in ("optimal", "optimal_inaccurate"):
+        if att.status in POINT_STATUSES:
             ok, cand = gate(att)
             att.verified = ok
             if ok:

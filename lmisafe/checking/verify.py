@@ -29,10 +29,9 @@ that the model (polytopic, time-invariant alpha, saturation of the form sat(Kx))
 physical system; anything about a controller implemented in finite precision; or anything
 about numbers not in the file.  H and S are symmetrized on load when asymmetric within 1e-12.
 
-Besides the verdicts, the report lists *slacks* in float (information only, the verdict is
-the matrix test): max over I of x'Px/p (I ⊆ B iff <= 1), max over B of x'Sx/s (B ⊆ S iff
-<= 1), max over B of |(K-G)_(j) x| against mu_0(j) (B ⊆ D_u), and the largest decay of x'Px
-along the unsaturated closed loop over the vertices.
+Besides the verdicts, the report lists the *semantic slacks* of :mod:`lmisafe.checking.slacks`
+in float (information only, the verdict is the matrix test): how far I ⊆ B, B ⊆ S, B ⊆ D_u and
+the decay of x'Px along the unsaturated closed loop hold.
 
 This module imports neither cvxpy nor scipy nor any solver: numpy and the standard library.
 
@@ -52,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from lmisafe.checking.certificate import Certificate, check_symmetric, matrix
+from lmisafe.checking.slacks import semantic_slacks
 from lmisafe.errors import InputError
 from lmisafe.linalg import exact_pd, exact_psd, float_min_eig, to_bounded, to_fractions
 from lmisafe.methods import USES, Method, get_method
@@ -64,7 +64,6 @@ __all__ = [
     "Report",
     "certificate_values",
     "check_conditions",
-    "semantic_slacks",
     "verify_certificate",
 ]
 
@@ -335,107 +334,6 @@ def check_conditions(conds: list[Condition], exact: bool) -> list[ConditionResul
     """Decide each condition: exactly (Fraction matrices) or in bounded float arithmetic."""
     decide = _decide_exact if exact else _decide_float
     return [decide(c) for c in conds]
-
-
-# --------------------------------------------------------------------------- slacks
-
-
-def _slack(check: str, quantity: str, value: float | None, rel: str, limit: float) -> dict:
-    holds = None
-    if value is not None and math.isfinite(value):
-        holds = bool(value <= limit if rel == "<=" else value < limit)
-    return {
-        "check": check,
-        "quantity": quantity,
-        "value": _finite(value),
-        "relation": rel,
-        "limit": limit,
-        "holds": holds,
-    }
-
-
-def semantic_slacks(v: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """What the certificate's sets mean, in float (information only; not the verdict).
-
-    * ``I ⊆ B``: max over I = E(H, h) of x'Px/p (the largest generalized eigenvalue of
-      (P/p, H/h)); contained iff <= 1.
-    * ``B ⊆ S``: max over B = E(P, p) of x'Sx/s; contained iff <= 1.
-    * ``B ⊆ D_u input j``: max over B of |(K-G)_(j) x| = sqrt(p c P^-1 c'), against mu_0(j).
-    * ``closed-loop decrease``: max over the vertices and over x'Px = 1 of d/dt x'Px along
-      x' = (A_i + B_i K) x, i.e. the largest eigenvalue of L^-1 (A_cl'P + P A_cl) L^-T with
-      P = L L'; < 0 means x'Px decreases on the unsaturated closed loop at every vertex.
-
-    A slack that cannot be computed (P not positive definite, p <= 0) is reported as None.
-    """
-    from lmisafe.model.sets import containment_ratio, max_linear
-
-    P, p = v.get("P"), v.get("p")
-    if not (isinstance(P, np.ndarray) and P.ndim == 2 and isinstance(p, float)):
-        return []
-    H, h, S, s = v["H"], v["h"], v["S"], v["s"]
-    out: list[dict[str, Any]] = []
-
-    def attempt(f: Any) -> float | None:
-        if not p > 0:
-            return None
-        try:
-            with np.errstate(all="ignore"):
-                return float(f())
-        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
-            return None
-
-    out.append(
-        _slack(
-            "I ⊆ B",
-            "max over I of x'Px/p",
-            attempt(lambda: containment_ratio(H, h, P, p)),
-            "<=",
-            1.0,
-        )
-    )
-    out.append(
-        _slack(
-            "B ⊆ S",
-            "max over B of x'Sx/s",
-            attempt(lambda: containment_ratio(P, p, S, s)),
-            "<=",
-            1.0,
-        )
-    )
-    K, G, u = v.get("K"), v.get("G"), v.get("u_max")
-    if isinstance(K, np.ndarray) and isinstance(G, np.ndarray) and u is not None:
-        for j in range(K.shape[0]):
-            c = (K - G)[j : j + 1, :]
-            out.append(
-                _slack(
-                    f"B ⊆ D_u input {j + 1}",
-                    f"max over B of |(K-G)_({j + 1}) x|",
-                    attempt(lambda c=c: max_linear(c, P, p)),
-                    "<=",
-                    float(u[j]),
-                )
-            )
-    if isinstance(K, np.ndarray):
-
-        def decrease() -> float:
-            Li = np.linalg.inv(np.linalg.cholesky(P))
-            worst = -math.inf
-            for A, B in zip(v["A"], v["B"], strict=True):
-                Acl = A + B @ K
-                C = Li @ (Acl.T @ P + P @ Acl) @ Li.T
-                worst = max(worst, float(np.linalg.eigvalsh((C + C.T) / 2).max()))
-            return worst
-
-        out.append(
-            _slack(
-                "closed-loop decrease",
-                "max over vertices, x'Px = 1 of d/dt x'Px (u = Kx)",
-                attempt(decrease),
-                "<",
-                0.0,
-            )
-        )
-    return out
 
 
 # --------------------------------------------------------------------------- entry point

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
@@ -324,6 +324,7 @@ def sweep(
             certificate_to_json,
             check_output_dir,
         )
+        from lmisafe.cli.report import print_sweep, sweep_progress, sweep_summary
         from lmisafe.errors import InputError
         from lmisafe.model.loading import read_problem_dict
         from lmisafe.model.overrides import apply_overrides
@@ -353,7 +354,7 @@ def sweep(
         brk = parse_bisect(bisect_range, tol) if bisect_range is not None else None
         show = not (json_out or quiet)
         table = show and out_console().is_terminal
-        with _sweep_progress(show and err.is_terminal, len(grid) if grid else None) as tick:
+        with sweep_progress(err, show and err.is_terminal, len(grid) if grid else None) as tick:
             if grid is not None:
                 result: Any = sweep_grid(
                     data,
@@ -388,79 +389,14 @@ def sweep(
         if json_out:
             emit_json(result.to_dict())
         elif table:
-            _print_sweep(out_console(), result)
+            print_sweep(out_console(), result)
         elif not quiet:
             sys.stdout.write(result.to_csv())
         if not quiet or result.return_code:
-            err.print(f"{param}: {_sweep_summary(result)}")
+            err.print(f"{param}: {sweep_summary(result)}")
             if out is not None:
                 err.print(f"results written to {out}")
         raise typer.Exit(result.return_code)
-
-
-@contextmanager
-def _sweep_progress(enabled: bool, total: int | None) -> Iterator[Callable[[Any], None]]:
-    """A rich progress bar on stderr (a terminal only); yields the per-point callback."""
-    if not enabled:
-        yield lambda row: None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-    cols = [TextColumn("{task.description}"), BarColumn()]
-    if total is not None:
-        cols.append(MofNCompleteColumn())
-    with Progress(*cols, console=err, transient=True) as prog:
-        task = prog.add_task("sweep" if total else "bisect", total=total)
-
-        def tick(row: Any) -> None:
-            prog.update(task, advance=1, description=f"{row.value:.6g} {row.status}")
-
-        yield tick
-
-
-def _sweep_summary(result: Any) -> str:
-    if hasattr(result, "rows"):
-        d = result.to_dict()["counts"]
-        last, first = result.boundary
-        text = (
-            f"{d['feasible']} feasible, {d['infeasible']} infeasible ({d['implied']} implied), "
-            f"{d['failed']} failed; path {result.path} ({result.path_reason})"
-        )
-        if last is not None or first is not None:
-            text += f"; last feasible {last}, first infeasible {first}"
-        for c in result.contradictions:
-            text += f"; CONTRADICTION: {c}"
-        return text
-    return f"{result.message}; lower {result.lower}, upper {result.upper}; path {result.path}"
-
-
-def _print_sweep(console: Console, result: Any) -> None:
-    from rich.table import Table
-
-    from lmisafe.cli.report import style
-
-    rows = result.rows if hasattr(result, "rows") else result.probes
-    t = Table(title=f"{result.param} ({result.path})", title_justify="left")
-    for col in ("value", "status", "objective", "margin", "solve ms", "wall ms", "solver"):
-        t.add_column(col, justify="left" if col in ("status", "solver") else "right")
-
-    def num(x: float | None, fmt: str) -> str:
-        return "" if x is None else format(x, fmt)
-
-    for r in rows:
-        t.add_row(
-            f"{r.value:.6g}",
-            f"[{style(r.status)}]{r.status}{'*' if r.implied else ''}[/]",
-            num(r.objective, ".5g"),
-            num(r.min_margin, ".2g"),
-            num(r.solve_ms, ".2f"),
-            num(r.wall_ms, ".1f"),
-            r.solver.replace("+ybound", "+Y"),
-        )
-    if any(r.implied for r in rows):
-        t.caption = "* implied by monotonicity from a value proved infeasible (not solved)"
-        t.caption_justify = "left"
-    console.print(t)
 
 
 @app.command()

@@ -1,4 +1,4 @@
-"""Human-readable output with rich: summaries of designs and verification reports.
+"""Human-readable output with rich: summaries of designs, verification reports and sweeps.
 
 Presentation only: takes results and certificates, computes nothing but display numbers
 (semi-axes via ``sets``), prints to the consoles it is given.
@@ -6,7 +6,8 @@ Presentation only: takes results and certificates, computes nothing but display 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,7 +23,15 @@ if TYPE_CHECKING:
 
     from lmisafe.checking.verify import Report
 
-__all__ = ["format_matrix", "print_design", "print_report", "print_simulation"]
+__all__ = [
+    "format_matrix",
+    "print_design",
+    "print_report",
+    "print_simulation",
+    "print_sweep",
+    "sweep_progress",
+    "sweep_summary",
+]
 
 
 def style(status: str) -> str:
@@ -213,3 +222,71 @@ def print_simulation(console: Console, rep: Any, source: str) -> None:
         f"∂{w.start}), max x'Sx/s = {w.max_safe_level:.6f}"
     )
     console.print(f"[{style(rep.status)}]{rep.message}[/]")
+
+
+@contextmanager
+def sweep_progress(
+    console: Console, enabled: bool, total: int | None
+) -> Iterator[Callable[[Any], None]]:
+    """A rich progress bar on ``console`` when ``enabled`` (the CLI: stderr is a terminal);
+    yields the per-point callback."""
+    if not enabled:
+        yield lambda row: None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    cols = [TextColumn("{task.description}"), BarColumn()]
+    if total is not None:
+        cols.append(MofNCompleteColumn())
+    with Progress(*cols, console=console, transient=True) as prog:
+        task = prog.add_task("sweep" if total else "bisect", total=total)
+
+        def tick(row: Any) -> None:
+            prog.update(task, advance=1, description=f"{row.value:.6g} {row.status}")
+
+        yield tick
+
+
+def sweep_summary(result: Any) -> str:
+    """The one-line summary of a sweep or bisection result, for stderr."""
+    if hasattr(result, "rows"):
+        d = result.to_dict()["counts"]
+        last, first = result.boundary
+        text = (
+            f"{d['feasible']} feasible, {d['infeasible']} infeasible ({d['implied']} implied), "
+            f"{d['failed']} failed; path {result.path} ({result.path_reason})"
+        )
+        if last is not None or first is not None:
+            text += f"; last feasible {last}, first infeasible {first}"
+        for c in result.contradictions:
+            text += f"; CONTRADICTION: {c}"
+        return text
+    return f"{result.message}; lower {result.lower}, upper {result.upper}; path {result.path}"
+
+
+def print_sweep(console: Console, result: Any) -> None:
+    """The ``lmisafe sweep`` table: one row per value solved (or implied), or per probe."""
+    from rich.table import Table
+
+    rows = result.rows if hasattr(result, "rows") else result.probes
+    t = Table(title=f"{result.param} ({result.path})", title_justify="left")
+    for col in ("value", "status", "objective", "margin", "solve ms", "wall ms", "solver"):
+        t.add_column(col, justify="left" if col in ("status", "solver") else "right")
+
+    def num(x: float | None, fmt: str) -> str:
+        return "" if x is None else format(x, fmt)
+
+    for r in rows:
+        t.add_row(
+            f"{r.value:.6g}",
+            f"[{style(r.status)}]{r.status}{'*' if r.implied else ''}[/]",
+            num(r.objective, ".5g"),
+            num(r.min_margin, ".2g"),
+            num(r.solve_ms, ".2f"),
+            num(r.wall_ms, ".1f"),
+            r.solver.replace("+ybound", "+Y"),
+        )
+    if any(r.implied for r in rows):
+        t.caption = "* implied by monotonicity from a value proved infeasible (not solved)"
+        t.caption_justify = "left"
+    console.print(t)

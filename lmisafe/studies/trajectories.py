@@ -33,8 +33,7 @@ reaches ``escape_level`` (default 100): it has left S for good.
 
 References
 ----------
-M. J. Lacerda and F. A. Silva, "Safe control design for uncertain linear systems under input
-saturation using Lyapunov barrier functions", eqs. (1)-(5), (10)-(12), Theorems 3 and 4.
+Lacerda & Silva, the polytopic closed loop (1)-(5) and the barrier (12).
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 from lmisafe.status import Status
 from lmisafe.studies.pipeline import DesignResult, closed_loop_precheck, design_once
 from lmisafe.studies.search import design_searched
@@ -36,6 +37,7 @@ def design(
     formulation: Formulation | None = None,
     *,
     solver_margins: bool = True,
+    settings: SolverSettings = DEFAULT_SETTINGS,
 ) -> DesignResult:
     """Solve the problem's method and return a verified certificate, or say why not.
 
@@ -49,6 +51,8 @@ def design(
     solver_margins : bool
         Record each LMI's smallest eigenvalue in the solver's coordinates (see
         :func:`~lmisafe.studies.pipeline.design_once`).
+    settings : SolverSettings
+        The solvers' options and the direct path (:mod:`lmisafe.solving.settings`).
 
     Returns
     -------
@@ -59,5 +63,5 @@ def design(
         why = closed_loop_precheck(problem)
         if why is not None:
             return DesignResult(Status.INFEASIBLE, why, problem)
-        return design_searched(problem)
-    return design_once(problem, formulation, solver_margins=solver_margins)
+        return design_searched(problem, settings)
+    return design_once(problem, formulation, solver_margins=solver_margins, settings=settings)

@@ -16,6 +16,7 @@ from lmisafe.checking.certificate import Certificate
 from lmisafe.checking.verify import Report, verify_certificate
 from lmisafe.methods import get_method
 from lmisafe.model.problem import Problem
+from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 from lmisafe.status import Status
 
 if TYPE_CHECKING:
@@ -129,6 +130,7 @@ def design_once(
     formulation: Formulation | None = None,
     *,
     solver_margins: bool = True,
+    settings: SolverSettings = DEFAULT_SETTINGS,
 ) -> DesignResult:
     """One program: solve the problem's method and return a verified certificate, or say
     why not.  (:func:`lmisafe.studies.design.design` is the public entry: it also runs the
@@ -179,7 +181,7 @@ def design_once(
         holder["problem"] = certified
         return True, cert
 
-    outcome = run_policy(form, problem, gate)
+    outcome = run_policy(form, problem, gate, settings=settings)
     res = DesignResult(Status(outcome.verdict), outcome.message, problem, attempts=outcome.attempts)
     if res.feasible:
         cert = outcome.accepted

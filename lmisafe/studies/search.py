@@ -51,6 +51,7 @@ from lmisafe.checking.certificate import Certificate
 from lmisafe.methods import get_method
 from lmisafe.model.problem import Problem
 from lmisafe.model.sets import containment_ratio
+from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 from lmisafe.status import Status
 from lmisafe.studies.bisection import Side, feasible_side, find_boundary
 from lmisafe.studies.pipeline import DesignResult, build_formulation, design_once
@@ -97,11 +98,14 @@ def _steps(problem: Problem) -> Problem:
 
 
 def _solve(
-    problem: Problem, form: Formulation | None, count: _Counter
+    problem: Problem,
+    form: Formulation | None,
+    count: _Counter,
+    settings: SolverSettings = DEFAULT_SETTINGS,
 ) -> tuple[DesignResult, Formulation]:
     if form is None:
         form = build_formulation(problem)
-    res = design_once(problem, formulation=form)
+    res = design_once(problem, formulation=form, settings=settings)
     count.add(res.status)
     return res, form
 
@@ -125,6 +129,7 @@ def largest_h(
     start: float | None = None,
     floor: float | None = None,
     count: _Counter | None = None,
+    settings: SolverSettings = DEFAULT_SETTINGS,
 ) -> DesignResult:
     """Bisection on h for the paper formulation (see the module docstring).
 
@@ -146,7 +151,7 @@ def largest_h(
 
     def probe(h: float) -> Status:
         nonlocal form, last
-        res, form = _solve(problem.with_changes(h=h), form, count)
+        res, form = _solve(problem.with_changes(h=h), form, count, settings)
         solved[h] = last = res
         return res.status
 
@@ -201,7 +206,7 @@ def _score(res: DesignResult, objective: str) -> float:
     )
 
 
-def best_sigma1(problem: Problem) -> DesignResult:
+def best_sigma1(problem: Problem, settings: SolverSettings = DEFAULT_SETTINGS) -> DesignResult:
     """``design.sigma1: auto`` for the paper formulation (see the module docstring)."""
     objective = problem.design.objective
     count = _Counter()
@@ -218,9 +223,9 @@ def best_sigma1(problem: Problem) -> DesignResult:
             if form is None:
                 form = build_formulation(pr)
             floor = best[0] if best is not None else None
-            res = largest_h(pr, form, floor=floor, count=count)
+            res = largest_h(pr, form, floor=floor, count=count, settings=settings)
         else:
-            res, form = _solve(pr, form, count)
+            res, form = _solve(pr, form, count, settings)
         last = res
         sc = _score(res, objective)
         tried.append(
@@ -279,8 +284,8 @@ def best_sigma1(problem: Problem) -> DesignResult:
     return res
 
 
-def design_searched(problem: Problem) -> DesignResult:
+def design_searched(problem: Problem, settings: SolverSettings = DEFAULT_SETTINGS) -> DesignResult:
     """The searches of :func:`lmisafe.studies.design.design`: sigma1 auto, paper max-h."""
     if problem.design.sigma1_auto:
-        return best_sigma1(problem)
-    return largest_h(problem)
+        return best_sigma1(problem, settings)
+    return largest_h(problem, settings=settings)

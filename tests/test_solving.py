@@ -17,7 +17,6 @@ import math
 import os
 import subprocess
 import sys
-from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +24,6 @@ import pytest
 
 import lmisafe
 from lmisafe.methods import get_method
-from lmisafe.solving import policy
 from lmisafe.solving.settings import SolverSettings
 from lmisafe.studies.pipeline import DesignResult
 
@@ -100,15 +98,8 @@ def _design(reduced: bool, path: str, *overrides: str) -> DesignResult:
 
 
 def _design_with(settings: SolverSettings, problem: lmisafe.Problem) -> DesignResult:
-    """``lmisafe.design(problem)`` with the policy run under ``settings``.
-
-    ``design`` takes no solver settings yet (lmisafe/studies/pipeline.py: design_once should
-    pass ``settings=`` to ``run_policy``); until it does, the policy is called with them
-    for the duration of this one design only.
-    """
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(policy, "run_policy", partial(policy.run_policy, settings=settings))
-        return lmisafe.design(problem)
+    """``lmisafe.design(problem)`` with the policy run under ``settings``."""
+    return lmisafe.design(problem, settings=settings)
 
 
 def _P(res: DesignResult) -> np.ndarray:

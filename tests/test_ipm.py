@@ -1,4 +1,4 @@
-"""lmisafe's own interior-point method (:mod:`lmisafe.ipm`, ``solver.name: ipm``).
+"""lmisafe's own interior-point method (:mod:`lmisafe.solving.ipm`, ``solver.name: ipm``).
 
 * The solver alone, on programs whose answers are known independently: an eigenvalue
   (lambda_min as the largest lambda with A - lambda I >= 0), an LP with an equality, a

@@ -1,4 +1,4 @@
-"""Issue 9: the speed-ups leave the answers unchanged (no timing here: see bench/).
+"""The solving layer: the speed-ups of issue 9 leave the answers unchanged (no timing here).
 
 * :mod:`lmisafe._cvxpy`: cvxpy imported with scipy.stats deferred; the real scipy.stats and
   cvxpy's ``entropy`` work afterwards; the guards fall back to the plain import.

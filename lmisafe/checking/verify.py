@@ -347,7 +347,7 @@ def verify_certificate(
     Parameters
     ----------
     cert : mapping
-        The certificate, e.g. from :func:`lmisafe.certificate.read_certificate`.
+        The certificate, e.g. from :func:`lmisafe.checking.certificate.read_certificate`.
     exact : bool
         Decide every condition in exact rational arithmetic (a proof for the numbers as
         stored) instead of bounded float arithmetic.

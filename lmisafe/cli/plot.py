@@ -112,7 +112,7 @@ def plot_certificates(
     Parameters
     ----------
     loops : sequence of ClosedLoop
-        From :func:`lmisafe.simulate.closed_loop_from_certificate`; all with the same n_x.
+        From :func:`lmisafe.studies.trajectories.closed_loop_from_certificate`; one n_x.
     out : path
         ``.png``, ``.svg`` or ``.pdf`` (the format follows the suffix).
     trajectories : int

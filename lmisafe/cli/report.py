@@ -160,7 +160,7 @@ def print_design(
 
 
 def print_compare(console: Console, rows: list[Any], title: str) -> None:
-    """The ``lmisafe compare`` table (rows from :func:`lmisafe.compare.compare`)."""
+    """The ``lmisafe compare`` table (rows from :func:`lmisafe.studies.compare.compare`)."""
     from rich.console import Console
     from rich.table import Table
 
@@ -182,7 +182,7 @@ def print_compare(console: Console, rows: list[Any], title: str) -> None:
 
 
 def print_simulation(console: Console, rep: Any, source: str) -> None:
-    """A :class:`~lmisafe.simulate.SimulationReport`: one row per α, then the totals."""
+    """A :class:`~lmisafe.studies.simulate.SimulationReport`: one row per α, then the totals."""
     from rich.table import Table
 
     t = Table(

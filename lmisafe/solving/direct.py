@@ -1,7 +1,7 @@
 """A solver called on cvxpy's compiled data, primal values only: :func:`solve_direct`.
 
 Two backends take the same data: Clarabel, and lmisafe's own interior-point method
-(:mod:`lmisafe.ipm`, ``solver.name: ipm``) for the large LMI programs, where Clarabel's
+(:mod:`lmisafe.solving.ipm`, ``solver.name: ipm``) for the large LMI programs, where Clarabel's
 sparse KKT factorization is the bottleneck.
 
 ``cvxpy.Problem.solve`` does, per call: the compile (for a DPP program already compiled, only
@@ -95,7 +95,7 @@ def solve_direct(
     backend: str = "clarabel",
 ) -> Any:
     """Solve the cvxpy Problem ``prob`` with Clarabel, or with lmisafe's own interior-point
-    method (``backend="ipm"``, :mod:`lmisafe.ipm`) on the same compiled data (see the module
+    method (``backend="ipm"``, :mod:`lmisafe.solving.ipm`) on the same compiled data (see the module
     docstring).
 
     Parameters

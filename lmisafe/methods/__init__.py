@@ -271,7 +271,9 @@ def resolve(problem: Problem) -> Problem:
 #: Modules of this package that define no method (shared LMIs and helpers).  Every other
 #: module in ``lmisafe/methods/`` is a method module, imported by :func:`_load_all` for its
 #: ``register(...)`` calls: adding a method is adding one module.
-SHARED_MODULES = frozenset({"conditions", "containment", "formulation", "loading", "objectives"})
+SHARED_MODULES = frozenset(
+    {"conditions", "containment", "formulation", "loading", "objectives", "operator"}
+)
 
 
 def _load_all() -> None:

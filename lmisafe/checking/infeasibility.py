@@ -1,0 +1,333 @@
+"""Proofs of infeasibility: a dual (Farkas) certificate, decided without the solver.
+
+The program a method solves is a set of constraints affine in its variables x (the entries
+of W, Y, Z, R, ...): LMIs ``S_k(x) = S_k0 + sum_j x_j S_kj >= 0`` and vector inequalities
+``s_k(x) >= 0``, the margins included in the constants (``S_k0`` holds ``- margin * I``)
+and every added bound (``Y <= y_max I``) one more constraint
+(:func:`lmisafe.methods.operator.affine_program`).  A *Farkas certificate* is one dual
+``Z_k >= 0`` per constraint (a matrix for an LMI, a non-negative vector for an
+inequality).  For every x,
+
+    sum_k <Z_k, S_k(x)> = c_0 + sum_j c_j x_j,    c_0 = sum_k <Z_k, S_k0>,
+                                                  c_j = sum_k <Z_k, S_kj>,
+
+and at a feasible x every term on the left is >= 0 (the inner product of two positive
+semidefinite matrices).  So if every |x_j| <= r,
+
+    0 <= c_0 + r sum_j |c_j|,
+
+and ``c_0 + r sum_j |c_j| < 0`` proves that **no x with every variable entry in [-r, r]
+satisfies the constraints** (with their margins and bounds).  A solver's dual is a Farkas
+certificate only up to rounding (sum_j |c_j| is small, not zero): the radius ``r`` is what
+that residual allows, ``r* = -c_0 / sum_j |c_j|``, and it is stated in the certificate and in
+the verdict.  For a program whose variables are bounded by its own constraints at a level
+below r (in the exact formulation I ⊆ B ⊆ S bounds W), this is infeasibility outright; for
+the others (gains R, Z; the sector multiplier, which Theorem 4 past its boundary drives to
+zero: asymptotic infeasibility, hence the bound on Y) it is exactly the statement above.
+
+:func:`check_farkas` decides it in bounded float arithmetic (each inner product with
+Higham's a priori bound, each Z_k >= 0 by a rigorous smallest-eigenvalue bound) or in exact
+rational arithmetic (every stored number read as the rational it spells; Z_k >= 0 by an
+exact LDL^T).
+
+References
+----------
+Boyd & Vandenberghe, *Convex Optimization* (2004), sec. 5.8 (theorems of alternatives for
+LMIs); Jansson, Chaykin & Keil, *Rigorous error bounds for the optimal value in semidefinite
+programming*, SIAM J. Numer. Anal. 46 (2007) (the box-radius argument).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from lmisafe.errors import InputError
+from lmisafe.linalg import exact_psd, float_min_eig, to_bounded, to_fractions
+from lmisafe.status import Status
+
+if TYPE_CHECKING:
+    from lmisafe.methods.operator import AffineProgram
+
+__all__ = [
+    "MAX_RADIUS",
+    "MIN_RADIUS",
+    "FarkasCheck",
+    "FarkasEvidence",
+    "check_farkas",
+    "prove",
+    "radius_of",
+]
+
+_U = 2.0**-53
+
+#: The largest box radius a proof is stated for (beyond it the statement adds nothing).
+MAX_RADIUS = 1e12
+#: A proof for a smaller box makes no verdict (variable entries of that size are plausible
+#: in a certificate): the design is then ``undecided``.
+MIN_RADIUS = 1e3
+
+
+@dataclass
+class FarkasCheck:
+    """The verdict on a Farkas certificate.
+
+    Attributes
+    ----------
+    status : Status
+        ``valid`` (infeasibility proved for the radius), ``rejected`` (a dual is not in its
+        cone, or the inequality fails), ``inconclusive`` (float mode: within rounding).
+    radius : float
+        The radius r the proof was asked for.
+    constant, residual : float
+        c_0 and sum_j |c_j| (rounded to float for display).
+    largest_radius : float
+        The largest radius this check proves (float mode: from the rigorous upper bounds
+        of c_0 and sum_j |c_j|); ``inf`` for a residual of 0, ``nan`` if c_0 >= 0.
+    """
+
+    mode: str
+    radius: float
+    status: Status = Status.REJECTED
+    constant: float = math.nan
+    residual: float = math.nan
+    largest_radius: float = math.nan
+    failures: list[str] = field(default_factory=list)
+
+    @property
+    def valid(self) -> bool:
+        return self.status is Status.VALID
+
+    @property
+    def message(self) -> str:
+        if self.valid:
+            return (
+                f"infeasibility proved ({self.mode}): no point with every variable entry in "
+                f"[-{self.radius:g}, {self.radius:g}] satisfies the constraints "
+                f"(c_0 = {self.constant:.3g}, residual {self.residual:.3g}, "
+                f"largest radius {self.largest_radius:.3g})"
+            )
+        why = "; ".join(self.failures) or "the Farkas inequality does not hold"
+        return f"infeasibility not proved ({self.mode}): {why}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "status": self.status,
+            "mode": self.mode,
+            "radius": self.radius,
+            "constant": self.constant,
+            "residual": self.residual,
+            "largest_radius": self.largest_radius,
+            "message": self.message,
+        }
+
+
+def _duals(program: AffineProgram, duals: Mapping[str, Any], source: str) -> list[np.ndarray]:
+    """The stored duals, one per block, shapes checked (InputError naming the field)."""
+    names = [b.name for b in program.blocks]
+    extra = sorted(set(duals) - set(names))
+    if extra:
+        raise InputError(
+            "",
+            source=source,
+            field="farkas.duals",
+            expected="one dual per constraint of the program: " + ", ".join(names),
+            found="unknown " + ", ".join(map(repr, extra)),
+        )
+    out = []
+    for b in program.blocks:
+        if b.name not in duals:
+            raise InputError(
+                "",
+                source=source,
+                field=f"farkas.duals[{b.name!r}]",
+                expected="a dual",
+                found="nothing",
+            )
+        raw = duals[b.name]
+        want = b.constant.shape
+        try:
+            arr = np.array(raw, dtype=object)
+            ok = arr.shape == want and all(
+                isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+                for x in arr.reshape(-1)
+            )
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise InputError(
+                "",
+                source=source,
+                field=f"farkas.duals[{b.name!r}]",
+                expected=f"finite numbers of shape {want}",
+                found=f"{np.shape(raw)}",
+            )
+        out.append(arr)
+    return out
+
+
+def _inner_float(Z: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """<Z, S_j> for every j (S of shape (m, ...)) and a rigorous bound on the rounding."""
+    Zf = Z.astype(float)
+    axes = tuple(range(1, S.ndim))
+    val = np.tensordot(S, Zf, axes=(axes, tuple(range(Zf.ndim))))
+    terms = Zf.size
+    gamma = (terms + 2) * _U / (1 - (terms + 2) * _U)
+    mag = np.tensordot(np.abs(S), np.abs(Zf), axes=(axes, tuple(range(Zf.ndim))))
+    return val, gamma * mag * (1 + 4 * _U) + np.finfo(float).tiny
+
+
+def _inner_exact(Z: np.ndarray, S: np.ndarray) -> list[Fraction]:
+    """<Z, S_j> for every j, exactly."""
+    Zq = to_fractions(Z)
+    out = []
+    for Sj in S:
+        idx = np.nonzero(Sj)
+        out.append(
+            sum((Zq[i] * Fraction(float(Sj[i])) for i in zip(*idx, strict=True)), Fraction(0))
+        )
+    return out
+
+
+def radius_of(constant: float, residual: float) -> float:
+    """r* = -c_0 / sum_j |c_j| (``inf`` when the residual is 0, ``nan`` when c_0 >= 0)."""
+    if not constant < 0:
+        return math.nan
+    return math.inf if residual == 0 else -constant / residual
+
+
+def check_farkas(
+    program: AffineProgram,
+    duals: Mapping[str, Any],
+    radius: float,
+    *,
+    exact: bool = False,
+    source: str = "<certificate>",
+) -> FarkasCheck:
+    """Decide whether ``duals`` prove that ``program`` has no point with every variable
+    entry in [-radius, radius] (module docstring).
+
+    Raises
+    ------
+    InputError
+        A dual is missing, unknown or of the wrong shape (a malformed certificate, exit 2).
+    """
+    Zs = _duals(program, duals, source)
+    out = FarkasCheck("exact" if exact else "float", float(radius))
+    # 1. every dual in its cone
+    for b, Z in zip(program.blocks, Zs, strict=True):
+        if b.cone == "psd":
+            if exact:
+                ok, _ = exact_psd(to_fractions(Z))
+                if not ok:
+                    out.failures.append(f"the dual of {b.name} is not positive semidefinite")
+            else:
+                lam, bound = float_min_eig(to_bounded(Z.astype(float)))
+                if not lam - bound >= 0:
+                    out.failures.append(
+                        f"the dual of {b.name} is not positive semidefinite within rounding "
+                        f"(smallest eigenvalue {lam:.3g} +- {bound:.1g})"
+                    )
+        else:
+            neg = [float(x) for x in Z.reshape(-1) if x < 0]
+            if neg:
+                out.failures.append(f"the dual of {b.name} has negative entries ({neg[0]:.3g})")
+    # 2. c_0 + r sum |c_j| < 0
+    m = len(program.coordinates)
+    if exact:
+        c0 = Fraction(0)
+        cj = [Fraction(0)] * m
+        for b, Z in zip(program.blocks, Zs, strict=True):
+            c0 += _inner_exact(Z, b.constant[None, ...])[0]
+            for j, v in enumerate(_inner_exact(Z, b.coefficients)):
+                cj[j] += v
+        resid = sum((abs(v) for v in cj), Fraction(0))
+        r = Fraction(radius)
+        decided = c0 + r * resid < 0
+        out.constant, out.residual = float(c0), float(resid)
+        out.largest_radius = radius_of(float(c0), float(resid))
+        if not decided:
+            out.failures.append(
+                f"c_0 + r sum|c_j| = {float(c0 + r * resid):.3g} >= 0 for r = {radius:g}"
+            )
+        out.status = Status.REJECTED if out.failures else Status.VALID
+        return out
+    c0f, e0 = 0.0, 0.0
+    cjf, ej = np.zeros(m), np.zeros(m)
+    for b, Z in zip(program.blocks, Zs, strict=True):
+        fv, fe = _inner_float(Z, b.constant[None, ...])
+        c0f, e0 = c0f + float(fv[0]), e0 + float(fe[0])
+        fv, fe = _inner_float(Z, b.coefficients)
+        cjf, ej = cjf + fv, ej + fe
+    # the sums above are of len(blocks) rounded terms each: widen by their own rounding
+    grow = 1 + (len(program.blocks) + 4) * 2 * _U
+    c0_hi = c0f + e0 * grow + abs(c0f) * (grow - 1)
+    resid_hi = float(np.sum(np.abs(cjf) + ej * grow)) * (1 + (m + 4) * 2 * _U)
+    out.constant, out.residual = c0f, float(np.sum(np.abs(cjf)))
+    out.largest_radius = radius_of(c0_hi, resid_hi)
+    lhs_hi = c0_hi + radius * resid_hi * (1 + 4 * _U)
+    if not lhs_hi < 0 and not out.failures:
+        c0_lo = c0f - e0 * grow - abs(c0f) * (grow - 1)
+        resid_lo = max(0.0, float(np.sum(np.abs(cjf) - ej * grow)))
+        if c0_lo + radius * resid_lo < 0:  # the exact value may be either side
+            out.status = Status.INCONCLUSIVE
+            out.failures.append("within float rounding of the boundary: run with --exact")
+            return out
+    if not lhs_hi < 0:
+        out.failures.append(f"c_0 + r sum|c_j| >= {lhs_hi:.3g} for r = {radius:g}")
+    out.status = Status.REJECTED if out.failures else Status.VALID
+    return out
+
+
+@dataclass
+class FarkasEvidence:
+    """A Farkas certificate for one program (plain or with its added bounds), the radius
+    it is stated for and its check."""
+
+    bounded: bool
+    bound_note: str
+    duals: dict[str, Any]
+    radius: float
+    check: FarkasCheck
+
+    @property
+    def proved(self) -> bool:
+        """Valid, and for a box of at least ``MIN_RADIUS``."""
+        return self.check.valid and self.radius >= MIN_RADIUS
+
+    def claim(self, margin: float) -> str:
+        """What it proves, in words."""
+        bounds = f", {self.bound_note}" if self.bound_note else ""
+        return (
+            f"no point satisfies the LMIs with margin {margin:g}{bounds} and every variable "
+            f"entry in [-{self.radius:g}, {self.radius:g}]"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "program": "feasibility",
+            "bounded": self.bounded,
+            "bounds": self.bound_note,
+            "radius": self.radius,
+            "duals": self.duals,
+            "check": self.check.to_dict(),
+        }
+
+
+def prove(
+    program: AffineProgram, duals: dict[str, Any], bounded: bool, bound_note: str
+) -> FarkasEvidence:
+    """Check proposed duals (float mode) for the largest power-of-ten radius they allow, at
+    most :data:`MAX_RADIUS` (half of the largest radius proved, rounded down)."""
+    r_star = check_farkas(program, duals, 1.0).largest_radius
+    if math.isnan(r_star) or not r_star > 0:
+        radius = 1.0
+    else:
+        radius = min(MAX_RADIUS, 10.0 ** math.floor(math.log10(r_star / 2)))
+    check = check_farkas(program, duals, radius)
+    return FarkasEvidence(bounded, bound_note, duals, radius, check)

@@ -1,0 +1,135 @@
+"""Farkas certificates (checking/infeasibility.py, solving/farkas.py, methods/operator.py).
+
+Oracles: the verified feasibility boundary of Example 1 (paper formulation, 0.6926: a
+feasible point at 0.69 must never be "proved infeasible", and 0.70 is proved); a two-line
+hand-made program whose Farkas certificate is known in closed form; tampered duals, which
+must be rejected in both modes; and the affine operator read off cvxpy, compared with the
+cvxpy expressions at random points.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+import lmisafe
+from lmisafe.checking.infeasibility import MIN_RADIUS, check_farkas, prove
+from lmisafe.errors import InputError
+from lmisafe.methods.operator import AffineBlock, AffineProgram, formulation_program
+from lmisafe.solving.farkas import dual_ray
+from lmisafe.status import Status
+from lmisafe.studies.pipeline import build_formulation
+
+
+def _form(name: str, *overrides: str):
+    return build_formulation(lmisafe.load_problem(f"problems/{name}", list(overrides)))
+
+
+@pytest.fixture(scope="module")
+def ex2_infeasible():
+    form = _form("example2.yaml", "initial.h=0.51")
+    duals = dual_ray(form, bounded=False)
+    assert duals is not None
+    return form, formulation_program(form, False), duals
+
+
+def test_example2_past_its_boundary_is_proved_in_both_modes(ex2_infeasible):
+    form, program, duals = ex2_infeasible
+    ev = prove(program, duals, False, "")
+    assert ev.proved and ev.radius >= MIN_RADIUS
+    exact = check_farkas(program, duals, ev.radius, exact=True)
+    assert exact.status is Status.VALID, exact.message
+    assert "no point satisfies the LMIs with margin 1e-06" in ev.claim(form.margin)
+
+
+def test_example1_boundary_oracle():
+    """0.69 is feasible and verified (the bisection boundary is 0.6926): no ray; 0.70 is
+    proved with the Y bound (Theorem 4 past its boundary is only asymptotically infeasible)."""
+    inside = _form("example1.yaml", "initial.h=0.69")
+    assert dual_ray(inside, False) is None and dual_ray(inside, True) is None
+    outside = _form("example1.yaml", "initial.h=0.70")
+    duals = dual_ray(outside, True)
+    assert duals is not None
+    ev = prove(formulation_program(outside, True), duals, True, outside.bounded_note)
+    assert ev.proved
+    assert any(name.startswith("bound") for name in duals)
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_tampered_duals_are_rejected(ex2_infeasible, exact):
+    _, program, duals = ex2_infeasible
+    ev = prove(program, duals, False, "")
+    name = next(n for n in duals if np.ndim(duals[n]) == 2)
+    negated = copy.deepcopy(duals)
+    negated[name] = (-np.asarray(negated[name])).tolist()
+    assert not check_farkas(program, negated, ev.radius, exact=exact).valid
+    zeroed = {n: (np.zeros_like(np.asarray(v)) + 0.0).tolist() for n, v in duals.items()}
+    assert not check_farkas(program, zeroed, ev.radius, exact=exact).valid
+    # a radius far beyond what the residual allows
+    assert not check_farkas(program, duals, 1e30, exact=exact).valid
+
+
+def test_malformed_duals_are_input_errors(ex2_infeasible):
+    _, program, duals = ex2_infeasible
+    missing = dict(duals)
+    missing.pop(next(iter(missing)))
+    with pytest.raises(InputError, match=r"farkas\.duals"):
+        check_farkas(program, missing, 1.0)
+    with pytest.raises(InputError, match="unknown"):
+        check_farkas(program, {**duals, "bogus": [1.0]}, 1.0)
+    name = next(iter(duals))
+    with pytest.raises(InputError, match="shape"):
+        check_farkas(program, {**duals, name: [[1.0]]}, 1.0)
+
+
+def test_hand_made_certificate():
+    """x >= 1 and -x >= 0 (one coordinate): 1*(x - 1) + 1*(-x) = -1 < 0 for every x, an exact
+    certificate (residual 0): proved for any radius, in both modes; the wrong weights fail."""
+    program = AffineProgram(
+        ("x",),
+        (
+            AffineBlock("x >= 1", "nonneg", np.array([-1.0]), np.array([[1.0]])),
+            AffineBlock("-x >= 0", "nonneg", np.array([0.0]), np.array([[-1.0]])),
+        ),
+    )
+    good = {"x >= 1": [1.0], "-x >= 0": [1.0]}
+    for exact in (False, True):
+        chk = check_farkas(program, good, 1e12, exact=exact)
+        assert chk.valid
+        # exact: residual 0, any radius; float: only the a priori rounding bound limits it
+        assert chk.largest_radius == float("inf") if exact else chk.largest_radius > 1e14
+        bad = check_farkas(program, {"x >= 1": [1.0], "-x >= 0": [0.5]}, 10.0, exact=exact)
+        assert not bad.valid  # residual 0.5: -1 + 10 * 0.5 >= 0
+        assert check_farkas(program, {"x >= 1": [1.0], "-x >= 0": [0.5]}, 1.0, exact=exact).valid
+
+
+def test_operator_matches_the_cvxpy_expressions():
+    """S_0 + sum_j x_j S_j equals the cvxpy constraint expressions at random points."""
+    form = _form("example2.yaml", "design.formulation=exact")
+    program = formulation_program(form, True)
+    cons = form.constraints + form.bounded_constraints
+    rng = np.random.default_rng(0)
+    variables = {v.id: v for c in cons for v in c.variables()}
+    order = sorted(variables.values(), key=lambda v: (v.name(), v.id))
+    for _ in range(3):
+        x = []
+        for v in order:
+            val = rng.normal(size=v.shape)
+            if len(v.shape) == 2 and v.is_symmetric():
+                val = (val + val.T) / 2
+                x += [val[a, b] for a in range(v.shape[0]) for b in range(a, v.shape[0])]
+            else:
+                x += list(np.asarray(val).reshape(-1))
+            v.value = val
+        from cvxpy.constraints.psd import PSD
+
+        for c, blk in zip(cons, program.blocks, strict=True):
+            got = blk.constant + np.tensordot(np.array(x), blk.coefficients, axes=1)
+            if isinstance(c, PSD):
+                want = np.asarray(c.args[0].value)
+            else:
+                small, big = c.args
+                want = np.atleast_1d(np.asarray((big - small).value)).reshape(-1)
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

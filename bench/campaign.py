@@ -280,6 +280,7 @@ def summarize(records: list[dict[str, Any]], wall: float) -> dict[str, Any]:
         "problems": n,
         "feasible": st["feasible"],
         "infeasible": st["infeasible"],
+        "undecided": st["undecided"],
         "failed": st["failed"],
         "failed_pct": 100.0 * st["failed"] / n if n else 0.0,
         "contradictions": len(contradictions),

@@ -9,7 +9,8 @@ becomes an exit code (the same for every verb):
 * 0 success: ``feasible`` (a certificate that passed the independent check), ``valid``;
 * 1 the answer is no: ``infeasible``, ``rejected``, ``inconclusive``;
 * 2 bad input or usage: ``bad-input``, ``malformed`` (a certificate that cannot be read);
-* 3 solver or numerical failure, nothing trusted: ``failed``.
+* 3 solver or numerical failure, nothing trusted: ``failed``; ``undecided`` (a solver said
+  "infeasible" but no Farkas certificate passed the independent check).
 
 Solver statuses (cvxpy's ``optimal``, ``infeasible``...) are not verdicts and are not in this
 vocabulary: only :mod:`lmisafe.solving.policy` reads them.
@@ -31,6 +32,7 @@ class Status(StrEnum):
     FEASIBLE = "feasible"
     INFEASIBLE = "infeasible"
     FAILED = "failed"
+    UNDECIDED = "undecided"
     VALID = "valid"
     REJECTED = "rejected"
     INCONCLUSIVE = "inconclusive"
@@ -67,6 +69,7 @@ EXIT_CODES: dict[Status, int] = {
     Status.BAD_INPUT: 2,
     Status.MALFORMED: 2,
     Status.FAILED: 3,
+    Status.UNDECIDED: 3,
 }
 
 

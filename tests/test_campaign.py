@@ -25,8 +25,8 @@ def _check(s: dict, n: int) -> None:
     assert s["problems"] == n
     assert s["contradictions"] == 0
     assert s["feasible"] == s["feasible_exact_proved"]  # every feasible verdict proved exactly
-    assert s["feasible"] + s["infeasible"] + s["failed"] == n
-    assert s["failed"] <= 1
+    assert s["feasible"] + s["infeasible"] + s["undecided"] + s["failed"] == n
+    assert s["failed"] + s["undecided"] <= 1  # no verdict (nothing trusted) for at most one
 
 
 @pytest.mark.slow

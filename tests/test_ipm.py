@@ -213,7 +213,7 @@ def test_example1_limit_with_ipm() -> None:
     )
     res = _design("example1.yaml", **{"solver.name": "ipm", "initial.h": 0.70})
     assert res.status == "infeasible"
-    assert "Farkas test" in res.message
+    assert "Farkas" in res.message and res.evidence is not None and res.evidence.proved
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -11,9 +11,12 @@ A solver's "optimal" is a hint, not a verdict.  The policy, for one formulation:
 3. if still nothing, the second solver (SCS, warm start off) on the plain problem.
 
 Every returned point goes through ``gate`` (the independent re-check); only a point that
-passes is *feasible*.  *Infeasible* means a solver reported primal infeasibility (of the
-plain problem, or of the bounded variant, which is then stated in the message) and no
-attempt produced a verified point.  Anything else is a numerical *failure*.
+passes is *feasible*.  A solver's "infeasible" goes through ``refute``: *infeasible* means
+a dual (Farkas) certificate for exactly the program of that attempt (the plain problem, or
+the bounded variant, whose bound is then named) passed the independent check
+(:mod:`lmisafe.checking.infeasibility`); an unproved "infeasible" does not end the plan (the
+next attempt runs), and a run that ends with one is *undecided*.  Anything else is a
+numerical *failure*.
 
 The solvers' options come in as one value, :class:`~lmisafe.solving.settings.SolverSettings`
 (``run_policy(..., settings=...)``).  An auxiliary program of a method's extraction (Theorem
@@ -39,6 +42,8 @@ __all__ = ["Attempt", "SolveOutcome", "run_policy", "solve_auxiliary"]
 
 #: Statuses with a point worth handing to the independent check.
 POINT_STATUSES = ("optimal", "optimal_inaccurate")
+#: Statuses that claim infeasibility: a hint, turned into a verdict only by evidence.
+INFEASIBLE_STATUSES = ("infeasible", "infeasible_inaccurate")
 
 
 @dataclass
@@ -71,14 +76,16 @@ class Attempt:
 
 @dataclass
 class SolveOutcome:
-    """Verdict of the policy: ``feasible`` (with the accepted candidate), ``infeasible`` or
-    ``failed``."""
+    """Verdict of the policy: ``feasible`` (with the accepted candidate), ``infeasible``
+    (with the ``evidence`` that proved it), ``undecided`` (a solver said infeasible, nothing
+    proved it) or ``failed``."""
 
     verdict: str
     attempts: list[Attempt] = field(default_factory=list)
     accepted: Any = None
     message: str = ""
     auto: dict[str, str] | None = None
+    evidence: Any = None
 
 
 def _call(
@@ -264,6 +271,7 @@ def run_policy(
     problem: Problem,
     gate: Callable[[Attempt], tuple[bool, Any]],
     settings: SolverSettings = DEFAULT_SETTINGS,
+    refute: Callable[[Attempt], Any] | None = None,
 ) -> SolveOutcome:
     """Run the fallback policy on ``form`` (already loaded with ``problem``'s data).
 
@@ -280,6 +288,12 @@ def run_policy(
         the candidate, re-checks it independently and returns (passed, candidate).
     settings : SolverSettings
         Every solver call's options (default :data:`~lmisafe.solving.settings.DEFAULT_SETTINGS`).
+    refute : callable, optional
+        ``refute(attempt)`` is called after every solve that reported infeasibility; it
+        returns evidence (an object with ``proved`` and ``claim(margin)``, e.g. a checked
+        Farkas certificate) or ``None``.  Only proved evidence makes the verdict
+        ``infeasible``; otherwise the next attempt of the plan runs, and a run where a
+        solver said infeasible but nothing proved it ends ``undecided``.
 
     Returns
     -------
@@ -298,7 +312,8 @@ def run_policy(
         plan.append((second, False))
     out = SolveOutcome("failed", auto=auto)
     form.aux_solve = _auxiliary_solver(settings)
-    infeasible_by: Attempt | None = None
+    said: list[Attempt] = []
+    tried_refute: dict[bool, Any] = {}
     for solver, bounded in plan:
         att = _call(form, solver, bounded, problem.solver.verbose, settings)
         out.attempts.append(att)
@@ -309,17 +324,29 @@ def run_policy(
                 out.verdict, out.accepted = "feasible", cand
                 out.message = f"feasible: {solver} returned a point that passed the check"
                 return out
-        elif att.status == "infeasible":
-            infeasible_by = att
-            break
-    if infeasible_by is not None:
-        out.verdict = "infeasible"
-        what = "the LMIs"
-        if infeasible_by.bounded:
-            what = f"the LMIs with {form.bounded_note}"
-        out.message = f"infeasible: {infeasible_by.solver} proved {what} infeasible"
-        if infeasible_by.solver == "ipm" and infeasible_by.message:
-            out.message += f" ({infeasible_by.message.removeprefix('ipm: ')})"
+        elif att.status in INFEASIBLE_STATUSES:
+            said.append(att)
+            if refute is not None and bounded not in tried_refute:
+                tried_refute[bounded] = refute(att)
+            ev = tried_refute.get(bounded)
+            if ev is not None and ev.proved:
+                out.verdict, out.evidence = "infeasible", ev
+                out.message = (
+                    f"infeasible: {solver} reported it and a dual (Farkas) certificate that "
+                    f"passed the independent check proved it: {ev.claim(problem.design.margin)}"
+                )
+                return out
+            att.message = (att.message + " no checked Farkas certificate").strip()
+    if said:
+        names = ", ".join(
+            f"{a.solver}{' (bounded)' if a.bounded else ''}: {a.status}" for a in said
+        )
+        out.verdict = "undecided"
+        out.message = (
+            f"undecided: {names}, but no dual (Farkas) certificate passed the independent "
+            "check, so infeasibility is not proved; nothing trusted was produced (try "
+            "another solver, a smaller design.margin, or rescaling the data)"
+        )
         return out
     tried = ", ".join(
         f"{a.solver}{' (bounded)' if a.bounded else ''}: {a.status}"

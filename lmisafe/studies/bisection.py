@@ -56,7 +56,7 @@ Side = Literal["below", "above"]
 FailurePolicy = Literal["stop", "as-infeasible"]
 
 _SIDES: dict[str, Side] = {"decreasing": "below", "increasing": "above"}
-_VERDICTS = (Status.FEASIBLE, Status.INFEASIBLE, Status.FAILED)
+_VERDICTS = (Status.FEASIBLE, Status.INFEASIBLE, Status.FAILED, Status.UNDECIDED)
 
 
 def feasible_side(direction: str | None) -> Side | None:
@@ -232,6 +232,8 @@ def find_boundary(
         if out not in _VERDICTS:
             raise ValueError(f"a probe returns feasible, infeasible or failed, got {out!r}")
         made.append((v, out))
+        if out is Status.UNDECIDED:  # nothing trusted either way: a failure for the search
+            out = Status.FAILED
         if out is Status.FAILED:
             failed += 1
             if failures == "as-infeasible":

@@ -20,6 +20,7 @@ from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 from lmisafe.status import Status
 
 if TYPE_CHECKING:
+    from lmisafe.checking.infeasibility import FarkasEvidence
     from lmisafe.methods.formulation import Formulation
     from lmisafe.solving.policy import Attempt
 
@@ -42,6 +43,9 @@ class DesignResult:
     report : Report or None
         The independent check of the certificate.
     attempts : list of Attempt
+    evidence : FarkasEvidence or None
+        For ``infeasible``: the Farkas certificate that proved it (checked in float;
+        :mod:`lmisafe.checking.infeasibility`).
     """
 
     status: Status
@@ -50,6 +54,7 @@ class DesignResult:
     certificate: dict[str, Any] | None = None
     report: Report | None = None
     attempts: list[Attempt] = field(default_factory=list)
+    evidence: FarkasEvidence | None = None
 
     def __post_init__(self) -> None:
         self.status = Status(self.status)
@@ -155,6 +160,7 @@ def design_once(
         ``status`` is ``feasible`` only if the certificate passed :func:`verify_certificate`.
     """
     from lmisafe.solving.policy import run_policy
+    from lmisafe.studies.refute import refuter
 
     why = closed_loop_precheck(problem)
     if why is not None:
@@ -181,8 +187,14 @@ def design_once(
         holder["problem"] = certified
         return True, cert
 
-    outcome = run_policy(form, problem, gate, settings=settings)
-    res = DesignResult(Status(outcome.verdict), outcome.message, problem, attempts=outcome.attempts)
+    outcome = run_policy(form, problem, gate, settings=settings, refute=refuter(form))
+    res = DesignResult(
+        Status(outcome.verdict),
+        outcome.message,
+        problem,
+        attempts=outcome.attempts,
+        evidence=outcome.evidence,
+    )
     if res.feasible:
         cert = outcome.accepted
         report = holder["report"]

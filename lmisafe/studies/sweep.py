@@ -66,6 +66,7 @@ from lmisafe.methods import get_method
 from lmisafe.methods.loading import problem_from_dict
 from lmisafe.model.overrides import apply_overrides
 from lmisafe.model.problem import Problem
+from lmisafe.status import Status, worst
 from lmisafe.studies.bisection import Stop, feasible_side, find_boundary
 
 if TYPE_CHECKING:
@@ -333,7 +334,7 @@ class SweepRow:
 
 
 def _return_code(rows: Sequence[SweepRow]) -> int:
-    return 3 if any(r.status == "failed" for r in rows) else 0
+    return worst([Status(r.status).exit_code for r in rows])
 
 
 @dataclass
@@ -377,7 +378,7 @@ class SweepResult:
             "contradictions": list(self.contradictions),
             "counts": {
                 s: sum(r.status == s for r in self.rows)
-                for s in ("feasible", "infeasible", "failed")
+                for s in ("feasible", "infeasible", "undecided", "failed")
             }
             | {"implied": sum(r.implied for r in self.rows)},
             "rows": [r.to_dict() for r in self.rows],

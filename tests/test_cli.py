@@ -223,3 +223,66 @@ def test_json_mode_bad_input_still_prints_one_json_object(tmp_path, problems_dir
     assert r.exit_code == 2, r.output
     d = json.loads(r.stdout)
     assert d["status"] == "bad-input" and d["exit_code"] == 2 and d["message"]
+
+
+# --------------------------------------------------------------------------- hostile paths
+
+
+@pytest.mark.parametrize(
+    "setting",
+    ["saturation.u_max[²]=0.3", "²=1", "initial.h=" + "9" * 5000],
+    ids=["superscript-index", "superscript-key", "5000-digit-int"],
+)
+def test_odd_set_values_are_bad_input_with_one_json_object(problems_dir, setting):
+    r = runner.invoke(
+        app, ["design", str(problems_dir / "example1.yaml"), "--set", setting, "--json"]
+    )
+    assert r.exit_code == 2, r.output
+    doc = json.loads(r.stdout)
+    assert doc["status"] == "bad-input" and doc["source"] == "--set"
+
+
+def test_special_files_are_refused_for_reading_and_writing(problems_dir, tmp_path):
+    import os
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    r = runner.invoke(app, ["verify", str(fifo)])  # would block forever on a read
+    assert r.exit_code == 2 and "FIFO" in r.output
+    r = runner.invoke(app, ["verify", "/dev/zero"])  # would read until MemoryError
+    assert r.exit_code == 2 and "character device" in r.output
+    link = tmp_path / "link.json"
+    link.symlink_to(tmp_path / "elsewhere.json")
+    for target in (fifo, link):
+        r = runner.invoke(
+            app, ["design", str(problems_dir / "example2.yaml"), "-q", "--out", str(target)]
+        )
+        assert r.exit_code == 2, r.output
+        assert "regular file" in r.output
+    assert link.is_symlink() and not (tmp_path / "elsewhere.json").exists()
+    long_name = tmp_path / ("a" * 300 + ".json")
+    r = runner.invoke(
+        app, ["design", str(problems_dir / "example2.yaml"), "--json", "--out", str(long_name)]
+    )
+    assert r.exit_code == 2 and json.loads(r.stdout)["field"] == "--out"
+
+
+def test_full_disk_keeps_the_old_file(problems_dir, tmp_path, monkeypatch):
+    import errno
+    import os
+
+    out = tmp_path / "c.json"
+    out.write_text("old")
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(os, "fsync", full)
+    r = runner.invoke(
+        app, ["design", str(problems_dir / "example2.yaml"), "--json", "--out", str(out)]
+    )
+    assert r.exit_code == 2, r.output
+    doc = json.loads(r.stdout)
+    assert doc["field"] == "--out" and "space" in doc["expected"]
+    assert out.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["c.json"]  # no temporary file left

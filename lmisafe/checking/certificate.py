@@ -51,6 +51,7 @@ __all__ = [
     "check_output_dir",
     "jsonable",
     "read_certificate",
+    "special_kind",
 ]
 
 FORMAT = "lmisafe-certificate"
@@ -104,6 +105,36 @@ def certificate_to_json(cert: dict[str, Any]) -> str:
     return json.dumps(jsonable(cert), indent=2, allow_nan=False) + "\n"
 
 
+#: The longest file name (bytes) most file systems take.
+NAME_MAX = 255
+
+
+def special_kind(path: Path, *, follow: bool = False) -> str | None:
+    """What a path is when it is not a regular file or a directory (``a FIFO``, ``a
+    symbolic link``, ``a character device``...), or None (regular, directory, or absent).
+
+    ``follow``: judge what a symbolic link points to (for reading); otherwise a link is
+    itself special (a target to write to).
+    """
+    import stat
+
+    try:
+        st = os.stat(path) if follow else os.lstat(path)
+    except OSError:
+        return None
+    mode = st.st_mode
+    for test, name in (
+        (stat.S_ISLNK, "a symbolic link"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return name
+    return None
+
+
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically: see :func:`atomic_write`."""
     data = text.encode("utf-8")
@@ -124,8 +155,13 @@ def check_output_dir(path: str | os.PathLike[str]) -> Path:
     def fail(expected: str, found: str) -> InputError:
         return InputError("", source=str(path), field="--out", expected=expected, found=found)
 
+    if len(target.name.encode("utf-8", "surrogateescape")) > NAME_MAX:
+        raise fail(f"a file name of at most {NAME_MAX} bytes", f"{len(target.name)} characters")
     if target.is_dir():
         raise fail("a file path", "a directory")
+    kind = special_kind(target)
+    if kind is not None:  # replacing it by a regular file (or writing through it) would be
+        raise fail("a regular file or a new path", kind)  # a surprise either way: refused
     if not directory.is_dir():
         raise fail("a path in an existing directory", f"no directory {directory}")
     if not os.access(directory, os.W_OK | os.X_OK):
@@ -144,7 +180,13 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], objec
 
     target = Path(path)
     directory = check_output_dir(target)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    try:
+        prefix = f".{target.name[:200]}."  # + 8 random + ".tmp": within NAME_MAX
+        fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=directory)
+    except OSError as e:
+        raise InputError(
+            "", source=str(path), field="--out", expected="a writable file", found=e.strerror
+        ) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
@@ -154,9 +196,17 @@ def atomic_write(path: str | os.PathLike[str], write: Callable[[BinaryIO], objec
         os.umask(mask)
         os.chmod(tmp, 0o666 & ~mask)
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(e, OSError):  # a full disk (ENOSPC), an I/O error: the old file stays
+            raise InputError(
+                "the file was not written (an existing file is unchanged)",
+                source=str(path),
+                field="--out",
+                expected="space and permission to write",
+                found=e.strerror or type(e).__name__,
+            ) from None
         raise
 
 
@@ -186,6 +236,9 @@ def read_certificate(path: str | os.PathLike[str]) -> dict[str, Any]:
     src = str(path)
     p = Path(path)
     try:
+        kind = special_kind(p, follow=True)
+        if kind is not None:
+            raise InputError(f"expected a regular file but found {kind}", source=src)
         if p.stat().st_size > 64 * 1024 * 1024:
             raise InputError("certificate file over 64 MiB", source=src)
         text = p.read_text(encoding="utf-8")

@@ -55,8 +55,10 @@ if TYPE_CHECKING:
     from lmisafe.methods.operator import AffineProgram
 
 __all__ = [
+    "INEQUALITY",
     "MAX_RADIUS",
     "MIN_RADIUS",
+    "Entry",
     "FarkasCheck",
     "FarkasEvidence",
     "check_farkas",
@@ -71,6 +73,24 @@ MAX_RADIUS = 1e12
 #: A proof for a smaller box makes no verdict (variable entries of that size are plausible
 #: in a certificate): the design is then ``undecided``.
 MIN_RADIUS = 1e3
+
+
+#: The name of the Farkas inequality among a check's entries.
+INEQUALITY = "Farkas: -(c_0 + r sum_j |c_j|) > 0"
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One decided condition of a Farkas check (a dual in its cone, or the inequality):
+    ``value`` is the smallest eigenvalue / entry, or -(c_0 + r sum_j |c_j|); ``bound`` the
+    float mode's rigorous bound on it; ``pivot`` exact mode's smallest LDL^T pivot."""
+
+    name: str
+    kind: str
+    status: Status
+    value: float
+    bound: float
+    pivot: float | None = None
 
 
 @dataclass
@@ -98,6 +118,7 @@ class FarkasCheck:
     residual: float = math.nan
     largest_radius: float = math.nan
     failures: list[str] = field(default_factory=list)
+    entries: list[Entry] = field(default_factory=list)
 
     @property
     def valid(self) -> bool:
@@ -220,23 +241,33 @@ def check_farkas(
     Zs = _duals(program, duals, source)
     out = FarkasCheck("exact" if exact else "float", float(radius))
     # 1. every dual in its cone
+    ok_s, bad_s = (Status.PROVED, Status.VIOLATED) if exact else (Status.PASS, Status.FAIL)
     for b, Z in zip(program.blocks, Zs, strict=True):
+        label = f"dual of {b.name} in its cone"
         if b.cone == "psd":
+            lam_est = float(np.linalg.eigvalsh(Z.astype(float)).min())
             if exact:
-                ok, _ = exact_psd(to_fractions(Z))
+                ok, piv = exact_psd(to_fractions(Z))
+                out.entries.append(
+                    Entry(label, "psd", ok_s if ok else bad_s, lam_est, 0.0, float(piv))
+                )
                 if not ok:
                     out.failures.append(f"the dual of {b.name} is not positive semidefinite")
             else:
                 lam, bound = float_min_eig(to_bounded(Z.astype(float)))
-                if not lam - bound >= 0:
+                good = lam - bound >= 0
+                status = ok_s if good else (Status.INCONCLUSIVE if lam >= -bound else bad_s)
+                out.entries.append(Entry(label, "psd", status, lam, bound))
+                if not good:
                     out.failures.append(
                         f"the dual of {b.name} is not positive semidefinite within rounding "
                         f"(smallest eigenvalue {lam:.3g} +- {bound:.1g})"
                     )
         else:
-            neg = [float(x) for x in Z.reshape(-1) if x < 0]
-            if neg:
-                out.failures.append(f"the dual of {b.name} has negative entries ({neg[0]:.3g})")
+            low = float(min(Z.reshape(-1), default=0.0))
+            out.entries.append(Entry(label, "vector", ok_s if low >= 0 else bad_s, low, 0.0))
+            if low < 0:
+                out.failures.append(f"the dual of {b.name} has negative entries ({low:.3g})")
     # 2. c_0 + r sum |c_j| < 0
     m = len(program.coordinates)
     if exact:
@@ -255,6 +286,8 @@ def check_farkas(
             out.failures.append(
                 f"c_0 + r sum|c_j| = {float(c0 + r * resid):.3g} >= 0 for r = {radius:g}"
             )
+        value = -float(c0 + r * resid)
+        out.entries.append(Entry(INEQUALITY, "scalar", ok_s if decided else bad_s, value, 0.0))
         out.status = Status.REJECTED if out.failures else Status.VALID
         return out
     c0f, e0 = 0.0, 0.0
@@ -277,8 +310,16 @@ def check_farkas(
         if c0_lo + radius * resid_lo < 0:  # the exact value may be either side
             out.status = Status.INCONCLUSIVE
             out.failures.append("within float rounding of the boundary: run with --exact")
+            out.entries.append(
+                Entry(INEQUALITY, "scalar", Status.INCONCLUSIVE, -lhs_hi, lhs_hi - c0_lo)
+            )
             return out
-    if not lhs_hi < 0:
+    est = c0f + radius * out.residual
+    decided = lhs_hi < 0
+    out.entries.append(
+        Entry(INEQUALITY, "scalar", Status.PASS if decided else Status.FAIL, -est, lhs_hi - est)
+    )
+    if not decided:
         out.failures.append(f"c_0 + r sum|c_j| >= {lhs_hi:.3g} for r = {radius:g}")
     out.status = Status.REJECTED if out.failures else Status.VALID
     return out

@@ -12,6 +12,11 @@ from lmisafe.model.problem import SCHEMA
 __all__ = ["apply_overrides", "set_path"]
 
 
+def _digits(text: str) -> bool:
+    """ASCII digits only (``str.isdigit`` also accepts '²' and other digits int() refuses)."""
+    return text.isascii() and text.isdigit()
+
+
 def _split_path(path: str) -> list[str | int]:
     def bad(expected: str, found: str) -> InputError:
         return InputError("", source="--set", field=path, expected=expected, found=found)
@@ -22,10 +27,10 @@ def _split_path(path: str) -> list[str | int]:
             raise bad("a dotted path like initial.h", repr(path))
         name, _, rest = piece.partition("[")
         if name:
-            parts.append(int(name) if name.isdigit() else name)
+            parts.append(int(name) if _digits(name) else name)
         while rest:
             idx, close, rest = rest.partition("]")
-            if not close or not idx.strip().isdigit():
+            if not close or not _digits(idx.strip()):
                 raise bad("indices like u_max[0]", repr(piece))
             parts.append(int(idx))
             if rest.startswith("[") and len(rest) > 1:  # a further index: A[1][0]
@@ -52,9 +57,11 @@ def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[s
         path = path.strip()
         try:
             value = yaml.safe_load(text) if text.strip() else None
-        except yaml.YAMLError:
+        except (yaml.YAMLError, ValueError, RecursionError):
+            # ValueError: e.g. an integer of more than 4300 digits (int's conversion limit)
+            shown = text if len(text) <= 40 else f"{text[:37]}... ({len(text)} characters)"
             raise InputError(
-                "", source="--set", field=path, expected="a YAML scalar or list", found=repr(text)
+                "", source="--set", field=path, expected="a YAML scalar or list", found=repr(shown)
             ) from None
         set_path(out, path, value, source="--set")
     return out

@@ -64,12 +64,22 @@ class Field:
     integers, ``()`` for a scalar; ``per_vertex`` means a list of N such matrices;
     ``symmetric`` means the stored matrix must be exactly symmetric (else the certificate is
     malformed: the conditions are stated for symmetric P).
+
+    ``units`` says how the value changes with the units of the states and inputs, by the
+    *index kind* of each of its axes: ``x`` (transforms like the state, x = T x~), ``x*``
+    (like a row x', factor T^-T), ``u`` (like the input, u = D u~), ``u*`` (factor D^-1);
+    ``()`` for a scalar that does not change.  A matrix of kinds (r, c) is F_r M~ F_c' in
+    the user's coordinates (F_x = T, F_x* = T^-T, F_u = D, F_u* = D^-1): P is
+    ``("x*", "x*")`` (P = T^-T P~ T^-1), K is ``("u", "x*")`` (K = D K~ T^-1), the sector
+    multiplier T_s ``("u*", "u*")``.  ``None``: not declared (a solve in balanced
+    coordinates then refuses the value; :mod:`lmisafe.solving.scaling`).
     """
 
     path: str
     shape: tuple[str | int, ...]
     per_vertex: bool = False
     symmetric: bool = False
+    units: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)

@@ -50,13 +50,18 @@ if TYPE_CHECKING:
     from lmisafe.model.problem import Problem
 
 FIELDS = {
-    "K": Field("controller.K", ("nu", "nx")),
-    "P": Field("barrier.P", ("nx", "nx"), symmetric=True),
-    "p": Field("barrier.p", ()),
-    "sigma1": Field("multipliers.sigma1", ()),
-    "sigma2": Field("multipliers.sigma2", ()),
+    "K": Field("controller.K", ("nu", "nx"), units=("u", "x*")),
+    "P": Field("barrier.P", ("nx", "nx"), symmetric=True, units=("x*", "x*")),
+    "p": Field("barrier.p", (), units=()),
+    "sigma1": Field("multipliers.sigma1", (), units=()),
+    "sigma2": Field("multipliers.sigma2", (), units=()),
 }
 EXACT_FIELDS = {k: v for k, v in FIELDS.items() if not k.startswith("sigma")}
+#: The solver's variables (informational): W = P^-1, R = K W (:mod:`lmisafe.solving.scaling`).
+VARIABLES = {
+    "W": Field("variables.W", ("nx", "nx"), symmetric=True, units=("x", "x")),
+    "R": Field("variables.R", ("nu", "nx"), units=("u", "x")),
+}
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:

@@ -67,15 +67,18 @@ if TYPE_CHECKING:
 __all__ = ["conditions", "formulate", "op1", "slack_lmi"]
 
 FIELDS = {
-    "K": Field("controller.K", ("nu", "nx")),
-    "P_vertices": Field("barrier.P_vertices", ("nx", "nx"), per_vertex=True),
-    "p": Field("barrier.p", ()),
-    "V": Field("barrier.V", ("nx", "nx")),
-    "X1": Field("variables.X1", ("nx", "nx")),
-    "X2": Field("variables.X2", ("nx", "nx")),
-    "sigma1": Field("multipliers.sigma1", ()),
-    "sigma2": Field("multipliers.sigma2", ()),
+    "K": Field("controller.K", ("nu", "nx"), units=("u", "x*")),
+    "P_vertices": Field("barrier.P_vertices", ("nx", "nx"), per_vertex=True, units=("x*", "x*")),
+    "p": Field("barrier.p", (), units=()),
+    "V": Field("barrier.V", ("nx", "nx"), units=("x*", "x*")),
+    # (18) is mapped by the congruence diag(T, T): X1, X2 = T^-T X~ T^-1, like P_i
+    "X1": Field("variables.X1", ("nx", "nx"), units=("x*", "x*")),
+    "X2": Field("variables.X2", ("nx", "nx"), units=("x*", "x*")),
+    "sigma1": Field("multipliers.sigma1", (), units=()),
+    "sigma2": Field("multipliers.sigma2", (), units=()),
 }
+#: The solver's variables beyond FIELDS (none: X1, X2 are read by the conditions).
+VARIABLES: dict[str, Field] = {}
 
 #: OP1's V is lifted so that min_i lambda_min(V - P_i) is at least this times ||V||_2.
 OP1_LIFT = 1e-9

@@ -82,15 +82,23 @@ if TYPE_CHECKING:
     from lmisafe.model.problem import Problem
 
 FIELDS = {
-    "K": Field("controller.K", ("nu", "nx")),
-    "P": Field("barrier.P", ("nx", "nx"), symmetric=True),
-    "p": Field("barrier.p", ()),
-    "G": Field("multipliers.G", ("nu", "nx")),
-    "T": Field("multipliers.T", ("nu", "nu")),
-    "sigma1": Field("multipliers.sigma1", ()),
-    "sigma2": Field("multipliers.sigma2", ()),
+    "K": Field("controller.K", ("nu", "nx"), units=("u", "x*")),
+    "P": Field("barrier.P", ("nx", "nx"), symmetric=True, units=("x*", "x*")),
+    "p": Field("barrier.p", (), units=()),
+    "G": Field("multipliers.G", ("nu", "nx"), units=("u", "x*")),
+    "T": Field("multipliers.T", ("nu", "nu"), units=("u*", "u*")),
+    "sigma1": Field("multipliers.sigma1", (), units=()),
+    "sigma2": Field("multipliers.sigma2", (), units=()),
 }
 EXACT_FIELDS = {k: v for k, v in FIELDS.items() if not k.startswith("sigma")}
+#: The solver's variables (the informational ``variables`` section): W = P^-1, Y = T^-1,
+#: Z = G W, R = K W; their units (:mod:`lmisafe.solving.scaling`).
+VARIABLES = {
+    "W": Field("variables.W", ("nx", "nx"), symmetric=True, units=("x", "x")),
+    "Y": Field("variables.Y", ("nu", "nu"), units=("u", "u")),
+    "Z": Field("variables.Z", ("nu", "nx"), units=("u", "x")),
+    "R": Field("variables.R", ("nu", "nx"), units=("u", "x")),
+}
 
 
 def diagonal_condition(T: np.ndarray) -> Condition:

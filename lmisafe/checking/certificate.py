@@ -75,6 +75,8 @@ SECTIONS: dict[str, str] = {
     "multipliers": "the S-procedure and sector multipliers the conditions read",
     "variables": "the solver's variables (W, Y, Z, R...), informational",
     "op1": "OP1 (21) details (Theorem 3), informational",
+    "scaling": "the balanced coordinates x = T x~, u = D u~ the solver worked in and where "
+    "design.margin applied (T, D, the rule), informational",
     "search": "the search that chose h or sigma1, informational",
     "solver_margins": "each LMI's smallest eigenvalue in the solver's coordinates",
     "solver": "the solver, its status, times and every attempt, informational",

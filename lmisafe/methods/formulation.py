@@ -12,13 +12,21 @@ call a solver or read its status: it is handed an :data:`AuxSolve`, the solve po
 :attr:`Formulation.aux_solve` before a candidate is extracted), since ``methods`` cannot
 import ``solving``.
 
+Balanced coordinates.  A Formulation built by :func:`lmisafe.studies.pipeline.build_formulation`
+is the program of the problem in balanced coordinates (x = T x~, u = D u~,
+:mod:`lmisafe.solving.scaling`): its constants and Parameters hold the balanced data, and its
+:attr:`Formulation.scaling` is the one fixed change of coordinates of its whole life (a sweep
+re-solves it with new data: :meth:`Formulation.set_data` takes the *user's* problem and hands
+the method the problem scaled with that scaling).  :meth:`Formulation.extract` returns the
+balanced numbers; the pipeline maps them back before it builds a certificate.
+
 Imported only by code paths that solve (it imports cvxpy).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -28,12 +36,21 @@ from lmisafe.model.problem import Problem
 import_cvxpy()  # the first import of cvxpy, without scipy.stats (see lmisafe._cvxpy)
 import cvxpy as cp  # noqa: E402
 
-__all__ = ["AuxSolve", "Formulation"]
+__all__ = ["AuxSolve", "Coordinates", "Formulation"]
 
 #: Solves an auxiliary cvxpy Problem with the named solver (the problem's ``solver.name``;
 #: the callee picks the actual solver) and returns (usable, status): whether the variables
 #: hold a point to use, and the solver's status for the record only.
 AuxSolve = Callable[[Any, str], tuple[bool, str]]
+
+
+class Coordinates(Protocol):
+    """A change of coordinates of the problem data (:class:`lmisafe.solving.scaling.Scaling`
+    is the one lmisafe uses; ``methods`` does not import ``solving``)."""
+
+    def scale(self, problem: Problem) -> Problem:
+        """The problem's data in the program's (balanced) coordinates."""
+        ...
 
 
 class Formulation:
@@ -55,6 +72,13 @@ class Formulation:
     aux_solve : AuxSolve or None
         The solver :meth:`extract` hands a method's auxiliary program (Theorem 3's OP1) when
         it is given none; set by the solve policy.
+    scaling : Coordinates or None
+        The change of coordinates the program was built in (set by
+        :func:`lmisafe.studies.pipeline.build_formulation`; None: the problem's own
+        coordinates).  Fixed for the formulation's lifetime.
+    problem_data : Problem
+        The data the Parameters hold, in the program's coordinates (what :meth:`extract`
+        reads).
     """
 
     def __init__(self, method: str, problem: Problem) -> None:
@@ -73,6 +97,7 @@ class Formulation:
         self._set_data: Callable[[Problem], None] | None = None
         self._problems: dict[tuple[bool, str], cp.Problem] = {}
         self.problem_data = problem
+        self.scaling: Coordinates | None = None
 
     # -- building -----------------------------------------------------------------
     def param(self, name: str, shape: tuple[int, ...] = (), **kw: Any) -> cp.Parameter:
@@ -109,7 +134,14 @@ class Formulation:
 
     # -- using ----------------------------------------------------------------------
     def set_data(self, problem: Problem) -> None:
-        """Load a problem's data into the Parameters (same structure as built for)."""
+        """Load a problem's data into the Parameters (same structure as built for).
+
+        ``problem`` is in the user's coordinates: with a :attr:`scaling`, the method's data
+        hook receives ``scaling.scale(problem)`` (the scaling the program was built with, so
+        the re-solved program stays the compiled one).
+        """
+        if self.scaling is not None:
+            problem = self.scaling.scale(problem)
         if self._set_data is not None:
             self._set_data(problem)
         self.problem_data = problem

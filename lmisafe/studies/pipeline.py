@@ -2,6 +2,11 @@
 
 :func:`design_once` is what every design, sweep point and search step runs;
 :func:`lmisafe.studies.design.design` (``lmisafe.design``) adds the searches.
+
+The program is solved in balanced coordinates (:mod:`lmisafe.solving.scaling`): the
+formulation is built on the scaled problem (:func:`build_formulation`), the extracted numbers
+are mapped back to the user's coordinates (:func:`user_sections`) before the certificate is
+built, and the certificate embeds the user's problem and is verified there, unchanged.
 """
 
 from __future__ import annotations
@@ -14,8 +19,9 @@ import numpy as np
 from lmisafe import __version__
 from lmisafe.checking.certificate import Certificate
 from lmisafe.checking.verify import Report, verify_certificate
-from lmisafe.methods import get_method
+from lmisafe.methods import GIVEN, get_method
 from lmisafe.model.problem import Problem
+from lmisafe.solving.scaling import Scaling, balance
 from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 from lmisafe.status import Status
 
@@ -24,7 +30,14 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.solving.policy import Attempt
 
-__all__ = ["DesignResult", "build_formulation", "closed_loop_precheck", "design_once"]
+__all__ = [
+    "DesignResult",
+    "build_formulation",
+    "closed_loop_precheck",
+    "design_once",
+    "scaling_of",
+    "user_sections",
+]
 
 
 @dataclass
@@ -68,9 +81,55 @@ class DesignResult:
         return self.status is Status.FEASIBLE
 
 
-def build_formulation(problem: Problem) -> Formulation:
-    """The cvxpy formulation of the problem's method (imports cvxpy)."""
-    return get_method(problem.method).formulate(problem)
+def build_formulation(problem: Problem, scaling: Scaling | None = None) -> Formulation:
+    """The cvxpy formulation of the problem's method, in balanced coordinates (imports cvxpy).
+
+    Parameters
+    ----------
+    problem : Problem
+        In the user's coordinates.
+    scaling : Scaling, optional
+        The change of coordinates to build in; default :func:`~lmisafe.solving.scaling.balance`
+        of ``problem``.  A sweep passes the scaling of the program it re-solves, so that the
+        program built at another value is compared with it in the same coordinates.
+
+    Returns
+    -------
+    Formulation
+        Built on ``scaling.scale(problem)``, with :attr:`~Formulation.scaling` set: its
+        :meth:`~Formulation.set_data` takes user problems for the rest of its life.
+    """
+    if scaling is None:
+        scaled, scaling = balance(problem)
+    else:
+        scaled = scaling.scale(problem)
+    form = get_method(problem.method).formulate(scaled)
+    form.scaling = scaling
+    if form.bounded_note and not scaling.D_is_identity:
+        form.bounded_note += " in balanced coordinates (u = D u~: T~ = D T D)"
+    return form
+
+
+def scaling_of(form: Formulation, problem: Problem) -> Scaling:
+    """The formulation's change of coordinates (the identity for one built without)."""
+    if isinstance(form.scaling, Scaling):
+        return form.scaling
+    return Scaling.identity(problem.n_x, problem.n_u)
+
+
+def user_sections(parts: dict[str, Any], problem: Problem, scaling: Scaling) -> dict[str, Any]:
+    """A formulation's extracted sections in the user's coordinates.
+
+    Each number is mapped by its declared rule (``Field.units``,
+    :meth:`~lmisafe.solving.scaling.Scaling.to_user_sections`); a given gain is data, not a
+    result, so ``controller.K`` is the problem's K itself (problem P1: the check compares it
+    exactly), not its round trip through the balanced coordinates.
+    """
+    method = get_method(problem.method)
+    out = scaling.to_user_sections(parts, method, problem.design.formulation)
+    if method.gain == GIVEN and problem.K is not None and "controller" in out:
+        out["controller"] = {**out["controller"], "K": np.array(problem.K, dtype=float)}
+    return out
 
 
 def _certificate(
@@ -80,7 +139,11 @@ def _certificate(
     form: Formulation,
     solver_margins: bool = True,
 ) -> Certificate:
-    sections = dict(parts)
+    """The certificate of ``problem`` (user's coordinates) from the formulation's extracted
+    ``parts`` (balanced), mapped back first; the scaling is recorded (``scaling``)."""
+    scaling = scaling_of(form, problem)
+    sections = user_sections(parts, problem, scaling)
+    sections["scaling"] = scaling.to_dict()
     if solver_margins:  # for the record only (the check never reads them)
         sections["solver_margins"] = form.solver_margins()
     sections["solver"] = {
@@ -147,7 +210,8 @@ def design_once(
         From :func:`lmisafe.load_problem` (or :func:`lmisafe.problem_from_dict`).
     formulation : Formulation, optional
         A formulation built earlier for a problem of the same structure (a sweep re-uses
-        it); its data are reset to ``problem``'s.
+        it); its data are reset to ``problem``'s, scaled with the formulation's own scaling
+        (fixed for its lifetime).
     solver_margins : bool
         Record each LMI's smallest eigenvalue in the solver's coordinates
         (``solver_margins``).  Evaluating them through cvxpy costs more than the solve on
@@ -177,6 +241,11 @@ def design_once(
             certified = problem.with_changes(**changes) if changes else problem
             cert = _certificate(certified, parts, att, form, solver_margins)
             report = verify_certificate(cert)
+            if report.status is Status.INCONCLUSIVE:
+                # within float rounding of a boundary in the user's coordinates (a problem in
+                # extreme units: the balanced solve's margin does not survive the rounding
+                # of the user's numbers): the exact check decides, for the numbers as stored
+                report = verify_certificate(cert, exact=True)
         except (ValueError, ArithmeticError, TypeError) as e:  # singular W, NaN, ...
             att.message = (att.message + f" candidate unusable: {e}").strip()
             return False, None

@@ -287,7 +287,9 @@ class SweepRow:
     implied : bool
         Infeasible by monotonicity from ``implied_by`` (proved infeasible), not solved.
     objective : float or None
-        The solver's objective value (trace W for max-trace) of a feasible point.
+        The solver's objective value of a feasible point, in the program's balanced
+        coordinates (:mod:`lmisafe.solving.scaling`): trace W~ = trace(W S) / s for
+        max-trace (trace W when S/s = I).
     min_margin : float or None
         Smallest margin of the independent check (P-coordinates) of a feasible point.
     solve_ms : float or None
@@ -525,7 +527,7 @@ class Sweeper:
     def prepare(self, first: Problem, other: Problem | None) -> None:
         """Build the program at ``first`` and decide the path by comparing it with the one
         built at ``other`` (see the module docstring); set the monotonicity."""
-        from lmisafe.studies.pipeline import build_formulation
+        from lmisafe.studies.pipeline import build_formulation, scaling_of
 
         self.form = build_formulation(first)
         self.monotone, self.monotone_reason = monotonicity(self.param, first)
@@ -541,7 +543,8 @@ class Sweeper:
         if other is None:
             self.path, self.path_reason = "parameter", "one value: the program built once"
             return
-        diff = same_program(self.form, build_formulation(other))
+        # in the coordinates of the program that will be re-solved (fixed for its lifetime)
+        diff = same_program(self.form, build_formulation(other, scaling_of(self.form, first)))
         if diff is None:
             self.path = "parameter"
             self.path_reason = f"{self.param} enters the program only through Parameters (DPP)"

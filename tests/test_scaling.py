@@ -31,7 +31,7 @@ import lmisafe
 from lmisafe.checking.verify import verify_certificate
 from lmisafe.methods import all_methods
 from lmisafe.methods.loading import problem_from_dict
-from lmisafe.solving.scaling import Scaling, balance, unit_rules
+from lmisafe.solving.scaling import Scaling, balance, scaling_from_dict, unit_rules
 from lmisafe.studies.pipeline import build_formulation
 
 PROPS = settings(
@@ -169,6 +169,22 @@ def test_bundled_problems_are_already_balanced() -> None:
         scaled, sc = balance(prob)
         assert sc.is_identity, (f.name, sc.rule)
         assert scaled is prob
+
+
+def test_the_recorded_scaling_rebuilds_the_solved_data() -> None:
+    """A certificate's ``scaling`` section gives back the scaling, hence the program's data."""
+    from lmisafe.checking.certificate import certificate_to_json, parse_certificate
+
+    raw = in_units(_data("example1.yaml"), np.diag([1e5, 3e-2]), np.array([1e3, 1e-4]))
+    prob = problem_from_dict(raw)
+    res = lmisafe.design(prob)
+    assert res.certificate is not None
+    doc = parse_certificate(certificate_to_json(res.certificate))
+    sc = scaling_from_dict(doc["scaling"])
+    want, _ = balance(prob)
+    got = sc.scale(prob)
+    pairs = zip((*want.A, *want.B, want.H, want.S), (*got.A, *got.B, got.H, got.S), strict=True)
+    assert all(np.array_equal(a, b) for a, b in pairs)
 
 
 def test_undeclared_units_are_refused() -> None:

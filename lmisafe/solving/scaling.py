@@ -129,7 +129,7 @@ import numpy as np
 from lmisafe.methods import USES, Field, Method, get_method
 from lmisafe.model.problem import Problem
 
-__all__ = ["BALANCED", "KINDS", "Scaling", "balance", "unit_rules"]
+__all__ = ["BALANCED", "KINDS", "Scaling", "balance", "scaling_from_dict", "unit_rules"]
 
 #: Index kinds of ``Field.units``: state (T), state covector (T^-T), input (D), input
 #: covector (D^-1).
@@ -285,9 +285,11 @@ class Scaling:
         return out
 
     def to_dict(self) -> dict[str, Any]:
-        """The certificate's ``scaling`` section (informational)."""
+        """The certificate's ``scaling`` section (informational; :meth:`from_dict` reads it
+        back, e.g. to rebuild the exact program that was solved)."""
         return {
             "T": self.T,
+            "T_inv": self.T_inv,
             "D": np.diag(self.d),
             "identity": self.is_identity,
             "rule": self.rule,
@@ -298,6 +300,15 @@ class Scaling:
             "(x~, u~) (lmisafe.solving.scaling)",
             "balanced_sections": ["solver_margins", "op1"],
         }
+
+
+def scaling_from_dict(data: Mapping[str, Any]) -> Scaling:
+    """The :class:`Scaling` of a certificate's ``scaling`` section (:meth:`Scaling.to_dict`):
+    the same T, T^-1 and D, so ``scale`` gives the very data the program was built on."""
+    T = np.asarray(data["T"], dtype=float)
+    T_inv = np.asarray(data.get("T_inv", np.linalg.inv(T)), dtype=float)
+    d = np.diag(np.asarray(data["D"], dtype=float)).copy()
+    return Scaling(T, T_inv, d, str(data.get("rule", "")))
 
 
 def unit_rules(method: str | Method, formulation: str) -> dict[str, Field]:

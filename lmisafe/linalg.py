@@ -302,6 +302,30 @@ def float_min_eig(M: Any) -> tuple[float, float]:
     return lam, (data + eig) * (1.0 + 2.0**-40) + TINY
 
 
+def float_min_eig_equilibrated(M: Any) -> tuple[float, float]:
+    """:func:`float_min_eig` of E M E, E = diag(2^-k_i) with 2^k_i the power of two nearest
+    sqrt(|M_ii|) (1 for a zero diagonal entry).
+
+    A congruence keeps the signs of the eigenvalues (Sylvester), so E M E is positive
+    definite exactly when M is; the scaling by powers of two is exact in float64 (values and
+    error bounds alike, barring underflow, which the bound's ``TINY`` covers).  For a matrix
+    whose rows live on very different scales (a plant written in mixed units) the a priori
+    bound of the unscaled matrix is dominated by its largest entries and cannot decide; the
+    equilibrated one usually can.  The returned eigenvalue is E M E's, not M's.
+    """
+    vals, errs = enclosure(M)
+    if not (np.all(np.isfinite(vals)) and np.all(np.isfinite(errs))):
+        return math.nan, _INF
+    d = np.abs(np.diag(vals))
+    k = np.where(d > 0, np.round(np.log2(np.where(d > 0, d, 1.0)) / 2), 0.0)
+    e = np.ldexp(1.0, (-k).astype(int))
+    scaled = np.empty(vals.shape, dtype=object)
+    for (i, j), v in np.ndenumerate(vals):
+        f = float(e[i] * e[j])
+        scaled[i, j] = Bounded(float(v) * f, float(errs[i, j]) * f + TINY)
+    return float_min_eig(scaled)
+
+
 def _rows(M: Any) -> list[list[Fraction]]:
     rows = np.asarray(M, dtype=object).tolist()
     for row in rows:

@@ -53,7 +53,14 @@ import numpy as np
 from lmisafe.checking.certificate import Certificate, check_symmetric, matrix
 from lmisafe.checking.slacks import semantic_slacks
 from lmisafe.errors import InputError
-from lmisafe.linalg import exact_pd, exact_psd, float_min_eig, to_bounded, to_fractions
+from lmisafe.linalg import (
+    exact_pd,
+    exact_psd,
+    float_min_eig,
+    float_min_eig_equilibrated,
+    to_bounded,
+    to_fractions,
+)
 from lmisafe.methods import USES, Method, get_method
 from lmisafe.methods.conditions import Condition
 from lmisafe.model.problem import Problem
@@ -293,6 +300,13 @@ def certificate_values(
 
 def _decide_float(c: Condition) -> ConditionResult:
     lam, bound = float_min_eig(c.matrix)
+    if not (lam > bound or lam < -bound) and np.ndim(c.matrix) == 2 and len(c.matrix) > 1:
+        # rows on very different scales (mixed units): decide on the equilibrated matrix,
+        # a congruence with the same definiteness (the shown margin stays M's own)
+        lam_e, bound_e = float_min_eig_equilibrated(c.matrix)
+        if lam_e > bound_e or lam_e < -bound_e:
+            status = Status.PASS if lam_e > bound_e else Status.FAIL
+            return ConditionResult(c.name, c.equation, c.kind, c.strict, status, lam, bound)
     if lam > bound:
         status = Status.PASS
     elif lam < -bound:

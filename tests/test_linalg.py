@@ -1,0 +1,35 @@
+"""linalg.py: the rigorous float bounds decide matrices whose rows live on different scales."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lmisafe.linalg import (
+    exact_pd,
+    float_min_eig,
+    float_min_eig_equilibrated,
+    to_bounded,
+    to_fractions,
+)
+
+
+@pytest.mark.parametrize("c", [1e6, 1e8, 1e-8])
+def test_equilibration_decides_what_the_plain_bound_cannot(c):
+    """E A E with A = [[2, 1], [1, 2]] (eigenvalues 1, 3) and E = diag(c, 1/c): positive
+    definite (a congruence), but its smallest eigenvalue is ~1/c^2 next to entries ~c^2."""
+    E = np.diag([c, 1 / c])
+    M = E @ np.array([[2.0, 1.0], [1.0, 2.0]]) @ E
+    lam, bound = float_min_eig(to_bounded(M))
+    assert not lam > bound  # the a priori bound of the unscaled matrix cannot decide
+    lam_e, bound_e = float_min_eig_equilibrated(to_bounded(M))
+    assert lam_e > bound_e > 0
+    assert exact_pd(to_fractions(M))[0]  # the exact oracle agrees
+
+
+def test_equilibration_keeps_indefinite_indefinite():
+    E = np.diag([1e7, 1e-7])
+    M = E @ np.array([[1.0, 2.0], [2.0, 1.0]]) @ E  # eigenvalues -1, 3: indefinite
+    lam_e, bound_e = float_min_eig_equilibrated(to_bounded(M))
+    assert lam_e < -bound_e
+    assert not exact_pd(to_fractions(M))[0]

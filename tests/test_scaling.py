@@ -1,4 +1,4 @@
-"""Balanced coordinates (:mod:`lmisafe.solving.scaling`): verdicts and optima do not depend on
+"""Balanced coordinates (:mod:`lmisafe.methods.scaling`): verdicts and optima do not depend on
 the units of the states and inputs.
 
 * every declared rule (``Field.units``) and the problem's data round-trip: scaled, then
@@ -31,7 +31,7 @@ import lmisafe
 from lmisafe.checking.verify import verify_certificate
 from lmisafe.methods import all_methods
 from lmisafe.methods.loading import problem_from_dict
-from lmisafe.solving.scaling import Scaling, balance, scaling_from_dict, unit_rules
+from lmisafe.methods.scaling import Scaling, balance, scaling_from_dict, unit_rules
 from lmisafe.studies.pipeline import build_formulation
 
 PROPS = settings(

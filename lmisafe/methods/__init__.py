@@ -72,7 +72,7 @@ class Field:
     the user's coordinates (F_x = T, F_x* = T^-T, F_u = D, F_u* = D^-1): P is
     ``("x*", "x*")`` (P = T^-T P~ T^-1), K is ``("u", "x*")`` (K = D K~ T^-1), the sector
     multiplier T_s ``("u*", "u*")``.  ``None``: not declared (a solve in balanced
-    coordinates then refuses the value; :mod:`lmisafe.solving.scaling`).
+    coordinates then refuses the value; :mod:`lmisafe.methods.scaling`).
     """
 
     path: str
@@ -282,7 +282,7 @@ def resolve(problem: Problem) -> Problem:
 #: module in ``lmisafe/methods/`` is a method module, imported by :func:`_load_all` for its
 #: ``register(...)`` calls: adding a method is adding one module.
 SHARED_MODULES = frozenset(
-    {"conditions", "containment", "formulation", "loading", "objectives", "operator"}
+    {"conditions", "containment", "formulation", "loading", "objectives", "operator", "scaling"}
 )
 
 

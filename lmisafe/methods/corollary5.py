@@ -57,7 +57,7 @@ FIELDS = {
     "sigma2": Field("multipliers.sigma2", (), units=()),
 }
 EXACT_FIELDS = {k: v for k, v in FIELDS.items() if not k.startswith("sigma")}
-#: The solver's variables (informational): W = P^-1, R = K W (:mod:`lmisafe.solving.scaling`).
+#: The solver's variables (informational): W = P^-1, R = K W (:mod:`lmisafe.methods.scaling`).
 VARIABLES = {
     "W": Field("variables.W", ("nx", "nx"), symmetric=True, units=("x", "x")),
     "R": Field("variables.R", ("nu", "nx"), units=("u", "x")),

@@ -14,7 +14,7 @@ import ``solving``.
 
 Balanced coordinates.  A Formulation built by :func:`lmisafe.studies.pipeline.build_formulation`
 is the program of the problem in balanced coordinates (x = T x~, u = D u~,
-:mod:`lmisafe.solving.scaling`): its constants and Parameters hold the balanced data, and its
+:mod:`lmisafe.methods.scaling`): its constants and Parameters hold the balanced data, and its
 :attr:`Formulation.scaling` is the one fixed change of coordinates of its whole life (a sweep
 re-solves it with new data: :meth:`Formulation.set_data` takes the *user's* problem and hands
 the method the problem scaled with that scaling).  :meth:`Formulation.extract` returns the
@@ -45,7 +45,7 @@ AuxSolve = Callable[[Any, str], tuple[bool, str]]
 
 
 class Coordinates(Protocol):
-    """A change of coordinates of the problem data (:class:`lmisafe.solving.scaling.Scaling`
+    """A change of coordinates of the problem data (:class:`lmisafe.methods.scaling.Scaling`
     is the one lmisafe uses; ``methods`` does not import ``solving``)."""
 
     def scale(self, problem: Problem) -> Problem:

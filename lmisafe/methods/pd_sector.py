@@ -151,7 +151,7 @@ FIELDS = {
 }
 EXACT_FIELDS = {k: v for k, v in FIELDS.items() if not k.startswith("sigma")}
 #: The solver's variables (the informational ``variables`` section): W = P^-1, Y = T^-1,
-#: R = K W, Z_i = G_i W; their units (:mod:`lmisafe.solving.scaling`).
+#: R = K W, Z_i = G_i W; their units (:mod:`lmisafe.methods.scaling`).
 VARIABLES = {
     "W": Field("variables.W", ("nx", "nx"), symmetric=True, units=("x", "x")),
     "Y": Field("variables.Y", ("nu", "nu"), units=("u", "u")),

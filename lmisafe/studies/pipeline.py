@@ -3,7 +3,7 @@
 :func:`design_once` is what every design, sweep point and search step runs;
 :func:`lmisafe.studies.design.design` (``lmisafe.design``) adds the searches.
 
-The program is solved in balanced coordinates (:mod:`lmisafe.solving.scaling`): the
+The program is solved in balanced coordinates (:mod:`lmisafe.methods.scaling`): the
 formulation is built on the scaled problem (:func:`build_formulation`), the extracted numbers
 are mapped back to the user's coordinates (:func:`user_sections`) before the certificate is
 built, and the certificate embeds the user's problem and is verified there, unchanged.
@@ -20,8 +20,8 @@ from lmisafe import __version__
 from lmisafe.checking.certificate import Certificate
 from lmisafe.checking.verify import Report, verify_certificate
 from lmisafe.methods import GIVEN, get_method
+from lmisafe.methods.scaling import Scaling, balance
 from lmisafe.model.problem import Problem
-from lmisafe.solving.scaling import Scaling, balance
 from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 from lmisafe.status import Status
 
@@ -89,7 +89,7 @@ def build_formulation(problem: Problem, scaling: Scaling | None = None) -> Formu
     problem : Problem
         In the user's coordinates.
     scaling : Scaling, optional
-        The change of coordinates to build in; default :func:`~lmisafe.solving.scaling.balance`
+        The change of coordinates to build in; default :func:`~lmisafe.methods.scaling.balance`
         of ``problem``.  A sweep passes the scaling of the program it re-solves, so that the
         program built at another value is compared with it in the same coordinates.
 
@@ -121,7 +121,7 @@ def user_sections(parts: dict[str, Any], problem: Problem, scaling: Scaling) -> 
     """A formulation's extracted sections in the user's coordinates.
 
     Each number is mapped by its declared rule (``Field.units``,
-    :meth:`~lmisafe.solving.scaling.Scaling.to_user_sections`); a given gain is data, not a
+    :meth:`~lmisafe.methods.scaling.Scaling.to_user_sections`); a given gain is data, not a
     result, so ``controller.K`` is the problem's K itself (problem P1: the check compares it
     exactly), not its round trip through the balanced coordinates.
     """

@@ -288,7 +288,7 @@ class SweepRow:
         Infeasible by monotonicity from ``implied_by`` (proved infeasible), not solved.
     objective : float or None
         The solver's objective value of a feasible point, in the program's balanced
-        coordinates (:mod:`lmisafe.solving.scaling`): trace W~ = trace(W S) / s for
+        coordinates (:mod:`lmisafe.methods.scaling`): trace W~ = trace(W S) / s for
         max-trace (trace W when S/s = I).
     min_margin : float or None
         Smallest margin of the independent check (P-coordinates) of a feasible point.

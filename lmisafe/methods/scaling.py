@@ -297,7 +297,7 @@ class Scaling:
             "certificate's numbers are in the user's (x, u)",
             "margin": "design.margin was applied in the balanced coordinates: every strict "
             "LMI M > 0 was imposed as C'MC >= margin I, C the congruence that maps it to "
-            "(x~, u~) (lmisafe.solving.scaling)",
+            "(x~, u~) (lmisafe.methods.scaling)",
             "balanced_sections": ["solver_margins", "op1"],
         }
 

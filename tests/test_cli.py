@@ -48,7 +48,7 @@ def test_design_json_only_on_stdout(problems_dir):
     assert cert["method"] == "theorem4"
 
 
-def test_infeasible_exit_1_no_file(tmp_path, problems_dir):
+def test_infeasible_exit_1_writes_the_proof(tmp_path, problems_dir):
     out = tmp_path / "c.json"
     r = runner.invoke(
         app,
@@ -63,7 +63,9 @@ def test_infeasible_exit_1_no_file(tmp_path, problems_dir):
         ],
     )
     assert r.exit_code == 1
-    assert not out.exists()
+    # what --out holds after "infeasible" is the proof, not a barrier certificate
+    doc = json.loads(out.read_text())
+    assert doc["kind"] == "infeasibility" and "controller" not in doc
 
 
 def test_certificate_round_trip(tmp_path, problems_dir, example1_cert):

@@ -133,3 +133,91 @@ def test_operator_matches_the_cvxpy_expressions():
                 small, big = c.args
                 want = np.atleast_1d(np.asarray((big - small).value)).reshape(-1)
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- certificates
+
+
+def _cli():
+    from typer.testing import CliRunner
+
+    from lmisafe.cli.app import app
+
+    return CliRunner(), app
+
+
+@pytest.fixture(scope="module")
+def infeasibility_file(tmp_path_factory):
+    runner, app = _cli()
+    out = tmp_path_factory.mktemp("inf") / "inf.json"
+    r = runner.invoke(
+        app, ["design", "problems/example1.yaml", "--set", "initial.h=0.75", "--out", str(out)]
+    )
+    assert r.exit_code == 1, r.output
+    assert "infeasibility certificate written" in r.output
+    return out
+
+
+@pytest.mark.parametrize("mode", [[], ["--exact"]])
+def test_infeasibility_certificate_verifies_and_matches_the_schema(infeasibility_file, mode):
+    import json
+
+    import jsonschema
+
+    from lmisafe.checking.schema import certificate_schema
+
+    runner, app = _cli()
+    r = runner.invoke(app, ["verify", str(infeasibility_file), "--json", *mode])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["status"] == "valid" and "have no solution" in doc["certified"]
+    assert "Y <= 1000 I" in doc["certified"]  # the bound the proof needed is named
+    jsonschema.validate(json.loads(infeasibility_file.read_text()), certificate_schema())
+
+
+@pytest.mark.parametrize("mode", [[], ["--exact"]])
+def test_tampered_infeasibility_certificates_are_rejected(infeasibility_file, tmp_path, mode):
+    import json
+
+    runner, app = _cli()
+    doc = json.loads(infeasibility_file.read_text())
+
+    def verdict(d):
+        f = tmp_path / "t.json"
+        f.write_text(json.dumps(d))
+        return runner.invoke(app, ["verify", str(f), "-q", *mode]).exit_code
+
+    feasible_h = copy.deepcopy(doc)  # the same duals for a problem that has a solution
+    feasible_h["problem"]["initial"]["h"] = 0.5
+    assert verdict(feasible_h) == 1
+    big = copy.deepcopy(doc)
+    big["farkas"]["radius"] = 1e30
+    assert verdict(big) == 1
+    flipped = copy.deepcopy(doc)
+    name = next(n for n, v in flipped["farkas"]["duals"].items() if np.ndim(v) == 2)
+    flipped["farkas"]["duals"][name] = (-np.asarray(flipped["farkas"]["duals"][name])).tolist()
+    assert verdict(flipped) == 1
+    missing = copy.deepcopy(doc)
+    missing["farkas"]["duals"].pop(name)
+    assert verdict(missing) == 2  # malformed, not "rejected"
+    unbounded = copy.deepcopy(doc)
+    unbounded["farkas"]["bounded"] = False  # the duals are for the bounded program
+    assert verdict(unbounded) == 2  # the bound's dual is then an unknown constraint
+
+
+def test_infeasible_in_other_units_is_proved_there():
+    """Example 1 in units 10^6 smaller (x' = 1e6 x, u' = 1e6 u) past its boundary: proved in
+    the balanced coordinates and re-checked from the file, exactly."""
+    prob = lmisafe.load_problem(
+        "problems/example1.yaml",
+        [
+            "design.formulation=exact",
+            "initial.h=8e11",
+            "safe.s=1e12",
+            "saturation.u_max=[3e5,3e5]",
+        ],
+    )
+    res = lmisafe.design(prob)
+    assert res.status == "infeasible" and res.infeasibility is not None, res.message
+    assert "balanced" in lmisafe.verify_certificate(res.infeasibility, exact=True).certified
+    assert lmisafe.verify_certificate(res.infeasibility, exact=True).valid

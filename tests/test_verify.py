@@ -358,6 +358,9 @@ def test_schema_is_shipped_and_lists_every_registered_method():
             required: set[str] = set()
             for rule in schema["allOf"]:
                 cond = rule["if"]["properties"]
+                if "method" not in cond:  # the infeasibility-certificate rule
+                    assert cond["kind"] == {"const": "infeasibility"}
+                    continue
                 if cond["method"]["const"] == name and cond["formulation"]["const"] == form:
                     for sec, sub in rule["then"]["properties"].items():
                         if sec != "problem":

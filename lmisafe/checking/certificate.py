@@ -64,6 +64,8 @@ VERSION = 1
 SECTIONS: dict[str, str] = {
     "format": "the constant 'lmisafe-certificate'",
     "version": "the format version (1)",
+    "kind": "feasibility (absent: a barrier certificate) or infeasibility (a Farkas proof "
+    "that the method's LMIs have no solution for this problem)",
     "lmisafe_version": "the lmisafe that wrote it (informational)",
     "method": "the registered method whose conditions the certificate satisfies",
     "objective": "the design objective (informational)",
@@ -81,6 +83,8 @@ SECTIONS: dict[str, str] = {
     "solver_margins": "each LMI's smallest eigenvalue in the solver's coordinates",
     "solver": "the solver, its status, times and every attempt, informational",
     "margins": "the independent check's per-condition margins (P-coordinates)",
+    "farkas": "infeasibility certificates: the program (plain or with its bounds), the box "
+    "radius, one dual per named constraint, the claim",
 }
 REQUIRED = ("format", "version", "method", "problem")
 
@@ -475,6 +479,20 @@ class Certificate:
                 "", source=self.source, field="method", expected="a method name", found=repr(name)
             )
         return name
+
+    @property
+    def kind(self) -> str:
+        """``feasibility`` (a barrier certificate) or ``infeasibility`` (a Farkas proof)."""
+        kind = self.document.get("kind", "feasibility")
+        if kind not in ("feasibility", "infeasibility"):
+            raise InputError(
+                "",
+                source=self.source,
+                field="kind",
+                expected="feasibility or infeasibility",
+                found=repr(kind),
+            )
+        return str(kind)
 
     @property
     def objective(self) -> str:

@@ -52,7 +52,7 @@ import numpy as np
 
 from lmisafe.checking.certificate import Certificate, check_symmetric, matrix
 from lmisafe.checking.slacks import semantic_slacks
-from lmisafe.errors import InputError
+from lmisafe.errors import InputError, require_mapping
 from lmisafe.linalg import (
     exact_pd,
     exact_psd,
@@ -383,7 +383,10 @@ def verify_certificate(
     ----------
     Lacerda & Silva, Theorem 4 and Corollary 5 (the method's conditions, in P-coordinates).
     """
-    method, _problem, values = certificate_values(cert, source)
+    c = cert if isinstance(cert, Certificate) else Certificate.of(cert, source)
+    if c.kind == "infeasibility":
+        return verify_infeasibility(c, exact=exact)
+    method, _problem, values = certificate_values(c, source)
     convert = to_fractions if exact else to_bounded
     report = Report(method.name, "exact" if exact else "float", certified=method.certified)
     try:
@@ -396,4 +399,91 @@ def verify_certificate(
         return report
     report.results = check_conditions(conds, exact)
     report.slacks = semantic_slacks(values)
+    return report
+
+
+# --------------------------------------------------------------------------- infeasibility
+
+
+def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
+    """Re-check an infeasibility certificate (``kind: infeasibility``): rebuild the method's
+    program for the embedded problem in the recorded balanced coordinates (cvxpy builds the
+    expressions; no solver is called), read its affine operator
+    (:func:`lmisafe.methods.operator.formulation_program`) and decide the stored Farkas
+    duals for the stored radius (:func:`lmisafe.checking.infeasibility.check_farkas`).
+
+    The report's conditions are one per dual (in its cone) and the Farkas inequality; a
+    valid report certifies that no point satisfies the method's LMIs for this problem with
+    the stated margin, bounds and box radius.
+    """
+    from lmisafe.checking.infeasibility import check_farkas
+    from lmisafe.methods.operator import formulation_program
+    from lmisafe.methods.scaling import Scaling, scaling_from_dict
+
+    method = get_method(cert.method, source=cert.source)
+    problem = cert.embedded_problem(method.name)
+    farkas = cert.section("farkas")
+    bounded = farkas.get("bounded", False)
+    if not isinstance(bounded, bool):
+        raise InputError(
+            "",
+            source=cert.source,
+            field="farkas.bounded",
+            expected="true or false",
+            found=repr(bounded),
+        )
+    radius = cert.number("farkas.radius")
+    if not radius > 0:
+        raise InputError(
+            "",
+            source=cert.source,
+            field="farkas.radius",
+            expected="a radius > 0",
+            found=repr(radius),
+        )
+    duals = farkas.get("duals")
+    require_mapping(duals, cert.source, "farkas.duals")
+    assert isinstance(duals, Mapping)
+    raw_scaling = cert.section("scaling")
+    try:
+        scaling = (
+            scaling_from_dict(raw_scaling)
+            if raw_scaling
+            else Scaling.identity(problem.n_x, problem.n_u)
+        )
+        scaled = scaling.scale(problem)
+    except (KeyError, ValueError, TypeError, np.linalg.LinAlgError) as e:
+        raise InputError(
+            "",
+            source=cert.source,
+            field="scaling",
+            expected="T, T_inv and D of the problem",
+            found=f"{type(e).__name__}: {e}"[:80],
+        ) from None
+    form = method.formulate(scaled)
+    if bounded and not form.has_bounded_variant:
+        raise InputError(
+            "",
+            source=cert.source,
+            field="farkas.bounded",
+            expected=f"false ({method.name} has no bounded variant)",
+            found="true",
+        )
+    program = formulation_program(form, bounded)
+    chk = check_farkas(program, duals, radius, exact=exact, source=cert.source)
+    bounds = f", {form.bounded_note}" if bounded and form.bounded_note else ""
+    balanced = (
+        "" if scaling.is_identity else " (in the balanced coordinates of its scaling section)"
+    )
+    claim = (
+        f"the LMIs of {method.title} for this problem have no solution: no point satisfies "
+        f"them with margin {problem.design.margin:g}{balanced}{bounds} and every variable "
+        f"entry in [-{radius:g}, {radius:g}] (a Farkas certificate, residual radius "
+        f"{chk.largest_radius:.3g})"
+    )
+    report = Report(method.name, chk.mode, certified=claim)
+    report.results = [
+        ConditionResult(e.name, "Farkas", e.kind, False, e.status, e.value, e.bound, e.pivot)
+        for e in chk.entries
+    ]
     return report

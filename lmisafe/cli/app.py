@@ -169,16 +169,24 @@ def design(
             )
         result = run_design(problem)
         if not result.feasible or result.certificate is None:
+            proof = result.infeasibility  # a Farkas certificate: written like a certificate
+            if proof is not None and out is not None:
+                Certificate.of(proof).write(out)
             if json_out:
-                emit_json(
-                    {
-                        "status": result.status,
-                        "message": result.message,
-                        "attempts": [a.to_dict() for a in result.attempts],
-                    }
-                )
-            if not quiet or result.status is Status.FAILED:
+                payload: dict[str, Any] = {
+                    "status": result.status,
+                    "message": result.message,
+                    "attempts": [a.to_dict() for a in result.attempts],
+                }
+                if proof is not None:
+                    payload["infeasibility"] = {
+                        k: proof["farkas"][k] for k in ("claim", "radius", "bounded")
+                    } | {"written_to": str(out) if out is not None else None}
+                emit_json(payload)
+            if not quiet or result.status.exit_code == Status.FAILED.exit_code:
                 err.print(f"{problem.name}: {result.message}")
+            if proof is not None and out is not None and not quiet:
+                err.print(f"infeasibility certificate written to {out} (lmisafe verify checks it)")
             raise typer.Exit(result.return_code)
         cert = result.certificate
         if out is not None:

@@ -146,7 +146,7 @@ def constraint_names(form: Formulation, bounded: bool) -> list[str]:
     names = list(form.lmis)
     if bounded:
         n = len(form.bounded_constraints)
-        names += [f"bound {i + 1}: {form.bounded_note}" for i in range(n)]
+        names += [f"bound {i + 1}" for i in range(n)]  # what it bounds: form.bounded_note
     return names
 
 

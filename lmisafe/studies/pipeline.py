@@ -59,6 +59,9 @@ class DesignResult:
     evidence : FarkasEvidence or None
         For ``infeasible``: the Farkas certificate that proved it (checked in float;
         :mod:`lmisafe.checking.infeasibility`).
+    infeasibility : dict or None
+        For ``infeasible``: the infeasibility certificate (a certificate document of kind
+        ``infeasibility``), which ``lmisafe verify`` re-checks like any other.
     """
 
     status: Status
@@ -68,6 +71,7 @@ class DesignResult:
     report: Report | None = None
     attempts: list[Attempt] = field(default_factory=list)
     evidence: FarkasEvidence | None = None
+    infeasibility: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         self.status = Status(self.status)
@@ -274,4 +278,26 @@ def design_once(
         res.certificate = cert.document
         res.report = report
         res.problem = holder["problem"]
+    elif res.status is Status.INFEASIBLE and outcome.evidence is not None:
+        res.infeasibility = _infeasibility_certificate(problem, form, outcome).document
     return res
+
+
+def _infeasibility_certificate(problem: Problem, form: Formulation, outcome: Any) -> Certificate:
+    """The infeasibility certificate: the problem, the balanced coordinates the program was
+    built in, and the Farkas evidence (:mod:`lmisafe.checking.infeasibility`)."""
+    ev = outcome.evidence
+    return Certificate.build(
+        method=problem.method,
+        objective=problem.design.objective,
+        formulation=problem.design.formulation or "",
+        margin=problem.design.margin,
+        problem=problem.to_dict(),
+        sections={
+            "kind": "infeasibility",
+            "farkas": {**ev.to_dict(), "claim": ev.claim(problem.design.margin)},
+            "scaling": scaling_of(form, problem).to_dict(),
+            "solver": {"attempts": [a.to_dict() for a in outcome.attempts]},
+        },
+        lmisafe_version=__version__,
+    )

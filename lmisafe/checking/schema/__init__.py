@@ -54,7 +54,11 @@ def build_certificate_schema() -> dict[str, Any]:
         method = REGISTRY[name]
         for form in method.formulations:
             cond: dict[str, Any] = {
-                "properties": {"method": {"const": name}, "formulation": {"const": form}}
+                "properties": {
+                    "method": {"const": name},
+                    "formulation": {"const": form},
+                    "kind": {"not": {"const": "infeasibility"}},
+                }
             }
             if form != "paper":  # a certificate without the key is a paper one
                 cond["required"] = ["formulation"]
@@ -69,6 +73,21 @@ def build_certificate_schema() -> dict[str, Any]:
             if method.problem_requires:
                 then["properties"]["problem"] = {"required": list(method.problem_requires)}
             rules.append({"if": cond, "then": then})
+    rules.append(
+        {
+            "if": {"properties": {"kind": {"const": "infeasibility"}}, "required": ["kind"]},
+            "then": {
+                "required": ["farkas"],
+                "properties": {
+                    "farkas": {"type": "object", "required": ["bounded", "radius", "duals"]}
+                },
+            },
+        }
+    )
+    schema["properties"]["kind"] = {
+        "enum": ["feasibility", "infeasibility"],
+        "description": SECTIONS["kind"],
+    }
     schema["allOf"] = rules
     return schema
 

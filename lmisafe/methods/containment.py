@@ -13,9 +13,7 @@ S-procedure is lossless: E(H, h) ⊆ E(P, p) iff P/p ⪯ H/h, and E(P, p) ⊆ E(
 P/p ⪰ S/s.  B = E(P, p) depends on P/p only, so take p = 1:
 
 * I ⊆ B  ⇔  P ⪯ H/h  ⇔  [[W, I], [I, H/h]] ⪰ 0 (Schur complement on H/h ≻ 0): this is (24)
-  with sigma2 = 1/h, and (22) (then 1 - 1 = 0) is dropped.  No inverse of H is formed, and
-  with g = 1/h as a *variable* the LMI [[W, I], [I, g H]] ⪰ 0 is linear in (W, g): the
-  largest certifiable h is one SDP, minimize g (objective ``max-h``).
+  with sigma2 = 1/h, and (22) (then 1 - 1 = 0) is dropped.  No inverse of H is formed.
 * B ⊆ S  ⇔  P ⪰ S/s  ⇔  [[W, W S/s], [S W/s, S/s]] ⪰ 0 (Schur complement on S/s ≻ 0 gives
   W - W S W / s ⪰ 0, congruence with P gives P - S/s ⪰ 0): this is (25) with sigma1 = 1/s,
   and (23) is dropped.  Linear in W; no inverse of S is formed.
@@ -39,9 +37,28 @@ are positive definite: H, S > 0 and sigma1, sigma2 > 0):
   with the margin on (23) / p < 1, so B = E(P, p) is the largest barrier set the solution
   certifies), or the midpoint of (sigma2 h, m) when that interval is narrower than two
   margins.  The independent check reads (22)-(25) in P-coordinates, unchanged.
-* exact, fixed h: [[W, I], [I, H/h]] ⪰ 0 iff W ⪰ h H^-1; [[W, W S/s], [S W/s, S/s]] ⪰ 0 iff
-  W ⪯ s S^-1.  (For ``max-h`` the I ⊆ B block keeps its 2n_x form, [[W, I], [I, g H]], which
-  is linear in g = 1/h; W ⪰ H^-1 / g is not.)
+* exact: [[W, I], [I, H/h]] ⪰ 0 iff W ⪰ h H^-1; [[W, W S/s], [S W/s, S/s]] ⪰ 0 iff
+  W ⪯ s S^-1.
+
+``max-h`` in the exact formulation: one SDP in h itself
+-------------------------------------------------------
+I ⊆ B is W ⪰ h H^-1, linear in (W, h): with h a *variable* the largest certifiable level is
+one SDP, maximize h, with h > 0 imposed like every strict inequality (``h ⪰ margin``: without
+it a problem whose invariance LMIs need W near 0 would "certify" a negative level; with it
+"infeasible" means that no level h ≥ margin is certifiable).  Reduced form:
+``W - h H^-1 ⪰ margin I``, the fixed-h LMI with h free, so its optimum is the boundary a
+bisection on ``initial.h`` finds (same LMIs, same margin).
+Full form: ``[[W, h I], [h I, h H]] ⪰ margin I`` (for h > 0 its Schur complement on h H is
+W - h H^-1), linear in (W, h) and without an inverse of H; its block h H ⪰ margin I adds
+h ≥ margin / lambda_min(H).  Both are homogeneous in the scale of the optimum: W ≈ h H^-1,
+so every block is of the order of h.  (The earlier form, [[W, I], [I, g H]] with g = 1/h,
+mixed W ~ h with g H ~ 1/h: on a two-input plant with h ≈ 596 it answered 593.5, 585.6,
+504.7 as a safe set that does not bind was relaxed from 10^-6 I to 10^-10 I; this form
+answers 595.68 each time, ``tests/test_max_h.py``.)  The full form's B ⊆ S block keeps a
+floor of its own: S/s ⪰ margin I, so it is infeasible once lambda_min(S)/s < margin (the
+reduced s S^-1 - W ⪰ margin I has none).  The certificate states the level it certifies:
+``problem.initial.h`` is the solver's h rounded *down* to 6 significant digits
+(:meth:`Containment.problem_changes`), which only relaxes I ⊆ B.
 
 H^-1 and S^-1 are computed in floating point when the data are set; an error there moves the
 solver's feasible set by rounding, never the certificate's validity (the check uses H and S
@@ -87,6 +104,9 @@ class Containment:
     ----------
     p : cvxpy expression or float
         The barrier level: a variable (paper) or 1.0 (exact).
+    h_var : cvxpy Variable or None
+        Exact ``max-h``: the initial level h, a variable (maximized by
+        :func:`lmisafe.methods.objectives.set_objective`); None otherwise.
     """
 
     def __init__(
@@ -106,7 +126,7 @@ class Containment:
         I = np.eye(n)
         self.exact = problem.design.formulation == "exact"
         self.max_h = problem.design.objective == "max-h"
-        self.g: Any = None
+        self.h_var: Any = None
         self.sigma2: Any = None
         self.tau: Any = None
         self.reduced = reduced
@@ -118,10 +138,11 @@ class Containment:
         if self.exact and self.reduced:
             sSinv = f.param("s_S_inv", (n, n), symmetric=True)
             if self.max_h:
-                self.g = f.var("g", nonneg=True)  # g = 1/h
-                H = f.param("H", (n, n), symmetric=True)
-                f.lmi("I ⊆ B (24, sigma2 = 1/h)", cp.bmat([[W, I], [I, self.g * H]]))
-                self._data = {"H": H, "s_S_inv": sSinv}
+                self.h_var = f.var("h")  # the level itself: W - h H^-1 is linear in (W, h)
+                f.scalar("h > 0", self.h_var)
+                Hinv = f.param("H_inv", (n, n), symmetric=True)
+                f.lmi("I ⊆ B (24 reduced: W - h H^-1, h a variable)", W - self.h_var * Hinv)
+                self._data = {"H_inv": Hinv, "s_S_inv": sSinv}
             else:
                 hHinv = f.param("h_H_inv", (n, n), symmetric=True)
                 f.lmi("I ⊆ B (24 reduced: W - h H^-1)", W - hHinv)
@@ -139,9 +160,14 @@ class Containment:
         elif self.exact:
             S_s = f.param("S_over_s", (n, n), symmetric=True)
             if self.max_h:
-                self.g = f.var("g", nonneg=True)  # g = 1/h
+                self.h_var = f.var("h")  # [[W, hI], [hI, hH]] ⪰ 0 iff W ⪰ h H^-1 (h > 0)
+                f.scalar("h > 0", self.h_var)
                 H = f.param("H", (n, n), symmetric=True)
-                f.lmi("I ⊆ B (24, sigma2 = 1/h)", cp.bmat([[W, I], [I, self.g * H]]))
+                hI = self.h_var * I
+                f.lmi(
+                    "I ⊆ B ([[W, h I], [h I, h H]], h a variable)",
+                    cp.bmat([[W, hI], [hI, self.h_var * H]]),
+                )
                 self._data = {"H": H, "S_over_s": S_s}
             else:
                 H_h = f.param("H_over_h", (n, n), symmetric=True)
@@ -174,7 +200,7 @@ class Containment:
         if self.reduced and self.exact:
             d["s_S_inv"].value = pr.s * inv_sym(pr.S)
             if self.max_h:
-                d["H"].value = pr.H
+                d["H_inv"].value = inv_sym(pr.H)
             else:
                 d["h_H_inv"].value = pr.h * inv_sym(pr.H)
         elif self.reduced:
@@ -226,14 +252,24 @@ class Containment:
             return {}
         return {"sigma1": pr.design.sigma1, "sigma2": self._sigma2()}
 
+    @property
+    def g(self) -> Any:
+        """What the methods hand to :func:`~lmisafe.methods.objectives.set_objective` as
+        the max-h variable: :attr:`h_var` (the name is from when it was g = 1/h)."""
+        return self.h_var
+
     def problem_changes(self) -> dict[str, float]:
-        """For exact max-h: the certified level h = 1/g (rounded down), which becomes the
-        certificate's ``problem.initial.h``; nothing otherwise."""
+        """For exact max-h: the certified level h (the solver's, rounded down to 6
+        significant digits), which becomes the certificate's ``problem.initial.h``; nothing
+        otherwise."""
         from lmisafe.methods.formulation import scalar_value
 
-        if self.g is None:
+        if self.h_var is None:
             return {}
-        return {"h": round_down(1.0 / scalar_value(self.g))}
+        h = scalar_value(self.h_var)
+        if not (h > 0 and np.isfinite(h)):
+            raise ValueError(f"the solver's largest level h = {h!r} is not positive")
+        return {"h": round_down(h)}
 
 
 def add_containment(

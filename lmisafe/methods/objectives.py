@@ -5,8 +5,9 @@ objective  meaning
 ========== =============================================================================
 max-trace  OP2 (28): maximize trace W (W = P^-1)
 max-logdet maximize log det W: the volume of E(W^-1, 1) (cvxpy ``log_det``)
-max-h      the largest initial level h that can be certified.  Exact formulation: g = 1/h
-           is a variable of a linear LMI, one SDP (minimize g).  Paper formulation: h
+max-h      the largest initial level h that can be certified.  Exact formulation: h is a
+           variable of the linear LMI W - h H^-1 ⪰ 0 (I ⊆ B), one SDP (maximize h; see
+           :mod:`lmisafe.methods.containment`).  Paper formulation: h
            multiplies the variable sigma2 in (22) (bilinear); feasibility is monotone in h
            (the method's ``monotone`` in the registry), so
            :func:`lmisafe.studies.search.largest_h` bisects on h
@@ -33,9 +34,10 @@ from typing import Any
 __all__ = ["set_objective"]
 
 
-def set_objective(f: Any, problem: Any, W: Any, g: Any = None) -> None:
-    """Set ``f.objective`` (a :class:`~lmisafe.formulation.Formulation`) for the problem's
-    objective; ``g`` is the exact formulation's 1/h variable (max-h), else None.
+def set_objective(f: Any, problem: Any, W: Any, h: Any = None) -> None:
+    """Set ``f.objective`` (a :class:`~lmisafe.methods.formulation.Formulation`) for the
+    problem's objective; ``h`` is the exact formulation's variable initial level (max-h,
+    :attr:`lmisafe.methods.containment.Containment.h_var`), else None.
 
     Paper max-h builds a feasibility problem at the given h (the search varies h).
     """
@@ -48,5 +50,5 @@ def set_objective(f: Any, problem: Any, W: Any, g: Any = None) -> None:
         f.objective = cp.Maximize(cp.trace(W))
     elif obj == "max-logdet":
         f.objective = cp.Maximize(cp.log_det(W))
-    elif obj == "max-h" and g is not None:
-        f.objective = cp.Minimize(g)
+    elif obj == "max-h" and h is not None:
+        f.objective = cp.Maximize(h)

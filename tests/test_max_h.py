@@ -1,0 +1,275 @@
+"""``max-h`` in the exact formulation: one SDP in h itself (W - h H^-1 ⪰ margin I, maximize h;
+:mod:`lmisafe.methods.containment`), against the feasibility boundary that a bisection on
+``initial.h`` finds with fixed-h feasibility programs, and its monotonicity when a safe set
+that does not bind is relaxed (issue 15: the former g = 1/h block lowered the answer there).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import lmisafe
+from lmisafe.methods import GIVEN, USES, all_methods, default_method, get_method
+from lmisafe.methods.loading import problem_from_dict
+
+#: max-h and the bisection's boundary agree to this (relative), the issue's bound.
+REL = 1e-3
+#: The bisection's tolerance, relative to the level it brackets.
+BRACKET = 1e-4
+#: Two max-h answers that the LMIs say are equal may differ by solver noise and by the
+#: 6-digit rounding down of the certified level.
+NOISE = 1e-5
+
+
+def _with(problem: lmisafe.Problem, **design: object) -> lmisafe.Problem:
+    from dataclasses import replace
+
+    return problem.with_changes(design=replace(problem.design, **design))
+
+
+def _max_h(problem: lmisafe.Problem, *, reduced: bool = True, own: bool = False) -> float | None:
+    """The certified largest h (exact formulation), or None when the design is infeasible:
+    ``lmisafe.design`` as a user runs it (in its balanced coordinates), or with the method's
+    own formulation in the problem's coordinates (``own``; the full form, ``reduced=False``,
+    always so)."""
+    pr = _with(problem, formulation="exact", objective="max-h", sigma1_auto=False)
+    if reduced and not own:
+        res = lmisafe.design(pr)
+    else:
+        form = get_method(pr.method).formulate(pr, reduced=reduced)  # type: ignore[call-arg]
+        res = lmisafe.design(pr, formulation=form)
+    if res.status == "infeasible":
+        return None
+    assert res.feasible and res.certificate is not None, (problem.name, res.message)
+    cert = res.certificate
+    assert cert["objective"] == "max-h" and cert["formulation"] == "exact"
+    h = cert["problem"]["initial"]["h"]
+    assert res.problem.h == h  # the certificate states the level it certifies
+    assert lmisafe.verify_certificate(cert).valid
+    return float(h)
+
+
+def _probes(problem: lmisafe.Problem, lo: float, hi: float, tol: float) -> list[tuple[float, str]]:
+    """(h, status) of every program a bisection on ``initial.h`` solved (feasibility
+    programs at fixed h, exact formulation, the same LMIs and margin as max-h)."""
+    pr = _with(problem, formulation="exact", objective="feasibility", sigma1_auto=False)
+    b = lmisafe.bisect(pr, "initial.h", lo, hi, tol=tol)
+    assert b.contradiction is None, b.message
+    return [(r.value, str(r.status)) for r in b.probes if not r.implied]
+
+
+def _compare_with_bisection(problem: lmisafe.Problem, h: float | None = None) -> bool:
+    """max-h's answer h against a bisection's probes.  Always: no probe above h (beyond REL)
+    is feasible, no probe below h (beyond REL: the margin is relative to the coordinates a
+    program is solved in) is anything else, and a probe above h that the bisection
+    could not decide (failed, undecided) is not feasible either when designed afresh.
+    Returns whether the probes pin h to REL from both sides: a verified certificate at
+    h (1 - REL) or above, and no certificate found at h (1 + REL) or below.  A bisection
+    stops at a probe it cannot decide (Theorem 4's fixed-h programs past the boundary are
+    only asymptotically infeasible, as T -> 0, and a Farkas proof needs some distance from
+    it); stopped so within REL above h, the lower side is finished with the probe it would
+    have needed, a fresh design at h (1 - REL/2)."""
+    if h is None:
+        h = _max_h(problem)
+    assert h is not None, problem.name
+    probes = _probes(problem, h / 4, 4 * h, BRACKET * h)
+    feasible = [v for v, st in probes if st == "feasible"]
+    other = [(v, st) for v, st in probes if st != "feasible"]
+    assert feasible and other, (problem.name, h, probes)
+    assert max(feasible) <= h * (1 + REL), (problem.name, h, probes)
+    assert min(v for v, _ in other) >= h * (1 - REL), (problem.name, h, probes)
+    fixed = _with(problem, formulation="exact", objective="feasibility", sigma1_auto=False)
+    for v, st in other:
+        if st != "infeasible":
+            again = lmisafe.design(fixed.with_changes(h=v))
+            assert again.status != "feasible" or v <= h * (1 + REL), (problem.name, h, v)
+    lower, upper = max(feasible), min(v for v, _ in other)
+    if lower < h * (1 - REL) and upper <= h * (1 + REL):
+        below = h * (1 - REL / 2)
+        if lmisafe.design(fixed.with_changes(h=below)).feasible:
+            lower = below
+    return lower >= h * (1 - REL) and upper <= h * (1 + REL)
+
+
+def _assert_matches_bisection(problem: lmisafe.Problem, h: float | None = None) -> None:
+    assert _compare_with_bisection(problem, h), problem.name
+
+
+# --------------------------------------------------------------------------- bundled
+
+
+def _bundled_with_max_h(problems_dir) -> list[lmisafe.Problem]:
+    out = []
+    for f in sorted(problems_dir.glob("*.yaml")):
+        pr = lmisafe.load_problem(f)
+        m = get_method(pr.method)
+        if "exact" in m.formulations and "max-h" in m.objectives:
+            out.append(pr)
+    return out
+
+
+def test_max_h_equals_the_bisection_boundary_on_bundled_problems(problems_dir):
+    problems = _bundled_with_max_h(problems_dir)
+    names = {pr.source.rsplit("/", 1)[-1] for pr in problems}
+    expected = {f"{x}.yaml" for x in ("example1", "example2", "example2-analysis", "nominal")}
+    assert expected | {"example2-parametric.yaml"} == names  # all but Theorem 3's
+    for pr in problems:
+        _assert_matches_bisection(pr)
+
+
+def test_full_form_gives_the_reduced_forms_answer(problems_dir):
+    """The full form's I ⊆ B block [[W, h I], [h I, h H]] (no inverse of H) describes the
+    same feasible set as W - h H^-1; both are one SDP."""
+    for pr in _bundled_with_max_h(problems_dir):
+        red, full = _max_h(pr), _max_h(pr, reduced=False)
+        assert red is not None and full is not None
+        assert full == pytest.approx(red, rel=REL), pr.name
+
+
+def test_example1_largest_h_is_the_papers_boundary(problems_dir):
+    """Example 1 has s = 1 = 1/sigma1, where the paper's LMIs lose nothing: one exact max-h
+    SDP gives the boundary 0.6926 that the paper formulation's bisection finds (issue 15)."""
+    h = _max_h(lmisafe.load_problem(problems_dir / "example1.yaml"))
+    assert h == pytest.approx(0.6926, abs=1e-4)
+
+
+# --------------------------------------------------------------------------- random
+
+
+SEED0, SPREAD, UMAX = 1000, 0.5, (1.0, 3.0)
+
+
+def _exact_methods() -> list[str]:
+    """The methods with the exact formulation and max-h (Theorem 4 and its variants,
+    Corollary 5), by name."""
+    return sorted(
+        m.name for m in all_methods() if "exact" in m.formulations and "max-h" in m.objectives
+    )
+
+
+def _random_problem(seed: int) -> lmisafe.Problem:
+    """Small random problems: n 2-3, 1-2 inputs, 1-3 vertices, unstable A; the method cycles
+    through :func:`_exact_methods` (a given K is designed first, by the default co-design
+    method for the plant, with the exact formulation)."""
+    rng = np.random.default_rng(SEED0 + seed)
+    n, N = int(rng.integers(2, 4)), int(rng.integers(1, 4))
+    nu = int(rng.integers(1, 3)) if n == 2 else 2
+    A0 = SPREAD * rng.normal(size=(n, n)) + 0.2 * np.eye(n)
+    B0 = rng.normal(size=(n, nu))
+    verts = [
+        {
+            "A": (A0 + 0.1 * rng.normal(size=(n, n))).tolist(),
+            "B": (B0 + 0.05 * rng.normal(size=(n, nu))).tolist(),
+        }
+        for _ in range(N)
+    ]
+    M = rng.normal(size=(n, n)) / np.sqrt(n)
+    S = M @ M.T + 0.5 * np.eye(n)
+    G = rng.normal(size=(n, n)) / np.sqrt(n)
+    H = G @ G.T + np.eye(n)
+    u_max = rng.uniform(*UMAX, size=nu).tolist()
+    method = get_method(_exact_methods()[seed % len(_exact_methods())])
+    data: dict = {
+        "name": f"random{seed}",
+        "system": {"vertices": verts},
+        "initial": {"H": H.tolist(), "h": 0.01},
+        "safe": {"S": S.tolist(), "s": float(rng.choice([0.3, 1.0, 5.0]))},
+        "design": {"formulation": "exact", "objective": "feasibility"},
+        "solver": {"fallback": False},  # SCS at 1e-9 on infeasible ones costs seconds
+    }
+    if method.saturation == USES:
+        data["saturation"] = {"u_max": u_max}
+    if method.gain == GIVEN:
+        res = lmisafe.design(problem_from_dict(data, source=f"random{seed}"))
+        if res.feasible and res.certificate is not None:
+            data["controller"] = {"K": res.certificate["controller"]["K"]}
+        else:
+            method = default_method(problem_from_dict(data))  # no gain to give
+    data["design"] = {"formulation": "exact", "method": method.name}
+    return problem_from_dict(data, source=f"random{seed}")
+
+
+def test_max_h_equals_the_bisection_boundary_on_random_problems():
+    """20 seeded problems; the bisection reaches max-h's answer on nearly all (see
+    :func:`_compare_with_bisection` for the others, where it is not contradicted)."""
+    methods, reached, answered = set(), 0, 0
+    for seed in range(20):
+        pr = _random_problem(seed)
+        h = _max_h(pr)
+        if h is None:
+            # no level h >= margin is certifiable: neither is the smallest one
+            tiny = _with(pr, objective="feasibility").with_changes(h=pr.design.margin)
+            assert lmisafe.design(tiny).status != "feasible", pr.name
+            continue
+        answered += 1
+        if _compare_with_bisection(pr, h):
+            reached += 1
+            methods.add(pr.method)
+    assert answered >= 18 and reached >= answered - 2, (answered, reached)  # not vacuous
+    assert methods == set(_exact_methods())
+
+
+# --------------------------------------------------------------------------- monotone
+
+
+def _two_input_given_K(S_scale: float) -> lmisafe.Problem:
+    """Two saturated inputs (mu_0 = 10), two vertices, K given: h is limited by the inputs,
+    and the safe set E(S_scale I, 1) (radius 1/sqrt(S_scale)) binds only when small."""
+    return problem_from_dict(
+        {
+            "name": f"two-input-S{S_scale:g}",
+            "system": {
+                "vertices": [
+                    {"A": [[0.1, 1.0], [0.0, 0.1]], "B": [[1.0, 0.0], [0.0, 1.0]]},
+                    {"A": [[0.2, 1.0], [-0.5, 0.1]], "B": [[1.0, 0.0], [0.3, 1.0]]},
+                ]
+            },
+            "saturation": {"u_max": [10.0, 10.0]},
+            "initial": {"H": [[1, 0], [0, 1]], "h": 1.0},
+            "safe": {"S": (S_scale * np.eye(2)).tolist(), "s": 1.0},
+            "controller": {"K": [[-1.0, 0.0], [0.0, -1.0]]},
+            "design": {"method": "theorem4-analysis", "formulation": "exact"},
+            "solver": {"name": "clarabel"},
+        }
+    )
+
+
+def _relaxed(own: bool) -> list[float]:
+    answers = [_max_h(_two_input_given_K(sc), own=own) for sc in SCALES]
+    hs = [h for h in answers if h is not None]
+    assert len(hs) == len(SCALES), answers
+    for a, b in itertools.pairwise(hs):
+        assert b >= a * (1 - NOISE), hs
+    assert hs[0] == pytest.approx(100.0, rel=REL)  # binding: I = E(I, h) ⊆ E(I/100, 1)
+    assert hs[0] < 0.5 * hs[1]
+    for h in hs[2:]:  # not binding: the same level
+        assert h == pytest.approx(hs[1], rel=NOISE)
+    return hs
+
+
+#: S = 10^-2 I binds (h = 100); from S = 10^-4 I on it does not (the inputs bind).
+SCALES = [1e-2, 1e-4, 1e-6, 1e-8, 1e-10]
+
+
+def test_relaxing_a_safe_set_never_lowers_the_max_h_sdp():
+    """The SDP itself, in the problem's coordinates: S/100, S/10^4, S/10^6 from a
+    non-binding S = 10^-4 I give the same answer; from a binding S = 10^-2 I it only grows.
+    (The g = 1/h form gave 593.5, 585.6, 504.7 at S = 10^-6, 10^-8, 10^-10 I.)"""
+    _relaxed(own=True)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="lmisafe.design balances from S alone (methods/scaling.py: T'(S/s)T = I): with "
+    "S 10^4 times larger than the barrier, the barrier is ~10^-8 in those coordinates and "
+    "the margin 10^-6 exceeds it (numerical failure from S = 10^-6 I on, and the bisection's "
+    "probes fail); needs H in the rule",
+)
+def test_relaxing_a_safe_set_never_lowers_max_h_through_design():
+    """The same through ``lmisafe.design`` (balanced coordinates), and the bisection's
+    boundary at the largest safe set."""
+    hs = _relaxed(own=False)
+    _assert_matches_bisection(_two_input_given_K(SCALES[-1]), hs[-1])

@@ -7,6 +7,7 @@ that does not bind is relaxed (issue 15: the former g = 1/h block lowered the an
 from __future__ import annotations
 
 import itertools
+import json
 
 import numpy as np
 import pytest
@@ -273,3 +274,58 @@ def test_relaxing_a_safe_set_never_lowers_max_h_through_design():
     boundary at the largest safe set."""
     hs = _relaxed(own=False)
     _assert_matches_bisection(_two_input_given_K(SCALES[-1]), hs[-1])
+
+
+# --------------------------------------------------------------------------- sigma1 trap
+
+
+def _h_of(path, *overrides: str) -> float:
+    res = lmisafe.design(lmisafe.load_problem(path, ["design.objective=max-h", *overrides]))
+    assert res.feasible and res.certificate is not None, res.message
+    return float(res.certificate["problem"]["initial"]["h"])
+
+
+@pytest.mark.parametrize("s", [1e4, 0.25])
+def test_sigma1_trap_warning_states_the_factor_and_the_fix(problems_dir, s):
+    """Example 1's unit safe disc written as E(s I, s) with s != 1 (Theorem 4, paper,
+    sigma1 = 1): the warning's factor f = min(sigma1 s, 1/(sigma1 s)) bounds what the paper
+    formulation loses against the exact one (at s = 10^4 nearly all of it is lost), and its
+    fix sigma1 = 1/s loses nothing."""
+    f = problems_dir / "example1.yaml"
+    same_disc = [f"safe.s={s!r}", f"safe.S=[[{s!r}, 0], [0, {s!r}]]"]
+    pr = lmisafe.load_problem(f, ["design.formulation=paper", *same_disc])
+    (w,) = get_method(pr.method).warnings(pr)
+    factor = min(s, 1 / s)
+    assert f"as small as {factor:.3g} times" in w and f"design.sigma1: {1 / s:g}" in w
+    assert "design.sigma1: auto" in w and "design.formulation: exact" in w
+    paper = _h_of(f, "design.formulation=paper", *same_disc)
+    exact = _h_of(f, "design.formulation=exact", *same_disc)
+    fixed = _h_of(f, "design.formulation=paper", *same_disc, f"design.sigma1={1 / s!r}")
+    assert exact == pytest.approx(0.6926, abs=1e-4)  # the unit disc, as in the file
+    assert factor * exact * (1 - REL) <= paper < 0.5 * exact  # a real loss, bounded by f
+    assert fixed == pytest.approx(exact, rel=REL)
+
+
+def test_no_sigma1_warning_where_nothing_is_lost(problems_dir):
+    ex1, nominal = problems_dir / "example1.yaml", problems_dir / "nominal.yaml"
+    for path, overrides in (
+        (ex1, ["design.formulation=paper"]),  # s = 1 = 1/sigma1
+        (ex1, ["design.formulation=paper", "safe.s=4", "design.sigma1=0.25"]),
+        (ex1, ["design.formulation=paper", "safe.s=4", "design.sigma1=auto"]),
+        (ex1, ["design.formulation=exact", "safe.s=4"]),
+        (nominal, ["design.formulation=paper", "safe.s=4"]),  # Corollary 5: no p < 1
+    ):
+        pr = lmisafe.load_problem(path, overrides)
+        assert get_method(pr.method).warnings(pr) == [], (path.name, overrides)
+
+
+def test_sigma1_warning_goes_to_stderr_even_with_json(problems_dir):
+    from typer.testing import CliRunner
+
+    from lmisafe.cli.app import app
+
+    args = ["design", str(problems_dir / "example1.yaml"), "--json", "--set", "safe.s=1e4"]
+    r = CliRunner().invoke(app, [*args, "--set", "design.formulation=paper"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["formulation"] == "paper"  # stdout: the one JSON object
+    assert "warning:" in r.stderr and "sigma1 s = 10000, not 1" in r.stderr

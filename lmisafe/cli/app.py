@@ -102,9 +102,14 @@ StrictOpt = Annotated[
 
 
 def print_problem_diagnostics(problem: Any, quiet: bool = False) -> None:
-    """A loaded problem's coverage warnings (always, even with --quiet: they qualify the
-    result) and notes (unless quiet), on stderr."""
-    for w in problem.warnings:
+    """A loaded problem's warnings (always, even with --quiet: they qualify the result): its
+    coverage warnings and its method's (:meth:`lmisafe.methods.Method.warnings`, e.g. the
+    sigma1 trap); and its notes (unless quiet).  On stderr only (``--json`` keeps stdout to
+    its one JSON object)."""
+    from lmisafe.methods import get_method
+
+    warnings = list(problem.warnings) + get_method(problem.method).warnings(problem)
+    for w in warnings:
         err.print(f"[yellow]warning:[/] {escape(problem.source)}: {escape(w)}", markup=True)
     if not quiet:
         for n in problem.notes:

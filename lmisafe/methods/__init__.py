@@ -162,6 +162,19 @@ class Method:
         gain_ok = (problem.K is not None) == (self.gain == GIVEN)
         return gain_ok and problem.saturated == (self.saturation == USES)
 
+    def warnings(self, problem: Problem) -> list[str]:
+        """What a result of this method on ``problem`` should be read with (the CLI prints
+        them with the problem's diagnostics, on stderr): the sigma1 trap of the paper's
+        (22)-(25) with sigma1 fixed (:func:`lmisafe.methods.containment.sigma1_warnings`),
+        for the methods that share those containments (the ones with the exact formulation,
+        which replaces them).  It costs something only with p < 1, i.e. for the methods that
+        use saturation (Theorem 4: (27) is stated on E(P, 1))."""
+        if "exact" not in self.formulations:
+            return []
+        from lmisafe.methods.containment import sigma1_warnings
+
+        return sigma1_warnings(problem, level_below_one=self.saturation == USES)
+
     def validate(self, problem: Problem) -> None:
         """Usage errors of this method on ``problem`` (InputError naming the field, exit 2)."""
         src = problem.source

@@ -60,6 +60,19 @@ reduced s S^-1 - W ⪰ margin I has none).  The certificate states the level it 
 ``problem.initial.h`` is the solver's h rounded *down* to 6 significant digits
 (:meth:`Containment.problem_changes`), which only relaxes I ⊆ B.
 
+The sigma1 trap of the paper formulation (Theorem 4)
+----------------------------------------------------
+With sigma1 fixed, (25) is P ⪰ sigma1 S and (23), p < 1 are p < m = min(sigma1 s, 1).  Write
+the barrier as B = E(Q, 1), Q = P/p.  Then B ⊆ E(S, m / sigma1) (from Q ⪰ (sigma1 / p) S),
+and (27), stated on E(P, 1) = E(Q, 1/p), puts B's level-1/m enlargement inside D_u (8).
+The exact formulation asks only B ⊆ E(S, s) and B ⊆ D_u.  So the paper's LMIs lose nothing
+iff sigma1 s = 1 (sigma1 = 1/s makes them equivalent to the exact ones, up to the margin);
+otherwise, with f = min(sigma1 s, 1 / (sigma1 s)) < 1, any exact barrier E(Q, 1) scaled
+to E(Q/f, 1) fits the paper's containments (the invariance LMIs are homogeneous in W), and
+nothing better is guaranteed: the largest certifiable h (and the barrier's level) can be as
+small as f times the exact formulation's.  :func:`sigma1_warnings` says so.  (Corollary 5
+has no p < 1, so for it (23), (25) lose nothing; its input bound is on E(P, 1).)
+
 H^-1 and S^-1 are computed in floating point when the data are set; an error there moves the
 solver's feasible set by rounding, never the certificate's validity (the check uses H and S
 as stored).  The full 2n_x-block form is kept (``add_containment(..., reduced=False)``, or
@@ -83,7 +96,7 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["Containment", "add_containment", "round_down"]
+__all__ = ["Containment", "add_containment", "round_down", "sigma1_loss", "sigma1_warnings"]
 
 
 def round_down(x: float, digits: int = 6) -> float:
@@ -95,6 +108,45 @@ def round_down(x: float, digits: int = 6) -> float:
     scale = 10.0**e
     y = float(np.floor(x / scale) * scale)
     return y if y <= x else float(np.nextafter(y, 0.0))
+
+
+def sigma1_loss(sigma1: float, s: float) -> float:
+    """f = min(sigma1 s, 1 / (sigma1 s)) <= 1: the paper formulation's largest certifiable h
+    (with p < 1, Theorem 4) can be as small as f times the exact formulation's; f = 1 iff
+    sigma1 = 1/s (see the module docstring, "The sigma1 trap")."""
+    x = sigma1 * s
+    return min(x, 1.0 / x)
+
+
+def sigma1_warnings(problem: Problem, *, level_below_one: bool) -> list[str]:
+    """The sigma1 trap, in words, for a problem in the paper formulation with sigma1 fixed
+    and sigma1 s != 1 (``level_below_one``: the method also requires p < 1, Theorem 4; only
+    then do (23), (25) lose anything); empty otherwise."""
+    d = problem.design
+    if d.formulation != "paper" or d.sigma1_auto or not level_below_one:
+        return []
+    sigma1, s = d.sigma1, problem.s
+    f = sigma1_loss(sigma1, s)
+    if not f < 1 - 1e-9:
+        return []
+    if sigma1 * s > 1:
+        why = (
+            f"(25) P ⪰ sigma1 S and p < 1 confine the barrier E(P, p) to E(S, 1/sigma1) = "
+            f"E(S, {1 / sigma1:g}) instead of the safe set E(S, {s:g})"
+        )
+    else:
+        why = (
+            f"(23) p < sigma1 s = {sigma1 * s:g} while (27) holds on E(P, 1): the barrier "
+            f"E(P, p) must fit level {sigma1 * s:g} of the region D_u (8) where the sector "
+            "condition (9) holds"
+        )
+    return [
+        f"paper formulation with design.sigma1 = {sigma1:g} fixed and safe.s = {s:g} "
+        f"(sigma1 s = {sigma1 * s:g}, not 1): {why}; the largest certifiable h and barrier "
+        f"can be as small as {f:.3g} times the exact formulation's (in level; semi-axes "
+        f"x{f**0.5:.3g}). Fix: design.sigma1: {1 / s:g} (= 1/s, loses nothing), "
+        "design.sigma1: auto, or design.formulation: exact."
+    ]
 
 
 class Containment:

@@ -25,5 +25,5 @@ saturation: {u_max: [0.5]}
 initial: {H: [[1, 0], [0, 1]], h: 0.16}
 safe: {S: [[1, 0], [0, 1]], s: 1.0}
 controller: {K: [[-0.1231, -1.0461]]}
-design: {method: theorem4-analysis, objective: max-trace, sigma1: 1.0, margin: 1.0e-6}
+design: {method: theorem4-analysis, objective: max-trace, formulation: paper, sigma1: 1.0, margin: 1.0e-6}
 solver: {name: clarabel}

@@ -26,5 +26,5 @@ system:
 initial: {H: [[1, 0], [0, 1]], h: 0.16}
 safe: {S: [[1, 0], [0, 1]], s: 1.0}
 controller: {K: [[-0.1231, -1.0461]]}
-design: {method: theorem3, objective: feasibility, margin: 1.0e-6}
+design: {method: theorem3, objective: feasibility, formulation: paper, margin: 1.0e-6}
 solver: {name: clarabel}

@@ -5,4 +5,4 @@ system:
   B: [[0], [1]]
 initial: {H: [[1, 0], [0, 1]], h: 0.25}
 safe: {S: [[1, 0], [0, 1]], s: 1.0}
-design: {objective: max-trace, input_bound: 10}
+design: {objective: max-trace, formulation: paper, input_bound: 10}

@@ -101,7 +101,8 @@ def test_exact_dominates_paper_on_random_problems():
         paper, _ = _assert_dominates(pr, "max-trace", "trace_B")
         feasible += paper.feasible
         if paper.feasible:
-            hp = _design(pr, objective="max-h").certificate["problem"]["initial"]["h"]
+            paper_h = _design(pr, objective="max-h", formulation="paper")
+            hp = paper_h.certificate["problem"]["initial"]["h"]
             he = _design(pr, objective="max-h", formulation="exact")
             assert he.feasible and _verifies(he.certificate)
             assert he.certificate["problem"]["initial"]["h"] >= hp * (1 - H_REL_TOL)

@@ -106,6 +106,9 @@ class Method:
         The ``design.formulation`` values; a certificate's ``formulation`` key selects the
         fields (``fields_by_formulation``, else ``fields``) and is passed to ``conditions``
         as ``values["formulation"]``.
+    default_formulation : str or None
+        The formulation of a problem that names none (see :meth:`formulation_for`); ``None``:
+        ``exact`` if the method has it, else its first.
     fields_by_formulation : mapping or None
         Formulation -> fields, for formulations whose certificates carry other numbers
         (the exact formulation has no sigma1, sigma2).
@@ -145,6 +148,7 @@ class Method:
     certified: str
     objectives: tuple[str, ...] = ("max-trace", "feasibility")
     formulations: tuple[str, ...] = ("paper",)
+    default_formulation: str | None = None
     fields_by_formulation: Mapping[str, Mapping[str, Field]] | None = None
     problem_requires: tuple[str, ...] = ()
     label: str = ""
@@ -161,6 +165,21 @@ class Method:
         """Whether the problem's sections are what this method takes (gain, saturation)."""
         gain_ok = (problem.K is not None) == (self.gain == GIVEN)
         return gain_ok and problem.saturated == (self.saturation == USES)
+
+    def formulation_for(self, problem: Problem) -> str:
+        """The formulation ``problem`` runs in: the file's ``design.formulation``, else
+        ``default_formulation``, else ``exact`` if the method has it (its containments are
+        lossless, :mod:`lmisafe.methods.containment`), else the method's first.
+        ``design.sigma1: auto`` without a formulation means the paper's (only it has a sigma1
+        to search)."""
+        d = problem.design
+        if d.formulation is not None:
+            return d.formulation
+        if d.sigma1_auto and "paper" in self.formulations:
+            return "paper"
+        if self.default_formulation is not None:
+            return self.default_formulation
+        return "exact" if "exact" in self.formulations else self.formulations[0]
 
     def warnings(self, problem: Problem) -> list[str]:
         """What a result of this method on ``problem`` should be read with (the CLI prints
@@ -279,14 +298,18 @@ def default_method(problem: Problem) -> Method:
 
 
 def resolve(problem: Problem) -> Problem:
-    """The problem with its method named (the file's, else :func:`default_method`) and
-    checked by that method's :meth:`Method.validate` (InputError, exit 2)."""
+    """The problem with its method named (the file's, else :func:`default_method`), its
+    formulation named (the file's, else :meth:`Method.formulation_for`) and checked by that
+    method's :meth:`Method.validate` (InputError, exit 2)."""
     name = problem.design.method
     if name is None:
         method = default_method(problem)
         problem = problem.with_changes(design=replace(problem.design, method=method.name))
     else:
         method = get_method(name, problem.source, field="design.method")
+    if problem.design.formulation is None:
+        chosen = method.formulation_for(problem)
+        problem = problem.with_changes(design=replace(problem.design, formulation=chosen))
     method.validate(problem)
     return problem
 

@@ -481,12 +481,15 @@ def build_problem(
         method = None
     elif method is not None and not isinstance(method, str):
         raise c.fail("design.method", "a method name", describe(method))
+    formulation = dd.get("formulation")  # none (or auto): the registry chooses
+    if formulation == "auto":
+        formulation = None
+    elif formulation is not None:
+        formulation = c.choice(formulation, "design.formulation", FORMULATIONS)
     design = DesignOptions(
         method=method,
         objective=c.choice(dd.get("objective", defaults.objective), "design.objective", OBJECTIVES),
-        formulation=c.choice(
-            dd.get("formulation", defaults.formulation), "design.formulation", FORMULATIONS
-        ),
+        formulation=formulation,
         sigma1=defaults.sigma1
         if dd.get("sigma1") == "auto"
         else c.number(dd.get("sigma1", defaults.sigma1), "design.sigma1", positive=True),

@@ -77,9 +77,11 @@ class DesignOptions:
     objective : str
         ``max-trace`` (OP2, eq. 28), ``max-logdet`` (log det W), ``max-h`` (the largest
         certifiable initial level h) or ``feasibility``.
-    formulation : str
+    formulation : str or None
         ``paper`` (the paper's LMIs as printed) or ``exact`` (sigma-free, lossless
-        containments, p = 1; see :mod:`lmisafe.methods.theorem4`).
+        containments, p = 1; see :mod:`lmisafe.methods.containment`); ``None`` (the file
+        names none) lets the registry choose: ``exact`` if the method has it, else its only
+        one (:meth:`lmisafe.methods.Method.formulation_for`, see :attr:`Problem.formulation`).
     sigma1 : float
         The fixed S-procedure multiplier of (23) and (25) (Remark 2: the paper uses 1).
     sigma1_auto : bool
@@ -99,7 +101,7 @@ class DesignOptions:
 
     method: str | None = None
     objective: str = "max-trace"
-    formulation: str = "paper"
+    formulation: str | None = None
     sigma1: float = 1.0
     margin: float = 1e-6
     input_bound: float = 10.0
@@ -199,6 +201,17 @@ class Problem:
             )
         return self.design.method
 
+    @property
+    def formulation(self) -> str:
+        """The formulation to run (``design.formulation``).  A problem from the public
+        loaders always has one: the file's, else the registry's default for its method
+        (:func:`lmisafe.methods.resolve`)."""
+        if self.design.formulation is None:
+            raise ValueError(
+                f"{self.source}: no formulation resolved (load it with lmisafe.load_problem)"
+            )
+        return self.design.formulation
+
     def to_dict(self) -> dict[str, Any]:
         """The problem in the YAML file's shape, vertices listed explicitly (plain lists).
 
@@ -229,7 +242,7 @@ class Problem:
         out["design"] = {
             "method": self.method,
             "objective": d.objective,
-            "formulation": d.formulation,
+            "formulation": self.formulation,
             "sigma1": "auto" if d.sigma1_auto else d.sigma1,
             "margin": d.margin,
             "input_bound": d.input_bound,

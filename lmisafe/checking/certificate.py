@@ -516,6 +516,9 @@ class Certificate:
             design = {}
         require_mapping(design, self.source, "problem.design")
         data = dict(raw)
+        if design.get("formulation") in (None, "auto"):  # the certificate's (default paper)
+            design = {**design, "formulation": self.formulation}
+        data["design"] = design
         if method is not None:
             stated = design.get("method")
             if stated not in (None, "auto", method):

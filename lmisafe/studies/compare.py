@@ -132,7 +132,7 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
         row = CompareRow(
             label,
             main.method,
-            main.design.formulation,
+            main.formulation,
             "auto" if main.design.sigma1_auto else main.design.sigma1,
             objective,
             res.status,

@@ -130,7 +130,7 @@ def user_sections(parts: dict[str, Any], problem: Problem, scaling: Scaling) -> 
     exactly), not its round trip through the balanced coordinates.
     """
     method = get_method(problem.method)
-    out = scaling.to_user_sections(parts, method, problem.design.formulation)
+    out = scaling.to_user_sections(parts, method, problem.formulation)
     if method.gain == GIVEN and problem.K is not None and "controller" in out:
         out["controller"] = {**out["controller"], "K": np.array(problem.K, dtype=float)}
     return out
@@ -162,7 +162,7 @@ def _certificate(
     return Certificate.build(
         method=problem.method,
         objective=problem.design.objective,
-        formulation=problem.design.formulation,
+        formulation=problem.formulation,
         margin=problem.design.margin,
         problem=problem.to_dict(),
         sections=sections,

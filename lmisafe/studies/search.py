@@ -113,9 +113,7 @@ def _solve(
 def _h_side(problem: Problem) -> Side:
     """``below``: feasibility decreases in h, as the problem's method declares (module
     docstring); a method whose paper formulation does not declare it cannot be bisected."""
-    direction, reason = get_method(problem.method).monotone_in(
-        "initial.h", problem.design.formulation
-    )
+    direction, reason = get_method(problem.method).monotone_in("initial.h", problem.formulation)
     side = feasible_side(direction)
     if side != "below":
         raise RuntimeError(f"bisection on h needs feasibility decreasing in h: {reason}")

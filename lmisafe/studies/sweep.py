@@ -116,7 +116,7 @@ def monotonicity(param: str, problem: Problem) -> tuple[str | None, str]:
         ``direction`` is ``"decreasing"`` (feasible below a threshold), ``"increasing"``
         (feasible above one) or ``None`` (nothing is assumed; ``reason`` says why).
     """
-    return get_method(problem.method).monotone_in(param, problem.design.formulation)
+    return get_method(problem.method).monotone_in(param, problem.formulation)
 
 
 # --------------------------------------------------------------------------- parsing

@@ -353,11 +353,14 @@ def add_containment(
     return Containment(f, problem, W, level_below_one=level_below_one, reduced=reduced)
 
 
-#: Fields in which feasibility of (22)-(25) with a common W is monotone (paper formulation).
+#: Fields in which feasibility of (22)-(25) with a common W is monotone, in both formulations
+#: (the exact one's full and reduced forms have the same feasible set of W: the reduced
+#: reading holds for both).
 SET_MONOTONE: dict[str, tuple[str, str]] = {
     r"initial\.h": (
         "decreasing",
-        "(22) p - sigma2 h > 0 with sigma2 > 0 (from (24)): a larger h only tightens it",
+        "(22) p - sigma2 h > 0 with sigma2 > 0 (from (24)) in the paper formulation, "
+        "W - h H^-1 >= 0 (I ⊆ B) in the exact one: a larger h only tightens it",
     ),
     r"design\.margin": (
         "decreasing",
@@ -365,7 +368,8 @@ SET_MONOTONE: dict[str, tuple[str, str]] = {
     ),
     r"safe\.s": (
         "increasing",
-        "(23) sigma1 s - p > 0 with sigma1 > 0: a larger s only relaxes it",
+        "(23) sigma1 s - p > 0 with sigma1 > 0 in the paper formulation, s S^-1 - W >= 0 "
+        "(B ⊆ S) in the exact one: a larger s only relaxes it",
     ),
 }
 

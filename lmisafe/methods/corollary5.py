@@ -160,6 +160,7 @@ register(
         default_rank=0,
         # mu_0 is not in Corollary 5's LMIs: feasibility is constant (so monotone) in it
         monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
+        monotone_formulations=("paper", "exact"),
         solver_size=common_w_size,
         report_notes=report_notes,
     )

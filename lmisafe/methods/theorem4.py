@@ -268,6 +268,7 @@ for _name, _title, _requires, _label, _gain, _unsat in (
             saturation=USES,
             default_rank=0,
             monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
+            monotone_formulations=("paper", "exact"),
             solver_size=common_w_size,
             unsaturated=_unsat,
         )

@@ -262,13 +262,6 @@ def test_relaxing_a_safe_set_never_lowers_the_max_h_sdp():
     _relaxed(own=True)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="lmisafe.design balances from S alone (methods/scaling.py: T'(S/s)T = I): with "
-    "S 10^4 times larger than the barrier, the barrier is ~10^-8 in those coordinates and "
-    "the margin 10^-6 exceeds it (numerical failure from S = 10^-6 I on, and the bisection's "
-    "probes fail); needs H in the rule",
-)
 def test_relaxing_a_safe_set_never_lowers_max_h_through_design():
     """The same through ``lmisafe.design`` (balanced coordinates), and the bisection's
     boundary at the largest safe set."""

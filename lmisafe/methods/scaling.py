@@ -351,7 +351,10 @@ def _balancing(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def balance(problem: Problem) -> tuple[Problem, Scaling]:
     """The problem in balanced coordinates and the :class:`Scaling` that maps it back.
 
-    T with T'(S/s)T = I (I when S/s = I), D = diag(mu_0) for a method that uses saturation,
+    T with T'(S/s)T = I (I when S/s = I), or T'(H/h)T = I when the initial set lies far
+    inside the safe set (the geometric-mean eigenvalue of H/h relative to S/s beyond
+    BALANCED^2),
+    D = diag(mu_0) for a method that uses saturation,
     else input_bound I (I when every scale is within a factor :data:`BALANCED` of 1); see
     the module docstring.
 
@@ -374,6 +377,22 @@ def balance(problem: Problem) -> tuple[Problem, Scaling]:
     else:
         T, T_inv = _balancing(M)
         rules.append("T'(S/s)T = I (T = E^-1 (E^-1 (S/s) E^-1)^(-1/2), E diagonal)")
+    # The initial set instead when it lies far inside S (S does not bind): the barrier
+    # contains I, so with T'(H/h)T = I it is at least the unit ball (W~ >= I) and the margin
+    # stays small beside it, whatever the size of S; balancing S alone would leave the
+    # barrier tiny next to the margin.  "Far": g, the geometric-mean eigenvalue of
+    # T'(H/h)T (>= 1 when I ⊆ S), beyond BALANCED^2.  A non-binding S then does not enter T,
+    # so relaxing it changes nothing but its own LMI.
+    G = T.T @ (problem.H / problem.h) @ T
+    lam = np.linalg.eigvalsh((G + G.T) / 2)
+    if np.all(lam > 0):
+        g = float(np.exp(np.mean(np.log(lam))))
+        if g > BALANCED**2:
+            T, T_inv = _balancing(problem.H / problem.h)
+            rules[-1] = (
+                f"T'(H/h)T = I (the initial set lies far inside the safe set: geometric-mean "
+                f"eigenvalue {g:.3g} of H/h relative to S/s)"
+            )
     method = get_method(problem.method, problem.source)
     if method.saturation == USES and problem.u_max is not None:
         d = np.asarray(problem.u_max, dtype=float).copy()

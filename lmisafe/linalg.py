@@ -403,3 +403,49 @@ def exact_psd(M: Any) -> tuple[bool, Fraction]:
                 for j in active:
                     a[i][j] -= f * a[k][j]
     return True, smallest if smallest is not None else Fraction(0)
+
+
+def exact_charpoly(M: Any) -> list[Fraction]:
+    """Coefficients [1, c_1, ..., c_n] of det(lambda I - M) for a square matrix of Fractions
+    (Faddeev-LeVerrier, exact: n matrix products of rationals)."""
+    a = _rows(M)
+    n = len(a)
+    coeffs = [Fraction(1)]
+    Mk = [[Fraction(0)] * n for _ in range(n)]  # M_0 = 0
+    for k in range(1, n + 1):
+        # M_k = A M_(k-1) + c_(k-1) I;  c_k = -tr(A M_k) / k
+        prev = Mk
+        Mk = [
+            [sum((a[i][m] * prev[m][j] for m in range(n)), Fraction(0)) for j in range(n)]
+            for i in range(n)
+        ]
+        for i in range(n):
+            Mk[i][i] += coeffs[-1]
+        tr = sum(
+            (sum((a[i][m] * Mk[m][i] for m in range(n)), Fraction(0)) for i in range(n)),
+            Fraction(0),
+        )
+        coeffs.append(-tr / k)
+    return coeffs
+
+
+def routh_hurwitz(coeffs: list[Fraction]) -> bool:
+    """Whether every root of the polynomial sum_k coeffs[k] s^(n-k) (leading coefficient
+    > 0) has a negative real part: every entry of the first column of the Routh array is
+    positive (Routh 1877, Hurwitz 1895); a zero or a sign change there means a root with
+    real part >= 0.  Exact for rational coefficients."""
+    if not coeffs or coeffs[0] <= 0:
+        raise ValueError("the leading coefficient must be positive")
+    n = len(coeffs) - 1
+    if n == 0:
+        return True
+    rows = [list(coeffs[0::2]), list(coeffs[1::2])]
+    width = len(rows[0])
+    rows[1] += [Fraction(0)] * (width - len(rows[1]))
+    for _ in range(n - 1):
+        r1, r2 = rows[-2], rows[-1]
+        if r2[0] <= 0:
+            return False
+        nxt = [(r2[0] * r1[j + 1] - r1[0] * r2[j + 1]) / r2[0] for j in range(width - 1)]
+        rows.append([*nxt, Fraction(0)])
+    return all(r[0] > 0 for r in rows[: n + 1])

@@ -33,3 +33,21 @@ def test_equilibration_keeps_indefinite_indefinite():
     lam_e, bound_e = float_min_eig_equilibrated(to_bounded(M))
     assert lam_e < -bound_e
     assert not exact_pd(to_fractions(M))[0]
+
+
+def test_routh_hurwitz_agrees_with_eigenvalues_and_decides_the_marginal_cases():
+    """Oracle: numpy's eigenvalues, on random matrices whose spectral abscissa is not within
+    1e-9 of zero; and exactly on the imaginary axis, where only the exact test can decide."""
+    from lmisafe.linalg import exact_charpoly, routh_hurwitz
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        n = int(rng.integers(1, 7))
+        A = rng.standard_normal((n, n)).round(3) - rng.uniform(0, 1.5) * np.eye(n)
+        abscissa = float(np.linalg.eigvals(A).real.max())
+        if abs(abscissa) < 1e-9:
+            continue
+        assert routh_hurwitz(exact_charpoly(to_fractions(A))) == (abscissa < 0)
+    for marginal in ([[0.0, 1.0], [0.0, -1.0]], [[0.0, 1.0], [-1.0, 0.0]], [[0.0]]):
+        assert not routh_hurwitz(exact_charpoly(to_fractions(np.array(marginal))))
+    assert routh_hurwitz(exact_charpoly(to_fractions(np.array([[-1e-12]]))))

@@ -61,6 +61,7 @@ __all__ = [
     "Entry",
     "FarkasCheck",
     "FarkasEvidence",
+    "HurwitzEvidence",
     "check_farkas",
     "prove",
     "radius_of",
@@ -372,3 +373,24 @@ def prove(
         radius = min(MAX_RADIUS, 10.0 ** math.floor(math.log10(r_star / 2)))
     check = check_farkas(program, duals, radius)
     return FarkasEvidence(bounded, bound_note, duals, radius, check)
+
+
+@dataclass
+class HurwitzEvidence:
+    """A given gain that no barrier can certify: at the listed vertices A_i + B_i K has an
+    eigenvalue with real part >= 0, decided exactly (the characteristic polynomial in
+    rational arithmetic and the Routh-Hurwitz criterion, :func:`lmisafe.linalg.routh_hurwitz`)
+    -- a Hurwitz A_i + B_i K is necessary for Theorem 3's (18) and Theorem 4's (26)."""
+
+    vertices: list[int]
+    proved: bool = True
+
+    def claim(self, margin: float) -> str:
+        listed = ", ".join(map(str, self.vertices))
+        return (
+            f"A_i + B_i K is not Hurwitz at vertices {listed} (exact Routh-Hurwitz test): "
+            "no barrier exists for this gain, with any margin"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "routh-hurwitz", "vertices": self.vertices, "proved": self.proved}

@@ -60,8 +60,8 @@ def design(
         ``status`` is ``feasible`` only if the certificate passed the independent check.
     """
     if formulation is None and searched(problem):
-        why = closed_loop_precheck(problem)
-        if why is not None:
-            return DesignResult(Status.INFEASIBLE, why, problem)
+        pre = closed_loop_precheck(problem)
+        if pre is not None:
+            return DesignResult(Status.INFEASIBLE, pre[0], problem, evidence=pre[1])
         return design_searched(problem, settings)
     return design_once(problem, formulation, solver_margins=solver_margins, settings=settings)

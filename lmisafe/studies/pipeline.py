@@ -18,6 +18,7 @@ import numpy as np
 
 from lmisafe import __version__
 from lmisafe.checking.certificate import Certificate
+from lmisafe.checking.infeasibility import HurwitzEvidence
 from lmisafe.checking.verify import Report, verify_certificate
 from lmisafe.methods import GIVEN, get_method
 from lmisafe.methods.scaling import Scaling, balance
@@ -70,7 +71,7 @@ class DesignResult:
     certificate: dict[str, Any] | None = None
     report: Report | None = None
     attempts: list[Attempt] = field(default_factory=list)
-    evidence: FarkasEvidence | None = None
+    evidence: FarkasEvidence | HurwitzEvidence | None = None
     infeasibility: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
@@ -170,31 +171,42 @@ def _certificate(
     )
 
 
-def closed_loop_precheck(problem: Problem) -> str | None:
-    """For a given K: why no certificate can exist, or None.
+def closed_loop_precheck(problem: Problem) -> tuple[str, HurwitzEvidence] | None:
+    """For a given K: why no certificate can exist, with its proof, or None.
 
     Every vertex closed loop A_i + B_i K must be Hurwitz: it is necessary for (18) of
     Theorem 3 (which implies A_cl,i'P_i + P_i A_cl,i < 0) and for (26) of Theorem 4 (whose
-    (1,1) block is A_cl,i'P + P A_cl,i < 0).  Eigenvalues only, no solver.  A real part
-    computed as >= 0 counts as not Hurwitz.
+    (1,1) block is A_cl,i'P + P A_cl,i < 0).  No solver: a vertex whose float eigenvalues
+    have a real part >= 0 is then decided exactly (the characteristic polynomial of
+    A_i + B_i K in rational arithmetic, Routh-Hurwitz), and only vertices proved not
+    Hurwitz count; when none is, the LMIs decide (and a Farkas certificate proves it).
     """
     if problem.K is None:
         return None
+    from lmisafe.linalg import exact_charpoly, routh_hurwitz, to_fractions
+
     bad = []
+    Kq = to_fractions(np.asarray(problem.K, dtype=float))
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
         re = float(np.linalg.eigvals(A + B @ problem.K).real.max())
         if not re < 0:
-            bad.append((re, i + 1))
+            Acl = to_fractions(np.asarray(A, dtype=float)) + to_fractions(
+                np.asarray(B, dtype=float)
+            ).dot(Kq)
+            if not routh_hurwitz(exact_charpoly(Acl)):
+                bad.append((re, i + 1))
     if not bad:
         return None
     re, worst = max(bad, key=lambda b: b[0])  # the first of the worst
     listed = ", ".join(str(i) for _, i in bad[:10]) + (", ..." if len(bad) > 10 else "")
-    return (
+    message = (
         f"infeasible: the closed loop A_i + B_i K with the given K is not Hurwitz at vertex "
         f"{worst} (largest eigenvalue real part {re:.6g}); failing vertices: {listed} of "
-        f"{problem.N}. No barrier exists for this K (a Hurwitz A_i + B_i K at every vertex is "
-        f"necessary for {problem.method}); nothing was solved"
+        f"{problem.N}, proved exactly (Routh-Hurwitz on the characteristic polynomial in "
+        f"rational arithmetic). No barrier exists for this K (a Hurwitz A_i + B_i K at every "
+        f"vertex is necessary for {problem.method}); nothing was solved"
     )
+    return message, HurwitzEvidence([i for _, i in bad])
 
 
 def design_once(
@@ -230,9 +242,9 @@ def design_once(
     from lmisafe.solving.policy import run_policy
     from lmisafe.studies.refute import refuter
 
-    why = closed_loop_precheck(problem)
-    if why is not None:
-        return DesignResult(Status.INFEASIBLE, why, problem)
+    pre = closed_loop_precheck(problem)
+    if pre is not None:
+        return DesignResult(Status.INFEASIBLE, pre[0], problem, evidence=pre[1])
     form = formulation if formulation is not None else build_formulation(problem)
     if formulation is not None:
         form.set_data(problem)

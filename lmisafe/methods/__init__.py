@@ -138,6 +138,10 @@ class Method:
         price-of-saturation rows).
     report_notes : callable or None
         Certificate mapping -> extra lines for the design report (e.g. a gain bound).
+    variables : mapping
+        The certificate's informational ``variables`` (the solver's W, Y, Z, R...) as
+        :class:`Field` s with their ``units`` (the conditions do not read them; the change of
+        coordinates maps them back like the fields).
     """
 
     name: str
@@ -160,6 +164,7 @@ class Method:
     solver_size: Callable[[Problem], tuple[int, list[int]]] | None = None
     unsaturated: str | None = None
     report_notes: Callable[[Mapping[str, Any]], list[str]] | None = None
+    variables: Mapping[str, Field] = field(default_factory=dict)
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""

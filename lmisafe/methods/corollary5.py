@@ -162,6 +162,7 @@ register(
         monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
         monotone_formulations=("paper", "exact"),
         solver_size=common_w_size,
+        variables=VARIABLES,
         report_notes=report_notes,
     )
 )

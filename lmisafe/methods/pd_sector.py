@@ -322,6 +322,7 @@ register(
         monotone=MONOTONE,
         monotone_formulations=("paper", "exact"),
         solver_size=solver_size,
+        variables=VARIABLES,
         unsaturated="corollary5",
     )
 )

@@ -118,8 +118,6 @@ Boyd et al., *LMIs in System and Control Theory* (1994), sec. 2.1 (congruence) a
 
 from __future__ import annotations
 
-import importlib
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -314,12 +312,10 @@ def scaling_from_dict(data: Mapping[str, Any]) -> Scaling:
 def unit_rules(method: str | Method, formulation: str) -> dict[str, Field]:
     """Dotted path -> :class:`~lmisafe.methods.Field` with ``units``: the method's fields
     (those its conditions read, for ``formulation``) and its informational ``variables``
-    (the method module's ``VARIABLES``)."""
+    (``Method.variables``)."""
     m = get_method(method) if isinstance(method, str) else method
     out = {f.path: f for f in m.fields_for(formulation).values()}
-    modname = m.formulate.__module__
-    module = sys.modules.get(modname) or importlib.import_module(modname)
-    for f in getattr(module, "VARIABLES", {}).values():
+    for f in m.variables.values():
         out.setdefault(f.path, f)
     return out
 

@@ -291,5 +291,6 @@ register(
         saturation=IGNORES,
         default_rank=0,
         solver_size=solver_size,
+        variables=VARIABLES,
     )
 )

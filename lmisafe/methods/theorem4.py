@@ -270,6 +270,7 @@ for _name, _title, _requires, _label, _gain, _unsat in (
             monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
             monotone_formulations=("paper", "exact"),
             solver_size=common_w_size,
+            variables=VARIABLES,
             unsaturated=_unsat,
         )
     )

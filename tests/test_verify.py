@@ -476,3 +476,41 @@ def test_vectorized_bounded_product_encloses_the_exact_product(scale):
     F = to_fractions(X) @ to_fractions(Y)
     assert all(isinstance(v, Fraction) for v in matmul(to_fractions(X), to_fractions(Y)).flat)
     assert (matmul(to_fractions(X), to_fractions(Y)) == F).all()
+
+
+def test_a_certificate_is_about_the_whole_problem_it_embeds(tmp_path):
+    """Corollary 5 ignores saturation: design writes the problem it certifies (no saturation
+    section, and says so); a saturation section added to such a certificate is rejected,
+    exit 1, naming what is ignored (it would otherwise 'verify' a loop that leaves S)."""
+    from typer.testing import CliRunner
+
+    from lmisafe.cli.app import app
+
+    runner = CliRunner()
+    out = tmp_path / "c5.json"
+    r = runner.invoke(
+        app,
+        [
+            "design",
+            "problems/example1.yaml",
+            "--set",
+            "design.method=corollary5",
+            "--set",
+            "saturation.u_max=[0.01,0.01]",
+            "-q",
+            "--out",
+            str(out),
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    assert "certifies u = Kx only" in r.output
+    doc = json.loads(out.read_text())
+    assert "saturation" not in doc["problem"]
+    assert runner.invoke(app, ["verify", str(out), "-q"]).exit_code == 0
+    doc["problem"]["saturation"] = {"u_max": [0.01, 0.01]}
+    bad = tmp_path / "c5-saturated.json"
+    bad.write_text(json.dumps(doc))
+    for mode in ([], ["--exact"]):
+        r = runner.invoke(app, ["verify", str(bad), *mode])
+        assert r.exit_code == 1, r.output
+        assert "corollary5 ignores it" in r.output

@@ -61,7 +61,7 @@ from lmisafe.linalg import (
     to_bounded,
     to_fractions,
 )
-from lmisafe.methods import USES, Method, get_method
+from lmisafe.methods import IGNORES, USES, Method, get_method
 from lmisafe.methods.conditions import Condition
 from lmisafe.model.problem import Problem
 from lmisafe.status import Status
@@ -398,6 +398,22 @@ def verify_certificate(
         report.results = [ConditionResult("p > 0", "12", "scalar", True, status, 0.0, 0.0)]
         return report
     report.results = check_conditions(conds, exact)
+    if method.saturation == IGNORES and _problem.u_max is not None:
+        # a certificate is about the whole problem it embeds: this method's conditions say
+        # nothing about the saturated loop its problem describes (u = sat(Kx))
+        bad = Status.VIOLATED if exact else Status.FAIL
+        report.results.append(
+            ConditionResult(
+                f"problem.saturation is certified ({method.name} ignores it: its conditions "
+                "are for u = Kx)",
+                "scope",
+                "scalar",
+                True,
+                bad,
+                -1.0,
+                0.0,
+            )
+        )
     report.slacks = semantic_slacks(values)
     return report
 

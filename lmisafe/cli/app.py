@@ -170,7 +170,8 @@ def design(
             users = " / ".join(m.name for m in all_methods() if m.saturation == USES)
             err.print(
                 f"warning: {problem.method} is for the unsaturated loop u = Kx; the "
-                f"saturation limits are not used ({users} use them)"
+                f"saturation limits are not used ({users} use them), and the certificate's "
+                "problem has no saturation section: it certifies u = Kx only"
             )
         result = run_design(problem)
         if not result.feasible or result.certificate is None:

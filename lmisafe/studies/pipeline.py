@@ -20,7 +20,7 @@ from lmisafe import __version__
 from lmisafe.checking.certificate import Certificate
 from lmisafe.checking.infeasibility import HurwitzEvidence
 from lmisafe.checking.verify import Report, verify_certificate
-from lmisafe.methods import GIVEN, get_method
+from lmisafe.methods import GIVEN, IGNORES, get_method
 from lmisafe.methods.scaling import Scaling, balance
 from lmisafe.model.problem import Problem
 from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
@@ -148,6 +148,8 @@ def _certificate(
     ``parts`` (balanced), mapped back first; the scaling is recorded (``scaling``)."""
     scaling = scaling_of(form, problem)
     sections = user_sections(parts, problem, scaling)
+    if get_method(problem.method).saturation == IGNORES and problem.u_max is not None:
+        problem = problem.with_changes(u_max=None)  # what the method certifies: u = Kx
     sections["scaling"] = scaling.to_dict()
     if solver_margins:  # for the record only (the check never reads them)
         sections["solver_margins"] = form.solver_margins()

@@ -3,6 +3,7 @@ traceback, no output file."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -14,6 +15,7 @@ from lmisafe.cli.app import app
 from lmisafe.errors import InputError
 
 runner = CliRunner()
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 GOOD = {
     "name": "t",
@@ -192,3 +194,46 @@ def test_oversized_file_refused(tmp_path):
     f.write_text("# " + "x" * (11 * 1024 * 1024))
     r = runner.invoke(app, ["design", str(f)])
     assert r.exit_code == 2 and "limit" in r.output
+
+
+def test_duplicate_yaml_keys_are_refused_naming_both_lines(tmp_path):
+    """YAML's "last one wins" would let an appended second ``initial:`` change the design."""
+    f = tmp_path / "dup.yaml"
+    f.write_text(
+        (PROBLEMS / "example1.yaml").read_text() + "initial:\n  H: [[1, 0], [0, 1]]\n  h: 0.9\n"
+    )
+    r = runner.invoke(app, ["design", str(f), "--json"])
+    assert r.exit_code == 2
+    doc = json.loads(r.stdout)
+    assert "duplicate key 'initial'" in doc["message"] and "lines" in doc["message"]
+
+
+@pytest.mark.parametrize(
+    "setting",
+    ["saturation.u_max=[1e300,0.3]", "saturation.u_max=[1e160,0.3]", "initial.h=1e-200"],
+)
+def test_numbers_whose_squares_overflow_are_bad_input_at_once(setting):
+    """(on main this ran for minutes after an overflow warning)"""
+    r = runner.invoke(app, ["design", str(PROBLEMS / "example1.yaml"), "--set", setting])
+    assert r.exit_code == 2, r.output
+    assert "magnitude" in r.output or "between" in r.output
+
+
+def test_input_bound_overflow_is_bad_input():
+    args = ["--set", "design.method=corollary5", "--set", "design.input_bound=1e300"]
+    r = runner.invoke(app, ["design", str(PROBLEMS / "example1.yaml"), *args])
+    assert r.exit_code == 2, r.output
+    assert "design.input_bound" in r.output
+
+
+def test_special_problem_files_are_refused():
+    r = runner.invoke(app, ["design", "/dev/zero"])
+    assert r.exit_code == 2 and "special file" in r.output
+
+
+def test_mixed_unit_spd_matrices_are_accepted(tmp_path):
+    """S = diag(1e-12, 1e12) is positive definite (states in very different units)."""
+    d = yaml.safe_load((PROBLEMS / "example1.yaml").read_text())
+    d["safe"]["S"] = [[1e-12, 0.0], [0.0, 1e12]]
+    d["initial"]["H"] = [[1e-10, 0.0], [0.0, 1e14]]
+    lmisafe.problem_from_dict(d, source="mixed")

@@ -23,6 +23,7 @@ from lmisafe.model.overrides import apply_overrides
 from lmisafe.model.problem import (
     FORMULATIONS,
     LIMITS,
+    MAGNITUDE,
     OBJECTIVES,
     SCHEMA,
     SOLVERS,
@@ -38,10 +39,41 @@ __all__ = ["build_problem", "read_problem", "read_problem_dict", "safe_loader"]
 #: libyaml's safe loader when PyYAML has it (the same safe constructor, ~100x faster on large
 #: files: pure-Python PyYAML needs seconds per megabyte of numbers), else the pure-Python one.
 def safe_loader() -> Any:
-    """The YAML loader to use (yaml is imported here: the verify path never needs it)."""
-    import yaml
+    """The YAML loader to use (yaml is imported here: the verify path never needs it): the
+    safe loader that also refuses a repeated key in a mapping (YAML's "last one wins" would
+    let an appended second ``initial:`` silently change the design)."""
+    global _LOADER
+    if _LOADER is None:
+        import yaml
 
-    return getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+        class _UniqueKeys(base):  # type: ignore[misc, valid-type]
+            def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+                seen: dict[Any, int] = {}
+                for key_node, _value in node.value:
+                    if key_node.tag == "tag:yaml.org,2002:merge":
+                        continue
+                    key = self.construct_object(key_node, deep=True)
+                    line = key_node.start_mark.line + 1
+                    try:
+                        first = seen.setdefault(key, line)
+                    except TypeError:  # an unhashable key: the base class reports it
+                        break
+                    if first != line:
+                        raise yaml.constructor.ConstructorError(
+                            None,
+                            None,
+                            f"duplicate key {key!r} (lines {first} and {line})",
+                            key_node.start_mark,
+                        )
+                return super().construct_mapping(node, deep=deep)
+
+        _LOADER = _UniqueKeys
+    return _LOADER
+
+
+_LOADER: Any = None
 
 
 # --------------------------------------------------------------------------- readers
@@ -59,6 +91,10 @@ def read_problem_dict(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise InputError(f"cannot read the file ({e.strerror})", source=src) from None
     if p.is_dir():
         raise InputError("is a directory, expected a YAML problem file", source=src)
+    import stat
+
+    if not stat.S_ISREG(p.stat().st_mode):  # a FIFO would block, /dev/zero never end
+        raise InputError("expected a regular YAML file but found a special file", source=src)
     if size > LIMITS["file_bytes"]:
         raise InputError(
             f"file is {size} bytes, over the limit of {LIMITS['file_bytes']} bytes", source=src
@@ -166,6 +202,11 @@ class _Checker:
             raise self.fail(fld, "a finite number", describe(value))
         if not math.isfinite(x):
             raise self.fail(fld, "a finite number", repr(value))
+        big = MAGNITUDE
+        if abs(x) > big:
+            raise self.fail(fld, f"a number of magnitude at most {big:g}", repr(value))
+        if positive and x > 0 and x < 1 / big:  # a level or a limit: its inverse must be finite
+            raise self.fail(fld, f"a number between {1 / big:g} and {big:g}", repr(value))
         if positive and not x > 0:
             raise self.fail(fld, "a number > 0", repr(value))
         return x
@@ -196,9 +237,18 @@ class _Checker:
         if not np.allclose(M, M.T, rtol=1e-12, atol=1e-12):
             raise self.fail(fld, "a symmetric matrix", "an asymmetric one")
         M = (M + M.T) / 2
-        lam = float(np.linalg.eigvalsh(M).min())
-        if not lam > 0:
-            raise self.fail(fld, "a positive definite matrix", f"smallest eigenvalue {lam:.6g}")
+        # Cholesky of the power-of-two equilibrated E M E (a congruence, exact in float64):
+        # positive definiteness of a matrix written in mixed units (entries 1e-12 and 1e12)
+        # is decided on its shape, not lost to the spread of its entries
+        d = np.abs(np.diag(M))
+        e = np.ldexp(1.0, (-np.round(np.log2(np.where(d > 0, d, 1.0)) / 2)).astype(int))
+        try:
+            np.linalg.cholesky(M * np.outer(e, e))
+        except np.linalg.LinAlgError:
+            lam = float(np.linalg.eigvalsh(M).min())
+            raise self.fail(
+                fld, "a positive definite matrix", f"smallest eigenvalue {lam:.6g}"
+            ) from None
         return M
 
     def choice(self, value: Any, fld: str, options: Sequence[str]) -> str:

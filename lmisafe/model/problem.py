@@ -21,6 +21,7 @@ import numpy as np
 __all__ = [
     "FORMULATIONS",
     "LIMITS",
+    "MAGNITUDE",
     "OBJECTIVES",
     "SCHEMA",
     "DesignOptions",
@@ -37,6 +38,11 @@ LIMITS = {
     "nesting": 32,
     "values": 1_000_000,
 }
+
+#: Every number's magnitude at most this, and every positive scalar (h, s, mu_0, margin,
+#: ...) at least its inverse: squares and inverses of the data (mu_0^2, h H^-1, ...) must
+#: stay finite in float64.
+MAGNITUDE = 1e100
 
 OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")
 FORMULATIONS = ("paper", "exact")

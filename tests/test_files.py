@@ -41,7 +41,10 @@ GOOD = {
 # writes the first half, flushes, prints HALF (and the temp file's name) and then waits
 # until the file named by $GO exists (or forever, to be killed).
 CHILD = r"""
-import os, sys, time
+import os, signal, sys, time
+# SIGINT -> KeyboardInterrupt even when this test runs under a parent that ignores SIGINT
+# (a background job of a non-interactive shell): Python keeps an inherited SIG_IGN
+signal.signal(signal.SIGINT, signal.default_int_handler)
 real_fdopen = os.fdopen
 
 class Slow:

@@ -92,6 +92,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lmisafe.methods import Field
+
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
@@ -388,3 +390,29 @@ def common_w_size(problem: Problem) -> tuple[int, list[int]]:
     n, nu, N = problem.n_x, problem.n_u, problem.N
     m = n * (n + 1) // 2 + 2 * n * nu + nu + 4
     return m, [n + nu] * N + [n + 1] * nu + [n, n]
+
+
+# --------------------------------------------------------------------------- certificate fields
+# The numbers a certificate of a common-W method carries, declared once (with their units,
+# :mod:`lmisafe.methods.scaling`): the gain, the barrier E(P, p), Lemma 1's T and the
+# S-procedure multipliers of (22)-(25), which the exact formulation does not have.
+
+GAIN_FIELD = Field("controller.K", ("nu", "nx"), units=("u", "x*"))
+BARRIER_FIELDS = {
+    "P": Field("barrier.P", ("nx", "nx"), symmetric=True, units=("x*", "x*")),
+    "p": Field("barrier.p", (), units=()),
+}
+SECTOR_T_FIELD = Field("multipliers.T", ("nu", "nu"), units=("u*", "u*"))
+SIGMA_FIELDS = {
+    "sigma1": Field("multipliers.sigma1", (), units=()),
+    "sigma2": Field("multipliers.sigma2", (), units=()),
+}
+#: The solver's variables (informational): W = P^-1, Y = T^-1, R = K W.
+W_VARIABLE = Field("variables.W", ("nx", "nx"), symmetric=True, units=("x", "x"))
+Y_VARIABLE = Field("variables.Y", ("nu", "nu"), units=("u", "u"))
+R_VARIABLE = Field("variables.R", ("nu", "nx"), units=("u", "x"))
+
+
+def exact_fields(fields: dict[str, Field]) -> dict[str, Field]:
+    """The fields of the exact formulation: the paper's without sigma1, sigma2."""
+    return {k: v for k, v in fields.items() if k not in SIGMA_FIELDS}

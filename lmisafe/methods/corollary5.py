@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lmisafe.methods import DESIGNS, IGNORES, Field, Method, register
+from lmisafe.methods import DESIGNS, IGNORES, Method, register
 from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
@@ -43,25 +43,26 @@ from lmisafe.methods.conditions import (
     set_conditions_p,
     sym,
 )
-from lmisafe.methods.containment import SET_MONOTONE, U_MAX_MONOTONE, common_w_size
+from lmisafe.methods.containment import (
+    BARRIER_FIELDS,
+    GAIN_FIELD,
+    R_VARIABLE,
+    SET_MONOTONE,
+    SIGMA_FIELDS,
+    U_MAX_MONOTONE,
+    W_VARIABLE,
+    common_w_size,
+    exact_fields,
+)
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import AuxSolve, Formulation
     from lmisafe.model.problem import Problem
 
-FIELDS = {
-    "K": Field("controller.K", ("nu", "nx"), units=("u", "x*")),
-    "P": Field("barrier.P", ("nx", "nx"), symmetric=True, units=("x*", "x*")),
-    "p": Field("barrier.p", (), units=()),
-    "sigma1": Field("multipliers.sigma1", (), units=()),
-    "sigma2": Field("multipliers.sigma2", (), units=()),
-}
-EXACT_FIELDS = {k: v for k, v in FIELDS.items() if not k.startswith("sigma")}
+FIELDS = {"K": GAIN_FIELD, **BARRIER_FIELDS, **SIGMA_FIELDS}
+EXACT_FIELDS = exact_fields(FIELDS)
 #: The solver's variables (informational): W = P^-1, R = K W (:mod:`lmisafe.methods.scaling`).
-VARIABLES = {
-    "W": Field("variables.W", ("nx", "nx"), symmetric=True, units=("x", "x")),
-    "R": Field("variables.R", ("nu", "nx"), units=("u", "x")),
-}
+VARIABLES = {"W": W_VARIABLE, "R": R_VARIABLE}
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:

@@ -129,6 +129,16 @@ from lmisafe.methods.conditions import (
     slab_conditions,
     sym,
 )
+from lmisafe.methods.containment import (
+    BARRIER_FIELDS,
+    GAIN_FIELD,
+    R_VARIABLE,
+    SECTOR_T_FIELD,
+    SIGMA_FIELDS,
+    W_VARIABLE,
+    Y_VARIABLE,
+    exact_fields,
+)
 from lmisafe.methods.theorem4 import diagonal_condition
 
 if TYPE_CHECKING:
@@ -140,22 +150,20 @@ __all__ = ["conditions", "formulate", "solver_size"]
 NAME = "pd-sector"
 
 FIELDS = {
-    "K": Field("controller.K", ("nu", "nx"), units=("u", "x*")),
-    "P": Field("barrier.P", ("nx", "nx"), symmetric=True, units=("x*", "x*")),
-    "p": Field("barrier.p", (), units=()),
+    "K": GAIN_FIELD,
+    **BARRIER_FIELDS,
     # G_i = Z_i W^-1 transforms like G (and K): D G~_i T^-1
     "G_vertices": Field("multipliers.G_vertices", ("nu", "nx"), per_vertex=True, units=("u", "x*")),
-    "T": Field("multipliers.T", ("nu", "nu"), units=("u*", "u*")),
-    "sigma1": Field("multipliers.sigma1", (), units=()),
-    "sigma2": Field("multipliers.sigma2", (), units=()),
+    "T": SECTOR_T_FIELD,
+    **SIGMA_FIELDS,
 }
-EXACT_FIELDS = {k: v for k, v in FIELDS.items() if not k.startswith("sigma")}
+EXACT_FIELDS = exact_fields(FIELDS)
 #: The solver's variables (the informational ``variables`` section): W = P^-1, Y = T^-1,
 #: R = K W, Z_i = G_i W; their units (:mod:`lmisafe.methods.scaling`).
 VARIABLES = {
-    "W": Field("variables.W", ("nx", "nx"), symmetric=True, units=("x", "x")),
-    "Y": Field("variables.Y", ("nu", "nu"), units=("u", "u")),
-    "R": Field("variables.R", ("nu", "nx"), units=("u", "x")),
+    "W": W_VARIABLE,
+    "Y": Y_VARIABLE,
+    "R": R_VARIABLE,
     "Z_vertices": Field("variables.Z_vertices", ("nu", "nx"), per_vertex=True, units=("u", "x")),
 }
 

@@ -75,29 +75,39 @@ from lmisafe.methods.conditions import (
     slab_conditions,
     sym,
 )
-from lmisafe.methods.containment import SET_MONOTONE, U_MAX_MONOTONE, common_w_size
+from lmisafe.methods.containment import (
+    BARRIER_FIELDS,
+    GAIN_FIELD,
+    R_VARIABLE,
+    SECTOR_T_FIELD,
+    SET_MONOTONE,
+    SIGMA_FIELDS,
+    U_MAX_MONOTONE,
+    W_VARIABLE,
+    Y_VARIABLE,
+    common_w_size,
+    exact_fields,
+)
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import AuxSolve, Formulation
     from lmisafe.model.problem import Problem
 
 FIELDS = {
-    "K": Field("controller.K", ("nu", "nx"), units=("u", "x*")),
-    "P": Field("barrier.P", ("nx", "nx"), symmetric=True, units=("x*", "x*")),
-    "p": Field("barrier.p", (), units=()),
+    "K": GAIN_FIELD,
+    **BARRIER_FIELDS,
     "G": Field("multipliers.G", ("nu", "nx"), units=("u", "x*")),
-    "T": Field("multipliers.T", ("nu", "nu"), units=("u*", "u*")),
-    "sigma1": Field("multipliers.sigma1", (), units=()),
-    "sigma2": Field("multipliers.sigma2", (), units=()),
+    "T": SECTOR_T_FIELD,
+    **SIGMA_FIELDS,
 }
-EXACT_FIELDS = {k: v for k, v in FIELDS.items() if not k.startswith("sigma")}
+EXACT_FIELDS = exact_fields(FIELDS)
 #: The solver's variables (the informational ``variables`` section): W = P^-1, Y = T^-1,
 #: Z = G W, R = K W; their units (:mod:`lmisafe.methods.scaling`).
 VARIABLES = {
-    "W": Field("variables.W", ("nx", "nx"), symmetric=True, units=("x", "x")),
-    "Y": Field("variables.Y", ("nu", "nu"), units=("u", "u")),
+    "W": W_VARIABLE,
+    "Y": Y_VARIABLE,
     "Z": Field("variables.Z", ("nu", "nx"), units=("u", "x")),
-    "R": Field("variables.R", ("nu", "nx"), units=("u", "x")),
+    "R": R_VARIABLE,
 }
 
 

@@ -514,3 +514,33 @@ def test_a_certificate_is_about_the_whole_problem_it_embeds(tmp_path):
         r = runner.invoke(app, ["verify", str(bad), *mode])
         assert r.exit_code == 1, r.output
         assert "corollary5 ignores it" in r.output
+
+
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+
+
+def test_an_exact_certificate_states_its_formulation_once():
+    """A hand-written exact-formulation certificate needs ``formulation: exact`` in one place:
+    the top level or ``problem.design``."""
+    res = lmisafe.design(
+        lmisafe.load_problem(PROBLEMS / "example2.yaml", ["design.formulation=exact"])
+    )
+    assert res.certificate is not None
+    top_only = json.loads(json.dumps(res.certificate))
+    top_only["problem"]["design"].pop("formulation")
+    design_only = json.loads(json.dumps(res.certificate))
+    design_only.pop("formulation")
+    for doc in (top_only, design_only):
+        assert lmisafe.verify_certificate(doc, exact=True).valid
+
+
+def test_ipm_with_max_logdet_still_proves_infeasibility():
+    """ipm has no exponential cone: the policy starts with Clarabel (and its bounded retry),
+    so an infeasible max-logdet problem is proved infeasible, not a numerical failure."""
+    prob = lmisafe.load_problem(
+        PROBLEMS / "example1.yaml",
+        ["solver.name=ipm", "design.objective=max-logdet", "initial.h=0.75"],
+    )
+    res = lmisafe.design(prob)
+    assert res.status == "infeasible", res.message
+    assert res.evidence is not None and res.evidence.proved

@@ -500,8 +500,14 @@ class Certificate:
 
     @property
     def formulation(self) -> str:
-        """``paper`` or ``exact`` (a certificate without the key is a paper one)."""
-        return str(self.document.get("formulation", "paper"))
+        """``paper`` or ``exact``: the top-level key, else the embedded problem's
+        ``design.formulation``, else ``paper`` (one place is enough for a hand-written one)."""
+        if "formulation" in self.document:
+            return str(self.document["formulation"])
+        problem = self.document.get("problem")
+        design = problem.get("design") if isinstance(problem, Mapping) else None
+        stated = design.get("formulation") if isinstance(design, Mapping) else None
+        return str(stated) if stated not in (None, "auto") else "paper"
 
     def embedded_problem(self, method: str | None = None) -> Problem:
         """The embedded problem, validated for ``method`` (the certificate's own when it

@@ -304,6 +304,11 @@ def run_policy(
     if first == "auto":
         first, reason = choose_solver(problem)
         auto = {"chose": first, "reason": reason}
+    elif first == "ipm" and problem.design.objective == "max-logdet":
+        # ipm takes no exponential cones: asking it anyway would skip the bounded retry
+        # of the solver that can (an infeasible problem then ended in exit 3)
+        first = "clarabel"
+        auto = {"chose": first, "reason": "max-logdet needs exponential cones; ipm has none"}
     second = "scs" if first == "clarabel" else "clarabel"
     plan = [(first, False)]
     if form.has_bounded_variant:

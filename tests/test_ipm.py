@@ -256,14 +256,22 @@ def test_corollary5_and_exact_formulation_with_ipm() -> None:
 
 
 def test_max_logdet_falls_back_from_ipm() -> None:
-    """ipm takes only zero, orthant and PSD cones: max-logdet's exponential cones are a
-    solver_error with the reason, and the fallback (Clarabel) answers."""
+    """ipm takes only zero, orthant and PSD cones: for max-logdet (exponential cones) the
+    policy starts with Clarabel, with its bounded retry, and records why."""
     res = _design("example2.yaml", **{"solver.name": "ipm", "design.objective": "max-logdet"})
     assert res.status == "feasible"
-    first = res.attempts[0]
-    assert first.solver == "ipm" and first.status == "solver_error"
-    assert "exponential" in first.message
+    assert res.attempts[0].solver == "clarabel"
     assert res.certificate is not None and res.certificate["solver"]["name"] == "clarabel"
+    assert "exponential" in res.certificate["solver"]["auto"]["reason"]
+    from lmisafe.solving.direct import solve_direct
+
+    with pytest.raises(Exception, match="exponential"):  # ipm itself still refuses them
+        prob = lmisafe.load_problem(
+            PROBLEMS / "example2.yaml", ["design.objective=max-logdet", "solver.name=ipm"]
+        )
+        from lmisafe.studies.pipeline import build_formulation
+
+        solve_direct(build_formulation(prob).cvx_problem(), backend="ipm")
 
 
 def test_auto_picks_by_size_and_objective() -> None:

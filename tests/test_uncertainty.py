@@ -423,3 +423,21 @@ def test_expression_limits_are_documented_values():
     compile_expression(deep_ok, ["m"], field="f")
     with pytest.raises(InputError, match="nested deeper"):
         compile_expression("-" + deep_ok, ["m"], field="f")
+
+
+def test_verify_repeats_the_coverage_check_and_says_so(tmp_path):
+    """A certificate whose parametric entries are not multi-affine verifies (its vertices'
+    conditions hold) but carries design's coverage warning: in the report, its JSON, and on
+    stderr even with --quiet."""
+    d = parametric({"k": [1, 2]}, [[0, 1], ["-(k - 1.5)**2 - 1", -1]])
+    res = lmisafe.design(lmisafe.problem_from_dict(d))
+    assert res.certificate is not None, res.message
+    rep = lmisafe.verify_certificate(res.certificate)
+    assert rep.valid and any("not affine in k" in w for w in rep.warnings)
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps(res.certificate))
+    r = runner.invoke(app, ["verify", str(f), "--json"])
+    assert r.exit_code == 0
+    assert any("not affine in k" in w for w in json.loads(r.stdout)["warnings"])
+    r = runner.invoke(app, ["verify", str(f), "-q"])
+    assert r.exit_code == 0 and "not affine in k" in r.output

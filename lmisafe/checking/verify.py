@@ -155,6 +155,9 @@ class Report:
     results: list[ConditionResult] = field(default_factory=list)
     certified: str = ""
     slacks: list[dict[str, Any]] = field(default_factory=list)
+    #: What the embedded problem's own check found (e.g. a parametric entry that is not
+    #: multi-affine: its vertices may not cover the parameter box), as design prints it.
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def valid(self) -> bool:
@@ -211,6 +214,7 @@ class Report:
             "certified": self.certified if self.valid else "",
             "conditions": [r.to_dict() for r in self.results],
             "slacks": self.slacks,
+            "warnings": self.warnings,
         }
 
 
@@ -398,6 +402,7 @@ def verify_certificate(
         report.results = [ConditionResult("p > 0", "12", "scalar", True, status, 0.0, 0.0)]
         return report
     report.results = check_conditions(conds, exact)
+    report.warnings = list(_problem.warnings)
     if method.saturation == IGNORES and _problem.u_max is not None:
         # a certificate is about the whole problem it embeds: this method's conditions say
         # nothing about the saturated loop its problem describes (u = sat(Kx))

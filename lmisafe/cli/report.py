@@ -102,6 +102,8 @@ def print_report(console: Console, report: Report, source: str) -> None:
     console.print(f"[{colour}]{report.message}[/]")
     if report.valid:
         console.print(f"certified: {report.certified}")
+    for w in report.warnings:
+        console.print(f"[yellow]warning:[/] {w}")
 
 
 def print_design(

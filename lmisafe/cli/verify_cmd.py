@@ -49,6 +49,9 @@ def run_verify(
         from lmisafe.cli.report import print_report
 
         print_report(Console(highlight=False, soft_wrap=True, emoji=False), report, str(cert))
-    elif not report.valid:
-        sys.stderr.write(f"{cert}: {report.message}\n")
+    else:
+        if not report.valid:
+            sys.stderr.write(f"{cert}: {report.message}\n")
+        for w in report.warnings:  # they qualify a valid verdict: even with --quiet
+            sys.stderr.write(f"{cert}: warning: {w}\n")
     return report.return_code

@@ -544,3 +544,20 @@ def test_ipm_with_max_logdet_still_proves_infeasibility():
     res = lmisafe.design(prob)
     assert res.status == "infeasible", res.message
     assert res.evidence is not None and res.evidence.proved
+
+
+def test_a_literal_float64_cannot_hold_is_malformed_not_proved(tmp_path):
+    """p written with 40 digits so that p - sigma2 h < 0 exactly, yet rounding to a float
+    that passes: refused (exit 2), never "proved"."""
+    from typer.testing import CliRunner
+
+    from lmisafe.cli.app import app
+
+    text = (ROOT / "examples" / "example2-minimal.cert.json").read_text()
+    assert '"p": 0.69' in text
+    f = tmp_path / "long.json"
+    f.write_text(text.replace('"p": 0.69', '"p": 0.6899999999999999999999999999999999999999'))
+    for mode in ([], ["--exact"]):
+        r = CliRunner().invoke(app, ["verify", str(f), *mode])
+        assert r.exit_code == 2, r.output
+        assert "float64" in r.output

@@ -230,6 +230,24 @@ def _reject_constant(name: str) -> float:
     raise ValueError(f"non-finite number {name}")
 
 
+class _InexactLiteral(ValueError):
+    """A JSON number that float64 does not hold exactly as the decimal it spells."""
+
+
+def _float_literal(text: str) -> float:
+    """A JSON number literal as float64, refused unless the rational it spells is the
+    rational verify reads for that float (its shortest decimal, ``repr``): a literal with
+    more digits than float64 holds (``p`` written with 40 digits) would otherwise be
+    "proved" for a number that is not in the file."""
+    from fractions import Fraction
+
+    x = float(text)
+    if math.isfinite(x) and Fraction(text) != Fraction(repr(x)):
+        shown = text if len(text) <= 40 else text[:37] + "..."
+        raise _InexactLiteral(shown)
+    return x
+
+
 def read_certificate(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read a certificate file as a JSON mapping; structural checks only.
 
@@ -264,7 +282,21 @@ def read_certificate(path: str | os.PathLike[str]) -> dict[str, Any]:
 def parse_certificate(text: str, source: str = "<certificate>") -> dict[str, Any]:
     """Parse certificate JSON text (see :func:`read_certificate`)."""
     try:
-        data = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
+        data = json.loads(
+            text,
+            parse_constant=_reject_constant,
+            parse_float=_float_literal,
+            object_pairs_hook=_unique_keys,
+        )
+    except _InexactLiteral as e:
+        raise InputError(
+            "lmisafe reads every number as the float64 it rounds to, and verifies that "
+            "float's shortest decimal exactly",
+            source=source,
+            expected="numbers with at most 17 significant digits (or any that float64 "
+            "holds as written)",
+            found=str(e),
+        ) from None
     except json.JSONDecodeError as e:
         raise InputError(
             f"not valid JSON at line {e.lineno}, column {e.colno}: {e.msg}", source=source

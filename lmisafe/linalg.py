@@ -245,6 +245,47 @@ def _has_bounded(X: Any) -> bool:
     )
 
 
+def _flint() -> Any:
+    """python-flint (exact rational matrices in C), or None when it is absent or disabled
+    (``LMISAFE_EXACT_BACKEND=fraction``): the exact mode then uses ``fractions.Fraction``."""
+    import os
+
+    if os.environ.get("LMISAFE_EXACT_BACKEND", "") == "fraction":
+        return None
+    try:
+        import flint
+    except ImportError:  # pragma: no cover - python-flint is a dependency
+        return None
+    return flint
+
+
+def _is_rational_matrix(X: Any) -> bool:
+    return (
+        isinstance(X, np.ndarray)
+        and X.dtype == object
+        and X.ndim == 2
+        and X.size > 0
+        and all(isinstance(x, Fraction | int) and not isinstance(x, bool) for x in X.flat)
+    )
+
+
+def _fmpq_mat(flint: Any, X: np.ndarray) -> Any:
+    return flint.fmpq_mat(
+        X.shape[0],
+        X.shape[1],
+        [flint.fmpq(int(Fraction(x).numerator), int(Fraction(x).denominator)) for x in X.flat],
+    )
+
+
+def _from_fmpq_mat(M: Any) -> np.ndarray:
+    out = np.empty((M.nrows(), M.ncols()), dtype=object)
+    for i in range(M.nrows()):
+        for j in range(M.ncols()):
+            e = M[i, j]
+            out[i, j] = Fraction(int(e.p), int(e.q))
+    return out
+
+
 def matmul(X: Any, Y: Any) -> Any:
     """``X @ Y``; for arrays of :class:`Bounded` numbers one float64 product with a rigorous
     bound, instead of n^3 scalar operations in Python.  An enclosure as the scalar running
@@ -261,6 +302,14 @@ def matmul(X: Any, Y: Any) -> Any:
     check) and plain floats use ``@`` itself.
     """
     if not (_has_bounded(X) or _has_bounded(Y)):
+        flint = _flint()
+        if (
+            flint is not None
+            and _is_rational_matrix(X)
+            and _is_rational_matrix(Y)
+            and X.shape[0] * X.shape[1] * Y.shape[1] >= SCALAR_BELOW
+        ):  # exact rationals: one product in C instead of n^3 Fraction operations
+            return _from_fmpq_mat(_fmpq_mat(flint, X) * _fmpq_mat(flint, Y))
         return X @ Y
     rows = X.shape[0] if X.ndim > 1 else 1
     cols = Y.shape[-1] if Y.ndim > 1 else 1
@@ -357,6 +406,23 @@ def exact_pd(M: Any) -> tuple[bool, Fraction]:
     a = _rows(M)
     _check_symmetric(a, "exact_pd")
     n = len(a)
+    flint = _flint()
+    if flint is not None and n > 1:
+        # the LDL^T pivots without pivoting are ratios of leading principal minors,
+        # d_k = det(M_k) / det(M_(k-1)) (Sylvester): the same verdict and pivots, in C
+        Mq = _fmpq_mat(flint, np.array(a, dtype=object))
+        prev = Fraction(1)
+        smallest_q: Fraction | None = None
+        for k in range(1, n + 1):
+            sub = flint.fmpq_mat(k, k, [Mq[i, j] for i in range(k) for j in range(k)])
+            d = sub.det()
+            det = Fraction(int(d.p), int(d.q))
+            piv = det / prev
+            if piv <= 0:
+                return False, piv
+            smallest_q = piv if smallest_q is None else min(smallest_q, piv)
+            prev = det
+        return True, smallest_q if smallest_q is not None else Fraction(0)
     smallest: Fraction | None = None
     for k in range(n):
         piv = a[k][k]

@@ -51,3 +51,42 @@ def test_routh_hurwitz_agrees_with_eigenvalues_and_decides_the_marginal_cases():
     for marginal in ([[0.0, 1.0], [0.0, -1.0]], [[0.0, 1.0], [-1.0, 0.0]], [[0.0]]):
         assert not routh_hurwitz(exact_charpoly(to_fractions(np.array(marginal))))
     assert routh_hurwitz(exact_charpoly(to_fractions(np.array([[-1e-12]]))))
+
+
+def test_flint_and_fraction_backends_agree(monkeypatch):
+    """The exact mode's two implementations (python-flint in C, fractions.Fraction in
+    Python) give the same verdicts and pivots: random symmetric rational matrices, definite
+    and not, and products."""
+    from fractions import Fraction
+
+    from lmisafe.linalg import matmul
+
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        n = int(rng.integers(2, 8))
+        A = rng.integers(-9, 10, (n, n))
+        M = A @ A.T + int(rng.integers(-3, 4)) * np.eye(n, dtype=int)
+        Mq = np.array([[Fraction(int(x), 7) for x in row] for row in M], dtype=object)
+        X = np.array([[Fraction(int(x), 3) for x in row] for row in A], dtype=object)
+        monkeypatch.delenv("LMISAFE_EXACT_BACKEND", raising=False)
+        fast = exact_pd(Mq), matmul(X, X.T)
+        monkeypatch.setenv("LMISAFE_EXACT_BACKEND", "fraction")
+        slow = exact_pd(Mq), matmul(X, X.T)
+        assert fast[0] == slow[0]
+        assert (fast[1] == slow[1]).all()
+
+
+@pytest.mark.parametrize("name", ["example1.yaml", "example2.yaml", "example2-theorem3.yaml"])
+def test_exact_verify_is_the_same_with_either_backend(monkeypatch, name):
+    import lmisafe
+
+    res = lmisafe.design(lmisafe.load_problem(f"problems/{name}"))
+    assert res.certificate is not None
+    monkeypatch.delenv("LMISAFE_EXACT_BACKEND", raising=False)
+    fast = lmisafe.verify_certificate(res.certificate, exact=True)
+    monkeypatch.setenv("LMISAFE_EXACT_BACKEND", "fraction")
+    slow = lmisafe.verify_certificate(res.certificate, exact=True)
+    assert fast.valid and slow.valid
+    assert [(r.name, r.status, r.pivot) for r in fast.results] == [
+        (r.name, r.status, r.pivot) for r in slow.results
+    ]

@@ -561,3 +561,19 @@ def test_a_literal_float64_cannot_hold_is_malformed_not_proved(tmp_path):
         r = CliRunner().invoke(app, ["verify", str(f), *mode])
         assert r.exit_code == 2, r.output
         assert "float64" in r.output
+
+
+def test_a_minimal_theorem4_certificate_needs_no_sigmas():
+    """K, P, p, G, T are enough: verify finds sigma1, sigma2 inside the intervals (22)-(25)
+    allow, says so, and rejects (exit 1, not malformed) when an interval is empty."""
+    doc = json.loads((ROOT / "examples" / "example2-minimal.cert.json").read_text())
+    for key in ("sigma1", "sigma2"):
+        doc["multipliers"].pop(key)
+    for exact in (False, True):
+        rep = lmisafe.verify_certificate(doc, exact=exact)
+        assert rep.valid, rep.message
+        assert any("found by verify" in w for w in rep.warnings)
+    empty = json.loads(json.dumps(doc))
+    empty["barrier"]["p"] = 0.01  # p < sigma2 h needs sigma2 < 0.0625, (24) needs ~3.2
+    rep = lmisafe.verify_certificate(empty, exact=True)
+    assert not rep.valid and rep.status == "rejected"

@@ -262,7 +262,11 @@ def certificate_values(
             f"as problem.design.formulation ({problem.design.formulation!r})",
             found=repr(formulation),
         )
+    found_multipliers = _missing_sigmas(c, method.fields_for(formulation), problem)
     for name, fld in method.fields_for(formulation).items():
+        if name in found_multipliers:
+            v[name] = found_multipliers[name]
+            continue
         shape = tuple(dims[d] if isinstance(d, str) else d for d in fld.shape)
         if fld.per_vertex:
             raw = c.lookup(fld.path)
@@ -297,6 +301,38 @@ def certificate_values(
         )
     v["formulation"] = formulation
     return method, problem, v
+
+
+def _gen_eig_range(P: np.ndarray, Q: np.ndarray) -> tuple[float, float]:
+    """(smallest, largest) generalized eigenvalue of P x = lambda Q x, Q positive definite."""
+    L = np.linalg.cholesky(Q)
+    Li = np.linalg.inv(L)
+    lam = np.linalg.eigvalsh(Li @ P @ Li.T)
+    return float(lam.min()), float(lam.max())
+
+
+def _missing_sigmas(c: Certificate, fields: Mapping[str, Any], problem: Problem) -> dict:
+    """sigma1, sigma2 absent from a certificate (the paper formulation's scalar S-procedure
+    multipliers): each lies in the open interval its conditions allow, (23) and (25) for
+    sigma1 (p/s < sigma1 < lambda_min(P, S)), (22) and (24) for sigma2
+    (lambda_max(P, H) < sigma2 < p/h); verify takes a rational inside (the midpoint, rounded to
+    a short decimal) and the conditions are then checked as usual: an empty interval shows as
+    a failing condition (the report says which were found)."""
+    missing = [n for n in ("sigma1", "sigma2") if n in fields and n not in c.section("multipliers")]
+    if not missing:
+        return {}
+    try:
+        P = np.asarray(c.lookup("barrier.P"), dtype=float)
+        p = c.number("barrier.p")
+        lo1, hi1 = p / problem.s, _gen_eig_range(P, problem.S)[0]
+        lo2, hi2 = _gen_eig_range(P, problem.H)[1], p / problem.h
+    except (np.linalg.LinAlgError, ValueError, TypeError):
+        return {}  # the missing key is then reported as missing
+    out: dict[str, float] = {}
+    for name, (lo, hi) in (("sigma1", (lo1, hi1)), ("sigma2", (lo2, hi2))):
+        if name in missing:
+            out[name] = float(f"{(lo + hi) / 2:.12g}")
+    return out
 
 
 # --------------------------------------------------------------------------- checking
@@ -403,6 +439,13 @@ def verify_certificate(
         return report
     report.results = check_conditions(conds, exact)
     report.warnings = list(_problem.warnings)
+    c = cert if isinstance(cert, Certificate) else Certificate.of(cert, source)
+    absent = [n for n in ("sigma1", "sigma2") if n in values and n not in c.section("multipliers")]
+    if absent:
+        report.warnings.append(
+            "not in the certificate, found by verify inside the interval its conditions "
+            "allow: " + ", ".join(f"{n} = {values[n]!r}" for n in absent)
+        )
     if method.saturation == IGNORES and _problem.u_max is not None:
         # a certificate is about the whole problem it embeds: this method's conditions say
         # nothing about the saturated loop its problem describes (u = sat(Kx))

@@ -484,27 +484,18 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     from lmisafe.methods.operator import formulation_program
     from lmisafe.methods.scaling import Scaling, scaling_from_dict
 
+    def fail(fld: str, expected: str, found: str) -> InputError:
+        return InputError("", source=cert.source, field=fld, expected=expected, found=found)
+
     method = get_method(cert.method, source=cert.source)
     problem = cert.embedded_problem(method.name)
     farkas = cert.section("farkas")
     bounded = farkas.get("bounded", False)
     if not isinstance(bounded, bool):
-        raise InputError(
-            "",
-            source=cert.source,
-            field="farkas.bounded",
-            expected="true or false",
-            found=repr(bounded),
-        )
+        raise fail("farkas.bounded", "true or false", repr(bounded))
     radius = cert.number("farkas.radius")
     if not radius > 0:
-        raise InputError(
-            "",
-            source=cert.source,
-            field="farkas.radius",
-            expected="a radius > 0",
-            found=repr(radius),
-        )
+        raise fail("farkas.radius", "a radius > 0", repr(radius))
     duals = farkas.get("duals")
     require_mapping(duals, cert.source, "farkas.duals")
     assert isinstance(duals, Mapping)
@@ -517,22 +508,11 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
         )
         scaled = scaling.scale(problem)
     except (KeyError, ValueError, TypeError, np.linalg.LinAlgError) as e:
-        raise InputError(
-            "",
-            source=cert.source,
-            field="scaling",
-            expected="T, T_inv and D of the problem",
-            found=f"{type(e).__name__}: {e}"[:80],
-        ) from None
+        found = f"{type(e).__name__}: {e}"[:80]
+        raise fail("scaling", "T, T_inv and D of the problem", found) from None
     form = method.formulate(scaled)
     if bounded and not form.has_bounded_variant:
-        raise InputError(
-            "",
-            source=cert.source,
-            field="farkas.bounded",
-            expected=f"false ({method.name} has no bounded variant)",
-            found="true",
-        )
+        raise fail("farkas.bounded", f"false ({method.name} has no bounded variant)", "true")
     program = formulation_program(form, bounded)
     chk = check_farkas(program, duals, radius, exact=exact, source=cert.source)
     bounds = f", {form.bounded_note}" if bounded and form.bounded_note else ""

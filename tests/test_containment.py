@@ -198,11 +198,15 @@ def test_new_certificates_verify_float_and_exact_via_cli(problems_dir, tmp_path,
 def test_exact_certificate_tampering(problems_dir):
     res = _design(lmisafe.load_problem(problems_dir / "example1.yaml"), formulation="exact")
     cert = res.certificate
-    # Claiming the paper formulation: the multipliers it needs are absent -> malformed.
+    # Claiming the paper formulation: verify finds sigma1, sigma2 itself (issue 16) and says
+    # so, and the paper's conditions then reject it (p = 1 is not below 1).
     bad = json.loads(json.dumps(cert))
     bad["formulation"] = bad["problem"]["design"]["formulation"] = "paper"
-    with pytest.raises(lmisafe.InputError):
-        lmisafe.verify_certificate(bad)
+    for exact in (False, True):  # float: p < 1 fails by 5e-7, within rounding or not
+        rep = lmisafe.verify_certificate(bad, exact=exact)
+        assert not rep.valid
+        assert any("found by verify" in w for w in rep.warnings)
+    assert lmisafe.verify_certificate(bad, exact=True).status == "rejected"
     # A formulation key that disagrees with the embedded problem -> malformed.
     bad = json.loads(json.dumps(cert))
     bad["formulation"] = "paper"

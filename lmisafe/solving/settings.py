@@ -50,6 +50,10 @@ class SolverSettings:
         Clarabel's settings (its own defaults for anything not given; default none).
     ipm : mapping
         Options of :func:`lmisafe.solving.ipm.solve` over ``ipm.SETTINGS`` (default none).
+    prove_infeasibility : bool
+        Check a Farkas certificate after a solver's "infeasible" (the policy's ``refute``);
+        off, such an attempt ends ``undecided``.  A search step that only asks "certified or
+        not" turns it off (:mod:`lmisafe.studies.search`).
     direct : bool
         Solve Clarabel through :func:`lmisafe.solving.direct.solve_direct` (cvxpy's compiled
         data, primal values only) instead of ``Problem.solve`` (default True).
@@ -64,6 +68,7 @@ class SolverSettings:
     clarabel: Mapping[str, Any] = field(default_factory=dict)
     ipm: Mapping[str, Any] = field(default_factory=dict)
     direct: bool = True
+    prove_infeasibility: bool = True
 
     def __post_init__(self) -> None:
         for name in ("scs", "clarabel", "ipm"):

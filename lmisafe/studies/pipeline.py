@@ -274,7 +274,8 @@ def design_once(
         holder["problem"] = certified
         return True, cert
 
-    outcome = run_policy(form, problem, gate, settings=settings, refute=refuter(form))
+    refute = refuter(form) if settings.prove_infeasibility else None
+    outcome = run_policy(form, problem, gate, settings=settings, refute=refute)
     res = DesignResult(
         Status(outcome.verdict),
         outcome.message,

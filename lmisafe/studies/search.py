@@ -110,6 +110,12 @@ def _solve(
     return res, form
 
 
+def _step_settings(settings: SolverSettings) -> SolverSettings:
+    """A search step's settings: no Farkas proof of an "infeasible" (a step's answer is only
+    "certified or not"; the proof would double the cost of every uncertified step)."""
+    return replace(settings, prove_infeasibility=False)
+
+
 def _h_side(problem: Problem) -> Side:
     """``below``: feasibility decreases in h, as the problem's method declares (module
     docstring); a method whose paper formulation does not declare it cannot be bisected."""
@@ -149,9 +155,10 @@ def largest_h(
 
     def probe(h: float) -> Status:
         nonlocal form, last
-        res, form = _solve(problem.with_changes(h=h), form, count, settings)
+        res, form = _solve(problem.with_changes(h=h), form, count, _step_settings(settings))
         solved[h] = last = res
-        return res.status
+        # a step only asks "certified or not": a solver's unproved "infeasible" is "not"
+        return Status.INFEASIBLE if res.status is Status.UNDECIDED else res.status
 
     first = start if start is not None else problem.h
     if floor is not None:
@@ -223,7 +230,7 @@ def best_sigma1(problem: Problem, settings: SolverSettings = DEFAULT_SETTINGS) -
             floor = best[0] if best is not None else None
             res = largest_h(pr, form, floor=floor, count=count, settings=settings)
         else:
-            res, form = _solve(pr, form, count, settings)
+            res, form = _solve(pr, form, count, _step_settings(settings))
         last = res
         sc = _score(res, objective)
         tried.append(

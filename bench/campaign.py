@@ -240,7 +240,7 @@ def run_one(seed: int, k: int, solver: str | None = None) -> dict[str, Any]:
         if not rep.valid:
             rec["contradiction"] = "feasible verdict but verify --exact rejects: " + rep.message
     elif res.status == "infeasible":
-        proof = next(a for a in res.attempts if a.status == "infeasible")
+        proof = next(a for a in res.attempts if a.status in ("infeasible", "infeasible_inaccurate"))
         cvx = form.cvx_problem(proof.bounded)
         dual = _affine_certificate_radius(cvx)
         if dual is not None:

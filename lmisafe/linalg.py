@@ -411,6 +411,23 @@ def exact_pd(M: Any) -> tuple[bool, Fraction]:
         # the LDL^T pivots without pivoting are ratios of leading principal minors,
         # d_k = det(M_k) / det(M_(k-1)) (Sylvester): the same verdict and pivots, in C
         Mq = _fmpq_mat(flint, np.array(a, dtype=object))
+        # one fraction-free LU (Bareiss) of the integer matrix den * M: without a row
+        # exchange, U's diagonal holds its leading principal minors, and M's pivots are
+        # the ratios divided by den; a row exchange means a zero minor (fall through)
+        num, den_f = Mq.numer_denom()
+        Pm, _L, _D, U = num.fflu()
+        if Pm == flint.fmpz_mat(n, n, [int(i == j) for i in range(n) for j in range(n)]):
+            den = Fraction(int(den_f))
+            prev_minor = Fraction(1)
+            smallest_f: Fraction | None = None
+            for k in range(n):
+                minor = Fraction(int(U[k, k]))
+                piv = minor / prev_minor / den
+                if piv <= 0:
+                    return False, piv
+                smallest_f = piv if smallest_f is None else min(smallest_f, piv)
+                prev_minor = minor
+            return True, smallest_f if smallest_f is not None else Fraction(0)
         prev = Fraction(1)
         smallest_q: Fraction | None = None
         for k in range(1, n + 1):

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from simplex import sample_alphas
 
 import lmisafe
 from lmisafe.methods import get_method
@@ -72,16 +73,6 @@ def _arrays(cert: dict) -> dict:
     }
 
 
-def _sample_alphas(N: int, rng: np.random.Generator) -> list[np.ndarray]:
-    eye = np.eye(N)
-    out = list(eye)
-    for i in range(N):
-        for j in range(i + 1, N):
-            out += [t * eye[i] + (1 - t) * eye[j] for t in (0.25, 0.5, 0.75)]
-    out += list(rng.dirichlet(np.ones(N), size=40))
-    return out
-
-
 def test_example2_max_h_and_the_exact_verifier(ex2, theorem4_h):
     h = ex2["problem"]["initial"]["h"]
     assert h >= 0.79  # Theorem 4 (exact) certifies 0.503, pd-sector 0.776
@@ -120,7 +111,7 @@ def test_lyapunov_sector_inequality_at_sampled_constant_alpha(ex2):
     v = _arrays(ex2)
     K, T, Gi = v["K"], np.linalg.inv(v["Y"]), np.linalg.inv(v["Gs"])
     worst = worst_du = worst_in = -np.inf
-    for a in _sample_alphas(len(v["A"]), np.random.default_rng(0)):
+    for a in sample_alphas(len(v["A"]), np.random.default_rng(0)):
         A = sum(ai * Ai for ai, Ai in zip(a, v["A"], strict=True))
         B = sum(ai * Bi for ai, Bi in zip(a, v["B"], strict=True))
         W = sum(ai * Wi for ai, Wi in zip(a, v["W"], strict=True))

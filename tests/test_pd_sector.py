@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from simplex import sample_alphas
 from typer.testing import CliRunner
 
 import lmisafe
@@ -72,17 +73,6 @@ def _arrays(cert: dict) -> dict:
         "S": np.array(pr["safe"]["S"], dtype=float),
         "s": float(pr["safe"]["s"]),
     }
-
-
-def _sample_alphas(N: int, rng: np.random.Generator) -> list[np.ndarray]:
-    """Vertices, points on every edge, random points of the simplex."""
-    eye = np.eye(N)
-    out = list(eye)
-    for i in range(N):
-        for j in range(i + 1, N):
-            out += [t * eye[i] + (1 - t) * eye[j] for t in (0.25, 0.5, 0.75)]
-    out += list(rng.dirichlet(np.ones(N), size=40))
-    return out
 
 
 # --------------------------------------------------------------------------- the targets
@@ -207,7 +197,7 @@ def test_sector_matrix_is_negative_definite_at_sampled_alpha(ex2):
     P, K, T, p = v["P"], v["K"], v["T"], v["p"]
     Pinv = np.linalg.inv(P)
     worst, worst_du = -np.inf, -np.inf
-    for a in _sample_alphas(len(v["A"]), np.random.default_rng(0)):
+    for a in sample_alphas(len(v["A"]), np.random.default_rng(0)):
         A = sum(ai * Ai for ai, Ai in zip(a, v["A"], strict=True))
         B = sum(ai * Bi for ai, Bi in zip(a, v["B"], strict=True))
         G = sum(ai * Gi for ai, Gi in zip(a, v["G"], strict=True))
@@ -231,7 +221,7 @@ def test_sector_inequality_and_decrease_on_the_boundary_of_B(ex2):
     L = np.linalg.cholesky(np.linalg.inv(P))  # x = L z, |z| = 1 on the boundary of E(P, 1)
     th = np.linspace(0, 2 * np.pi, 360, endpoint=False)
     X = (L @ np.vstack([np.cos(th), np.sin(th)])).T
-    for a in _sample_alphas(len(v["A"]), rng):
+    for a in sample_alphas(len(v["A"]), rng):
         A = sum(ai * Ai for ai, Ai in zip(a, v["A"], strict=True))
         B = sum(ai * Bi for ai, Bi in zip(a, v["B"], strict=True))
         G = sum(ai * Gi for ai, Gi in zip(a, v["G"], strict=True))

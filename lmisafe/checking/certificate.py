@@ -62,6 +62,8 @@ VERSION = 1
 #: ``method`` and ``problem`` are required; a method's fields (registry) say which of
 #: ``controller``, ``barrier``, ``multipliers`` it needs.
 SECTIONS: dict[str, str] = {
+    "status": "what design concluded (feasible; `design --json` prints it first, as on "
+    "failure), informational: verify decides",
     "format": "the constant 'lmisafe-certificate'",
     "version": "the format version (1)",
     "kind": "feasibility (absent: a barrier certificate) or infeasibility (a Farkas proof "
@@ -83,6 +85,8 @@ SECTIONS: dict[str, str] = {
     "solver_margins": "each LMI's smallest eigenvalue in the solver's coordinates",
     "solver": "the solver, its status, times and every attempt, informational",
     "margins": "the independent check's per-condition margins (P-coordinates)",
+    "readout": "bounds over the barrier in the problem's units (lmisafe.checking.readout), "
+    "informational",
     "farkas": "infeasibility certificates: the program (plain or with its bounds), the box "
     "radius, one dual per named constraint, the claim",
 }

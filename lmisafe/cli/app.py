@@ -197,8 +197,14 @@ def design(
         cert = result.certificate
         if out is not None:
             Certificate.of(cert).write(out)
-        if json_out:
-            emit_json(cert)
+        if json_out:  # the certificate, with the status key of every --json answer first
+            from lmisafe.checking.readout import try_readout
+
+            ro = try_readout(cert)
+            emit_json(
+                {"status": Status.FEASIBLE, **cert}
+                | ({"readout": ro.to_dict()} if ro is not None else {})
+            )
         elif not quiet:
             from lmisafe.cli.report import print_design
 

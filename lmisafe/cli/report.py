@@ -11,6 +11,7 @@ from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from rich.markup import escape
 
 from lmisafe.checking.certificate import Certificate
 from lmisafe.methods import get_method
@@ -21,6 +22,7 @@ if TYPE_CHECKING:
     from rich.console import Console
     from rich.table import Table
 
+    from lmisafe.checking.readout import Readout
     from lmisafe.checking.verify import Report
 
 __all__ = [
@@ -93,14 +95,83 @@ def slacks_table(report: Report) -> Table:
     return t
 
 
-def print_report(console: Console, report: Report, source: str) -> None:
-    """The verification report of ``lmisafe verify``: conditions, slacks, verdict."""
+def _quantity(value: float, unit: str | None) -> str:
+    return escape(f"{value:.4g}" + (f" {unit}" if unit else ""))
+
+
+def readout_table(ro: Readout) -> Table:
+    """Per-state and per-input bounds over the barrier, in the problem's names and units."""
+    from rich.table import Table
+
+    over = {"common": "B", "vertex": "every B(α)", "hull": "the hull B"}[ro.kind]
+    t = Table(title=f"bounds over {over} (float)", title_justify="left")
+    for col in ("signal", "max over B", "limit", "note"):
+        t.add_column(col, justify="right" if col in ("max over B", "limit") else "left")
+    for st in ro.states:
+        label = escape(st["name"] + (f" [{st['unit']}]" if st["unit"] else ""))
+        t.add_row(label, _quantity(st["max_abs"], st["unit"]), "", "|x_i|")
+    for inp in ro.inputs:
+        label = escape(inp["name"] + (f" [{inp['unit']}]" if inp["unit"] else ""))
+        mu = inp["u_max"]
+        sat = inp["saturation_possible"]
+        note = (
+            "|(Kx)_j|; no limit (unsaturated model)"
+            if sat is None
+            else "|(Kx)_j|; [yellow]can saturate inside B[/]"
+            if sat
+            else "|(Kx)_j|; never saturates inside B"
+        )
+        t.add_row(
+            label,
+            _quantity(inp["max_abs_Kx"], inp["unit"]),
+            "" if mu is None else _quantity(mu, inp["unit"]),
+            note,
+        )
+    return t
+
+
+def print_readout(console: Console, ro: Readout) -> None:
+    """The read-out of :mod:`lmisafe.checking.readout`: bounds, axes, what binds, decay."""
+    console.print(readout_table(ro))
+    names = [st["name"] for st in ro.states]
+    for k, axes in enumerate(ro.axes[:4]):
+        head = "semi-axes of B" if ro.kind == "common" else f"semi-axes of piece/vertex {k + 1}"
+        parts = []
+        for ax in axes:
+            d = ", ".join(f"{x:+.3f}" for x in ax["direction"])
+            parts.append(f"{ax['length']:.4g} along ({d})")
+        console.print(escape(f"{head} (directions in ({', '.join(names)})): " + "; ".join(parts)))
+    active = [c["check"] for c in ro.containments if c["active"]]
+    ratios = ", ".join(f"{c['check']} {c['ratio']:.4g}" for c in ro.containments)
+    console.print(f"containments (max ratio, 1 = touching): {ratios}; active: {_none(active)}")
+    if ro.saturation_possible is False:
+        console.print(
+            "saturation is never active inside B: the loop is linear on B, the saturation "
+            "limits constrain K only through B ⊆ D_u"
+        )
+    rate = ro.decay_rate
+    console.print(
+        f"decay rate: {rate:.4g} ({ro.decay_note})"
+        if rate is not None
+        else f"decay rate: {ro.decay_note}"
+    )
+
+
+def _none(items: list[str]) -> str:
+    return ", ".join(items) if items else "none"
+
+
+def print_report(console: Console, report: Report, source: str, ro: Readout | None = None) -> None:
+    """The verification report of ``lmisafe verify``: conditions, slacks, verdict, and for a
+    valid certificate its read-out."""
     console.print(margins_table(report, f"{source}: {report.method} ({report.mode})"))
     if report.slacks:
         console.print(slacks_table(report))
     colour = style(report.status)
     console.print(f"[{colour}]{report.message}[/]")
     if report.valid:
+        if ro is not None:
+            print_readout(console, ro)
         console.print(f"certified: {report.certified}")
     for w in report.warnings:
         console.print(f"[yellow]warning:[/] {w}")
@@ -131,8 +202,6 @@ def print_design(
         P = np.asarray(bar["P"], dtype=float)
         console.print("P = W^-1 =\n" + format_matrix(P))
         console.print(f"p = {p:.6g}")
-        axes, _ = semi_axes(P, p)
-        console.print("semi-axes of B = E(P, p): " + ", ".join(f"{a:.4f}" for a in axes))
     if "V" in bar:  # Theorem 3: P(alpha) = sum alpha_i P_i and OP1's V (21)
         for i, Pi in enumerate(bar["P_vertices"]):
             console.print(f"P_{i + 1} =\n" + format_matrix(Pi))
@@ -158,6 +227,11 @@ def print_design(
     )
     console.print(margins_table(report, "independent check (P-coordinates)"))
     console.print(f"[green]{report.message}[/]")
+    from lmisafe.checking.readout import try_readout
+
+    ro = try_readout(c.document)
+    if ro is not None:
+        print_readout(console, ro)
     console.print(f"certified: {report.certified}")
 
 

@@ -26,7 +26,8 @@ def run_verify(
     from lmisafe.errors import InputError
 
     try:
-        report = verify_certificate(Certificate.read(cert), exact=exact)
+        document = Certificate.read(cert)
+        report = verify_certificate(document, exact=exact)
     except InputError as e:
         if json_out:
             emit_json(
@@ -41,14 +42,19 @@ def run_verify(
                 }
             )
         raise
+    if json_out or not quiet:
+        from lmisafe.checking.readout import try_readout
+
+        ro = try_readout(document.document) if report.valid else None
     if json_out:
-        emit_json(report.to_dict())
+        emit_json(report.to_dict() | ({"readout": ro.to_dict()} if ro is not None else {}))
     elif not quiet:
         from rich.console import Console
 
         from lmisafe.cli.report import print_report
 
-        print_report(Console(highlight=False, soft_wrap=True, emoji=False), report, str(cert))
+        console = Console(highlight=False, soft_wrap=True, emoji=False)
+        print_report(console, report, str(cert), ro)
     else:
         if not report.valid:
             sys.stderr.write(f"{cert}: {report.message}\n")

@@ -30,6 +30,7 @@ from lmisafe.model.problem import (
     VERTEX_KEYS,
     DesignOptions,
     Problem,
+    Signal,
     SolverOptions,
 )
 
@@ -262,6 +263,47 @@ class _Checker:
         return value
 
 
+#: The longest name or unit of a state or input (they label tables and plot axes).
+SIGNAL_TEXT_MAX = 64
+
+
+def _signals(c: _Checker, value: Any, fld: str, count: int, what: str) -> tuple[Signal, ...]:
+    """``states:`` / ``inputs:``: one entry per state (input), each ``{name, unit}`` or just
+    the name; names non-empty and distinct.  ``None`` (absent): no names (x1.., u1..)."""
+    if value is None:
+        return ()
+    if not isinstance(value, list) or len(value) != count:
+        found = f"{len(value)} entries" if isinstance(value, list) else describe(value)
+        raise c.fail(fld, f"a list of {count} {what} (one per {what[:-1]})", found)
+    out: list[Signal] = []
+    for i, entry in enumerate(value):
+        at = f"{fld}[{i}]"
+        if isinstance(entry, str):
+            entry = {"name": entry}
+        entry = c.mapping(entry, at, ["name", "unit"])
+        texts: dict[str, str | None] = {}
+        for key in ("name", "unit"):
+            v = entry.get(key)
+            if v is None and key == "unit":
+                texts[key] = None
+                continue
+            if not (
+                isinstance(v, str) and v.strip() and len(v) <= SIGNAL_TEXT_MAX and v.isprintable()
+            ):
+                raise c.fail(
+                    f"{at}.{key}",
+                    f"a non-empty printable string of at most {SIGNAL_TEXT_MAX} characters",
+                    describe(v) if not isinstance(v, str) else repr(v[:80]),
+                )
+            texts[key] = v.strip()
+        name = texts["name"]
+        assert name is not None
+        if any(sig.name == name for sig in out):
+            raise c.fail(f"{at}.name", f"distinct {what[:-1]} names", f"{name!r} twice")
+        out.append(Signal(name, texts["unit"]))
+    return tuple(out)
+
+
 def _depth(value: Any, limit: int, max_nodes: int | None = None) -> int:
     """Nesting depth (at most ``limit + 1``: the walk stops there).
 
@@ -491,6 +533,9 @@ def build_problem(
     As, Bs, vparams, parameters = _system(c, top["system"], strict)
     n, nu = As[0].shape[0], Bs[0].shape[1]
 
+    state_signals = _signals(c, top.get("states"), "states", n, "states")
+    input_signals = _signals(c, top.get("inputs"), "inputs", nu, "inputs")
+
     init = c.mapping(top["initial"], "initial", list(SCHEMA["initial"]))
     safe = c.mapping(top["safe"], "safe", list(SCHEMA["safe"]))
     for sec, d, keys in (("initial", init, ("H", "h")), ("safe", safe, ("S", "s"))):
@@ -572,5 +617,7 @@ def build_problem(
         parameters=parameters,
         vertex_params=vparams,
         source=source,
+        state_signals=state_signals,
+        input_signals=input_signals,
     )
     return prob

@@ -26,6 +26,7 @@ __all__ = [
     "SCHEMA",
     "DesignOptions",
     "Problem",
+    "Signal",
     "SolverOptions",
 ]
 
@@ -52,6 +53,8 @@ SOLVERS = ("clarabel", "ipm", "scs", "auto")  # auto: lmisafe.solve.choose_solve
 SCHEMA: dict[str, Any] = {
     "name": None,
     "description": None,
+    "states": None,
+    "inputs": None,
     "system": {"vertices": None, "A": None, "B": None, "parameters": None},
     "saturation": {"u_max": None},
     "initial": {"H": None, "h": None},
@@ -69,6 +72,31 @@ SCHEMA: dict[str, Any] = {
     "solver": {"name": None, "fallback": None, "verbose": None},
 }
 VERTEX_KEYS = ("A", "B", "params")
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A state's or an input's name and unit (``states:`` / ``inputs:`` in the problem file).
+
+    Informational: the conditions never read them; reports, tables, plot axes and the
+    per-state numbers of JSON and CSV output are labelled with them.
+    """
+
+    name: str
+    unit: str | None = None
+
+    @property
+    def label(self) -> str:
+        """``name [unit]`` (``name`` alone without a unit)."""
+        return f"{self.name} [{self.unit}]" if self.unit else self.name
+
+    def to_dict(self) -> dict[str, str]:
+        return {"name": self.name} | ({"unit": self.unit} if self.unit else {})
+
+
+def default_signals(prefix: str, count: int) -> tuple[Signal, ...]:
+    """``x1 .. xn`` (or ``u1 .. um``): the names of signals a problem file does not name."""
+    return tuple(Signal(f"{prefix}{i + 1}") for i in range(count))
 
 
 @dataclass(frozen=True)
@@ -164,6 +192,18 @@ class Problem:
     parameters: dict[str, Any] | None = None
     vertex_params: tuple[dict[str, float], ...] | None = None
     source: str = "<problem>"
+    state_signals: tuple[Signal, ...] = ()
+    input_signals: tuple[Signal, ...] = ()
+
+    @property
+    def states(self) -> tuple[Signal, ...]:
+        """The states' names and units: the file's ``states``, else ``x1 .. xn``."""
+        return self.state_signals or default_signals("x", self.n_x)
+
+    @property
+    def inputs(self) -> tuple[Signal, ...]:
+        """The inputs' names and units: the file's ``inputs``, else ``u1 .. um``."""
+        return self.input_signals or default_signals("u", self.n_u)
 
     @property
     def n_x(self) -> int:
@@ -237,6 +277,10 @@ class Problem:
         out: dict[str, Any] = {"name": self.name}
         if self.description:
             out["description"] = self.description
+        if self.state_signals:
+            out["states"] = [sig.to_dict() for sig in self.state_signals]
+        if self.input_signals:
+            out["inputs"] = [sig.to_dict() for sig in self.input_signals]
         out["system"] = system
         if self.u_max is not None:
             out["saturation"] = {"u_max": self.u_max.tolist()}

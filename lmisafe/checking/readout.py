@@ -1,0 +1,192 @@
+"""What a certificate means for the engineer: bounds over the barrier, in the problem's units.
+
+Information computed in float from a certificate's numbers (no solver; the verdict is
+:mod:`lmisafe.checking.verify`'s).  Every quantity is a support function of the barrier:
+
+* the barrier is a list of ellipsoids E(P_k, p_k): one for a common P (Theorem 4,
+  Corollary 5, ``pd-sector``), one per vertex for a vertex-dependent barrier (Theorem 3's
+  P(α) = Σ α_i P_i, ``pd-dilated``'s W(α) = Σ α_i W_i), one per piece for a convex hull;
+* max over B of |c x| is sqrt(p c P^-1 c') for one ellipsoid (:func:`lmisafe.model.sets.
+  max_linear`); over every B(α) it is the largest value at the vertices (c P(α)^-1 c' is
+  convex in α, c W(α) c' affine), and over a convex hull of ellipsoids the largest over the
+  pieces: so the bounds below are exact (up to rounding) for every kind of barrier.
+
+Reported: max |x_i| over B for each state; max |(K x)_j| over B against mu_0(j), and with it
+whether saturation can be active inside B at all (if not, the loop is linear on B and the
+saturation model did no work); the semi-axes with their directions; which containment is
+active (I ⊆ B, B ⊆ S: the ratio max x'Mx/m over the inner set is 1 up to ``ACTIVE``); and,
+for a common P when saturation cannot be active inside B, the guaranteed decay rate beta of
+V = x'Px along every vertex's linear closed loop, V(x(t)) <= V(x(0)) e^(-beta t), beta the
+smallest generalized eigenvalue of (-(A_i + B_i K)'P - P(A_i + B_i K), P) over the vertices
+(V' is affine in α, so the vertices are enough).
+
+References
+----------
+Lacerda & Silva, sets (8), (10)-(12); Boyd et al., *Linear Matrix Inequalities in System and
+Control Theory* (1994), §5.1 (decay rate).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from lmisafe.model.sets import containment_ratio, max_linear, semi_axes
+
+__all__ = ["ACTIVE", "Readout", "barrier_ellipsoids", "readout", "try_readout"]
+
+#: A containment whose ratio is at least 1 - ACTIVE is reported as active (binding).
+ACTIVE = 1e-4
+
+
+def barrier_ellipsoids(cert: Mapping[str, Any]) -> tuple[str, list[tuple[np.ndarray, float]]]:
+    """The barrier of a certificate as ellipsoids E(P_k, p): ``("common", [(P, p)])`` for
+    ``barrier.P``, ``("vertex", [(P_i, p)...])`` for ``barrier.P_vertices`` (a barrier per
+    constant α, B(α) between the vertices' ones), ``("hull", [...])`` for the pieces of a
+    convex hull (``barrier.P_pieces``)."""
+    bar = cert["barrier"]
+    p = float(bar.get("p", 1.0))
+    for key, kind in (("P", "common"), ("P_pieces", "hull"), ("P_vertices", "vertex")):
+        if key in bar:
+            mats = [bar[key]] if kind == "common" else list(bar[key])
+            return kind, [(np.asarray(M, dtype=float), p) for M in mats]
+    raise KeyError("barrier.P, barrier.P_vertices or barrier.P_pieces")
+
+
+@dataclass(frozen=True)
+class Readout:
+    """Bounds over the barrier in the problem's units (see the module docstring).
+
+    ``states``: one mapping per state (name, unit, max_abs); ``inputs``: one per input (name,
+    unit, max_abs_Kx, u_max, saturation_possible); ``axes``: the semi-axes (length and unit
+    direction) of each barrier ellipsoid; ``containments``: I ⊆ B and B ⊆ S ratios and
+    whether each is active; ``decay_rate`` (None when not given) and ``decay_note``.
+    """
+
+    kind: str
+    states: list[dict[str, Any]]
+    inputs: list[dict[str, Any]]
+    axes: list[list[dict[str, Any]]]
+    containments: list[dict[str, Any]]
+    decay_rate: float | None
+    decay_note: str
+
+    @property
+    def saturation_possible(self) -> bool | None:
+        """Whether some input can saturate inside B (None without saturation limits)."""
+        flags = [i["saturation_possible"] for i in self.inputs]
+        return None if any(f is None for f in flags) else any(flags)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "barrier": self.kind,
+            "states": self.states,
+            "inputs": self.inputs,
+            "saturation_possible_in_B": self.saturation_possible,
+            "axes": self.axes,
+            "containments": self.containments,
+            "decay_rate": self.decay_rate,
+            "decay_note": self.decay_note,
+        }
+
+
+def _signals(prob: Mapping[str, Any], key: str, prefix: str, n: int) -> list[dict[str, Any]]:
+    given = prob.get(key) or []
+    out = []
+    for i in range(n):
+        sig = given[i] if i < len(given) else {}
+        out.append({"name": sig.get("name", f"{prefix}{i + 1}"), "unit": sig.get("unit")})
+    return out
+
+
+def readout(cert: Mapping[str, Any]) -> Readout:
+    """The engineering read-out of a (verified) certificate mapping."""
+    prob = cert["problem"]
+    kind, ells = barrier_ellipsoids(cert)
+    n = ells[0][0].shape[0]
+    eye = np.eye(n)
+
+    def sup(c: np.ndarray) -> float:  # max over B of |c x|, every kind of barrier
+        return max(max_linear(c, P, p) for P, p in ells)
+
+    states = _signals(prob, "states", "x", n)
+    for i, st in enumerate(states):
+        st["max_abs"] = sup(eye[i])
+    K = np.atleast_2d(np.asarray(cert["controller"]["K"], dtype=float))
+    u_max = (prob.get("saturation") or {}).get("u_max")
+    inputs = _signals(prob, "inputs", "u", K.shape[0])
+    for j, inp in enumerate(inputs):
+        inp["max_abs_Kx"] = sup(K[j])
+        mu = None if u_max is None else float(u_max[j])
+        inp["u_max"] = mu
+        inp["saturation_possible"] = None if mu is None else bool(inp["max_abs_Kx"] > mu)
+    axes = []
+    for P, p in ells:
+        lengths, dirs = semi_axes(P, p)
+        axes.append(
+            [
+                {"length": float(a), "direction": _oriented(dirs[:, k])}
+                for k, a in enumerate(lengths)
+            ]
+        )
+    H = np.asarray(prob["initial"]["H"], dtype=float)
+    S = np.asarray(prob["safe"]["S"], dtype=float)
+    h, s = float(prob["initial"]["h"]), float(prob["safe"]["s"])
+    # I inside a hull: inside one piece is enough (a sufficient ratio); inside every B(alpha):
+    # inside every vertex's
+    inner = min if kind == "hull" else max
+    contain = []
+    for name, quantity, ratio in (
+        ("I ⊆ B", "max over I of x'Px/p", inner(containment_ratio(H, h, P, p) for P, p in ells)),
+        ("B ⊆ S", "max over B of x'Sx/s", max(containment_ratio(P, p, S, s) for P, p in ells)),
+    ):
+        contain.append(
+            {"check": name, "quantity": quantity, "ratio": ratio, "active": ratio >= 1 - ACTIVE}
+        )
+    rate, note = _decay(cert, kind, ells, inputs)
+    return Readout(kind, states, inputs, axes, contain, rate, note)
+
+
+def _oriented(v: np.ndarray) -> list[float]:
+    """A unit direction with its largest entry positive (eigenvectors have no sign)."""
+    k = int(np.argmax(np.abs(v)))
+    return [float(x) for x in (v if v[k] >= 0 else -v)]
+
+
+def _decay(
+    cert: Mapping[str, Any],
+    kind: str,
+    ells: list[tuple[np.ndarray, float]],
+    inputs: list[dict[str, Any]],
+) -> tuple[float | None, str]:
+    if kind != "common":
+        return None, "not given: the barrier depends on alpha"
+    if any(i["saturation_possible"] for i in inputs):
+        return None, "not given: saturation can be active inside B (the sector bound gives none)"
+    P = ells[0][0]
+    K = np.atleast_2d(np.asarray(cert["controller"]["K"], dtype=float))
+    L = np.linalg.cholesky((P + P.T) / 2)
+    Li = np.linalg.inv(L)
+    rate = np.inf
+    for v in cert["problem"]["system"]["vertices"]:
+        Acl = np.asarray(v["A"], dtype=float) + np.asarray(v["B"], dtype=float) @ K
+        Q = -(Acl.T @ P + P @ Acl)
+        M = Li @ Q @ Li.T
+        rate = min(rate, float(np.linalg.eigvalsh((M + M.T) / 2).min()))
+    if rate <= 0:
+        return None, "not given: V = x'Px does not decrease at every vertex"
+    return rate, "V(x(t)) <= V(x(0)) exp(-rate t) inside B, every alpha (float)"
+
+
+def try_readout(cert: Mapping[str, Any]) -> Readout | None:
+    """:func:`readout`, or None for a certificate without a gain or an ellipsoidal barrier
+    (an infeasibility certificate)."""
+    if "barrier" not in cert or "controller" not in cert:
+        return None
+    try:
+        return readout(cert)
+    except (KeyError, np.linalg.LinAlgError):
+        return None

@@ -147,6 +147,14 @@ def design(
         typer.Option(help="auto (default: by size), clarabel, ipm or scs (first solver)."),
     ] = None,
     strict: StrictOpt = False,
+    explain: Annotated[
+        bool,
+        typer.Option(
+            "--explain",
+            help="Also say what binds: the largest certified h, and the smallest factors on "
+            "S and on u_max that certify (each a verified design; a few dozen solves).",
+        ),
+    ] = False,
 ) -> None:
     """Co-design a gain and a barrier (or a barrier for a given gain) and verify it.
 
@@ -174,6 +182,11 @@ def design(
                 "problem has no saturation section: it certifies u = Kx only"
             )
         result = run_design(problem)
+        why = None
+        if explain:
+            from lmisafe.studies.explain import explain as run_explain
+
+            why = run_explain(problem, result.feasible)
         if not result.feasible or result.certificate is None:
             proof = result.infeasibility  # a Farkas certificate: written like a certificate
             if proof is not None and out is not None:
@@ -188,9 +201,17 @@ def design(
                     payload["infeasibility"] = {
                         k: proof["farkas"][k] for k in ("claim", "radius", "bounded")
                     } | {"written_to": str(out) if out is not None else None}
+                if why is not None:
+                    payload["explain"] = why.to_dict()
                 emit_json(payload)
             if not quiet or result.status.exit_code == Status.FAILED.exit_code:
                 err.print(f"{problem.name}: {result.message}")
+            if why is not None and not json_out:
+                from lmisafe.cli.report import print_explanation
+
+                print_explanation(out_console(), why)
+            elif not quiet and not json_out:
+                err.print("(--explain says how far I, S and u_max must move to certify)")
             if proof is not None and out is not None and not quiet:
                 err.print(f"infeasibility certificate written to {out} (lmisafe verify checks it)")
             raise typer.Exit(result.return_code)
@@ -204,12 +225,17 @@ def design(
             emit_json(
                 {"status": Status.FEASIBLE, **cert}
                 | ({"readout": ro.to_dict()} if ro is not None else {})
+                | ({"explain": why.to_dict()} if why is not None else {})
             )
         elif not quiet:
             from lmisafe.cli.report import print_design
 
             assert result.report is not None
             print_design(out_console(), cert, result.report, get_method(cert["method"]).title)
+            if why is not None:
+                from lmisafe.cli.report import print_explanation
+
+                print_explanation(out_console(), why)
             if out is not None:
                 err.print(f"certificate written to {out}")
 

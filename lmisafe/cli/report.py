@@ -235,6 +235,30 @@ def print_design(
     console.print(f"certified: {report.certified}")
 
 
+def print_explanation(console: Console, why: Any) -> None:
+    """``design --explain``: how far each ingredient must (or could) move, one row each."""
+    from rich.table import Table
+
+    head = "what binds" if not why.feasible else "room left"
+    t = Table(title=f"{why.problem}: {head} (each factor a verified design)", title_justify="left")
+    for col in ("ingredient", "field", "certified x", "not at x", "solves"):
+        t.add_column(
+            col, justify="left" if col in ("ingredient", "field") else "right", no_wrap=True
+        )
+    for m in why.moves:
+        bad = m.bracket[1]
+        t.add_row(
+            m.ingredient,
+            m.field,
+            "none" if m.factor is None else f"{m.factor:.4g}",
+            "" if bad is None else f"{bad:.4g}",
+            str(m.solves),
+        )
+    console.print(t)
+    for m in why.moves:
+        console.print(escape(f"{m.ingredient}: {m.note}"))
+
+
 def print_compare(console: Console, rows: list[Any], title: str) -> None:
     """The ``lmisafe compare`` table (rows from :func:`lmisafe.studies.compare.compare`)."""
     from rich.console import Console

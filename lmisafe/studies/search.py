@@ -27,7 +27,7 @@
   verified certificate of the paper's LMIs for that fixed sigma1.  For max-h, a candidate
   sigma1 is first probed at (1 + tol) times the best h so far (one solve) and bisected only
   if it certifies there.  Search steps use the first solver only (its bounded retry
-  included, no second-solver fallback: see :func:`_steps`).
+  included, no second-solver fallback: see :func:`step_problem`).
 
 A certificate from a search carries a ``search`` section (what was searched, the bracket or
 grid, the number of solves); verification ignores it.  The bisection is the one
@@ -59,7 +59,14 @@ from lmisafe.studies.pipeline import DesignResult, build_formulation, design_onc
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
 
-__all__ = ["best_sigma1", "design_searched", "h_upper", "largest_h"]
+__all__ = [
+    "best_sigma1",
+    "design_searched",
+    "h_upper",
+    "largest_h",
+    "step_problem",
+    "step_settings",
+]
 
 H_REL_TOL = 1e-3
 #: The h search gives up when nothing is certified down to this fraction of h_geo.
@@ -87,7 +94,7 @@ def _fixed(problem: Problem, **design: Any) -> Problem:
     return problem.with_changes(design=replace(problem.design, **design))
 
 
-def _steps(problem: Problem) -> Problem:
+def step_problem(problem: Problem) -> Problem:
     """The problem as solved at a search step: first solver only (with its bounded retry).
 
     The second solver (SCS at tolerance 1e-9) is what makes a step slow (seconds) at the
@@ -110,7 +117,7 @@ def _solve(
     return res, form
 
 
-def _step_settings(settings: SolverSettings) -> SolverSettings:
+def step_settings(settings: SolverSettings) -> SolverSettings:
     """A search step's settings: no Farkas proof of an "infeasible" (a step's answer is only
     "certified or not"; the proof would double the cost of every uncertified step)."""
     return replace(settings, prove_infeasibility=False)
@@ -148,14 +155,14 @@ def largest_h(
     the last unsuccessful one.
     """
     count = count if count is not None else _Counter()
-    problem = _steps(problem)
+    problem = step_problem(problem)
     h_geo = h_upper(problem)
     solved: dict[float, DesignResult] = {}
     last: DesignResult | None = None
 
     def probe(h: float) -> Status:
         nonlocal form, last
-        res, form = _solve(problem.with_changes(h=h), form, count, _step_settings(settings))
+        res, form = _solve(problem.with_changes(h=h), form, count, step_settings(settings))
         solved[h] = last = res
         # a step only asks "certified or not": a solver's unproved "infeasible" is "not"
         return Status.INFEASIBLE if res.status is Status.UNDECIDED else res.status
@@ -223,14 +230,14 @@ def best_sigma1(problem: Problem, settings: SolverSettings = DEFAULT_SETTINGS) -
 
     def evaluate(sigma1: float) -> DesignResult:
         nonlocal form, last
-        pr = _steps(_fixed(problem, sigma1=float(sigma1), sigma1_auto=False))
+        pr = step_problem(_fixed(problem, sigma1=float(sigma1), sigma1_auto=False))
         if objective == "max-h":
             if form is None:
                 form = build_formulation(pr)
             floor = best[0] if best is not None else None
             res = largest_h(pr, form, floor=floor, count=count, settings=settings)
         else:
-            res, form = _solve(pr, form, count, _step_settings(settings))
+            res, form = _solve(pr, form, count, step_settings(settings))
         last = res
         sc = _score(res, objective)
         tried.append(

@@ -30,7 +30,8 @@ bisection on the parameter, a convex feasibility problem at each step).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
+from dataclasses import field as dc_field
 from typing import Any
 
 from lmisafe.methods import USES, get_method
@@ -65,7 +66,7 @@ class Move:
     bracket: tuple[float | None, float | None]
     solves: int
     note: str
-    certificate: dict[str, Any] | None = field(default=None, repr=False)
+    certificate: dict[str, Any] | None = dc_field(default=None, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {

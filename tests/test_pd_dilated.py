@@ -94,7 +94,9 @@ def test_never_worse_than_theorem4(name, theorem4_h):
 def test_registry_entry():
     m = get_method(METHOD)
     assert m.formulations == ("exact",) and m.default_rank is None
-    assert "time-varying" in m.certified and "CONSTANT" in m.certified
+    claim = m.certified_for("exact", 2)
+    assert "time-varying" in claim and "CONSTANT" in claim
+    assert "alpha" not in m.certified_for("exact", 1).split("(a nominal system")[0]
     assert {"max-h", "feasibility"} <= set(m.objectives)
 
 

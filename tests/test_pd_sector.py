@@ -116,7 +116,7 @@ def test_registry_entry():
     m = get_method(METHOD)
     assert m.default_rank is None and set(m.formulations) == {"paper", "exact"}
     assert m.gain == "designs" and m.saturation == "uses"
-    assert "time-varying" in m.certified
+    assert "time-varying" in m.certified_for("paper", 2)
     for form in ("paper", "exact"):
         assert m.monotone_in("initial.h", form)[0] == "decreasing"
         assert m.monotone_in("safe.s", form)[0] == "increasing"

@@ -168,3 +168,26 @@ def test_design_report_prints_names_units_and_bounds(tmp_path: Path) -> None:
     assert "theta [rad]" in r.stdout
     assert "can saturate inside B" in r.stdout or "never saturates inside B" in r.stdout
     assert "active: B ⊆ S" in r.stdout or "active: none" in r.stdout
+
+
+def test_certified_sentence_says_only_what_holds() -> None:
+    from lmisafe.methods import all_methods, get_method
+
+    t4 = get_method("theorem4")
+    paper, exact = t4.certified_for("paper", 2), t4.certified_for("exact", 2)
+    assert "p < 1" in paper and "at the level p itself" not in paper
+    assert "at the level p itself" in exact and "p < 1" not in exact
+    assert "time-varying" in paper and "converges to the origin" in paper
+    nominal = t4.certified_for("paper", 1)
+    assert "nominal system" in nominal and "simplex" not in nominal
+    for m in all_methods():
+        for form in m.formulations:
+            one, many = m.certified_for(form, 1), m.certified_for(form, 3)
+            assert one and many
+            assert "simplex" not in one or isinstance(m.certified, str), m.name
+    # verify passes the certificate's own formulation and vertex count
+    cert = design(load_problem(ROOT / "problems" / "example1.yaml")).certificate
+    from lmisafe.checking.verify import verify_certificate
+
+    claim = verify_certificate(cert).certified
+    assert "nominal system" in claim and "p < 1" in claim  # example1: one vertex, paper

@@ -426,9 +426,10 @@ def verify_certificate(
     c = cert if isinstance(cert, Certificate) else Certificate.of(cert, source)
     if c.kind == "infeasibility":
         return verify_infeasibility(c, exact=exact)
-    method, _problem, values = certificate_values(c, source)
+    method, problem, values = certificate_values(c, source)
     convert = to_fractions if exact else to_bounded
-    report = Report(method.name, "exact" if exact else "float", certified=method.certified)
+    claim = method.certified_for(c.formulation, problem.N)
+    report = Report(method.name, "exact" if exact else "float", certified=claim)
     try:
         conds = method.conditions({k: convert(x) for k, x in values.items()})
     except ZeroDivisionError:
@@ -438,7 +439,7 @@ def verify_certificate(
         report.results = [ConditionResult("p > 0", "12", "scalar", True, status, 0.0, 0.0)]
         return report
     report.results = check_conditions(conds, exact)
-    report.warnings = list(_problem.warnings)
+    report.warnings = list(problem.warnings)
     c = cert if isinstance(cert, Certificate) else Certificate.of(cert, source)
     absent = [n for n in ("sigma1", "sigma2") if n in values and n not in c.section("multipliers")]
     if absent:
@@ -446,7 +447,7 @@ def verify_certificate(
             "not in the certificate, found by verify inside the interval its conditions "
             "allow: " + ", ".join(f"{n} = {values[n]!r}" for n in absent)
         )
-    if method.saturation == IGNORES and _problem.u_max is not None:
+    if method.saturation == IGNORES and problem.u_max is not None:
         # a certificate is about the whole problem it embeds: this method's conditions say
         # nothing about the saturated loop its problem describes (u = sat(Kx))
         bad = Status.VIOLATED if exact else Status.FAIL

@@ -98,8 +98,9 @@ class Method:
         values -> list of :class:`~lmisafe.conditions.Condition` (numpy / Fraction only).
     formulate : callable
         Problem -> :class:`~lmisafe.formulation.Formulation` (imports cvxpy when called).
-    certified : str
-        What a valid certificate of this method proves, in words.
+    certified : str or callable
+        What a valid certificate of this method proves, in words; or ``(formulation,
+        vertices) -> str`` when the sentence depends on them (:meth:`certified_for`).
     objectives : tuple of str
         The ``design.objective`` values the formulation implements.
     formulations : tuple of str
@@ -149,7 +150,7 @@ class Method:
     fields: Mapping[str, Field]
     conditions: Callable[[Mapping[str, Any]], list[Condition]]
     formulate: Callable[[Problem], Formulation]
-    certified: str
+    certified: str | Callable[[str, int], str]
     objectives: tuple[str, ...] = ("max-trace", "feasibility")
     formulations: tuple[str, ...] = ("paper",)
     default_formulation: str | None = None
@@ -170,6 +171,12 @@ class Method:
         """Whether the problem's sections are what this method takes (gain, saturation)."""
         gain_ok = (problem.K is not None) == (self.gain == GIVEN)
         return gain_ok and problem.saturated == (self.saturation == USES)
+
+    def certified_for(self, formulation: str, vertices: int) -> str:
+        """The sentence a valid certificate of this formulation, for a system with this many
+        vertices, earns (see :mod:`lmisafe.methods.claims`)."""
+        c = self.certified
+        return c if isinstance(c, str) else c(formulation, vertices)
 
     def formulation_for(self, problem: Problem) -> str:
         """The formulation ``problem`` runs in: the file's ``design.formulation``, else
@@ -323,7 +330,16 @@ def resolve(problem: Problem) -> Problem:
 #: module in ``lmisafe/methods/`` is a method module, imported by :func:`_load_all` for its
 #: ``register(...)`` calls: adding a method is adding one module.
 SHARED_MODULES = frozenset(
-    {"conditions", "containment", "formulation", "loading", "objectives", "operator", "scaling"}
+    {
+        "claims",
+        "conditions",
+        "containment",
+        "formulation",
+        "loading",
+        "objectives",
+        "operator",
+        "scaling",
+    }
 )
 
 

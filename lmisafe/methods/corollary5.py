@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from lmisafe.methods import DESIGNS, IGNORES, Method, register
+from lmisafe.methods.claims import CONVERGES, over_alpha
 from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
@@ -143,6 +144,15 @@ def report_notes(cert: Mapping[str, Any]) -> list[str]:
     return [f"gain bounded by |K_(j) x| <= {bound:g} on E(P, 1) (design.input_bound)"]
 
 
+def certified(formulation: str, vertices: int) -> str:
+    """Corollary 5's claim (the uncertainty clause that applies, :mod:`lmisafe.methods.claims`)."""
+    return (
+        f"For every initial state in I = E(H, h) {over_alpha(vertices, common=True)}, the "
+        f"closed loop (3) with u = Kx (no saturation) stays in B = E(P, p) {CONVERGES}, and "
+        "I ⊆ B ⊆ S."
+    )
+
+
 register(
     Method(
         "corollary5",
@@ -150,8 +160,7 @@ register(
         FIELDS,
         conditions,
         formulate,
-        "For every initial state in I = E(H, h) and every alpha in the simplex, the closed loop "
-        "(3) with u = Kx (no saturation) stays in B = E(P, p), and I ⊆ B ⊆ S.",
+        certified,
         objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
         formulations=("paper", "exact"),
         fields_by_formulation={"exact": EXACT_FIELDS},

@@ -100,6 +100,7 @@ import numpy as np
 from lmisafe.linalg import Bounded
 from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DESIGNS, USES, Field, Method, register
+from lmisafe.methods.claims import over_alpha
 from lmisafe.methods.conditions import Condition, is_exact, scalar, sym
 from lmisafe.methods.containment import GAIN_FIELD
 from lmisafe.methods.theorem4 import diagonal_condition
@@ -344,13 +345,16 @@ def solver_size(problem: Problem) -> tuple[int, list[int]]:
     return m, [2 * n + nu] * N + [n + 1] * (N * nu) + [n] * (2 * N)
 
 
-CERTIFIED = (
-    "For every CONSTANT alpha in the simplex, the saturated closed loop (7) with u = sat(Kx) "
-    "leaves B(alpha) = E(W(alpha)^-1, 1), W(alpha) = sum_i alpha_i W_i, invariant, with "
-    "I ⊆ B(alpha) ⊆ S and B(alpha) ⊆ D_u(G_s(alpha)), G_s(alpha) = J(alpha) G^-1 (dilated "
-    "LMIs checked at the vertices with L = K G); every trajectory from I stays in S. Nothing "
-    "is claimed for time-varying alpha(t)."
-)
+def certified(formulation: str, vertices: int) -> str:
+    """``pd-dilated``'s claim: per constant alpha (:mod:`lmisafe.methods.claims`)."""
+    return (
+        f"For every initial state in I = E(H, h) {over_alpha(vertices, common=False)}, the "
+        "saturated closed loop (7) with u = sat(Kx) leaves B(alpha) = E(W(alpha)^-1, 1), "
+        "W(alpha) = sum_i alpha_i W_i, invariant and converges to the origin, with "
+        "I ⊆ B(alpha) ⊆ S and B(alpha) ⊆ D_u(G_s(alpha)), G_s(alpha) = J(alpha) G^-1 (dilated "
+        "LMIs checked at the vertices with L = K G); every trajectory from I stays in S."
+    )
+
 
 register(
     Method(
@@ -359,7 +363,7 @@ register(
         FIELDS,
         conditions,
         formulate,
-        CERTIFIED,
+        certified,
         objectives=("max-h", "max-trace", "feasibility"),
         formulations=("exact",),
         problem_requires=("saturation",),

@@ -119,6 +119,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from lmisafe.methods import DESIGNS, USES, Field, Method, register
+from lmisafe.methods.claims import CONVERGES, over_alpha
 from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
@@ -302,13 +303,17 @@ MONOTONE: dict[str, tuple[str, str]] = {
     ),
 }
 
-CERTIFIED = (
-    "For every initial state in I = E(H, h) and every alpha(t) in the simplex, constant or "
-    "time-varying, the saturated closed loop (7) with u = sat(Kx) stays in the one ellipsoid "
-    "B = E(P, p); I ⊆ B ⊆ S, and B ⊆ D_u(G(alpha)) for every alpha, where "
-    "G(alpha) = sum_i alpha_i G_i is the sector matrix with which (9) holds (checked at the "
-    "vertices, (27) per vertex; affine in alpha)."
-)
+
+def certified(formulation: str, vertices: int) -> str:
+    """``pd-sector``'s claim: one ellipsoid for every alpha(t), G(alpha) per vertex."""
+    return (
+        f"For every initial state in I = E(H, h) {over_alpha(vertices, common=True)}, the "
+        f"saturated closed loop (7) with u = sat(Kx) stays in the one ellipsoid B = E(P, p) "
+        f"{CONVERGES}; I ⊆ B ⊆ S, and B ⊆ D_u(G(alpha)) for every alpha, where "
+        "G(alpha) = sum_i alpha_i G_i is the sector matrix with which (9) holds (checked at the "
+        "vertices, (27) per vertex; affine in alpha)."
+    )
+
 
 register(
     Method(
@@ -318,7 +323,7 @@ register(
         FIELDS,
         conditions,
         formulate,
-        CERTIFIED,
+        certified,
         objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
         formulations=("paper", "exact"),
         fields_by_formulation={"exact": EXACT_FIELDS},

@@ -52,6 +52,7 @@ import numpy as np
 
 from lmisafe.linalg import matmul as mm
 from lmisafe.methods import GIVEN, IGNORES, Field, Method, register
+from lmisafe.methods.claims import over_alpha
 from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
@@ -268,14 +269,18 @@ def solver_size(problem: Problem) -> tuple[int, list[int]]:
     return N * n * (n + 1) // 2 + 2 * n * n + 4, [2 * n] * N + [n] * (3 * N)
 
 
-CERTIFIED = (
-    "For every constant alpha in the simplex, the closed loop (3) with the given u = Kx (no "
-    "saturation) leaves B(alpha) = E(P(alpha), p), P(alpha) = sum_i alpha_i P_i, invariant, "
-    "and I ⊆ B(alpha) ⊆ S; so every trajectory from I stays in S. Remark 1 / OP1: "
-    "E(V, p) ⊆ ∩_i E(P_i, p) = ∩_alpha B(alpha), the part of the state space inside the "
-    "barrier whatever alpha is (a trajectory from it stays in its own B(alpha) ⊆ S; E(V, p) "
-    "itself is not claimed invariant, nor to contain I)."
-)
+def certified(formulation: str, vertices: int) -> str:
+    """Theorem 3's claim: per constant alpha (:mod:`lmisafe.methods.claims`)."""
+    return (
+        f"For every initial state in I = E(H, h) {over_alpha(vertices, common=False)}, the "
+        "closed loop (3) with the given u = Kx (no saturation) leaves B(alpha) = E(P(alpha), "
+        "p), P(alpha) = sum_i alpha_i P_i, invariant, and I ⊆ B(alpha) ⊆ S; so every "
+        "trajectory from I stays in S. Remark 1 / OP1: E(V, p) ⊆ ∩_i E(P_i, p) = "
+        "∩_alpha B(alpha), the part of the state space inside the barrier whatever alpha is "
+        "(a trajectory from it stays in its own B(alpha) ⊆ S; E(V, p) itself is not claimed "
+        "invariant, nor to contain I)."
+    )
+
 
 register(
     Method(
@@ -284,7 +289,7 @@ register(
         FIELDS,
         conditions,
         formulate,
-        CERTIFIED,
+        certified,
         problem_requires=("controller",),
         label="Theorem 3",
         gain=GIVEN,

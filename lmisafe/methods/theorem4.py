@@ -64,6 +64,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from lmisafe.methods import DESIGNS, GIVEN, USES, Field, Method, register
+from lmisafe.methods.claims import CONVERGES, over_alpha
 from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
@@ -236,12 +237,21 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
 OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")
 FORMULATIONS = ("paper", "exact")
 
-CERTIFIED = (
-    "For every initial state in I = E(H, h) and every alpha in the simplex, the saturated "
-    "closed loop (7) with u = sat(Kx) stays in B = E(P, p); I ⊆ B ⊆ S and B ⊆ D_u, where the "
-    "sector condition (9) holds (paper formulation: via p < 1 and E(P, p) ⊆ E(P, 1) ⊆ D_u; "
-    "exact formulation: (27) checked at the level p itself)."
-)
+
+def certified(formulation: str, vertices: int) -> str:
+    """Theorem 4's claim: only the formulation's containment of B in D_u, only the
+    uncertainty clause that applies (:mod:`lmisafe.methods.claims`)."""
+    region = (
+        "B = E(P, p) ⊆ E(P, 1) ⊆ D_u (p < 1)"
+        if formulation == "paper"
+        else "B = E(P, p) ⊆ D_u ((27) at the level p itself)"
+    )
+    return (
+        f"For every initial state in I = E(H, h) {over_alpha(vertices, common=True)}, the "
+        f"saturated closed loop (7) with u = sat(Kx) stays in B = E(P, p) {CONVERGES}; "
+        f"I ⊆ B ⊆ S and {region}, where the sector condition (9) holds."
+    )
+
 
 for _name, _title, _requires, _label, _gain, _unsat in (
     (
@@ -268,7 +278,7 @@ for _name, _title, _requires, _label, _gain, _unsat in (
             FIELDS,
             conditions,
             formulate,
-            CERTIFIED,
+            certified,
             objectives=OBJECTIVES,
             formulations=FORMULATIONS,
             fields_by_formulation={"exact": EXACT_FIELDS},

@@ -1,0 +1,30 @@
+"""The clauses of a "certified" sentence, so that each method says only what holds for the
+formulation and the problem at hand (a nominal system has no "every alpha"; a common
+barrier also covers a time-varying alpha(t); a vertex-dependent one only constant alpha).
+
+A method's ``certified`` (:class:`lmisafe.methods.Method`) is either a fixed sentence or a
+function ``(formulation, vertices) -> sentence`` built from these clauses;
+:meth:`lmisafe.methods.Method.certified_for` gives the sentence of a certificate.
+"""
+
+from __future__ import annotations
+
+__all__ = ["CONVERGES", "over_alpha"]
+
+#: Theorem 4's proof: (26) is strict, so with the sector condition (9) on B the derivative
+#: of V = x'Px is negative on B minus the origin (compact): trajectories converge to 0.
+CONVERGES = "and converges to the origin (V = x'Px strictly decreases on B except at 0)"
+
+
+def over_alpha(vertices: int, common: bool) -> str:
+    """The uncertainty clause: nothing for one vertex (Remark 4: no uncertainty); "every
+    alpha(t), constant or time-varying" for a barrier common to all vertices (the vertex
+    conditions are affine in alpha at every instant); "every constant alpha" otherwise."""
+    if vertices <= 1:
+        return "(a nominal system: one vertex, no uncertainty)"
+    if common:
+        return (
+            "and every alpha(t) in the simplex, constant or time-varying (one barrier for "
+            "every alpha)"
+        )
+    return "and every CONSTANT alpha in the simplex (nothing is claimed for time-varying alpha(t))"

@@ -131,8 +131,8 @@ def test_implied_rows_match_solved_ones(ex1, full_grid, tmp_path):
     first_inf = next(x for x in rows if x["status"] == "infeasible")
     assert float(first_inf["value"]) == FIRST_INFEASIBLE and first_inf["implied"] == "False"
     assert all(x["implied_by"] == "0.7" for x in rows if x["implied"] == "True")
-    # piped stdout is plain CSV too
-    assert r.stdout.splitlines()[0].startswith("value,status,objective,min_margin,solve_ms")
+    # with --out, piped stdout does not repeat the CSV (issue: reports that script well)
+    assert r.stdout == ""
 
 
 def _file(data, tmp_path):

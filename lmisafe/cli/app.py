@@ -436,7 +436,7 @@ def sweep(
             emit_json(result.to_dict())
         elif table:
             print_sweep(out_console(), result)
-        elif not quiet:
+        elif not quiet and out is None:  # piped: the CSV, unless it went to --out
             sys.stdout.write(result.to_csv())
         if not quiet or result.return_code:
             err.print(f"{param}: {sweep_summary(result)}")
@@ -537,6 +537,25 @@ def plot(
             err.print(f"figure written to {out}")
 
 
+def unwrap_help(text: str) -> str:
+    """A docstring as help text: paragraphs (blank-line separated) with their single line
+    breaks joined, so that the terminal, not the source file, decides where lines break."""
+    import inspect
+
+    paragraphs = inspect.cleandoc(text).split("\n\n")
+    return "\n\n".join(" ".join(line.strip() for line in p.splitlines()) for p in paragraphs)
+
+
+def _unwrap_commands() -> None:
+    for info in app.registered_commands:
+        doc = info.help or (info.callback.__doc__ if info.callback else None)
+        if doc:
+            info.help = unwrap_help(doc)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point."""
     app(args=argv, prog_name="lmisafe")
+
+
+_unwrap_commands()  # after every command is registered (new commands go above this line)

@@ -49,16 +49,45 @@ def format_matrix(M: Any, digits: int = 4) -> str:
     return "\n".join("[" + ", ".join(f"{x: .{digits}f}" for x in row) + "]" for row in a)
 
 
+#: How the checked quantity is labelled, by condition kind.
+CHECKED = {"lmi": "λmin ", "semantic": "λmin ", "scalar": "", "structure": "off-diag "}
+
+
+def _source(r: Any) -> str:
+    """Where a condition comes from: ``(26)`` for an equation number; ``def. B`` for (12),
+    the definition of B = E(P, p), which needs P > 0 and p > 0; ``implied`` for a semantic
+    check (what the theorem's conditions imply, checked directly)."""
+    if r.equation == "12":
+        return "def. B"
+    if r.kind == "semantic":
+        return "implied"
+    return f"({r.equation})" if r.equation.isdigit() else r.equation
+
+
+def _checked(r: Any, exact: bool) -> str:
+    """The checked quantity: the smallest eigenvalue of a matrix condition, a scalar's
+    value, the largest off-diagonal magnitude of a structural one.  In exact mode the float
+    estimate is shown only when its sign agrees with the exact verdict."""
+    label = CHECKED.get(r.kind, "λmin ")
+    if r.kind == "structure":  # minus the largest off-diagonal magnitude, or 1 when none
+        return label + ("0" if r.min_eig > 0 else f"{-r.min_eig:.3g}")
+    if exact and r.ok and r.min_eig <= 0:
+        return label + "> 0 (below float)"
+    if exact and not r.ok and r.min_eig > 0:
+        return label + ("< 0" if r.strict else "<= 0") + " (below float)"
+    return label + f"{r.min_eig:.4g}"
+
+
 def margins_table(report: Report, title: str) -> Table:
-    """One row per condition: name, equation, smallest eigenvalue (and, in exact mode, the
-    smallest LDL^T pivot), verdict."""
+    """One row per condition: name, where it comes from, the checked quantity (and, in
+    exact mode, the smallest LDL^T pivot, else the float bound on the eigenvalue), verdict."""
     from rich.table import Table
 
     exact = report.mode == "exact"
     t = Table(title=title, title_justify="left")
     t.add_column("condition", no_wrap=True)
-    t.add_column("eq.", justify="right", no_wrap=True)
-    t.add_column("min eig", justify="right", no_wrap=True)
+    t.add_column("from", no_wrap=True)
+    t.add_column("checked", justify="right", no_wrap=True)
     t.add_column("min pivot" if exact else "± bound", justify="right", no_wrap=True)
     t.add_column("verdict", no_wrap=True)
     for r in report.results:
@@ -66,9 +95,9 @@ def margins_table(report: Report, title: str) -> Table:
         extra = r.pivot if exact else r.bound
         t.add_row(
             r.name,
-            r.equation,
-            f"{r.min_eig:.4g}",
-            "" if extra is None else f"{extra:.2g}",
+            _source(r),
+            _checked(r, exact),
+            "" if extra is None or r.kind == "structure" else f"{extra:.2g}",
             f"[{colour}]{r.status}[/]",
         )
     return t
@@ -219,12 +248,7 @@ def print_design(
     for line in notes(c.document) if notes is not None else []:
         console.print(line)
     s = c.section("solver")
-    st = s.get("solve_time")
-    console.print(
-        f"solver: {s['name']}{' (chosen by solver.name auto)' if s.get('auto') else ''}"
-        f"{' (bounded Y)' if s.get('bounded') else ''}, "
-        f"status {s['status']}, solve {st * 1e3 if st else float('nan'):.1f} ms"
-    )
+    console.print(solver_line(s))
     console.print(margins_table(report, "independent check (P-coordinates)"))
     console.print(f"[green]{report.message}[/]")
     from lmisafe.checking.readout import try_readout
@@ -257,6 +281,24 @@ def print_explanation(console: Console, why: Any) -> None:
     console.print(t)
     for m in why.moves:
         console.print(escape(f"{m.ingredient}: {m.note}"))
+
+
+def solver_line(s: Mapping[str, Any]) -> str:
+    """Which solver produced the point, and which was the first choice (and who chose it)."""
+    st = s.get("solve_time")
+    attempts = s.get("attempts") or []
+    first = attempts[0].get("solver", s["name"]) if attempts else s["name"]
+    chooser = "solver.name auto" if s.get("auto") else "solver.name"
+    choice = (
+        f"the first choice ({chooser})"
+        if first == s["name"]
+        else f"the fallback after {first} (first choice by {chooser})"
+    )
+    ms = f"{st * 1e3:.1f} ms" if st else "time unknown"
+    return (
+        f"solver: {s['name']}{' (bounded Y)' if s.get('bounded') else ''} produced the point, "
+        f"{choice}; status {s['status']}, solve {ms}"
+    )
 
 
 def print_compare(console: Console, rows: list[Any], title: str) -> None:
@@ -357,11 +399,19 @@ def sweep_summary(result: Any) -> str:
             f"{d['failed']} failed; path {result.path} ({result.path_reason})"
         )
         if last is not None or first is not None:
-            text += f"; last feasible {last}, first infeasible {first}"
+            text += f"; last feasible {_swept(last)}, first infeasible {_swept(first)}"
         for c in result.contradictions:
             text += f"; CONTRADICTION: {c}"
         return text
-    return f"{result.message}; lower {result.lower}, upper {result.upper}; path {result.path}"
+    return (
+        f"{result.message}; lower {_swept(result.lower)}, upper {_swept(result.upper)}; "
+        f"path {result.path}"
+    )
+
+
+def _swept(x: float | None) -> str:
+    """A swept value for a summary: ``none`` when absent, else its shortest repr."""
+    return "none" if x is None else repr(float(x))
 
 
 def print_sweep(console: Console, result: Any) -> None:

@@ -48,8 +48,10 @@ class Condition:
     equation : str
         The equation it implements, e.g. ``"26"`` or ``"I ⊆ B"`` for a semantic check.
     kind : str
-        ``lmi`` (a matrix inequality of the theorem), ``scalar`` (a scalar one) or
-        ``semantic`` (what the theorem's conditions imply, checked directly).
+        ``lmi`` (a matrix inequality of the theorem), ``scalar`` (a scalar one),
+        ``structure`` (a 1x1 stand-in for a structural requirement, e.g. T diagonal: minus
+        the largest off-diagonal magnitude, or 1 when there is none) or ``semantic`` (what
+        the theorem's conditions imply, checked directly).
     matrix : ndarray
         Square, symmetric; float64 or object (Fraction).
     strict : bool

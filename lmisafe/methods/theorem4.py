@@ -119,7 +119,7 @@ def diagonal_condition(T: np.ndarray) -> Condition:
     off = [abs(T[i, j]) for i in range(n) for j in range(n) if i != j]
     worst = max(off) if off else 0 * T[0, 0]
     val = -worst if worst else (1 + 0 * T[0, 0])
-    return Condition("T diagonal", "9", "scalar", scalar(val))
+    return Condition("T diagonal", "9", "structure", scalar(val))
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:

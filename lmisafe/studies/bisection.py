@@ -156,6 +156,7 @@ def find_boundary(
     start: float | None = None,
     prune: bool = False,
     max_probes: int | None = None,
+    snap: Callable[[float], float] | None = None,
 ) -> Bracket:
     """Bisect for the boundary between feasible and infeasible values in ``[lo, hi]``.
 
@@ -197,6 +198,10 @@ def find_boundary(
         only wants a result at least as far as ``start`` (a level found feasible elsewhere).
     max_probes : int, optional
         The most probes strictly inside the range (end probes not counted).
+    snap : callable, optional
+        Rounds each midpoint (e.g. to a decimal resolution, so that the values probed, and
+        reported, are short numbers); a rounded value that is not strictly inside the
+        bracket is not used (the plain midpoint is).
 
     Returns
     -------
@@ -288,6 +293,8 @@ def find_boundary(
             if mid in (f, i):
                 stop = Stop.PRECISION
                 break
+            if snap is not None and min(f, i) < (snapped := snap(mid)) < max(f, i):
+                mid = snapped
         verdict = ask(mid)
         inside += 1
         if verdict is Status.FAILED:  # policy "stop"

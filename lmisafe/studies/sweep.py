@@ -323,16 +323,21 @@ class SweepRow:
             "status": self.status,
             "objective": self.objective,
             "min_margin": self.min_margin,
-            "solve_ms": self.solve_ms,
+            "solve_ms": _ms(self.solve_ms),
             "implied": self.implied,
             "implied_by": self.implied_by,
-            "wall_ms": self.wall_ms,
+            "wall_ms": _ms(self.wall_ms),
             "path": self.path,
             "solver": self.solver,
             "attempts": self.attempts,
             "certificate": self.certificate_file,
             "message": self.message,
         }
+
+
+def _ms(x: float | None) -> float | None:
+    """Milliseconds to the microsecond (the clocks are not finer)."""
+    return None if x is None else round(x, 3)
 
 
 def _return_code(rows: Sequence[SweepRow]) -> int:
@@ -454,6 +459,12 @@ class BisectResult:
 
     def to_csv(self) -> str:
         return rows_to_csv(self.probes)
+
+
+def decimals(resolution: float) -> int:
+    """The decimals that show a value to one digit below ``resolution`` (a bisection's
+    tolerance, a grid's step): 1e-3 -> 4, 0.05 -> 3."""
+    return max(0, math.ceil(-math.log10(resolution))) + 1 if resolution > 0 else 12
 
 
 def rows_to_csv(rows: Sequence[SweepRow]) -> str:
@@ -757,6 +768,7 @@ def bisect(
         abs_tol=tol,
         failures="stop",
         max_probes=max_probes,
+        snap=lambda v: round(v, decimals(tol)),
     )
     if found.stop is Stop.FAILED and found.infeasible is None:
         out.message = "a probe at an end of the range failed numerically; no bracket"
@@ -773,8 +785,10 @@ def bisect(
         out.contradiction = out.message = found.contradiction
         return out
     if found.stop is Stop.FAILED:
+        at, status = found.probes[-1]
         out.message = (
-            f"probe at {found.probes[-1][0]!r} failed numerically; stopped with a wider bracket"
+            f"probe at {at!r} was {status} (nothing trusted either way); stopped with a wider "
+            "bracket"
         )
         return out
     feas, infeas = found.feasible, found.infeasible

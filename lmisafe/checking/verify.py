@@ -217,6 +217,11 @@ class Report:
             "warnings": self.warnings,
         }
 
+    def _repr_html_(self) -> str:  # Jupyter
+        from lmisafe.checking.html import report_html
+
+        return report_html(self)
+
 
 # --------------------------------------------------------------------------- values
 

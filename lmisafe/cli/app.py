@@ -537,6 +537,63 @@ def plot(
             err.print(f"figure written to {out}")
 
 
+@app.command()
+def export(
+    cert: Annotated[Path, typer.Argument(help="Certificate JSON file.")],
+    mat: Annotated[
+        Path | None,
+        typer.Option("--mat", help="Write a MATLAB .mat file (scipy.io): K, P, p, G, T, A, B..."),
+    ] = None,
+    latex: Annotated[
+        Path | None,
+        typer.Option("--latex", help="Write K, P, G, T as LaTeX bmatrix blocks ('-': stdout)."),
+    ] = None,
+    digits: Annotated[int, typer.Option(help="Significant digits in LaTeX.")] = 4,
+    quiet: QuietOpt = False,
+) -> None:
+    """Export a certificate's numbers to MATLAB or LaTeX, after verifying it (float).
+
+    Exit 0 exported, 1 the certificate is rejected (nothing written), 2 bad input.
+    """
+    with guarded():
+        from lmisafe.checking.certificate import Certificate, atomic_write_text, check_output_dir
+        from lmisafe.checking.export import to_latex, write_mat
+        from lmisafe.checking.verify import verify_certificate
+
+        if mat is None and latex is None:
+            raise InputError(
+                "",
+                source="export",
+                field="--mat/--latex",
+                expected="at least one",
+                found="neither",
+            )
+        if not 1 <= digits <= 17:
+            raise InputError(
+                "", source="export", field="--digits", expected="1 to 17", found=str(digits)
+            )
+        for target in (mat, latex):
+            if target is not None and str(target) != "-":
+                check_output_dir(target)
+        c = Certificate.read(cert)
+        report = verify_certificate(c)
+        if not report.valid:
+            err.print(f"{cert}: {report.message}; nothing exported")
+            raise typer.Exit(report.return_code)
+        if mat is not None:
+            write_mat(c.document, str(mat))
+            if not quiet:
+                err.print(f"MATLAB variables written to {mat}")
+        if latex is not None:
+            text = to_latex(c.document, digits)
+            if str(latex) == "-":
+                sys.stdout.write(text)
+            else:
+                atomic_write_text(latex, text)
+                if not quiet:
+                    err.print(f"LaTeX written to {latex}")
+
+
 def unwrap_help(text: str) -> str:
     """A docstring as help text: paragraphs (blank-line separated) with their single line
     breaks joined, so that the terminal, not the source file, decides where lines break."""

@@ -41,3 +41,17 @@ def problem_from_dict(
     """Validate a raw problem mapping (from YAML or a certificate) into a Problem whose
     method is resolved and checked (``strict``: non-multi-affine parameters are errors)."""
     return resolve(build_problem(data, source, strict=strict))
+
+
+def from_statespace(systems: Any, **options: Any) -> Problem:
+    """A problem from a python-control ``StateSpace`` or a list of them (the vertices of the
+    polytope), validated like a file and its method resolved; ``options`` as for
+    :func:`lmisafe.model.statespace.statespace_dict` (``h`` and ``s`` required)::
+
+        import control, lmisafe
+        prob = lmisafe.from_statespace([control.ss(A1, B1, C, D), control.ss(A2, B2, C, D)],
+                                       u_max=[1.0], h=0.1, s=1.0)
+    """
+    from lmisafe.model.statespace import statespace_dict
+
+    return problem_from_dict(statespace_dict(systems, **options), source="from_statespace")

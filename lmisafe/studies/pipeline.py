@@ -81,6 +81,11 @@ class DesignResult:
     def return_code(self) -> int:
         return self.status.exit_code
 
+    def _repr_html_(self) -> str:  # Jupyter
+        from lmisafe.checking.html import design_html
+
+        return design_html(self)
+
     @property
     def feasible(self) -> bool:
         return self.status is Status.FEASIBLE

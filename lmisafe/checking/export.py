@@ -1,0 +1,128 @@
+"""A certificate's numbers for other tools: a MATLAB ``.mat`` file (scipy.io) and LaTeX
+``bmatrix`` blocks for a paper (``lmisafe export``).
+
+Conventions.  MATLAB variables are the certificate's field names (``K``, ``P``, ``p``,
+``G``, ``T``, ``W``...; a name used by two sections is prefixed with its section, e.g.
+``variables_G_slack``); a per-vertex list of matrices (``P_vertices``, the system's ``A``
+and ``B``) becomes an n x m x N array, ``X(:, :, i)`` the i-th vertex, as MATLAB's polytopic
+tools store them; the problem's sets as ``H``, ``h``, ``S``, ``s``, ``u_max``; the method,
+formulation and the states' and inputs' names as strings and cell arrays.  Nothing here
+verifies: the CLI verifies before it exports.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+__all__ = ["latex_matrix", "to_latex", "to_mat_dict", "write_mat"]
+
+SECTIONS = ("controller", "barrier", "multipliers", "variables")
+
+
+def _array(value: Any) -> np.ndarray | None:
+    """A number, a matrix, or a list of equal-shape matrices (stacked on a third axis)."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    if a.ndim == 3:  # [vertex][row][col] -> row x col x vertex (MATLAB's X(:, :, i))
+        return np.moveaxis(a, 0, 2)
+    return a if a.ndim <= 2 else None
+
+
+def to_mat_dict(cert: Mapping[str, Any]) -> dict[str, Any]:
+    """The certificate's numbers as MATLAB variables (see the module docstring)."""
+    out: dict[str, Any] = {}
+    seen: dict[str, str] = {}
+    for section in SECTIONS:
+        for key, value in (cert.get(section) or {}).items():
+            arr = _array(value)
+            if arr is None:
+                continue
+            name = key if key not in seen else f"{section}_{key}"
+            seen[key] = section
+            out[name] = arr
+    prob = cert["problem"]
+    verts = prob["system"]["vertices"]
+    out["A"] = np.moveaxis(np.asarray([v["A"] for v in verts], dtype=float), 0, 2)
+    out["B"] = np.moveaxis(np.asarray([v["B"] for v in verts], dtype=float), 0, 2)
+    out["H"] = np.asarray(prob["initial"]["H"], dtype=float)
+    out["h"] = float(prob["initial"]["h"])
+    out["S"] = np.asarray(prob["safe"]["S"], dtype=float)
+    out["s"] = float(prob["safe"]["s"])
+    if prob.get("saturation"):
+        out["u_max"] = np.asarray(prob["saturation"]["u_max"], dtype=float)
+    out["method"] = str(cert.get("method", ""))
+    out["formulation"] = str(cert.get("formulation", "paper"))
+    for key in ("states", "inputs"):
+        if prob.get(key):
+            names = np.empty(len(prob[key]), dtype=object)
+            names[:] = [sig["name"] for sig in prob[key]]
+            out[f"{key}_names"] = names
+    return out
+
+
+def write_mat(cert: Mapping[str, Any], path: str) -> None:
+    """Write :func:`to_mat_dict` to ``path`` atomically (MATLAB 5 format, scipy.io)."""
+    import scipy.io
+
+    from lmisafe.checking.certificate import atomic_write
+
+    data = to_mat_dict(cert)
+    atomic_write(path, lambda fh: scipy.io.savemat(fh, data, oned_as="column"))
+
+
+#: Significant digits of a scalar (a level such as p = 0.999999 must not print as 1).
+SCALAR_DIGITS = 8
+
+
+def latex_matrix(M: Any, digits: int = 4) -> str:
+    """One ``bmatrix`` with ``digits`` significant digits (a scalar: the number, with at
+    least :data:`SCALAR_DIGITS`)."""
+    a = np.asarray(M, dtype=float)
+    if a.ndim == 0:
+        return _num(float(a), max(digits, SCALAR_DIGITS))
+    a = np.atleast_2d(a)
+    rows = [" & ".join(_num(float(x), digits) for x in row) for row in a]
+    return "\\begin{bmatrix}\n" + " \\\\\n".join(rows) + "\n\\end{bmatrix}"
+
+
+def _num(x: float, digits: int) -> str:
+    text = f"{x:.{digits}g}"
+    if "e" in text:
+        mant, exp = text.split("e")
+        return f"{mant} \\times 10^{{{int(exp)}}}"
+    return text
+
+
+def to_latex(cert: Mapping[str, Any], digits: int = 4) -> str:
+    """K, the barrier (P, p or the vertex P_i), G and T as LaTeX display equations."""
+    lines = [
+        f"% lmisafe certificate: method {cert.get('method')}, "
+        f"formulation {cert.get('formulation', 'paper')}; numbers to {digits} digits"
+    ]
+
+    def eq(name: str, value: Any) -> None:
+        lines.append(f"\\[ {name} = {latex_matrix(value, digits)} \\]")
+
+    ctl = cert.get("controller") or {}
+    bar = cert.get("barrier") or {}
+    mult = cert.get("multipliers") or {}
+    if "K" in ctl:
+        eq("K", ctl["K"])
+    if "P" in bar:
+        eq("P", bar["P"])
+    for i, Pi in enumerate(bar.get("P_vertices") or []):
+        eq(f"P_{{{i + 1}}}", Pi)
+    if "p" in bar:
+        eq("p", bar["p"])
+    if "G" in mult:
+        eq("G", mult["G"])
+    for i, Gi in enumerate(mult.get("G_vertices") or []):
+        eq(f"G_{{{i + 1}}}", Gi)
+    if "T" in mult:
+        eq("T", mult["T"])
+    return "\n".join(lines) + "\n"

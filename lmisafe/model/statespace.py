@@ -1,0 +1,113 @@
+"""Problems from python-control: a ``StateSpace`` (nominal, Remark 4) or a list of them (the
+vertices (A_i, B_i) of the polytope (1)) as the raw problem mapping of a problem file.
+
+Duck-typed: anything with ``A``, ``B`` (and optionally ``dt``, ``state_labels``,
+``input_labels``) works, so python-control is needed only by the caller; C and D are not
+part of the model (state feedback).  The mapping goes through the same validation as a
+file (:func:`lmisafe.model.loading.build_problem`), so every error names the field.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from lmisafe.errors import InputError, describe
+
+__all__ = ["statespace_dict"]
+
+_DEFAULT_LABEL = re.compile(r"[xu]\[\d+\]")
+
+
+def _labels(sys: Any, attr: str, given: Sequence[Any] | None) -> list[Any] | None:
+    """The caller's names, else python-control's labels unless they are its defaults
+    (``x[0]``, ``u[0]``...)."""
+    if given is not None:
+        return list(given)
+    labels = list(getattr(sys, attr, None) or [])
+    if labels and not all(_DEFAULT_LABEL.fullmatch(str(x)) for x in labels):
+        return [str(x) for x in labels]
+    return None
+
+
+def statespace_dict(
+    systems: Any,
+    *,
+    h: float,
+    s: float,
+    H: Any = None,
+    S: Any = None,
+    u_max: Any = None,
+    K: Any = None,
+    states: Sequence[Any] | None = None,
+    inputs: Sequence[Any] | None = None,
+    name: str = "statespace",
+    design: Mapping[str, Any] | None = None,
+    solver: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The problem mapping for one system or a list of vertex systems.
+
+    ``H``, ``S`` default to the identity (I = E(I, h), S = E(I, s)); ``u_max`` a number or
+    one limit per input (None: no saturation); ``K`` a given gain (problem P1);
+    ``states``/``inputs`` names (strings) or ``{name, unit}`` mappings.  A discrete-time
+    system (``dt`` not 0 or None) is refused: these are continuous-time methods.
+    """
+    vertices = list(systems) if isinstance(systems, list | tuple) else [systems]
+    if not vertices:
+        raise InputError(
+            "",
+            source="from_statespace",
+            field="systems",
+            expected="a system",
+            found="an empty list",
+        )
+    rows = []
+    for i, sys in enumerate(vertices):
+        fld = f"systems[{i}]"
+        if not (hasattr(sys, "A") and hasattr(sys, "B")):
+            raise InputError(
+                "",
+                source="from_statespace",
+                field=fld,
+                expected="a StateSpace (with A and B)",
+                found=describe(sys),
+            )
+        dt = getattr(sys, "dt", 0)
+        if dt not in (0, None, False):
+            raise InputError(
+                "",
+                source="from_statespace",
+                field=f"{fld}.dt",
+                expected="a continuous-time system (dt = 0)",
+                found=repr(dt),
+            )
+        rows.append(
+            {
+                "A": np.asarray(sys.A, dtype=float).tolist(),
+                "B": np.asarray(sys.B, dtype=float).tolist(),
+            }
+        )
+    n = len(rows[0]["A"])
+    eye = np.eye(n).tolist()
+    out: dict[str, Any] = {"name": name}
+    st = _labels(vertices[0], "state_labels", states)
+    ip = _labels(vertices[0], "input_labels", inputs)
+    if st is not None:
+        out["states"] = st
+    if ip is not None:
+        out["inputs"] = ip
+    out["system"] = {"vertices": rows}
+    if u_max is not None:
+        out["saturation"] = {"u_max": np.asarray(u_max, dtype=float).tolist()}
+    out["initial"] = {"H": eye if H is None else np.asarray(H, dtype=float).tolist(), "h": h}
+    out["safe"] = {"S": eye if S is None else np.asarray(S, dtype=float).tolist(), "s": s}
+    if K is not None:
+        out["controller"] = {"K": np.atleast_2d(np.asarray(K, dtype=float)).tolist()}
+    if design:
+        out["design"] = dict(design)
+    if solver:
+        out["solver"] = dict(solver)
+    return out

@@ -4,6 +4,7 @@ n_x > 2, Theorem 3 keys, bad input."""
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -162,7 +163,7 @@ def test_theorem3_certificate_by_keys(tmp_path, example2_cert):
     labels = " | ".join(s["labels"])
     assert "E(P_i, p), i = 1..8" in labels and "E(V, p): OP1 (21)" in labels
     assert "Theorem 3" in s["title"]
-    assert "G = 0" in labels  # no multipliers.G: the lines |K_(j) x| = mu_0(j)
+    assert "linear region" in labels  # no multipliers.G: the lines |K_(j) x| = mu_0(j)
     assert_png_not_blank(tmp_path / "t3.png")
 
 
@@ -218,3 +219,50 @@ def test_figure_file_permissions(tmp_path, example1_cert):
     mask = os.umask(0)
     os.umask(mask)
     assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~mask
+
+
+def test_axes_named_zoom_aspect_and_linear_region(tmp_path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from lmisafe.checking.certificate import Certificate
+    from lmisafe.cli.app import app
+    from lmisafe.cli.plot import plot_certificates
+    from lmisafe.methods.loading import load_problem
+    from lmisafe.studies.design import design
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    root = Path(__file__).resolve().parent.parent
+    cert = design(load_problem(root / "problems" / "example1.yaml")).certificate
+    assert cert is not None
+    cert["problem"]["safe"]["s"] = 100.0  # plot draws any certificate: S far larger than B
+    cert["problem"]["states"] = [{"name": "pos", "unit": "m"}, {"name": "vel", "unit": "m/s"}]
+    loop = closed_loop_from_certificate(Certificate.of(cert))
+    summary = plot_certificates([loop], tmp_path / "a.png")
+    assert summary["xlabel"] == "pos [m]" and summary["ylabel"] == "vel [m/s]"
+    # S (s = 100: radius 10) would make B a dot: auto zooms to the barriers and says so
+    assert summary["zoomed"] and summary["xlim"][1] < 5
+    assert any("zoomed" in lab for lab in summary["labels"])
+    assert any(lab.startswith("linear region") for lab in summary["labels"])
+    full = plot_certificates([loop], tmp_path / "b.png", zoom="S", aspect="auto")
+    assert not full["zoomed"] and full["xlim"][1] > 10
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps(cert))
+    r = CliRunner().invoke(app, ["plot", str(f), "-o", str(tmp_path / "c.png"), "--zoom", "X"])
+    assert r.exit_code == 2 and "--zoom" in r.stderr
+
+
+def test_sweep_plot(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from lmisafe.cli.app import app
+
+    root = Path(__file__).resolve().parent.parent
+    fig = tmp_path / "sweep.png"
+    args = ["sweep", str(root / "problems" / "example1.yaml"), "--param", "initial.h"]
+    r = CliRunner().invoke(app, [*args, "--values", "0.5,0.6,0.7,0.8", "--plot", str(fig), "-q"])
+    assert r.exit_code == 0, r.stderr
+    assert fig.stat().st_size > 1000 and fig.read_bytes()[:4] == b"\x89PNG"
+    bad = CliRunner().invoke(app, [*args, "--values", "0.5", "--plot", str(tmp_path / "x.gif")])
+    assert bad.exit_code == 2 and "--plot" in bad.stderr

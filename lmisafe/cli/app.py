@@ -359,6 +359,13 @@ def sweep(
             help="Solve every value, even those implied infeasible by monotonicity.",
         ),
     ] = False,
+    plot_out: Annotated[
+        Path | None,
+        typer.Option(
+            "--plot",
+            help="Also draw the objective and margin against the value (.png, .svg, .pdf).",
+        ),
+    ] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
     sets: SetOpt = None,
@@ -393,6 +400,18 @@ def sweep(
             )
         if out is not None:
             check_output_dir(out)  # before the sweep runs
+        if plot_out is not None:
+            from lmisafe.cli.plot import FORMATS
+
+            if plot_out.suffix.lower() not in FORMATS:
+                raise InputError(
+                    "",
+                    source=str(plot_out),
+                    field="--plot",
+                    expected="a file name ending in " + ", ".join(FORMATS),
+                    found=repr(plot_out.suffix or plot_out.name),
+                )
+            check_output_dir(plot_out)
         if certs is not None:  # an existing writable directory, or one that can be created
             check_output_dir(certs / "certificate.json" if certs.is_dir() else certs)
         data = apply_overrides(read_problem_dict(file), list(sets or []))
@@ -432,6 +451,12 @@ def sweep(
                 else result.to_csv()
             )
             atomic_write_text(out, text)
+        if plot_out is not None:
+            from lmisafe.cli.plot import plot_sweep
+
+            plot_sweep(result, plot_out)
+            if not quiet:
+                err.print(f"figure written to {plot_out}")
         if json_out:
             emit_json(result.to_dict())
         elif table:
@@ -512,6 +537,19 @@ def plot(
     title: Annotated[str | None, typer.Option(help="Title (default: problem and method).")] = None,
     t_final: Annotated[float, typer.Option("--t-final", help="Trajectory horizon.")] = 20.0,
     seed: Annotated[int, typer.Option(help="Seed of the trajectories.")] = 0,
+    zoom: Annotated[
+        str,
+        typer.Option(
+            help="Axes: B (the barriers and I), S (everything) or auto (B when S would make "
+            "B a dot)."
+        ),
+    ] = "auto",
+    aspect: Annotated[
+        str,
+        typer.Option(
+            help="equal (round circles) or auto (each axis fills: very different scales)."
+        ),
+    ] = "equal",
     quiet: QuietOpt = False,
 ) -> None:
     """Draw I, S, each certificate's barrier B, the slab D_u and trajectories (Figures 1-5).
@@ -532,6 +570,8 @@ def plot(
             title=title,
             t_final=t_final,
             seed=seed,
+            zoom=zoom,
+            aspect=aspect,
         )
         if not quiet:
             err.print(f"figure written to {out}")

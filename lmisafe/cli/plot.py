@@ -37,11 +37,15 @@ from lmisafe.model.sets import ellipse_2d, projection
 from lmisafe.studies.simulate import sample_trajectories
 from lmisafe.studies.trajectories import ClosedLoop
 
-__all__ = ["FORMATS", "parse_dims", "plot_certificates"]
+__all__ = ["FORMATS", "parse_dims", "plot_certificates", "plot_sweep"]
 
 FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 OBJECTIVE_NAMES = {"max-trace": "OP2 (28)", "feasibility": "feasibility"}
 COLORS = ["tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:cyan", "tab:olive"]
+ZOOMS = ("auto", "B", "S")
+ASPECTS = ("equal", "auto")
+#: ``zoom: auto`` zooms to the barriers when S is this many times larger in an axis.
+ZOOM_RATIO = 4.0
 
 
 def parse_dims(text: str, n_x: int) -> tuple[int, int]:
@@ -87,7 +91,8 @@ def _default_title(loops: Sequence[ClosedLoop], projected: bool, dims: tuple[int
     body = " vs ".join(dict.fromkeys(_label_method(lp) for lp in loops))
     title = f"{head}: {body}"
     if projected:
-        title += f"\nprojection onto (x{dims[0] + 1}, x{dims[1] + 1})"
+        st = loops[0].problem.states
+        title += f"\nprojection onto ({st[dims[0]].name}, {st[dims[1]].name})"
     return title
 
 
@@ -106,6 +111,8 @@ def plot_certificates(
     title: str | None = None,
     t_final: float = 20.0,
     seed: int = 0,
+    zoom: str = "auto",
+    aspect: str = "equal",
 ) -> dict[str, Any]:
     """Draw the sets of one or more certificates (and trajectories) into ``out``.
 
@@ -120,6 +127,13 @@ def plot_certificates(
         boundary of its B with α random on the unit simplex.
     dims : (int, int)
         0-based state indices shown (a projection when n_x > 2).
+    zoom : {"auto", "B", "S"}
+        The axes' extent: the barriers and I (``B``), everything including S (``S``), or
+        ``auto``: ``B`` when S is more than :data:`ZOOM_RATIO` times larger in either axis
+        (S would make B a dot), else ``S``.
+    aspect : {"equal", "auto"}
+        ``equal`` (the paper's figures: circles look round) or ``auto`` (each axis fills
+        the figure: projections on coordinates of very different scales).
 
     Returns
     -------
@@ -167,6 +181,11 @@ def plot_certificates(
         raise InputError(
             "", field="--dims", expected=f"two distinct indices in 1..{n_x}", found=str(dims)
         )
+    for value, fld, options in ((zoom, "--zoom", ZOOMS), (aspect, "--aspect", ASPECTS)):
+        if value not in options:
+            raise InputError(
+                "", field=fld, expected="one of " + ", ".join(options), found=repr(value)
+            )
     projected = n_x > 2
 
     import matplotlib
@@ -175,13 +194,14 @@ def plot_certificates(
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    extent: list[np.ndarray] = []
+    extent: list[np.ndarray] = []  # the barriers and I
+    safe_extent: list[np.ndarray] = []  # S
     i0, j0 = dims
     pre = "proj. " if projected else ""
 
-    def ellipse(M: np.ndarray, m: float, **kw: object) -> None:
+    def ellipse(M: np.ndarray, m: float, *, safe: bool = False, **kw: object) -> None:
         pts = _plane(M, m, dims)
-        extent.append(pts)
+        (safe_extent if safe else extent).append(pts)
         ax.plot(pts[:, 0], pts[:, 1], **kw)  # type: ignore[arg-type]
 
     # I and S: one of each distinct set among the certificates.
@@ -199,7 +219,14 @@ def plot_certificates(
         key_s = (pr.S.tobytes(), pr.s)
         if key_s not in seen_s:
             seen_s.append(key_s)
-            ellipse(pr.S, pr.s, color="black", lw=2.0, label=rf"{pre}$\mathcal{{S}}$ = E(S, s)")
+            ellipse(
+                pr.S,
+                pr.s,
+                safe=True,
+                color="black",
+                lw=2.0,
+                label=rf"{pre}$\mathcal{{S}}$ = E(S, s)",
+            )
 
     multi = len(loops) > 1
     traj_pts: list[np.ndarray] = []
@@ -250,9 +277,15 @@ def plot_certificates(
                 )
                 ax.plot(xy[0, 0], xy[0, 1], "o", color="tab:red", ms=2.5)
 
-    # Limits from the sets (trajectories widen them at most to twice that size).
+    # Limits from the sets (trajectories widen them at most to twice that size); S only
+    # when it is not so large that B would be a dot (zoom).
     pts = np.concatenate(extent)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
+    spts = np.concatenate(safe_extent)
+    s_lo, s_hi = spts.min(axis=0), spts.max(axis=0)
+    zoomed = zoom == "B" or (zoom == "auto" and bool(np.any(s_hi - s_lo > ZOOM_RATIO * (hi - lo))))
+    if not zoomed:
+        lo, hi = np.minimum(lo, s_lo), np.maximum(hi, s_hi)
     if traj_pts:
         tp = np.concatenate(traj_pts)
         tp = tp[np.isfinite(tp).all(axis=1)]
@@ -262,15 +295,12 @@ def plot_certificates(
     pad = 0.08 * (hi - lo)
     lo, hi = lo - pad, hi + pad
 
-    # D_u of (8): the lines (K - G)_(j) x = ±mu_0(j) in the plane.
+    # D_u of (8): the lines (K - G)_(j) x = ±mu_0(j) in the plane; and the linear region
+    # |K_(j) x| <= mu_0(j), where no input saturates.
     hidden = False
-    for k, lp in enumerate(loops):
-        if lp.problem.u_max is None:
-            continue
-        C = lp.K - (lp.G if lp.G is not None else 0.0)
-        what = "D_u: |(K - G)_(j) x| = μ0(j)" if lp.G is not None else "|K_(j) x| = μ0(j) (G = 0)"
-        if multi:
-            what += f" [{_label_method(lp)}]"
+
+    def slab(C: np.ndarray, mu: np.ndarray, label: str, **style: Any) -> None:
+        nonlocal hidden
         first = True
         for j, row in enumerate(C):
             off = np.delete(row, [i0, j0])
@@ -281,25 +311,50 @@ def plot_certificates(
             if np.linalg.norm(c) == 0:
                 continue
             for sgn in (1.0, -1.0):
-                x1 = sgn * lp.problem.u_max[j] * c / float(c @ c)
+                x1 = sgn * mu[j] * c / float(c @ c)
                 ax.axline(
                     tuple(x1),
                     tuple(x1 + np.array([-c[1], c[0]])),
-                    color=COLORS[k % len(COLORS)] if multi else "tab:gray",
-                    ls="--",
-                    lw=1.0,
-                    label=what if first else None,
+                    label=label if first else None,
+                    **style,
                 )
                 first = False
+
+    for k, lp in enumerate(loops):
+        if lp.problem.u_max is None:
+            continue
+        tag = f" [{_label_method(lp)}]" if multi else ""
+        colour = COLORS[k % len(COLORS)] if multi else "tab:gray"
+        if lp.G is not None:
+            slab(
+                lp.K - lp.G,
+                lp.problem.u_max,
+                "D_u: |(K - G)_(j) x| = μ0(j)" + tag,
+                color=colour,
+                ls="--",
+                lw=1.0,
+            )
+        slab(
+            lp.K,
+            lp.problem.u_max,
+            "linear region: |K_(j) x| = μ0(j)" + tag,
+            color=colour,
+            ls=":",
+            lw=1.0,
+        )
     if hidden:
         ax.plot([], [], " ", label="D_u: projects onto the whole plane (not drawn)")
+    if zoomed:
+        ax.plot([], [], " ", label=r"zoomed to the barriers ($\mathcal{S}$ extends beyond)")
 
     ax.plot(0, 0, "k+", ms=6)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel(f"$x_{{{i0 + 1}}}$")
-    ax.set_ylabel(f"$x_{{{j0 + 1}}}$")
+    if aspect == "equal":
+        ax.set_aspect("equal", adjustable="box")
+    names = loops[0].problem.states
+    ax.set_xlabel(names[i0].label)
+    ax.set_ylabel(names[j0].label)
     ax.grid(True, lw=0.3, alpha=0.5)
     ax.set_title(
         title if title is not None else _default_title(loops, projected, dims), fontsize=10
@@ -313,6 +368,88 @@ def plot_certificates(
         "xlim": [float(v) for v in ax.get_xlim()],
         "ylim": [float(v) for v in ax.get_ylim()],
         "trajectories": len(traj_pts),
+        "zoomed": zoomed,
+        "xlabel": ax.get_xlabel(),
+        "ylabel": ax.get_ylabel(),
+    }
+    try:
+        _save(fig, out, fmt)
+    finally:
+        plt.close(fig)
+    return summary
+
+
+def plot_sweep(result: Any, out: str | os.PathLike[str]) -> dict[str, Any]:
+    """``lmisafe sweep ... --plot FILE``: the objective and the check's smallest margin
+    against the swept value, each point marked by its verdict (feasible: verified;
+    infeasible: proved, or implied by monotonicity; undecided / failed).
+
+    ``result`` is a :class:`~lmisafe.studies.sweep.SweepResult` (its rows) or a
+    :class:`~lmisafe.studies.sweep.BisectResult` (its probes, in value order).
+    """
+    out = Path(out)
+    fmt = FORMATS.get(out.suffix.lower())
+    if fmt is None:
+        raise InputError(
+            "",
+            source=str(out),
+            field="--plot",
+            expected="a file name ending in " + ", ".join(FORMATS),
+            found=repr(out.suffix or "no suffix"),
+        )
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = sorted(result.rows if hasattr(result, "rows") else result.probes, key=lambda r: r.value)
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    style = {
+        "feasible": ("o", "tab:green", "feasible (verified)"),
+        "infeasible": ("x", "tab:red", "infeasible (proved)"),
+        "implied": ("x", "lightcoral", "infeasible (implied by monotonicity)"),
+        "other": ("s", "goldenrod", "undecided / failed"),
+    }
+    groups: dict[str, list[Any]] = {k: [] for k in style}
+    for r in rows:
+        key = "implied" if r.implied else r.status if r.status in style else "other"
+        groups[key].append(r)
+    feas = groups["feasible"]
+    if feas:
+        top.plot([r.value for r in feas], [r.objective for r in feas], "-", color="tab:green", lw=1)
+        margins = [r.min_margin for r in feas if r.min_margin and r.min_margin > 0]
+        if margins:
+            bottom.plot(
+                [r.value for r in feas if r.min_margin and r.min_margin > 0],
+                margins,
+                "-",
+                color="tab:green",
+                lw=1,
+            )
+            if max(margins) > 10 * min(margins):
+                bottom.set_yscale("log")
+    for key, (marker, colour, label) in style.items():
+        pts = groups[key]
+        if not pts:
+            continue
+        y_top = [r.objective if r.objective is not None else np.nan for r in pts]
+        if key != "feasible":  # no objective: mark on the axis
+            lo = min((r.objective for r in feas), default=0.0)
+            y_top = [lo] * len(pts)
+        top.plot([r.value for r in pts], y_top, marker, color=colour, ls="none", label=label)
+    top.ticklabel_format(axis="y", useOffset=False)
+    top.set_ylabel("objective")
+    bottom.set_ylabel("smallest margin (check)")
+    bottom.set_xlabel(result.param)
+    top.grid(True, lw=0.3, alpha=0.5)
+    bottom.grid(True, lw=0.3, alpha=0.5)
+    top.legend(fontsize=8)
+    top.set_title(f"sweep of {result.param} ({result.path})", fontsize=10)
+    summary = {
+        "file": str(out),
+        "format": fmt,
+        "points": {k: len(v) for k, v in groups.items()},
+        "xlabel": bottom.get_xlabel(),
     }
     try:
         _save(fig, out, fmt)

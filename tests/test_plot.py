@@ -245,8 +245,9 @@ def test_axes_named_zoom_aspect_and_linear_region(tmp_path) -> None:
     assert summary["zoomed"] and summary["xlim"][1] < 5
     assert any("zoomed" in lab for lab in summary["labels"])
     assert any(lab.startswith("linear region") for lab in summary["labels"])
-    full = plot_certificates([loop], tmp_path / "b.png", zoom="S", aspect="auto")
-    assert not full["zoomed"] and full["xlim"][1] > 10
+    full = plot_certificates([loop], tmp_path / "b.png", zoom="S", aspect="free")
+    assert not full["zoomed"] and full["xlim"][1] > 10 and not full["equal_aspect"]
+    assert summary["equal_aspect"]  # auto: Example 1's ranges are alike
     f = tmp_path / "c.json"
     f.write_text(json.dumps(cert))
     r = CliRunner().invoke(app, ["plot", str(f), "-o", str(tmp_path / "c.png"), "--zoom", "X"])

@@ -191,3 +191,25 @@ def test_certified_sentence_says_only_what_holds() -> None:
 
     claim = verify_certificate(cert).certified
     assert "nominal system" in claim and "p < 1" in claim  # example1: one vertex, paper
+
+
+def test_cartpole_walkthrough_names_units_and_safety() -> None:
+    """The README's walkthrough: the cart-pole with uncertain masses and a force limit."""
+    from lmisafe.checking.certificate import Certificate
+    from lmisafe.checking.verify import verify_certificate
+    from lmisafe.studies.simulate import simulate
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    prob = load_problem(ROOT / "problems" / "cartpole.yaml")
+    assert prob.N == 4 and prob.notes  # 1/M: the four corners cover the box (a note)
+    res = design(prob)
+    assert res.feasible and res.certificate is not None
+    cert = res.certificate
+    assert verify_certificate(cert, exact=True).valid
+    ro = readout(cert)
+    assert [s["unit"] for s in ro.states] == ["m", "m/s", "rad", "rad/s"]
+    theta = ro.states[2]["max_abs"]
+    assert theta <= 0.35 * (1 + 1e-9)  # inside S: |theta| <= 0.35 rad
+    assert ro.inputs[0]["name"] == "F" and ro.inputs[0]["saturation_possible"] is True
+    rep = simulate(closed_loop_from_certificate(Certificate.of(cert)), samples=3, t_final=5.0)
+    assert rep.safe and rep.runs

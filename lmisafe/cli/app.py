@@ -547,9 +547,10 @@ def plot(
     aspect: Annotated[
         str,
         typer.Option(
-            help="equal (round circles) or auto (each axis fills: very different scales)."
+            help="equal (round circles), free (each axis fills: very different scales) or "
+            "auto (equal unless the ranges differ by more than 3x)."
         ),
-    ] = "equal",
+    ] = "auto",
     quiet: QuietOpt = False,
 ) -> None:
     """Draw I, S, each certificate's barrier B, the slab D_u and trajectories (Figures 1-5).

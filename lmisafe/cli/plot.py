@@ -43,7 +43,9 @@ FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 OBJECTIVE_NAMES = {"max-trace": "OP2 (28)", "feasibility": "feasibility"}
 COLORS = ["tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:cyan", "tab:olive"]
 ZOOMS = ("auto", "B", "S")
-ASPECTS = ("equal", "auto")
+ASPECTS = ("auto", "equal", "free")
+#: ``aspect: auto`` is ``equal`` unless the two axes' ranges differ by more than this.
+ASPECT_RATIO = 3.0
 #: ``zoom: auto`` zooms to the barriers when S is this many times larger in an axis.
 ZOOM_RATIO = 4.0
 
@@ -112,7 +114,7 @@ def plot_certificates(
     t_final: float = 20.0,
     seed: int = 0,
     zoom: str = "auto",
-    aspect: str = "equal",
+    aspect: str = "auto",
 ) -> dict[str, Any]:
     """Draw the sets of one or more certificates (and trajectories) into ``out``.
 
@@ -131,9 +133,11 @@ def plot_certificates(
         The axes' extent: the barriers and I (``B``), everything including S (``S``), or
         ``auto``: ``B`` when S is more than :data:`ZOOM_RATIO` times larger in either axis
         (S would make B a dot), else ``S``.
-    aspect : {"equal", "auto"}
-        ``equal`` (the paper's figures: circles look round) or ``auto`` (each axis fills
-        the figure: projections on coordinates of very different scales).
+    aspect : {"auto", "equal", "free"}
+        ``equal`` (the paper's figures: circles look round), ``free`` (each axis fills the
+        figure: projections on coordinates of very different scales, which ``equal`` draws
+        as slivers) or ``auto``: ``equal`` unless the ranges differ by more than
+        :data:`ASPECT_RATIO`.
 
     Returns
     -------
@@ -350,7 +354,11 @@ def plot_certificates(
     ax.plot(0, 0, "k+", ms=6)
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
-    if aspect == "equal":
+    span = hi - lo
+    equal = aspect == "equal" or (
+        aspect == "auto" and max(span) <= ASPECT_RATIO * max(min(span), 1e-300)
+    )
+    if equal:
         ax.set_aspect("equal", adjustable="box")
     names = loops[0].problem.states
     ax.set_xlabel(names[i0].label)
@@ -369,6 +377,7 @@ def plot_certificates(
         "ylim": [float(v) for v in ax.get_ylim()],
         "trajectories": len(traj_pts),
         "zoomed": zoomed,
+        "equal_aspect": equal,
         "xlabel": ax.get_xlabel(),
         "ylabel": ax.get_ylabel(),
     }

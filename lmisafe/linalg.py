@@ -460,14 +460,21 @@ def exact_pd(M: Any) -> tuple[bool, Fraction]:
 def exact_psd(M: Any) -> tuple[bool, Fraction]:
     """Exact test that the symmetric rational matrix M is positive semidefinite.
 
-    Elimination with the largest remaining diagonal entry as pivot; returns the verdict and
-    the smallest pivot used (0 when the remaining block vanished, negative when violated; a
-    zero diagonal with a nonzero off-diagonal entry in its row is a violation, reported as
-    pivot -1).
+    Positive definite matrices are decided (and their pivots reported) by :func:`exact_pd`;
+    otherwise elimination with the largest remaining diagonal entry as pivot; returns the
+    verdict and the smallest pivot used (0 when the remaining block vanished, negative when
+    violated; a zero diagonal with a nonzero off-diagonal entry in its row is a violation,
+    reported as pivot -1).
     """
     a = _rows(M)
     _check_symmetric(a, "exact_psd")
     n = len(a)
+    # positive definite (exact_pd: one fraction-free LU in C with python-flint, the same
+    # natural-order pivots in Fractions without) implies semidefinite; only a matrix that is
+    # not definite (singular at the boundary, or violated) needs the pivoted elimination
+    definite, pivot = exact_pd(a)
+    if definite:
+        return True, pivot
     active = list(range(n))
     smallest: Fraction | None = None
     while active:

@@ -213,3 +213,14 @@ def test_cartpole_walkthrough_names_units_and_safety() -> None:
     assert ro.inputs[0]["name"] == "F" and ro.inputs[0]["saturation_possible"] is True
     rep = simulate(closed_loop_from_certificate(Certificate.of(cert)), samples=3, t_final=5.0)
     assert rep.safe and rep.runs
+
+
+def test_simulate_names_the_states(tmp_path: Path) -> None:
+    cert = design(load_problem(write(tmp_path, NAMED))).certificate
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps(cert))
+    r = runner.invoke(app, ["simulate", str(f), "--samples", "2", "--t-final", "2", "--json"])
+    assert r.exit_code == 0, r.stderr
+    assert json.loads(r.stdout)["states"][1] == {"name": "theta", "unit": "rad"}
+    r = runner.invoke(app, ["simulate", str(f), "--samples", "2", "--t-final", "2"])
+    assert "theta [rad] = " in r.stdout

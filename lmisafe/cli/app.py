@@ -506,14 +506,16 @@ def simulate(
             check_output_dir(out)
         loop = closed_loop_from_certificate(Certificate.read(cert))
         rep = run_simulation(loop, samples=samples, alpha=alpha, t_final=t_final, seed=seed)
+        # the states' names, for the per-state numbers (x0 of every run)
+        names = {"states": [sig.to_dict() for sig in loop.problem.states]}
         if out is not None:
-            atomic_write_text(out, certificate_to_json(rep.to_dict()))
+            atomic_write_text(out, certificate_to_json(rep.to_dict() | names))
         if json_out:
-            emit_json(rep.to_dict())
+            emit_json(rep.to_dict() | names)
         elif not quiet:
             from lmisafe.cli.report import print_simulation
 
-            print_simulation(out_console(), rep, str(cert))
+            print_simulation(out_console(), rep, str(cert), loop.problem.states)
         if not rep.safe:
             err.print(f"{cert}: {rep.message}")
         elif rep.barrier_exceeded and not quiet:

@@ -6,7 +6,7 @@ Presentation only: takes results and certificates, computes nothing but display 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
@@ -323,7 +323,9 @@ def print_compare(console: Console, rows: list[Any], title: str) -> None:
     )
 
 
-def print_simulation(console: Console, rep: Any, source: str) -> None:
+def print_simulation(
+    console: Console, rep: Any, source: str, states: Sequence[Any] = ()
+) -> None:
     """A :class:`~lmisafe.studies.simulate.SimulationReport`: one row per α, then the totals."""
     from rich.table import Table
 
@@ -359,8 +361,10 @@ def print_simulation(console: Console, rep: Any, source: str) -> None:
         "of the time"
     )
     w = rep.worst
+    names = [sig.label for sig in states] or [f"x{i + 1}" for i in range(len(w.x0))]
+    x0 = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, w.x0, strict=True))
     console.print(
-        f"worst initial point: x0 = [{', '.join(f'{v:.6g}' for v in w.x0)}] ({w.label}, "
+        f"worst initial point: x0 = ({escape(x0)}) ({w.label}, "
         f"∂{w.start}), max x'Sx/s = {w.max_safe_level:.6f}"
     )
     console.print(f"[{style(rep.status)}]{rep.message}[/]")

@@ -323,9 +323,7 @@ def print_compare(console: Console, rows: list[Any], title: str) -> None:
     )
 
 
-def print_simulation(
-    console: Console, rep: Any, source: str, states: Sequence[Any] = ()
-) -> None:
+def print_simulation(console: Console, rep: Any, source: str, states: Sequence[Any] = ()) -> None:
     """A :class:`~lmisafe.studies.simulate.SimulationReport`: one row per α, then the totals."""
     from rich.table import Table
 

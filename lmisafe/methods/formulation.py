@@ -154,10 +154,10 @@ class Formulation:
         asymptotically infeasible.  One Problem per (``bounded``, ``solver``): cvxpy caches
         one compiled chain per Problem object, so a fallback to another solver does not throw
         away the first solver's compilation (the next point of a sweep would recompile).
-        Clarabel and ``ipm`` share one.
+        Clarabel, ``ipm`` and ``qics`` share one.
         """
-        # lmisafe's ipm reads the same compiled data as Clarabel: one program for both
-        key = (bounded, "clarabel" if solver in (None, "ipm") else solver)
+        # lmisafe's ipm and the QICS adapter read the same compiled data as Clarabel
+        key = (bounded, "clarabel" if solver in (None, "ipm", "qics") else solver)
         if key not in self._problems:
             cons = self.constraints + (self.bounded_constraints if bounded else [])
             self._problems[key] = cp.Problem(self.objective, cons)

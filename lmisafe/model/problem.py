@@ -47,7 +47,7 @@ MAGNITUDE = 1e100
 
 OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")
 FORMULATIONS = ("paper", "exact")
-SOLVERS = ("clarabel", "ipm", "scs", "auto")  # auto: lmisafe.solve.choose_solver
+SOLVERS = ("clarabel", "ipm", "qics", "scs", "auto")  # auto: lmisafe.solve.choose_solver
 
 # The allowed keys of each section: anything else is a typo and an error.
 SCHEMA: dict[str, Any] = {

@@ -1,8 +1,9 @@
 """A solver called on cvxpy's compiled data, primal values only: :func:`solve_direct`.
 
-Two backends take the same data: Clarabel, and lmisafe's own interior-point method
+Three backends take the same data: Clarabel, lmisafe's own interior-point method
 (:mod:`lmisafe.solving.ipm`, ``solver.name: ipm``) for the large LMI programs, where Clarabel's
-sparse KKT factorization is the bottleneck.
+sparse KKT factorization is the bottleneck, and QICS (:mod:`lmisafe.solving.qics_backend`,
+``solver.name: qics``), ipm's fallback when installed.
 
 ``cvxpy.Problem.solve`` does, per call: the compile (for a DPP program already compiled, only
 the parameter application), the solver call, and then the *inversion* of the whole reduction
@@ -60,7 +61,7 @@ import numpy as np
 from lmisafe._cvxpy import import_cvxpy
 from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 
-__all__ = ["DirectRun", "solve_direct"]
+__all__ = ["DirectRun", "blas_threads", "ipm_threads", "solve_direct"]
 
 
 @dataclass(frozen=True)
@@ -86,6 +87,37 @@ class DirectRun:
     compile_time: float
     wall_time: float
     note: str = ""
+
+
+#: ipm's BLAS threads on a machine of at most this many cores: one (bench/bench_threads.py:
+#: two threads on two cores that other processes share were 1.7-5x slower than one).
+IPM_ONE_THREAD_UP_TO_CORES = 2
+
+
+def ipm_threads() -> int | None:
+    """The rule for ipm's BLAS threads: one on a machine of at most
+    :data:`IPM_ONE_THREAD_UP_TO_CORES` cores (a second thread there competes with every
+    other process for the same two cores, and the Schur products are memory-bound), the
+    library's default (None: all cores) above.  ``settings.ipm["threads"]`` or the
+    environment variable ``LMISAFE_IPM_THREADS`` overrides it."""
+    import os
+
+    env = os.environ.get("LMISAFE_IPM_THREADS", "").strip()
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    return 1 if (os.cpu_count() or 1) <= IPM_ONE_THREAD_UP_TO_CORES else None
+
+
+def blas_threads(threads: int | None) -> Any:
+    """A context limiting the BLAS thread pools to ``threads`` (threadpoolctl); a no-op
+    context for None."""
+    import contextlib
+
+    if threads is None:
+        return contextlib.nullcontext()
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=threads, user_api="blas")
 
 
 def solve_direct(
@@ -127,8 +159,8 @@ def solve_direct(
 
     from lmisafe.solving import ipm
 
-    if backend not in ("clarabel", "ipm"):
-        raise ValueError(f"solve_direct has no backend {backend!r} (clarabel or ipm)")
+    if backend not in ("clarabel", "ipm", "qics"):
+        raise ValueError(f"solve_direct has no backend {backend!r} (clarabel, ipm or qics)")
     opts = settings.options(backend)
     t0 = time.perf_counter()
     stash = _COMPILED.get(prob)
@@ -153,18 +185,27 @@ def solve_direct(
     t1 = time.perf_counter()
     solver = chain.solver
     note = ""
-    if backend == "ipm":
+    if backend in ("ipm", "qics"):
         if dims.exp or dims.soc or dims.p3d or dims.psd is None:
             raise cp.error.SolverError(
-                "ipm solves linear objectives over LMIs (zero, orthant and PSD cones) only; "
-                "this program has other cones (e.g. max-logdet's exponential cones)"
+                f"{backend} solves linear objectives over LMIs (zero, orthant and PSD cones) "
+                "only here; this program has other cones (e.g. max-logdet's exponential cones)"
             )
-        res = ipm.solve(
-            q, A, np.atleast_1d(b), dims.zero, dims.nonneg, list(dims.psd), opts, verbose
-        )
+        if backend == "qics":
+            from lmisafe.solving import qics_backend
+
+            res = qics_backend.solve(
+                q, A, np.atleast_1d(b), dims.zero, dims.nonneg, list(dims.psd), opts, verbose
+            )
+        else:
+            threads = opts.pop("threads", None) or ipm_threads()
+            with blas_threads(threads):
+                res = ipm.solve(
+                    q, A, np.atleast_1d(b), dims.zero, dims.nonneg, list(dims.psd), opts, verbose
+                )
         status, x, n_it, t_solve = res.status, res.x, res.iterations, res.solve_time
         obj_val = res.obj_val
-        if status == "infeasible":
+        if status == "infeasible" and backend == "ipm":
             note = (
                 "ipm: Farkas test on the dual iterate, no solution with |x| < "
                 f"{opts.get('infeasible_radius', ipm.SETTINGS['infeasible_radius']):g}"
@@ -172,7 +213,7 @@ def solve_direct(
             )
         elif res.info:
             note = (
-                f"ipm: relative gap {res.info['relgap']:.1e}, relative residuals primal "
+                f"{backend}: relative gap {res.info['relgap']:.1e}, relative residuals primal "
                 f"{res.info['pres']:.1e}, dual {res.info['dres']:.1e}"
             )
     else:

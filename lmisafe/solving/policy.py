@@ -115,11 +115,22 @@ def _solve_once(
     from lmisafe.solving.direct import solve_direct
 
     cp = import_cvxpy()
-    if solver not in ("clarabel", "ipm", "scs"):
+    if solver not in ("clarabel", "ipm", "qics", "scs"):
         raise ValueError(f"no solver named {solver!r} (auto is resolved by run_policy)")
     prob = form.cvx_problem(bounded, solver)
     kwargs: dict[str, Any] = {"verbose": verbose, **settings.options(solver)}
-    if (solver == "clarabel" and settings.direct) or solver == "ipm":
+    if solver == "qics":
+        from lmisafe.solving.qics_backend import available
+
+        if not available():
+            return Attempt(
+                solver,
+                bounded,
+                "solver_error",
+                0.0,
+                message="qics is not installed (pip install 'lmisafe[large]')",
+            )
+    if (solver == "clarabel" and settings.direct) or solver in ("ipm", "qics"):
         t0 = time.perf_counter()
         try:
             run = solve_direct(prob, settings, verbose, backend=solver)
@@ -266,6 +277,19 @@ def _auxiliary_solver(settings: SolverSettings) -> AuxSolve:
     return solve
 
 
+def fallback_for(first: str) -> str:
+    """The second solver of the plan: SCS after Clarabel; after ipm, QICS when it is
+    installed (1.2-1.8x ipm's time on these programs, where Clarabel takes 25x at
+    32 x 16), else Clarabel; Clarabel after QICS or SCS."""
+    if first == "clarabel":
+        return "scs"
+    if first == "ipm":
+        from lmisafe.solving.qics_backend import available
+
+        return "qics" if available() else "clarabel"
+    return "clarabel"
+
+
 def run_policy(
     form: Formulation,
     problem: Problem,
@@ -304,12 +328,15 @@ def run_policy(
     if first == "auto":
         first, reason = choose_solver(problem)
         auto = {"chose": first, "reason": reason}
-    elif first == "ipm" and problem.design.objective == "max-logdet":
-        # ipm takes no exponential cones: asking it anyway would skip the bounded retry
-        # of the solver that can (an infeasible problem then ended in exit 3)
+    elif first in ("ipm", "qics") and problem.design.objective == "max-logdet":
+        # ipm and qics (here) take no exponential cones: asking them anyway would skip the
+        # bounded retry of the solver that can (an infeasible problem then ended in exit 3)
+        auto = {
+            "chose": "clarabel",
+            "reason": f"max-logdet needs exponential cones; {first} has none here",
+        }
         first = "clarabel"
-        auto = {"chose": first, "reason": "max-logdet needs exponential cones; ipm has none"}
-    second = "scs" if first == "clarabel" else "clarabel"
+    second = fallback_for(first)
     plan = [(first, False)]
     if form.has_bounded_variant:
         plan.append((first, True))

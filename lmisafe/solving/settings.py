@@ -50,6 +50,9 @@ class SolverSettings:
         Clarabel's settings (its own defaults for anything not given; default none).
     ipm : mapping
         Options of :func:`lmisafe.solving.ipm.solve` over ``ipm.SETTINGS`` (default none).
+    qics : mapping
+        Options of ``qics.Solver`` (:mod:`lmisafe.solving.qics_backend`; default: 100
+        iterations, quiet).
     prove_infeasibility : bool
         Check a Farkas certificate after a solver's "infeasible" (the policy's ``refute``);
         off, such an attempt ends ``undecided``.  A search step that only asks "certified or
@@ -67,16 +70,17 @@ class SolverSettings:
     scs: Mapping[str, Any] = field(default_factory=lambda: SCS_DEFAULTS)
     clarabel: Mapping[str, Any] = field(default_factory=dict)
     ipm: Mapping[str, Any] = field(default_factory=dict)
+    qics: Mapping[str, Any] = field(default_factory=dict)
     direct: bool = True
     prove_infeasibility: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("scs", "clarabel", "ipm"):
+        for name in ("scs", "clarabel", "ipm", "qics"):
             object.__setattr__(self, name, _frozen(getattr(self, name)))
 
     def options(self, solver: str) -> dict[str, Any]:
-        """A fresh dict of the options for ``solver`` (``scs``, ``clarabel`` or ``ipm``)."""
-        if solver not in ("scs", "clarabel", "ipm"):
+        """A fresh dict of the options for ``solver`` (``scs``, ``clarabel``, ``ipm``, ``qics``)."""
+        if solver not in ("scs", "clarabel", "ipm", "qics"):
             raise ValueError(f"no settings for a solver named {solver!r}")
         return dict(getattr(self, solver))
 

@@ -1,0 +1,82 @@
+"""solver.name: qics (the QICS adapter on cvxpy's compiled data), ipm's fallback, and the
+BLAS-thread rule of ipm (issue 21)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import lmisafe
+from lmisafe.solving import policy, qics_backend
+from lmisafe.solving.direct import blas_threads, ipm_threads
+
+ROOT = Path(__file__).resolve().parent.parent
+EX1 = ROOT / "problems" / "example1.yaml"
+EX2 = ROOT / "problems" / "example2.yaml"
+
+
+def test_svec_to_full_maps_clarabel_triangles_to_row_major_matrices() -> None:
+    rng = np.random.default_rng(0)
+    n = 5
+    X = rng.standard_normal((n, n))
+    X = X + X.T
+    svec = np.array(
+        [X[i, j] * (1.0 if i == j else np.sqrt(2.0)) for j in range(n) for i in range(j + 1)]
+    )
+    np.testing.assert_allclose(qics_backend.svec_to_full(n) @ svec, X.ravel(), atol=1e-14)
+
+
+def test_qics_design_is_verified_and_matches_clarabel() -> None:
+    got = lmisafe.design(lmisafe.load_problem(EX2, ["solver.name=qics"]))
+    ref = lmisafe.design(lmisafe.load_problem(EX2, ["solver.name=clarabel"]))
+    assert got.feasible and ref.feasible
+    assert got.certificate["solver"]["name"] == "qics"
+    assert lmisafe.verify_certificate(got.certificate, exact=True).valid
+    # the same optimum (OP2: trace W) to the solvers' tolerance
+    t_got = np.trace(np.linalg.inv(got.certificate["barrier"]["P"]))
+    t_ref = np.trace(np.linalg.inv(ref.certificate["barrier"]["P"]))
+    assert t_got == pytest.approx(t_ref, rel=1e-4)
+
+
+def test_qics_infeasible_is_proved_not_trusted() -> None:
+    res = lmisafe.design(lmisafe.load_problem(EX1, ["solver.name=qics", "initial.h=0.8"]))
+    assert res.status == "infeasible" and res.evidence is not None and res.evidence.proved
+    # QICS ends this asymptotically infeasible program without a verdict (solver_error, as
+    # on the issue's 64 x 16 instance); the fallback's "infeasible" is what the Farkas
+    # check proved
+    assert res.attempts[0].solver == "qics"
+    assert res.attempts[-1].solver == "clarabel"
+    assert res.attempts[-1].status.startswith("infeasible")
+
+
+def test_fallback_after_ipm_is_qics_when_installed(monkeypatch) -> None:
+    assert policy.fallback_for("ipm") == "qics"
+    assert policy.fallback_for("clarabel") == "scs"
+    assert policy.fallback_for("qics") == "clarabel"
+    monkeypatch.setattr(qics_backend, "available", lambda: False)
+    assert policy.fallback_for("ipm") == "clarabel"
+    # asked for explicitly without the package: a solver_error naming the extra, and the
+    # fallback (Clarabel) still certifies
+    res = lmisafe.design(lmisafe.load_problem(EX1, ["solver.name=qics"]))
+    assert res.feasible
+    assert "lmisafe[large]" in res.attempts[0].message
+    assert res.certificate["solver"]["name"] == "clarabel"
+
+
+def test_ipm_thread_rule(monkeypatch) -> None:
+    from threadpoolctl import threadpool_info
+
+    monkeypatch.delenv("LMISAFE_IPM_THREADS", raising=False)
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    assert ipm_threads() == 1
+    monkeypatch.setattr("os.cpu_count", lambda: 16)
+    assert ipm_threads() is None
+    monkeypatch.setenv("LMISAFE_IPM_THREADS", "3")
+    assert ipm_threads() == 3
+    with blas_threads(1):
+        blas = [i for i in threadpool_info() if i["user_api"] == "blas"]
+        assert blas and all(i["num_threads"] == 1 for i in blas)
+    res = lmisafe.design(lmisafe.load_problem(EX2, ["solver.name=ipm"]))
+    assert res.feasible and res.certificate["solver"]["name"] == "ipm"

@@ -72,7 +72,11 @@ def test_flint_and_fraction_backends_agree(monkeypatch):
         fast = exact_pd(Mq), matmul(X, X.T)
         monkeypatch.setenv("LMISAFE_EXACT_BACKEND", "fraction")
         slow = exact_pd(Mq), matmul(X, X.T)
-        assert fast[0] == slow[0]
+        assert fast[0][0] == slow[0][0]  # the verdict
+        # the smallest pivot: exact, or (proved definite in ball arithmetic) its midpoint,
+        # within 2^-100 relative of the exact one -- the same float for display
+        assert abs(fast[0][1] - slow[0][1]) <= abs(slow[0][1]) * Fraction(1, 2**100)
+        assert float(fast[0][1]) == float(slow[0][1])
         assert (fast[1] == slow[1]).all()
 
 
@@ -90,3 +94,24 @@ def test_exact_verify_is_the_same_with_either_backend(monkeypatch, name):
     assert [(r.name, r.status, r.pivot) for r in fast.results] == [
         (r.name, r.status, r.pivot) for r in slow.results
     ]
+
+
+def test_ball_arithmetic_defers_to_the_exact_lu_when_undecided():
+    """A definite matrix whose second pivot (1e-60) is far below the balls' 128-bit radius:
+    the ball LDL^T cannot decide, the exact LU proves it; the singular neighbour is refused."""
+    from fractions import Fraction
+
+    import flint
+
+    from lmisafe.linalg import _ball_ldl_pd
+
+    tiny = Fraction(1, 10**60)
+    M = np.array([[Fraction(1), Fraction(1)], [Fraction(1), 1 + tiny]], dtype=object)
+    Mq = flint.fmpq_mat(2, 2, [flint.fmpq(x.numerator, x.denominator) for x in M.flat])
+    assert _ball_ldl_pd(flint, Mq) is None
+    assert exact_pd(M) == (True, tiny)
+    S = np.array([[Fraction(1), Fraction(1)], [Fraction(1), Fraction(1)]], dtype=object)
+    assert exact_pd(S)[0] is False
+    big = np.array([[Fraction(2), Fraction(1)], [Fraction(1), Fraction(2)]], dtype=object)
+    Bq = flint.fmpq_mat(2, 2, [flint.fmpq(x.numerator, x.denominator) for x in big.flat])
+    assert _ball_ldl_pd(flint, Bq) == Fraction(3, 2)  # exact here: the balls are points

@@ -401,16 +401,9 @@ def sweep(
         if out is not None:
             check_output_dir(out)  # before the sweep runs
         if plot_out is not None:
-            from lmisafe.cli.plot import FORMATS
+            from lmisafe.cli.plot import figure_format
 
-            if plot_out.suffix.lower() not in FORMATS:
-                raise InputError(
-                    "",
-                    source=str(plot_out),
-                    field="--plot",
-                    expected="a file name ending in " + ", ".join(FORMATS),
-                    found=repr(plot_out.suffix or plot_out.name),
-                )
+            figure_format(plot_out, "--plot")
             check_output_dir(plot_out)
         if certs is not None:  # an existing writable directory, or one that can be created
             check_output_dir(certs / "certificate.json" if certs.is_dir() else certs)

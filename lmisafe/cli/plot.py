@@ -37,7 +37,7 @@ from lmisafe.model.sets import ellipse_2d, projection
 from lmisafe.studies.simulate import sample_trajectories
 from lmisafe.studies.trajectories import ClosedLoop
 
-__all__ = ["FORMATS", "parse_dims", "plot_certificates", "plot_sweep"]
+__all__ = ["FORMATS", "figure_format", "parse_dims", "plot_certificates", "plot_sweep"]
 
 FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
 OBJECTIVE_NAMES = {"max-trace": "OP2 (28)", "feasibility": "feasibility"}
@@ -48,6 +48,20 @@ ASPECTS = ("auto", "equal", "free")
 ASPECT_RATIO = 3.0
 #: ``zoom: auto`` zooms to the barriers when S is this many times larger in an axis.
 ZOOM_RATIO = 4.0
+
+
+def figure_format(out: Path, option: str) -> str:
+    """The figure format of a file name (its suffix), or exit 2 naming ``option``."""
+    fmt = FORMATS.get(out.suffix.lower())
+    if fmt is None:
+        raise InputError(
+            "",
+            source=str(out),
+            field=option,
+            expected="a file name ending in " + ", ".join(FORMATS),
+            found=repr(out.suffix or "no suffix"),
+        )
+    return fmt
 
 
 def parse_dims(text: str, n_x: int) -> tuple[int, int]:
@@ -150,15 +164,7 @@ def plot_certificates(
         Unknown suffix, missing directory, mixed state dimensions, bad ``dims`` (exit 2).
     """
     out = Path(out)
-    fmt = FORMATS.get(out.suffix.lower())
-    if fmt is None:
-        raise InputError(
-            "",
-            source=str(out),
-            field="--out",
-            expected="a file name ending in " + ", ".join(FORMATS),
-            found=repr(out.suffix or "no suffix"),
-        )
+    fmt = figure_format(out, "--out")
     from lmisafe.checking.certificate import check_output_dir
     from lmisafe.studies.simulate import check_run_options
 
@@ -397,15 +403,7 @@ def plot_sweep(result: Any, out: str | os.PathLike[str]) -> dict[str, Any]:
     :class:`~lmisafe.studies.sweep.BisectResult` (its probes, in value order).
     """
     out = Path(out)
-    fmt = FORMATS.get(out.suffix.lower())
-    if fmt is None:
-        raise InputError(
-            "",
-            source=str(out),
-            field="--plot",
-            expected="a file name ending in " + ", ".join(FORMATS),
-            found=repr(out.suffix or "no suffix"),
-        )
+    fmt = figure_format(out, "--plot")
     import matplotlib
 
     matplotlib.use("Agg")

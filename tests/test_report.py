@@ -108,3 +108,12 @@ def test_verify_table_says_what_is_checked() -> None:
     r = runner.invoke(app, ["verify", str(ROOT / "examples" / "example2-minimal.cert.json")])
     assert r.exit_code == 0
     assert "def. B" in r.stdout and "off-diag 0" in r.stdout
+
+
+def test_condition_rows_name_the_inputs() -> None:
+    from lmisafe.cli.report import _named
+
+    assert _named("(27) input 1", ["F"]) == "(27) input 1 (F)"
+    assert _named("B ⊆ D_u input 2", ["F", "tau"]) == "B ⊆ D_u input 2 (tau)"
+    assert _named("(27) input 1", ["u1"]) == "(27) input 1"  # unnamed problem
+    assert _named("(26) vertex 1", ["F"]) == "(26) vertex 1"

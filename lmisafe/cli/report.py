@@ -78,7 +78,19 @@ def _checked(r: Any, exact: bool) -> str:
     return label + f"{r.min_eig:.4g}"
 
 
-def margins_table(report: Report, title: str) -> Table:
+def _named(condition: str, inputs: Sequence[str]) -> str:
+    """``(27) input 1`` -> ``(27) input 1 (F)`` when the problem names its inputs."""
+    import re
+
+    def name(m: re.Match[str]) -> str:
+        j = int(m.group(1)) - 1
+        named = 0 <= j < len(inputs) and inputs[j] != f"u{j + 1}"  # not the default name
+        return f"{m.group(0)} ({inputs[j]})" if named else m.group(0)
+
+    return re.sub(r"input (\d+)", name, condition) if inputs else condition
+
+
+def margins_table(report: Report, title: str, inputs: Sequence[str] = ()) -> Table:
     """One row per condition: name, where it comes from, the checked quantity (and, in
     exact mode, the smallest LDL^T pivot, else the float bound on the eigenvalue), verdict."""
     from rich.table import Table
@@ -94,7 +106,7 @@ def margins_table(report: Report, title: str) -> Table:
         colour = style(r.status)
         extra = r.pivot if exact else r.bound
         t.add_row(
-            r.name,
+            escape(_named(r.name, inputs)),
             _source(r),
             _checked(r, exact),
             "" if extra is None or r.kind == "structure" else f"{extra:.2g}",
@@ -193,7 +205,8 @@ def _none(items: list[str]) -> str:
 def print_report(console: Console, report: Report, source: str, ro: Readout | None = None) -> None:
     """The verification report of ``lmisafe verify``: conditions, slacks, verdict, and for a
     valid certificate its read-out."""
-    console.print(margins_table(report, f"{source}: {report.method} ({report.mode})"))
+    names = [i["name"] for i in ro.inputs] if ro is not None else []
+    console.print(margins_table(report, f"{source}: {report.method} ({report.mode})", names))
     if report.slacks:
         console.print(slacks_table(report))
     colour = style(report.status)
@@ -249,11 +262,12 @@ def print_design(
         console.print(line)
     s = c.section("solver")
     console.print(solver_line(s))
-    console.print(margins_table(report, "independent check (P-coordinates)"))
-    console.print(f"[green]{report.message}[/]")
     from lmisafe.checking.readout import try_readout
 
     ro = try_readout(c.document)
+    names = [i["name"] for i in ro.inputs] if ro is not None else []
+    console.print(margins_table(report, "independent check (P-coordinates)", names))
+    console.print(f"[green]{report.message}[/]")
     if ro is not None:
         print_readout(console, ro)
     console.print(f"certified: {report.certified}")

@@ -115,9 +115,17 @@ def _bundled_with_max_h(problems_dir) -> list[lmisafe.Problem]:
 def test_max_h_equals_the_bisection_boundary_on_bundled_problems(problems_dir):
     problems = _bundled_with_max_h(problems_dir)
     names = {pr.source.rsplit("/", 1)[-1] for pr in problems}
-    expected = {f"{x}.yaml" for x in ("example1", "example2", "example2-analysis", "nominal")}
+    expected = {
+        f"{x}.yaml" for x in ("cartpole", "example1", "example2", "example2-analysis", "nominal")
+    }
     assert expected | {"example2-parametric.yaml"} == names  # all but Theorem 3's
     for pr in problems:
+        if pr.name == "cartpole":
+            # soundness only: its bisection stops at an undecided probe 0.4% above h (the
+            # fixed-h programs past the boundary are only asymptotically infeasible), so
+            # the probes cannot pin h to REL from above
+            _compare_with_bisection(pr)
+            continue
         _assert_matches_bisection(pr)
 
 

@@ -163,10 +163,15 @@ def test_problem_data_round_trip_and_congruence() -> None:
 
 
 def test_bundled_problems_are_already_balanced() -> None:
-    """S/s = I and limits within a decade of 1: the identity, so the paper's numbers stay."""
+    """The paper's problems: S/s = I and limits within a decade of 1, the identity, so the
+    paper's numbers stay.  The cart-pole, written in engineering units with I far inside S,
+    is solved in balanced coordinates."""
     for f in sorted(PROBLEMS.glob("*.yaml")):
         prob = lmisafe.load_problem(f)
         scaled, sc = balance(prob)
+        if f.name == "cartpole.yaml":
+            assert not sc.is_identity and scaled is not prob
+            continue
         assert sc.is_identity, (f.name, sc.rule)
         assert scaled is prob
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import lmisafe
-from lmisafe.methods import GIVEN, USES, all_methods, default_method, get_method
+from lmisafe.methods import CONTINUOUS, GIVEN, USES, all_methods, default_method, get_method
 from lmisafe.methods.loading import problem_from_dict
 
 #: max-h and the bisection's boundary agree to this (relative), the issue's bound.
@@ -116,7 +116,9 @@ def test_max_h_equals_the_bisection_boundary_on_bundled_problems(problems_dir):
     problems = _bundled_with_max_h(problems_dir)
     names = {pr.source.rsplit("/", 1)[-1] for pr in problems}
     expected = {f"{x}.yaml" for x in ("example1", "example2", "example2-analysis", "nominal")}
-    assert expected | {"example2-parametric.yaml"} == names  # all but Theorem 3's
+    assert (
+        expected | {"example2-parametric.yaml", "example1-dt.yaml"} == names
+    )  # all but Theorem 3's
     for pr in problems:
         _assert_matches_bisection(pr)
 
@@ -144,10 +146,12 @@ SEED0, SPREAD, UMAX = 1000, 0.5, (1.0, 3.0)
 
 
 def _exact_methods() -> list[str]:
-    """The methods with the exact formulation and max-h (Theorem 4 and its variants,
-    Corollary 5), by name."""
+    """The continuous-time methods with the exact formulation and max-h (Theorem 4 and its
+    variants, Corollary 5), by name (the random plants are continuous)."""
     return sorted(
-        m.name for m in all_methods() if "exact" in m.formulations and "max-h" in m.objectives
+        m.name
+        for m in all_methods()
+        if "exact" in m.formulations and "max-h" in m.objectives and m.time == CONTINUOUS
     )
 
 

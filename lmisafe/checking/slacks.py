@@ -49,6 +49,8 @@ def semantic_slacks(v: Mapping[str, Any]) -> list[dict[str, Any]]:
     * ``closed-loop decrease``: max over the vertices and over x'Px = 1 of d/dt x'Px along
       x' = (A_i + B_i K) x, i.e. the largest eigenvalue of L^-1 (A_cl'P + P A_cl) L^-T with
       P = L L'; < 0 means x'Px decreases on the unsaturated closed loop at every vertex.
+      For a discrete-time problem (``v["discrete"]``): x+ = (A_i + B_i K) x and
+      A_cl'P A_cl - P in place of A_cl'P + P A_cl.
 
     A slack that cannot be computed (P not positive definite, p <= 0) is reported as None.
     """
@@ -107,14 +109,18 @@ def semantic_slacks(v: Mapping[str, Any]) -> list[dict[str, Any]]:
             worst = -math.inf
             for A, B in zip(v["A"], v["B"], strict=True):
                 Acl = A + B @ K
-                C = Li @ (Acl.T @ P + P @ Acl) @ Li.T
+                D = Acl.T @ P @ Acl - P if discrete else Acl.T @ P + P @ Acl
+                C = Li @ D @ Li.T
                 worst = max(worst, float(np.linalg.eigvalsh((C + C.T) / 2).max()))
             return worst
 
+        discrete = bool(v.get("discrete"))
         out.append(
             _slack(
                 "closed-loop decrease",
-                "max over vertices, x'Px = 1 of d/dt x'Px (u = Kx)",
+                "max over vertices, x'Px = 1 of "
+                + ("V(x+) - V(x)" if discrete else "d/dt x'Px")
+                + " (u = Kx)",
                 attempt(decrease),
                 "<",
                 0.0,

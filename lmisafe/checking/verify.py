@@ -250,6 +250,8 @@ def certificate_values(
         "s": problem.s,
         "u_max": problem.u_max,
     }
+    if problem.discrete:  # read by the slacks only (the conditions are the method's)
+        v["discrete"] = True
     if problem.K is not None:
         v["K_given"] = problem.K
     formulation = c.formulation

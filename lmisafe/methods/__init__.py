@@ -31,7 +31,9 @@ if TYPE_CHECKING:
     from lmisafe.model.problem import Problem
 
 __all__ = [
+    "CONTINUOUS",
     "DESIGNS",
+    "DISCRETE",
     "GIVEN",
     "IGNORES",
     "REGISTRY",
@@ -50,6 +52,8 @@ __all__ = [
 DESIGNS, GIVEN = "designs", "given"
 #: ``Method.saturation``: the method's model uses the limits mu_0 (model (7)) or not (3).
 USES, IGNORES = "uses", "ignores"
+#: ``Method.time``: the time kind of the model the method's theorem is about (``time.kind``).
+CONTINUOUS, DISCRETE = "continuous", "discrete"
 
 #: Monotone fields of feasibility (for sweeps): dotted-field regex -> (direction, reason).
 #: ``decreasing``: feasible at v implies feasible at every smaller value.
@@ -142,6 +146,9 @@ class Method:
         The certificate's informational ``variables`` (the solver's W, Y, Z, R...) as
         :class:`Field` s with their ``units`` (the conditions do not read them; the change of
         coordinates maps them back like the fields).
+    time : str
+        ``continuous`` (x' = A x + B u, the paper's methods) or ``discrete``
+        (x+ = A x + B u): the ``time.kind`` of the problems it applies to.
     """
 
     name: str
@@ -165,11 +172,13 @@ class Method:
     unsaturated: str | None = None
     report_notes: Callable[[Mapping[str, Any]], list[str]] | None = None
     variables: Mapping[str, Field] = field(default_factory=dict)
+    time: str = CONTINUOUS
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""
         gain_ok = (problem.K is not None) == (self.gain == GIVEN)
-        return gain_ok and problem.saturated == (self.saturation == USES)
+        time_ok = problem.time.kind == self.time
+        return gain_ok and time_ok and problem.saturated == (self.saturation == USES)
 
     def formulation_for(self, problem: Problem) -> str:
         """The formulation ``problem`` runs in: the file's ``design.formulation``, else
@@ -207,6 +216,13 @@ class Method:
             return InputError("", source=src, field=fld, expected=expected, found=found)
 
         m, d = self.name, problem.design
+        if problem.time.kind != self.time:
+            same = [x.name for x in all_methods() if x.time == problem.time.kind]
+            raise fail(
+                "design.method",
+                f"a method for time.kind {problem.time.kind} ({', '.join(same) or 'none'})",
+                f"{m}, a method for time.kind {self.time}",
+            )
         if self.saturation == USES and not problem.saturated:
             alt = [x for x in all_methods() if x.saturation != USES]
             raise fail(

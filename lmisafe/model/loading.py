@@ -27,10 +27,12 @@ from lmisafe.model.problem import (
     OBJECTIVES,
     SCHEMA,
     SOLVERS,
+    TIME_KINDS,
     VERTEX_KEYS,
     DesignOptions,
     Problem,
     SolverOptions,
+    TimeModel,
 )
 
 __all__ = ["build_problem", "read_problem", "read_problem_dict", "safe_loader"]
@@ -572,5 +574,27 @@ def build_problem(
         parameters=parameters,
         vertex_params=vparams,
         source=source,
+        time=_time(c, top.get("time")),
     )
     return prob
+
+
+def _time(c: _Checker, raw: Any) -> TimeModel:
+    """The ``time`` section: ``kind`` continuous (default) or discrete; ``step`` T > 0,
+    optional and informational for a discrete model, refused for a continuous one (a
+    continuous model has no step; ``lmisafe discretize --step T`` makes a discrete one)."""
+    if raw is None:
+        return TimeModel()
+    t = c.mapping(raw, "time", list(SCHEMA["time"]))
+    kind = c.choice(t.get("kind", "continuous"), "time.kind", TIME_KINDS)
+    step = None
+    if t.get("step") is not None:
+        if kind != "discrete":
+            raise c.fail(
+                "time.step",
+                "no step for time.kind continuous (a step belongs to a discrete model; "
+                "lmisafe discretize --step T converts one)",
+                repr(t["step"]),
+            )
+        step = c.number(t["step"], "time.step", positive=True)
+    return TimeModel(kind=kind, step=step)

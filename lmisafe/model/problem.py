@@ -24,9 +24,11 @@ __all__ = [
     "MAGNITUDE",
     "OBJECTIVES",
     "SCHEMA",
+    "TIME_KINDS",
     "DesignOptions",
     "Problem",
     "SolverOptions",
+    "TimeModel",
 ]
 
 #: Documented limits on a problem file (checked before any numerical work).
@@ -67,6 +69,7 @@ SCHEMA: dict[str, Any] = {
         "y_max": None,
     },
     "solver": {"name": None, "fallback": None, "verbose": None},
+    "time": {"kind": None, "step": None},
 }
 VERTEX_KEYS = ("A", "B", "params")
 
@@ -124,6 +127,34 @@ class SolverOptions:
     verbose: bool = False
 
 
+#: ``time.kind``: x' = A x + B u (the paper's model) or x+ = A x + B u (issue 18).
+TIME_KINDS = ("continuous", "discrete")
+
+
+@dataclass(frozen=True)
+class TimeModel:
+    """The time axis of the model (``time`` in the problem file).
+
+    Attributes
+    ----------
+    kind : str
+        ``continuous`` (default: x' = A(alpha) x + B(alpha) u, the paper's (1)/(7)) or
+        ``discrete`` (x(k+1) = A(alpha) x(k) + B(alpha) u(k)); a method applies to one kind
+        (:attr:`lmisafe.methods.Method.time`).
+    step : float or None
+        The sampling period T > 0 of a discrete model: informational (what ``lmisafe
+        discretize`` used; no condition reads it).  Optional for a discrete model, refused
+        for a continuous one.
+    """
+
+    kind: str = "continuous"
+    step: float | None = None
+
+    @property
+    def discrete(self) -> bool:
+        return self.kind == "discrete"
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
     """An immutable, validated problem (numpy arrays with checked shapes).
@@ -143,6 +174,8 @@ class Problem:
         A given gain (problem P1), ``None`` for co-design (problem P2).
     vertex_params : tuple of dict or None
         For a parametric system, each vertex's parameter values.
+    time : TimeModel
+        Continuous (default) or discrete time (``time`` in the file).
     parameters : dict or None
         For a parametric system (see :mod:`lmisafe.uncertainty`): ``intervals`` (name ->
         [lo, hi], as declared), ``A`` and ``B`` (the entries as written), ``warnings`` and
@@ -164,6 +197,12 @@ class Problem:
     parameters: dict[str, Any] | None = None
     vertex_params: tuple[dict[str, float], ...] | None = None
     source: str = "<problem>"
+    time: TimeModel = field(default_factory=TimeModel)
+
+    @property
+    def discrete(self) -> bool:
+        """A discrete-time model (``time.kind: discrete``)."""
+        return self.time.discrete
 
     @property
     def n_x(self) -> int:
@@ -238,6 +277,10 @@ class Problem:
         if self.description:
             out["description"] = self.description
         out["system"] = system
+        if self.time != TimeModel():  # continuous files and certificates are unchanged
+            out["time"] = {"kind": self.time.kind} | (
+                {"step": self.time.step} if self.time.step is not None else {}
+            )
         if self.u_max is not None:
             out["saturation"] = {"u_max": self.u_max.tolist()}
         out["initial"] = {"H": self.H.tolist(), "h": self.h}

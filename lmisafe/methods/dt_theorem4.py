@@ -1,0 +1,282 @@
+"""``dt-theorem4``: Theorem 4 in discrete time, x(k+1) = A(alpha) x(k) + B(alpha) sat(K x(k)).
+
+The paper's future work (issue 18).  One common W = P^-1, the generalized sector condition
+of Lemma 1 (Gomes da Silva & Tarbouriech 2005) with R = K W, Z = G W, Y = T^-1 diagonal,
+the input region (27) and the lossless containments of the exact formulation (p = 1,
+h H^-1 ⪯ W ⪯ s S^-1, :mod:`lmisafe.methods.containment`).  ``dt-theorem4-analysis`` is the
+same program with K given (R = K W linear in W).
+
+Variables: W = W' > 0 (n_x x n_x), Y > 0 diagonal (n_u x n_u), Z, R (n_u x n_x).  LMIs:
+
+* (dt-26) [[W, Z', (A_i W + B_i R)'], [Z, 2Y, (B_i Y)'], [A_i W + B_i R, B_i Y, W]] > 0,
+  i = 1..N;
+* (27) [[W, R_(j)' - Z_(j)'], [R_(j) - Z_(j), mu_0(j)^2]] > 0, j = 1..n_u (as in Theorem 4);
+* I ⊆ B: W ⪰ h H^-1;  B ⊆ S: W ⪯ s S^-1 (p = 1).
+
+Then K = R W^-1, G = Z W^-1, P = W^-1, T = Y^-1.
+
+Derivation
+----------
+Write the loop as x+ = A_cl x + B psi with A_cl = A + B K, psi = psi(Kx) = sat(Kx) - Kx (the
+paper's (6)).  Lemma 1 (a pointwise statement about one x and one G): if
+x ∈ D_u(G) = {x : |(K - G)_(j) x| <= mu_0(j)} (8), then psi' T (psi + G x) <= 0 (9) for every
+diagonal T > 0.  With V(x) = x'Px, ask
+
+    V(x+) - V(x) - 2 psi' T (psi + G x) < 0   for all (x, psi) != 0,
+
+i.e. (the cross term 2 psi'T G x gives the off-diagonal G'T)
+
+    [A_cl, B]' P [A_cl, B] - [[P, G'T], [T G, 2T]] < 0.                               (a)
+
+A Schur complement on P^-1 = W > 0 makes it
+
+    [[P, G'T, A_cl'], [T G, 2T, B'], [A_cl, B, W]] > 0,                               (b)
+
+and the congruence diag(W, Y, I) (W P W = W, W G'T Y = Z', W A_cl' = (A W + B R)',
+Y 2T Y = 2Y, Y B' = (B Y)') gives (dt-26), which is affine in (A_i, B_i) and in the
+variables.  Then for x ∈ E(P, 1) ⊆ D_u(G) ((27): Schur complement and congruence with P give
+P - (K - G)_(j)'(K - G)_(j)/mu_0(j)^2 > 0), (9) holds and (a) gives
+V(x+) < V(x) + 2 psi'T(psi + Gx) <= V(x) <= 1 for x != 0: E(P, 1) is invariant and V
+decreases strictly along every trajectory inside it (x+ need not be in D_u: only x is).
+
+*Time-varying alpha.*  (dt-26) at the vertices gives it, by convexity, at every
+alpha in the simplex (A(alpha), B(alpha) enter affinely; W, R, Z, Y are common), hence (a)
+with the same P, G, T for every alpha.  Nothing couples alpha(k) and alpha(k+1): the argument
+holds for any sequence alpha(k) in the simplex (arbitrarily fast switching).
+
+*What is certified.*  With I ⊆ B ⊆ S (exact containments, p = 1): for every x(0) ∈ I and
+every sequence alpha(k) in the simplex, the sampled saturated loop stays in B = E(P, 1) ⊆ S,
+and B ⊆ D_u(G).
+
+*As T -> 0.*  With A_d = I + T A_c + O(T^2), B_d = T B_c + O(T^2), (a) divided by T is the
+continuous (26) up to O(T) (the term [A_cl - I, B]' P [A_cl - I, B] is O(T^2) once psi is
+rescaled by T); the ZOH design approaches the continuous Theorem 4 (exact) answer, which
+``make dt-table`` measures (README).
+
+Verification (P-coordinates, the proof's own statement (a), no inverse; no solver number is
+trusted): P > 0, p > 0, T diagonal and T > 0, (a) per vertex as
+[[P, G'T], [T G, 2T]] - [A_cl, B]' P [A_cl, B] > 0, (27) at the level p
+([[P/p, (K - G)_(j)'], [*, mu_0(j)^2]] > 0), and the semantic I ⊆ B, B ⊆ S, B ⊆ D_u.
+
+References
+----------
+J. M. Gomes da Silva Jr. and S. Tarbouriech, "Antiwindup design with guaranteed regions of
+stability: an LMI-based approach", IEEE Trans. Automat. Control 50(1):106-111, 2005
+(the generalized sector condition, discrete time included).  S. Tarbouriech, G. Garcia,
+J. M. Gomes da Silva Jr. and I. Queinnec, *Stability and Stabilization of Linear Systems with
+Saturating Actuators*, Springer 2011, ch. 3 (discrete-time sector conditions).
+Lacerda & Silva, Theorem 4, eqs. (5)-(9), (22)-(28), Lemma 1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from lmisafe.linalg import matmul as mm
+from lmisafe.methods import DESIGNS, DISCRETE, GIVEN, USES, Method, register
+from lmisafe.methods.conditions import (
+    Condition,
+    containment_conditions,
+    given_gain_condition,
+    is_exact,
+    scalar,
+    slab_conditions,
+    sym,
+)
+from lmisafe.methods.containment import (
+    BARRIER_FIELDS,
+    GAIN_FIELD,
+    SECTOR_T_FIELD,
+    SET_MONOTONE,
+    U_MAX_MONOTONE,
+    common_w_size,
+)
+from lmisafe.methods.theorem4 import FIELDS as THEOREM4_FIELDS
+from lmisafe.methods.theorem4 import VARIABLES, diagonal_condition
+
+if TYPE_CHECKING:
+    from lmisafe.methods.formulation import AuxSolve, Formulation
+    from lmisafe.model.problem import Problem
+
+__all__ = ["conditions", "discrete_sector_lmi", "formulate", "input_region_conditions"]
+
+FIELDS = {"K": GAIN_FIELD, **BARRIER_FIELDS, "G": THEOREM4_FIELDS["G"], "T": SECTOR_T_FIELD}
+
+
+def discrete_sector_lmi(
+    A: np.ndarray, B: np.ndarray, K: np.ndarray, P: np.ndarray, G: np.ndarray, T: np.ndarray
+) -> np.ndarray:
+    """The matrix of (a) (module docstring), which must be > 0:
+    [[P, G'T], [T G, 2T]] - [A_cl, B]' P [A_cl, B], A_cl = A + B K."""
+    M = np.hstack([A + mm(B, K), B])
+    GT = mm(G.T, T)
+    Phi = np.block([[P, GT], [GT.T, 2 * T]])
+    return sym(Phi - mm(M.T, mm(P, M)))
+
+
+def input_region_conditions(
+    P: np.ndarray, p: Any, K: np.ndarray, G: np.ndarray, u: Any, tag: str = ""
+) -> list[Condition]:
+    """(27) at the level p: [[P/p, (K - G)_(j)'], [(K - G)_(j), mu_0(j)^2]] > 0 per input."""
+    out = []
+    for j in range(K.shape[0]):
+        c = (K - G)[j : j + 1, :]
+        M = np.block([[P / p, c.T], [c, scalar(u[j] * u[j])]])
+        if is_exact(P):
+            M = M.astype(object)
+        out.append(Condition(f"(27){tag} input {j + 1}", "27", "lmi", sym(M)))
+    return out
+
+
+def conditions(v: Mapping[str, Any]) -> list[Condition]:
+    """The conditions of ``dt-theorem4`` (module docstring, "Verification")."""
+    P, p, K, G, T = v["P"], v["p"], v["K"], v["G"], v["T"]
+    out = [
+        Condition("P > 0", "12", "lmi", sym(P)),
+        Condition("p > 0", "12", "scalar", scalar(p)),
+        diagonal_condition(T),
+        Condition("T > 0", "9", "lmi", sym(T)),
+    ]
+    for i, (A, B) in enumerate(zip(v["A"], v["B"], strict=True)):
+        M = discrete_sector_lmi(A, B, K, P, G, T)
+        out.append(Condition(f"(dt-26) vertex {i + 1}", "dt-26", "lmi", M))
+    out += input_region_conditions(P, p, K, G, v["u_max"])
+    out += containment_conditions(v, P, p)
+    out += slab_conditions(v, P, p, K, G)
+    if "K_given" in v:
+        out.append(given_gain_condition(v["K"], v["K_given"], 1 + 0 * p))
+    return out
+
+
+def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
+    """(dt-26), (27) and the exact containments in cvxpy; objective from
+    ``design.objective`` (:mod:`lmisafe.methods.objectives`).  ``reduced``: the
+    containments' n_x-block form (default) or the full one (:mod:`lmisafe.methods.containment`)."""
+    from lmisafe._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
+
+    from lmisafe.methods.containment import add_containment
+    from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
+    from lmisafe.methods.objectives import set_objective
+
+    analysis = problem.method == "dt-theorem4-analysis"
+    n, nu = problem.n_x, problem.n_u
+    f = Formulation(problem.method, problem)
+    W = f.var("W", (n, n), symmetric=True)
+    y = f.var("y", (nu,))
+    Y = cp.diag(y)
+    Z = f.var("Z", (nu, n))
+    mu2 = f.param("mu2", (nu,), nonneg=True)
+    Ks = f.param("K", (nu, n)) if analysis else None
+    R = Ks @ W if Ks is not None else f.var("R", (nu, n))
+
+    sets = add_containment(f, problem, W, level_below_one=True, reduced=reduced)
+    for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
+        AWBR = A @ W + B @ R
+        BY = B @ Y
+        M = cp.bmat([[W, Z.T, AWBR.T], [Z, 2 * Y, BY.T], [AWBR, BY, W]])
+        f.lmi(f"(dt-26) vertex {i + 1}", M)
+    for j in range(nu):
+        d = R[j : j + 1, :] - Z[j : j + 1, :]
+        mu = cp.reshape(mu2[j], (1, 1), order="F")
+        f.lmi(f"(27) input {j + 1}", cp.bmat([[W, d.T], [d, mu]]))
+    f.scalar("Y > 0", y)
+    f.bounded_constraints.append(y <= problem.design.y_max)
+    ym = problem.design.y_max
+    f.bounded_note = f"Y <= {ym:g} I (no certificate with T >= I/{ym:g})"
+    set_objective(f, problem, W, sets.g)
+
+    def set_data(pr: Problem) -> None:
+        assert pr.u_max is not None
+        sets.set_data(pr)
+        mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
+        if Ks is not None:
+            assert pr.K is not None
+            Ks.value = pr.K
+
+    def extract(pr: Problem, _aux: AuxSolve | None) -> dict[str, Any]:
+        Wv = sym_value(W.value)
+        yv = np.asarray(y.value, dtype=float).reshape(-1)
+        Zv = np.asarray(Z.value, dtype=float).reshape(nu, n)
+        if Ks is not None:
+            assert pr.K is not None
+            K = np.array(pr.K, dtype=float)
+            Rv = K @ Wv
+        else:
+            Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
+            K = np.linalg.solve(Wv, Rv.T).T
+        out: dict[str, Any] = {
+            "controller": {"K": K},
+            "barrier": {"P": inv_sym(Wv), "p": sets.level()},
+            "multipliers": {"G": np.linalg.solve(Wv, Zv.T).T, "T": np.diag(1.0 / yv)},
+            "variables": {"W": Wv, "Y": np.diag(yv), "Z": Zv, "R": Rv},
+        }
+        changes = sets.problem_changes()
+        if changes:
+            out["problem_changes"] = changes
+        return out
+
+    f.on_set_data(set_data)
+    f.on_extract(extract)
+    f.set_data(problem)
+    return f
+
+
+def solver_size(problem: Problem) -> tuple[int, list[int]]:
+    """(m, PSD cone orders): as Theorem 4's, with (2 n_x + n_u)-order cones per vertex."""
+    m, cones = common_w_size(problem)
+    n, nu, N = problem.n_x, problem.n_u, problem.N
+    return m, [2 * n + nu] * N + cones[N:]
+
+
+CERTIFIED = (
+    "For every initial state in I = E(H, h) and every sequence alpha(k) in the simplex "
+    "(constant or time-varying), the discrete-time saturated loop x(k+1) = A(alpha(k)) x(k) "
+    "+ B(alpha(k)) sat(K x(k)) stays in B = E(P, p), along which x'Px decreases strictly; "
+    "I ⊆ B ⊆ S and B ⊆ D_u(G), where the sector condition (9) holds."
+)
+
+for _name, _title, _requires, _label, _gain, _rank in (
+    (
+        "dt-theorem4",
+        "Discrete-time Theorem 4: (dt-26), (27), exact containments, common W",
+        ("saturation", "time"),
+        "DT Theorem 4",
+        DESIGNS,
+        0,
+    ),
+    (
+        "dt-theorem4-analysis",
+        "Discrete-time Theorem 4's LMIs with the gain K given",
+        ("saturation", "controller", "time"),
+        "DT Theorem 4, K given",
+        GIVEN,
+        0,
+    ),
+):
+    register(
+        Method(
+            _name,
+            _title,
+            FIELDS,
+            conditions,
+            formulate,
+            CERTIFIED,
+            objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
+            formulations=("exact",),
+            problem_requires=_requires,
+            label=_label,
+            gain=_gain,
+            saturation=USES,
+            default_rank=_rank,
+            monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
+            monotone_formulations=("exact",),
+            solver_size=solver_size,
+            variables=VARIABLES,
+            time=DISCRETE,
+        )
+    )

@@ -429,9 +429,13 @@ def simulate(
     ] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
+    steps: Annotated[
+        int, typer.Option(help="Discrete-time certificates: steps of the map per run.")
+    ] = 2000,
 ) -> None:
     """Simulate the saturated closed loop x' = A(α)x + B(α) sat(Kx) from the boundaries of B and
-    I: a falsification test that runs on any certificate.
+    I: a falsification test that runs on any certificate (discrete time: the map
+    x+ = A(α)x + B(α) sat(Kx) for --steps steps, with switching-α attacks).
 
     Exit 0 no trajectory left S, 1 one did (printed), 2 bad input, 3 integration failure.
     """
@@ -448,7 +452,9 @@ def simulate(
         if out is not None:
             check_output_dir(out)
         loop = closed_loop_from_certificate(Certificate.read(cert))
-        rep = run_simulation(loop, samples=samples, alpha=alpha, t_final=t_final, seed=seed)
+        rep = run_simulation(
+            loop, samples=samples, alpha=alpha, t_final=t_final, seed=seed, steps=steps
+        )
         if out is not None:
             atomic_write_text(out, certificate_to_json(rep.to_dict()))
         if json_out:

@@ -188,7 +188,9 @@ def print_simulation(console: Console, rep: Any, source: str) -> None:
     from rich.table import Table
 
     t = Table(
-        title=f"{source}: {rep.problem}, {rep.method}; simulation to t = {rep.t_final:g} "
+        title=f"{source}: {rep.problem}, {rep.method}; simulation to "
+        + (f"step k = {rep.steps}" if rep.steps is not None else f"t = {rep.t_final:g}")
+        + " "
         f"({rep.samples} points on each of ∂B, ∂I per α, seed {rep.seed})",
         title_justify="left",
     )

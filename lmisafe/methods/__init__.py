@@ -149,6 +149,9 @@ class Method:
     time : str
         ``continuous`` (x' = A x + B u, the paper's methods) or ``discrete``
         (x+ = A x + B u): the ``time.kind`` of the problems it applies to.
+    varying_alpha : bool
+        The certificate claims time-varying alpha (a common barrier): ``lmisafe simulate`` of
+        a discrete-time certificate then adds a switching-alpha attack.
     """
 
     name: str
@@ -173,6 +176,7 @@ class Method:
     report_notes: Callable[[Mapping[str, Any]], list[str]] | None = None
     variables: Mapping[str, Field] = field(default_factory=dict)
     time: str = CONTINUOUS
+    varying_alpha: bool = False
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""

@@ -278,5 +278,6 @@ for _name, _title, _requires, _label, _gain, _rank in (
             solver_size=solver_size,
             variables=VARIABLES,
             time=DISCRETE,
+            varying_alpha=True,
         )
     )

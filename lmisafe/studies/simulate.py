@@ -18,6 +18,17 @@ evaluated on the trajectory's samples (the dense output of every segment: its st
 uniform grid), its first exit time is the integrator's crossing event x'Sx/s = 1, and a run
 stops early when x'Sx/s reaches 100: it has left S for good.
 
+Discrete time (issue 18).  A certificate whose problem has ``time.kind: discrete`` is
+simulated by iterating its saturated map x(k+1) = A(α) x(k) + B(α) sat(K x(k)) for ``steps``
+steps (default 2,000; :func:`lmisafe.studies.trajectories.iterate`, exact in float64) from
+the same initial points, at the vertices and random constant α.  When the method claims
+time-varying α (``Method.varying_alpha``, a common barrier: ``dt-theorem4``), every
+initial point is also run under two switching-α attacks: α(k) drawn anew at every step
+(``switching random``), and a greedy adversary that picks at every step the vertex
+maximizing the next barrier level x(k+1)'P x(k+1) (``switching greedy``; its ``alpha`` is
+the fraction of steps spent at each vertex).  Levels are read at every step; "times" are
+step indices.
+
 References
 ----------
 M. J. Lacerda and F. A. Silva, "Safe control design for uncertain linear systems under input
@@ -36,7 +47,14 @@ import numpy as np
 from lmisafe.errors import InputError
 from lmisafe.model.sets import boundary_points
 from lmisafe.status import Status
-from lmisafe.studies.trajectories import ATOL, RTOL, ClosedLoop, Trajectory, integrate
+from lmisafe.studies.trajectories import (
+    ATOL,
+    RTOL,
+    ClosedLoop,
+    Trajectory,
+    integrate,
+    iterate,
+)
 
 __all__ = [
     "ALPHA_MODES",
@@ -46,6 +64,8 @@ __all__ = [
 ]
 
 ALPHA_MODES = ("vertices", "random", "both")
+#: Default horizon of a discrete-time simulation, in steps.
+DEFAULT_STEPS = 2000
 #: A run violates safety when max x'Sx/s exceeds 1 by more than this (integration tolerance).
 SAFE_TOL = 1e-6
 
@@ -96,6 +116,8 @@ class SimulationReport:
     t_final: float
     seed: int
     runs: list[Run] = field(default_factory=list)
+    #: Discrete time: the number of steps of each run (``t_final`` is then the same number).
+    steps: int | None = None
 
     @property
     def violations(self) -> list[Run]:
@@ -174,6 +196,9 @@ class SimulationReport:
             **self.totals(),
             "worst": self.worst.to_dict(),
         }
+        if self.steps is not None:
+            d["time"] = "discrete"
+            d["steps"] = self.steps
         if runs:
             d["per_run"] = [r.to_dict() for r in self.runs]
         return d
@@ -213,14 +238,29 @@ def initial_points(
 
 
 def run_one(
-    loop: ClosedLoop, label: str, alpha: np.ndarray, start: str, x0: np.ndarray, t_final: float
+    loop: ClosedLoop,
+    label: str,
+    alpha: np.ndarray,
+    start: str,
+    x0: np.ndarray,
+    t_final: float,
+    *,
+    steps: int = DEFAULT_STEPS,
+    schedule: Any = None,
 ) -> tuple[Run, Trajectory]:
-    """Integrate one trajectory and compute its statistics."""
+    """Integrate one trajectory (discrete time: iterate ``steps`` steps, at the constant
+    ``alpha`` or along ``schedule``, see :func:`~lmisafe.studies.trajectories.iterate`) and
+    compute its statistics."""
     prob = loop.problem
     A, B = loop.system(alpha)
     Sn = prob.S / prob.s
     Pn = loop.barrier_matrix(alpha) / loop.p
-    tr = integrate(A, B, loop.K, prob.u_max, x0, t_final, Sn)
+    if prob.discrete:
+        tr = iterate(
+            schedule if schedule is not None else [(A, B)], loop.K, prob.u_max, x0, steps, Sn
+        )
+    else:
+        tr = integrate(A, B, loop.K, prob.u_max, x0, t_final, Sn)
     safe_lv = np.einsum("ij,jk,ik->i", tr.x, Sn, tr.x)
     bar_lv = np.einsum("ij,jk,ik->i", tr.x, Pn, tr.x)
     t_end = float(tr.t[-1])
@@ -248,10 +288,15 @@ def run_one(
 #: Documented bounds on a simulation request (checked before any integration).
 MAX_SAMPLES = 10_000
 MAX_T_FINAL = 1e6
+MAX_STEPS = 1_000_000
 
 
-def check_run_options(samples: int, t_final: float, seed: int) -> None:
+def check_run_options(samples: int, t_final: float, seed: int, steps: int = DEFAULT_STEPS) -> None:
     """InputError (exit 2) for options outside the documented bounds."""
+    if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= MAX_STEPS:
+        raise InputError(
+            "", field="--steps", expected=f"an integer in 1..{MAX_STEPS}", found=repr(steps)
+        )
     if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= MAX_SAMPLES:
         raise InputError(
             "", field="--samples", expected=f"an integer in 1..{MAX_SAMPLES}", found=repr(samples)
@@ -273,37 +318,95 @@ def simulate(
     alpha: str = "both",
     t_final: float = 20.0,
     seed: int = 0,
+    steps: int = DEFAULT_STEPS,
 ) -> SimulationReport:
     """Simulate the closed loop from ``samples`` points on the boundary of B and of I, for
-    every α of ``alpha`` (vertices / random / both).
+    every α of ``alpha`` (vertices / random / both).  A discrete-time certificate is
+    iterated ``steps`` steps (``t_final`` is not used), with the switching-α attacks when its
+    method claims time-varying α (module docstring).
 
     Returns
     -------
     SimulationReport
         Per-run statistics and totals; ``return_code`` 1 when a trajectory left S.
     """
-    check_run_options(samples, t_final, seed)
+    check_run_options(samples, t_final, seed, steps)
     rng = np.random.default_rng(seed)
+    discrete = loop.problem.discrete
     rep = SimulationReport(
         problem=loop.problem.name,
         method=loop.method,
         alpha_mode=alpha,
         samples=samples,
-        t_final=float(t_final),
+        t_final=float(steps if discrete else t_final),
         seed=seed,
+        steps=steps if discrete else None,
     )
     for label, a in alphas(loop, alpha, rng):
         for start, x0 in initial_points(loop, a, samples, seed):
-            run, _ = run_one(loop, label, a, start, x0, float(t_final))
+            run, _ = run_one(loop, label, a, start, x0, float(t_final), steps=steps)
             rep.runs.append(run)
+    if discrete and claims_varying_alpha(loop) and loop.problem.N > 1:
+        rep.runs += switching_runs(loop, samples, seed, steps)
     return rep
 
 
+def claims_varying_alpha(loop: ClosedLoop) -> bool:
+    """Whether the certificate's method claims time-varying α (``Method.varying_alpha``);
+    an unknown method claims nothing."""
+    from lmisafe.methods import REGISTRY, _load_all
+
+    _load_all()
+    m = REGISTRY.get(loop.method)
+    return bool(m is not None and m.varying_alpha)
+
+
+def switching_runs(loop: ClosedLoop, samples: int, seed: int, steps: int) -> list[Run]:
+    """The two switching-α attacks of a discrete-time certificate (module docstring) from
+    the initial points of the barrier at the first vertex (a common barrier: the same at
+    every α)."""
+    N = loop.problem.N
+    verts = [loop.system(loop.vertex_alpha(i)) for i in range(N)]
+    a0 = loop.vertex_alpha(0)
+    P = loop.barrier_matrix(a0)
+    sat = np.full(loop.K.shape[0], np.inf) if loop.problem.u_max is None else loop.problem.u_max
+    out: list[Run] = []
+    for start, x0 in initial_points(loop, a0, samples, seed):
+        rng = np.random.default_rng([seed, 3])
+        draws = rng.dirichlet(np.ones(N), size=steps)
+        schedule = [loop.system(a) for a in draws]
+        run, _ = run_one(
+            loop,
+            "switching random",
+            draws.mean(axis=0),
+            start,
+            x0,
+            0.0,
+            steps=steps,
+            schedule=schedule,
+        )
+        out.append(run)
+        counts = np.zeros(N)
+
+        def greedy(_k: int, x: np.ndarray, counts: np.ndarray = counts) -> tuple[Any, Any]:
+            v = np.clip(loop.K @ x, -sat, sat)
+            nxt = [A @ x + B @ v for A, B in verts]
+            i = int(np.argmax([y @ P @ y for y in nxt]))
+            counts[i] += 1
+            return verts[i]
+
+        run, _ = run_one(loop, "switching greedy", a0, start, x0, 0.0, steps=steps, schedule=greedy)
+        run.alpha = [float(c) for c in counts / max(counts.sum(), 1.0)]
+        out.append(run)
+    return out
+
+
 def sample_trajectories(
-    loop: ClosedLoop, count: int, t_final: float, seed: int = 0
+    loop: ClosedLoop, count: int, t_final: float, seed: int = 0, steps: int = 200
 ) -> list[tuple[np.ndarray, Trajectory]]:
     """``count`` trajectories from the boundary of B for the figures: α random on Λ_N (the
-    vertex when N = 1), one per trajectory.  Returns (α, trajectory) pairs."""
+    vertex when N = 1), one per trajectory (discrete time: ``steps`` steps of the map).
+    Returns (α, trajectory) pairs."""
     rng = np.random.default_rng(seed)
     out: list[tuple[np.ndarray, Trajectory]] = []
     N = loop.problem.N
@@ -311,6 +414,6 @@ def sample_trajectories(
     for k, a in enumerate(draws):
         P = loop.barrier_matrix(a)
         x0 = boundary_points(P, loop.p, 1, np.random.default_rng([seed, 2, k]))[0]
-        _, tr = run_one(loop, "", a, "B", x0, t_final)
+        _, tr = run_one(loop, "", a, "B", x0, t_final, steps=steps)
         out.append((a, tr))
     return out

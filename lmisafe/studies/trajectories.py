@@ -31,6 +31,11 @@ The trajectory is sampled on the dense output of every segment (its steps plus a
 and a non-terminal event records the first crossing x'Sx/s = 1.  A run stops early when x'Sx/s
 reaches ``escape_level`` (default 100): it has left S for good.
 
+Discrete time (issue 18).  For a certificate whose problem has ``time.kind: discrete``,
+:func:`iterate` iterates the saturated map x(k+1) = A(α(k)) x(k) + B(α(k)) sat(K x(k))
+exactly as written (float64, no integration error), with one α for all k or a schedule
+α(k) (a switching-α attack): the trajectory's "times" are the step indices k = 0..steps.
+
 References
 ----------
 Lacerda & Silva, the polytopic closed loop (1)-(5) and the barrier (12).
@@ -38,7 +43,7 @@ Lacerda & Silva, the polytopic closed loop (1)-(5) and the barrier (12).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -55,6 +60,7 @@ __all__ = [
     "Trajectory",
     "closed_loop_from_certificate",
     "integrate",
+    "iterate",
 ]
 
 RTOL = 1e-10
@@ -460,4 +466,66 @@ def integrate(
         escaped=escaped,
         segments=segments,
         tangent_steps=tangent,
+    )
+
+
+def iterate(
+    systems: Sequence[tuple[np.ndarray, np.ndarray]] | Callable[[int, np.ndarray], Any],
+    K: np.ndarray,
+    u_max: np.ndarray | None,
+    x0: np.ndarray,
+    steps: int,
+    Sn: np.ndarray,
+    *,
+    escape_level: float = 100.0,
+) -> Trajectory:
+    """Iterate x(k+1) = A_k x(k) + B_k sat(K x(k)) for k = 0..steps-1 (discrete time).
+
+    Parameters
+    ----------
+    systems : sequence of (A, B), or callable
+        (A_k, B_k) is ``systems[k % len(systems)]`` (one pair: a constant α); a callable
+        ``systems(k, x)`` returns (A_k, B_k) from the step and the current state (an
+        adversary that switches α by looking at x).
+    u_max : ndarray or None
+        mu_0(j); ``None`` means no saturation.
+    Sn : ndarray
+        S / s: the run stops when x'Sn x reaches ``escape_level`` (left S for good).
+
+    Returns
+    -------
+    Trajectory
+        ``t`` the step indices, ``x`` the states, ``saturated_time`` the number of steps with
+        some input saturated, ``exit_time`` the first step with x'Sn x > 1, ``segments`` the
+        number of steps taken.
+    """
+    nu = K.shape[0]
+    mu = np.full(nu, np.inf) if u_max is None else np.asarray(u_max, dtype=float)
+    x = np.asarray(x0, dtype=float).copy()
+    xs = [x]
+    saturated = 0
+    exit_time: float | None = 0.0 if x @ Sn @ x > 1.0 else None
+    escaped = False
+    for k in range(steps):
+        A, B = systems(k, x) if callable(systems) else systems[k % len(systems)]
+        u = K @ x
+        v = np.clip(u, -mu, mu)
+        saturated += bool(np.any(v != u))
+        x = A @ x + B @ v
+        xs.append(x)
+        level = float(x @ Sn @ x)
+        if exit_time is None and level > 1.0:
+            exit_time = float(k + 1)
+        if not np.isfinite(level) or level >= escape_level:
+            escaped = True
+            break
+    X = np.array(xs)
+    return Trajectory(
+        t=np.arange(len(X), dtype=float),
+        x=X,
+        saturated_time=float(saturated),
+        exit_time=exit_time,
+        escaped=escaped,
+        segments=len(X) - 1,
+        tangent_steps=0,
     )

@@ -511,6 +511,45 @@ def plot(
             err.print(f"figure written to {out}")
 
 
+@app.command()
+def discretize(
+    file: Annotated[Path, typer.Argument(help="Continuous-time problem YAML file.")],
+    step: Annotated[float, typer.Option("--step", help="Sampling period T > 0 (ZOH).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Discrete problem file to write.")],
+    refine: Annotated[
+        int, typer.Option(help="Vertices: the ZOH at the simplex lattice of this order (1: none).")
+    ] = 1,
+    samples: Annotated[int, typer.Option(help="Random α at which the hull gap is measured.")] = 200,
+    seed: Annotated[int, typer.Option(help="Seed of the sampled α.")] = 0,
+    sets: Annotated[
+        list[str] | None, typer.Option("--set", help="Override a field of FILE: PATH=VALUE.")
+    ] = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Discretize a continuous problem by zero-order hold per vertex and measure how far the
+    ZOH of the polytope is from the hull of the ZOH'd vertices (lmisafe.model.discretize).
+
+    Exit 0 written, 2 bad input.
+    """
+    with guarded(json_out):
+        from lmisafe.checking.certificate import atomic_write_text, check_output_dir
+        from lmisafe.methods.loading import load_problem
+        from lmisafe.model.discretize import discretize as run_discretize
+        from lmisafe.model.discretize import problem_yaml
+
+        check_output_dir(out)
+        problem = load_problem(file, list(sets or []))
+        data, rep = run_discretize(problem, step, refine=refine, samples=samples, seed=seed)
+        atomic_write_text(out, problem_yaml(data, rep))
+        if json_out:
+            emit_json({"status": "written", "out": str(out), **rep.to_dict()})
+        elif not quiet:
+            for line in rep.lines():
+                err.print(escape(line))
+            err.print(f"discrete problem written to {escape(str(out))}")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point."""
     app(args=argv, prog_name="lmisafe")

@@ -157,3 +157,20 @@ def given_gain_condition(K: np.ndarray, K_given: np.ndarray, one: Any) -> Condit
     """The certificate's K must be the problem's K exactly (problem P1)."""
     worst = max(abs(x) for x in np.asarray(K - K_given).ravel())
     return Condition("K is the given K", "P1", "scalar", scalar(-worst if worst else one))
+
+
+def vertex_containment_conditions(v: Values, Ws: list[np.ndarray], one: Any) -> list[Condition]:
+    """I ⊆ E(W_i^-1, 1) ⊆ S per vertex for vertex barriers W_i (h H^-1 ⪯ W_i ⪯ s S^-1), as
+    [[W_i, h I], [h I, h H]] ⪰ 0 and [[s W_i, W_i S], [S W_i, S]] ⪰ 0 (Schur complements on
+    h H > 0 and S > 0; no inverse formed).  ``one`` is 1 in the values' number type."""
+    H, h, S, s = v["H"], v["h"], v["S"], v["s"]
+    n = H.shape[0]
+    I = np.eye(n, dtype=object) * one if is_exact(Ws[0]) else np.eye(n)
+    out = []
+    for i, W in enumerate(Ws):
+        tag = f"vertex {i + 1}"
+        inner = np.block([[W, h * I], [h * I, h * H]])
+        outer = np.block([[s * W, mm(W, S)], [mm(S, W), S]])
+        out.append(Condition(f"I ⊆ B_i {tag}", "I ⊆ B", "semantic", sym(inner), strict=False))
+        out.append(Condition(f"B_i ⊆ S {tag}", "B ⊆ S", "semantic", sym(outer), strict=False))
+    return out

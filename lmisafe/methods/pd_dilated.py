@@ -100,7 +100,13 @@ import numpy as np
 from lmisafe.linalg import Bounded
 from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DESIGNS, USES, Field, Method, register
-from lmisafe.methods.conditions import Condition, is_exact, scalar, sym
+from lmisafe.methods.conditions import (
+    Condition,
+    is_exact,
+    scalar,
+    sym,
+    vertex_containment_conditions,
+)
 from lmisafe.methods.containment import GAIN_FIELD
 from lmisafe.methods.theorem4 import diagonal_condition
 
@@ -174,12 +180,10 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
         v["Y"],
         v["xi"],
     )
-    H, h, S, s, u = v["H"], v["h"], v["S"], v["s"], v["u_max"]
+    u = v["u_max"]
     one = 1 + 0 * xi
     exact = is_exact(G)
     L = mm(K, G)  # the applied gain's L; the solver's L is never read
-    n = G.shape[0]
-    I = np.eye(n, dtype=object) * one if exact else np.eye(n)
     out = [
         Condition("xi > 0", "D", "scalar", scalar(xi)),
         Condition("p = 1", "12", "scalar", scalar(one if _is_one(p) else -one)),
@@ -199,12 +203,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
             if exact:
                 M = M.astype(object)
             out.append(Condition(f"(U) vertex {i + 1} input {j + 1}", "U", "lmi", sym(M)))
-    for i, W in enumerate(Ws):
-        tag = f"vertex {i + 1}"
-        inner = np.block([[W, h * I], [h * I, h * H]])
-        outer = np.block([[s * W, mm(W, S)], [mm(S, W), S]])
-        out.append(Condition(f"I ⊆ B_i {tag}", "I ⊆ B", "semantic", sym(inner), strict=False))
-        out.append(Condition(f"B_i ⊆ S {tag}", "B ⊆ S", "semantic", sym(outer), strict=False))
+    out += vertex_containment_conditions(v, Ws, one)
     return out
 
 

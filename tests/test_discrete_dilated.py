@@ -1,0 +1,95 @@
+"""``dt-dilated`` (issue 18): vertex-dependent W_i with a common slack X, checked against
+independent computations at constant alpha, against ``dt-theorem4`` and the issue's
+reference number."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from simplex import sample_alphas
+from test_discrete import design, zoh_problem
+from typer.testing import CliRunner
+
+import lmisafe
+from lmisafe.checking.certificate import Certificate
+from lmisafe.cli.app import app
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def dd_cert() -> dict:
+    return design(zoh_problem("example2.yaml", 0.05, method="dt-dilated"))
+
+
+def test_reference_number_and_exact_verification(dd_cert) -> None:
+    """Issue 18: Example 2, ZOH per vertex, T = 0.05, dilated max-h -> 0.6165."""
+    assert dd_cert["problem"]["initial"]["h"] == pytest.approx(0.6165, abs=1e-3)
+    assert lmisafe.verify_certificate(dd_cert).valid
+    assert lmisafe.verify_certificate(dd_cert, exact=True).valid
+
+
+def test_never_worse_than_common_w_and_the_advantage_shrinks_with_T() -> None:
+    """dt-theorem4's points are dt-dilated points (W_i = X = W), so h_dilated >= h_common;
+    the advantage is smaller at T = 0.01 than at T = 0.05 (the slack gap is O(1), the
+    decrease O(T))."""
+    gaps = []
+    for T in (0.05, 0.01):
+        hc = design(zoh_problem("example2.yaml", T))["problem"]["initial"]["h"]
+        hd = design(zoh_problem("example2.yaml", T, method="dt-dilated"))["problem"]["initial"]["h"]
+        assert hd >= hc * (1 - 1e-5)
+        gaps.append(hd - hc)
+    assert gaps[1] < gaps[0]
+
+
+def test_independent_checks_at_constant_alpha(dd_cert) -> None:
+    """At the vertices, edge points and 100 random alpha, with P(alpha) = W(alpha)^-1: the
+    spectral radius of A + B K is < 1, V(x+) - V(x) - 2 psi'T(psi + G x) is negative definite
+    in (x, psi), and max over B(alpha) of |(K - G)_j x| <= mu_0."""
+    verts = dd_cert["problem"]["system"]["vertices"]
+    As = [np.array(v["A"], float) for v in verts]
+    Bs = [np.array(v["B"], float) for v in verts]
+    K = np.array(dd_cert["controller"]["K"], float)
+    Ws = [np.array(W, float) for W in dd_cert["barrier"]["W_vertices"]]
+    X = np.array(dd_cert["variables"]["X_slack"], float)
+    Z = np.array(dd_cert["multipliers"]["Z"], float)
+    T = np.linalg.inv(np.array(dd_cert["multipliers"]["Y"], float))
+    G = Z @ np.linalg.inv(X)
+    n = K.shape[1]
+    for a in sample_alphas(len(As), np.random.default_rng(2), random=100):
+        A = sum(w * M for w, M in zip(a, As, strict=True))
+        B = sum(w * M for w, M in zip(a, Bs, strict=True))
+        W = sum(w * M for w, M in zip(a, Ws, strict=True))
+        P = np.linalg.inv(W)
+        Acl = A + B @ K
+        assert max(abs(np.linalg.eigvals(Acl))) < 1 - 1e-9
+        M = np.hstack([Acl, B])
+        Q = M.T @ P @ M
+        Q[:n, :n] -= P
+        Q[n:, n:] -= 2 * T
+        Q[n:, :n] -= T @ G
+        Q[:n, n:] -= G.T @ T
+        assert np.linalg.eigvalsh((Q + Q.T) / 2).max() < -1e-9
+        c = (K - G)[0]
+        assert np.sqrt(c @ W @ c) <= 0.5 * (1 + 1e-9)
+
+
+def test_a_wrong_gain_is_rejected(dd_cert, tmp_path) -> None:
+    bad = copy.deepcopy(dd_cert)
+    bad["controller"]["K"] = (3.0 * np.array(bad["controller"]["K"])).tolist()
+    f = tmp_path / "bad.json"
+    Certificate.of(bad).write(f)
+    for extra in ([], ["--exact"]):
+        r = runner.invoke(app, ["verify", str(f), *extra])
+        assert r.exit_code == 1, r.output
+
+
+def test_simulation_constant_alpha_only(dd_cert, tmp_path) -> None:
+    """No switching attack: the method claims constant alpha only."""
+    f = tmp_path / "dd.json"
+    Certificate.of(dd_cert).write(f)
+    r = runner.invoke(app, ["simulate", str(f), "--samples", "2", "--steps", "300", "--json"])
+    assert r.exit_code == 0, r.output
+    assert "switching" not in r.output

@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint format bench figures clean compare-table
+.PHONY: run test lint format bench figures clean compare-table dt-table
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -36,6 +36,10 @@ bench: $(STAMP)
 # Regenerate the README's `lmisafe compare` table for the bundled examples.
 compare-table: $(STAMP)
 	$(BIN)/python bench/readme_compare.py
+
+# Regenerate the README's discrete-time table (issue 18: ZOH of Examples 1 and 2, largest h).
+dt-table: $(STAMP)
+	$(BIN)/python bench/dt_table.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache example2.cert.json

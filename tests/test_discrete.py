@@ -221,11 +221,16 @@ def test_example2_zoh_common_w_reference(ex2_cert) -> None:
 
 
 def test_example1_reference_at_small_step() -> None:
-    """Issue 18: Example 1 at T = 0.01 -> 0.69261 (from above the continuous 0.6926)."""
+    """Issue 18: Example 1 at T = 0.01 -> 0.69261 (from above the continuous 0.6926).  The
+    decrease in (dt-26) is O(T), so the margin of the strict LMIs costs O(margin / T): the
+    default 1e-6 gives 0.69246 (within 1e-3), margin 1e-8 the reference to 1e-5."""
     cert = design(zoh_problem("example1.yaml", 0.01))
-    h = cert["problem"]["initial"]["h"]
-    assert h == pytest.approx(0.69261, abs=1e-3)
-    assert lmisafe.verify_certificate(cert, exact=True).valid
+    assert cert["problem"]["initial"]["h"] == pytest.approx(0.69261, abs=1e-3)
+    fine = design(zoh_problem("example1.yaml", 0.01, margin=1e-8))
+    assert fine["problem"]["initial"]["h"] == pytest.approx(0.69261, abs=1e-5)
+    assert fine["problem"]["initial"]["h"] > 0.6926  # above the continuous boundary
+    for c in (cert, fine):
+        assert lmisafe.verify_certificate(c, exact=True).valid
 
 
 @pytest.mark.parametrize("a", [1.2, 1.5, -2.0])

@@ -14,6 +14,10 @@ theorem4-analysis      Theorem 4's LMIs with K given (R = K W): barrier for a gi
 corollary5             Corollary 5: co-design without saturation
 theorem3               Theorem 3 with OP1 (21): barrier E(P(alpha), p) for a given K, no
                        saturation (problem P1 for model (3))
+dt-theorem4            discrete time (``time.kind: discrete``): common W, the discrete
+                       generalized sector condition (``-analysis``: K given)
+dt-dilated             discrete time: vertex W_i, common slack X (constant alpha)
+dt-theorem3            discrete time, K given, no saturation: vertex P_i, common slack X
 =====================  =====================================================================
 """
 

@@ -182,8 +182,11 @@ def closed_loop_precheck(problem: Problem) -> tuple[str, HurwitzEvidence] | None
     have a real part >= 0 is then decided exactly (the characteristic polynomial of
     A_i + B_i K in rational arithmetic, Routh-Hurwitz), and only vertices proved not
     Hurwitz count; when none is, the LMIs decide (and a Farkas certificate proves it).
+
+    A discrete-time problem (``time.kind: discrete``) has no such pre-check (the condition
+    there is a Schur A_i + B_i K, not a Hurwitz one): its LMIs decide.
     """
-    if problem.K is None:
+    if problem.K is None or problem.discrete:
         return None
     from lmisafe.linalg import exact_charpoly, routh_hurwitz, to_fractions
 

@@ -1,0 +1,75 @@
+"""Discrete-time analysis for a given gain (issue 18): ``dt-theorem3`` (no saturation,
+vertex P_i with a common slack) and ``dt-theorem4-analysis`` (saturation, common W)."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+from simplex import sample_alphas
+from test_discrete import design, zoh_problem
+
+import lmisafe
+
+
+@pytest.fixture(scope="module")
+def gain() -> list:
+    return design(zoh_problem("example2.yaml", 0.05))["controller"]["K"]
+
+
+def _given(K: list, saturated: bool) -> dict:
+    d = zoh_problem("example2.yaml", 0.05)
+    if not saturated:
+        d.pop("saturation")
+    d["controller"] = {"K": K}
+    d["design"] = {"objective": "max-h"}
+    return d
+
+
+def test_dt_theorem3_is_the_default_and_checks_independently(gain) -> None:
+    """At the vertices, edge points and 100 random alpha, with P(alpha) = sum alpha_i P_i:
+    P - A_cl'P A_cl > 0 (the discrete Lyapunov decrease), H/h - P >= 0 and P - S/s >= 0."""
+    p = lmisafe.problem_from_dict(_given(gain, saturated=False))
+    assert p.method == "dt-theorem3"
+    cert = design(_given(gain, saturated=False))
+    assert lmisafe.verify_certificate(cert, exact=True).valid
+    pr = cert["problem"]
+    h = pr["initial"]["h"]
+    As = [np.array(v["A"], float) for v in pr["system"]["vertices"]]
+    Bs = [np.array(v["B"], float) for v in pr["system"]["vertices"]]
+    Ps = [np.array(P, float) for P in cert["barrier"]["P_vertices"]]
+    K = np.array(gain, float)
+    for a in sample_alphas(len(As), np.random.default_rng(5), random=100):
+        A = sum(w * M for w, M in zip(a, As, strict=True))
+        B = sum(w * M for w, M in zip(a, Bs, strict=True))
+        P = sum(w * M for w, M in zip(a, Ps, strict=True))
+        Acl = A + B @ K
+        assert np.linalg.eigvalsh(P - Acl.T @ P @ Acl).min() > 1e-9
+        assert np.linalg.eigvalsh(np.eye(2) / h - P).min() >= -1e-9
+        assert np.linalg.eigvalsh(P - np.eye(2)).min() >= -1e-9
+
+
+def test_dt_theorem3_a_destabilizing_gain_is_infeasible_with_a_proof() -> None:
+    res = lmisafe.design(lmisafe.problem_from_dict(_given([[5.0, 5.0]], saturated=False)))
+    assert res.status == "infeasible"
+    assert "Farkas" in res.message
+
+
+def test_dt_theorem3_certificate_with_another_gain_is_rejected(gain) -> None:
+    cert = design(_given(gain, saturated=False))
+    bad = copy.deepcopy(cert)
+    bad["controller"]["K"] = [[5.0, 5.0]]
+    bad["problem"]["controller"]["K"] = [[5.0, 5.0]]
+    for exact in (False, True):
+        rep = lmisafe.verify_certificate(bad, exact=exact)
+        assert not rep.valid
+        assert any("(dt-L)" in r.name and not r.status.ok for r in rep.results)
+
+
+def test_dt_theorem4_analysis_certifies_the_designed_gain(gain) -> None:
+    d = _given(gain, saturated=True)
+    assert lmisafe.problem_from_dict(d).method == "dt-theorem4-analysis"
+    cert = design(d)
+    assert cert["problem"]["initial"]["h"] == pytest.approx(0.4955, abs=1e-3)
+    assert lmisafe.verify_certificate(cert, exact=True).valid

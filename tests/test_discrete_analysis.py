@@ -73,3 +73,28 @@ def test_dt_theorem4_analysis_certifies_the_designed_gain(gain) -> None:
     cert = design(d)
     assert cert["problem"]["initial"]["h"] == pytest.approx(0.4955, abs=1e-3)
     assert lmisafe.verify_certificate(cert, exact=True).valid
+
+
+@pytest.mark.parametrize("method", ["dt-theorem4", "dt-dilated", "dt-theorem3"])
+def test_same_answer_in_other_units(gain, method) -> None:
+    """x = T x~ with T = diag(1e3, 1e-2), u = 1e3 u~: the same plant, so the same largest h
+    (the solve runs in balanced coordinates; the certificate is checked in the user's)."""
+    if method == "dt-theorem3":
+        d = _given(gain, saturated=False)
+    else:
+        d = zoh_problem("example2.yaml", 0.05, method=method)
+    h0 = design(d)["problem"]["initial"]["h"]
+    Tm, du = np.diag([1e3, 1e-2]), 1e3
+    Ti = np.linalg.inv(Tm)
+    for v in d["system"]["vertices"]:
+        v["A"] = (Ti @ np.array(v["A"]) @ Tm).tolist()
+        v["B"] = (Ti @ np.array(v["B"]) * du).tolist()
+    if "saturation" in d:
+        d["saturation"] = {"u_max": [0.5 / du]}
+    if "controller" in d:
+        d["controller"]["K"] = (np.array(d["controller"]["K"]) @ Tm / du).tolist()
+    for sec, key in (("initial", "H"), ("safe", "S")):
+        d[sec][key] = (Tm.T @ np.array(d[sec][key], float) @ Tm).tolist()
+    cert = design(d)
+    assert cert["problem"]["initial"]["h"] == pytest.approx(h0, rel=1e-4)
+    assert lmisafe.verify_certificate(cert, exact=True).valid

@@ -98,7 +98,14 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["Containment", "add_containment", "round_down", "sigma1_loss", "sigma1_warnings"]
+__all__ = [
+    "Containment",
+    "VertexContainment",
+    "add_containment",
+    "round_down",
+    "sigma1_loss",
+    "sigma1_warnings",
+]
 
 
 def round_down(x: float, digits: int = 6) -> float:
@@ -416,3 +423,47 @@ R_VARIABLE = Field("variables.R", ("nu", "nx"), units=("u", "x"))
 def exact_fields(fields: dict[str, Field]) -> dict[str, Field]:
     """The fields of the exact formulation: the paper's without sigma1, sigma2."""
     return {k: v for k, v in fields.items() if k not in SIGMA_FIELDS}
+
+
+class VertexContainment:
+    """I ⊆ E(W_i^-1, 1) ⊆ S for vertex barriers W_i (exact formulation, p = 1):
+    ``W_i - h H^-1 ⪰ margin I`` and ``s S^-1 - W_i ⪰ margin I``, i = 1..N, with h a variable
+    (:attr:`h_var`) for ``max-h``.  Shared by the dilated methods (``pd-dilated``, the
+    discrete ``dt-dilated``); their certificates are checked by
+    :func:`lmisafe.methods.conditions.vertex_containment_conditions`."""
+
+    def __init__(self, f: Formulation, problem: Problem, Ws: list[Any]) -> None:
+        n = problem.n_x
+        self.sSinv = f.param("s_S_inv", (n, n), symmetric=True)
+        self.h_var: Any = None
+        if problem.design.objective == "max-h":
+            self.h_var = f.var("h")
+            f.scalar("h > 0", self.h_var)
+            self.Hinv = f.param("H_inv", (n, n), symmetric=True)
+            low = self.h_var * self.Hinv
+        else:
+            self.hHinv = f.param("h_H_inv", (n, n), symmetric=True)
+            low = self.hHinv
+        for i, W in enumerate(Ws):
+            f.lmi(f"I ⊆ B_i vertex {i + 1} (W_i - h H^-1)", W - low)
+            f.lmi(f"B_i ⊆ S vertex {i + 1} (s S^-1 - W_i)", self.sSinv - W)
+
+    def set_data(self, pr: Problem) -> None:
+        from lmisafe.methods.formulation import inv_sym
+
+        self.sSinv.value = pr.s * inv_sym(pr.S)
+        if self.h_var is not None:
+            self.Hinv.value = inv_sym(pr.H)
+        else:
+            self.hHinv.value = pr.h * inv_sym(pr.H)
+
+    def problem_changes(self) -> dict[str, float]:
+        """For max-h: the certified level (the solver's h rounded down), else nothing."""
+        from lmisafe.methods.formulation import scalar_value
+
+        if self.h_var is None:
+            return {}
+        hv = scalar_value(self.h_var)
+        if not (hv > 0 and np.isfinite(hv)):
+            raise ValueError(f"the solver's largest level h = {hv!r} is not positive")
+        return {"h": round_down(hv)}

@@ -159,8 +159,8 @@ def formulate(problem: Problem) -> Formulation:
 
     cp = import_cvxpy()
 
-    from lmisafe.methods.containment import round_down
-    from lmisafe.methods.formulation import Formulation, inv_sym, scalar_value, sym_value
+    from lmisafe.methods.containment import VertexContainment
+    from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
 
     n, nu, N = problem.n_x, problem.n_u, problem.N
     obj = problem.design.objective
@@ -172,14 +172,6 @@ def formulate(problem: Problem) -> Formulation:
     Y = cp.diag(y)
     Ws = [f.var(f"W{i + 1}", (n, n), symmetric=True) for i in range(N)]
     mu2 = f.param("mu2", (nu,), nonneg=True)
-    sSinv = f.param("s_S_inv", (n, n), symmetric=True)
-    h_var = None
-    if obj == "max-h":
-        h_var = f.var("h")
-        f.scalar("h > 0", h_var)
-        Hinv = f.param("H_inv", (n, n), symmetric=True)
-    else:
-        hHinv = f.param("h_H_inv", (n, n), symmetric=True)
     for i, (A, B, W) in enumerate(zip(problem.A, problem.B, Ws, strict=True)):
         F = A @ X + B @ L
         BY = B @ Y
@@ -190,10 +182,7 @@ def formulate(problem: Problem) -> Formulation:
             d = L[j : j + 1, :] - Z[j : j + 1, :]
             mu = cp.reshape(mu2[j], (1, 1), order="F")
             f.lmi(f"(dt-U) vertex {i + 1} input {j + 1}", cp.bmat([[X + X.T - W, d.T], [d, mu]]))
-    for i, W in enumerate(Ws):
-        low = h_var * Hinv if h_var is not None else hHinv
-        f.lmi(f"I ⊆ B_i vertex {i + 1} (W_i - h H^-1)", W - low)
-        f.lmi(f"B_i ⊆ S vertex {i + 1} (s S^-1 - W_i)", sSinv - W)
+    sets = VertexContainment(f, problem, Ws)
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)
     ym = problem.design.y_max
@@ -202,17 +191,13 @@ def formulate(problem: Problem) -> Formulation:
         f.objective = cp.Maximize(sum(cp.trace(W) for W in Ws))
     elif obj == "max-logdet":
         f.objective = cp.Maximize(sum(cp.log_det(W) for W in Ws))
-    elif h_var is not None:
-        f.objective = cp.Maximize(h_var)
+    elif sets.h_var is not None:
+        f.objective = cp.Maximize(sets.h_var)
 
     def set_data(pr: Problem) -> None:
         assert pr.u_max is not None
         mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
-        sSinv.value = pr.s * inv_sym(pr.S)
-        if h_var is not None:
-            Hinv.value = inv_sym(pr.H)
-        else:
-            hHinv.value = pr.h * inv_sym(pr.H)
+        sets.set_data(pr)
 
     def extract(pr: Problem, _aux: AuxSolve | None) -> dict[str, Any]:
         Xv = np.asarray(X.value, dtype=float).reshape(n, n)
@@ -230,11 +215,9 @@ def formulate(problem: Problem) -> Formulation:
             },
             "variables": {"X_slack": Xv, "L": Lv},
         }
-        if h_var is not None:
-            hv = scalar_value(h_var)
-            if not (hv > 0 and np.isfinite(hv)):
-                raise ValueError(f"the solver's largest level h = {hv!r} is not positive")
-            out["problem_changes"] = {"h": round_down(hv)}
+        changes = sets.problem_changes()
+        if changes:
+            out["problem_changes"] = changes
         return out
 
     f.on_set_data(set_data)

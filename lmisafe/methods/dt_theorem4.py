@@ -77,15 +77,7 @@ import numpy as np
 
 from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DESIGNS, DISCRETE, GIVEN, USES, Method, register
-from lmisafe.methods.conditions import (
-    Condition,
-    containment_conditions,
-    given_gain_condition,
-    is_exact,
-    scalar,
-    slab_conditions,
-    sym,
-)
+from lmisafe.methods.conditions import Condition, sym
 from lmisafe.methods.containment import (
     BARRIER_FIELDS,
     GAIN_FIELD,
@@ -95,13 +87,13 @@ from lmisafe.methods.containment import (
     common_w_size,
 )
 from lmisafe.methods.theorem4 import FIELDS as THEOREM4_FIELDS
-from lmisafe.methods.theorem4 import VARIABLES, diagonal_condition
+from lmisafe.methods.theorem4 import VARIABLES, common_w_conditions, common_w_formulate
 
 if TYPE_CHECKING:
-    from lmisafe.methods.formulation import AuxSolve, Formulation
+    from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["conditions", "discrete_sector_lmi", "formulate", "input_region_conditions"]
+__all__ = ["conditions", "discrete_sector", "discrete_sector_lmi", "formulate"]
 
 FIELDS = {"K": GAIN_FIELD, **BARRIER_FIELDS, "G": THEOREM4_FIELDS["G"], "T": SECTOR_T_FIELD}
 
@@ -117,113 +109,24 @@ def discrete_sector_lmi(
     return sym(Phi - mm(M.T, mm(P, M)))
 
 
-def input_region_conditions(
-    P: np.ndarray, p: Any, K: np.ndarray, G: np.ndarray, u: Any, tag: str = ""
-) -> list[Condition]:
-    """(27) at the level p: [[P/p, (K - G)_(j)'], [(K - G)_(j), mu_0(j)^2]] > 0 per input."""
-    out = []
-    for j in range(K.shape[0]):
-        c = (K - G)[j : j + 1, :]
-        M = np.block([[P / p, c.T], [c, scalar(u[j] * u[j])]])
-        if is_exact(P):
-            M = M.astype(object)
-        out.append(Condition(f"(27){tag} input {j + 1}", "27", "lmi", sym(M)))
-    return out
+def discrete_sector(cp: Any, A: Any, B: Any, W: Any, R: Any, Y: Any, Z: Any) -> tuple[str, Any]:
+    """(dt-26) in cvxpy: [[W, Z', (A W + B R)'], [Z, 2Y, (B Y)'], [A W + B R, B Y, W]] > 0."""
+    AWBR = A @ W + B @ R
+    BY = B @ Y
+    return "dt-26", cp.bmat([[W, Z.T, AWBR.T], [Z, 2 * Y, BY.T], [AWBR, BY, W]])
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:
-    """The conditions of ``dt-theorem4`` (module docstring, "Verification")."""
-    P, p, K, G, T = v["P"], v["p"], v["K"], v["G"], v["T"]
-    out = [
-        Condition("P > 0", "12", "lmi", sym(P)),
-        Condition("p > 0", "12", "scalar", scalar(p)),
-        diagonal_condition(T),
-        Condition("T > 0", "9", "lmi", sym(T)),
-    ]
-    for i, (A, B) in enumerate(zip(v["A"], v["B"], strict=True)):
-        M = discrete_sector_lmi(A, B, K, P, G, T)
-        out.append(Condition(f"(dt-26) vertex {i + 1}", "dt-26", "lmi", M))
-    out += input_region_conditions(P, p, K, G, v["u_max"])
-    out += containment_conditions(v, P, p)
-    out += slab_conditions(v, P, p, K, G)
-    if "K_given" in v:
-        out.append(given_gain_condition(v["K"], v["K_given"], 1 + 0 * p))
-    return out
+    """The conditions of ``dt-theorem4`` (module docstring, "Verification"): Theorem 4's
+    (exact formulation) with (a) in place of (26)."""
+    return common_w_conditions(v, discrete_sector_lmi, "dt-26")
 
 
 def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
-    """(dt-26), (27) and the exact containments in cvxpy; objective from
-    ``design.objective`` (:mod:`lmisafe.methods.objectives`).  ``reduced``: the
-    containments' n_x-block form (default) or the full one (:mod:`lmisafe.methods.containment`)."""
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
-
-    from lmisafe.methods.containment import add_containment
-    from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
-    from lmisafe.methods.objectives import set_objective
-
-    analysis = problem.method == "dt-theorem4-analysis"
-    n, nu = problem.n_x, problem.n_u
-    f = Formulation(problem.method, problem)
-    W = f.var("W", (n, n), symmetric=True)
-    y = f.var("y", (nu,))
-    Y = cp.diag(y)
-    Z = f.var("Z", (nu, n))
-    mu2 = f.param("mu2", (nu,), nonneg=True)
-    Ks = f.param("K", (nu, n)) if analysis else None
-    R = Ks @ W if Ks is not None else f.var("R", (nu, n))
-
-    sets = add_containment(f, problem, W, level_below_one=True, reduced=reduced)
-    for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
-        AWBR = A @ W + B @ R
-        BY = B @ Y
-        M = cp.bmat([[W, Z.T, AWBR.T], [Z, 2 * Y, BY.T], [AWBR, BY, W]])
-        f.lmi(f"(dt-26) vertex {i + 1}", M)
-    for j in range(nu):
-        d = R[j : j + 1, :] - Z[j : j + 1, :]
-        mu = cp.reshape(mu2[j], (1, 1), order="F")
-        f.lmi(f"(27) input {j + 1}", cp.bmat([[W, d.T], [d, mu]]))
-    f.scalar("Y > 0", y)
-    f.bounded_constraints.append(y <= problem.design.y_max)
-    ym = problem.design.y_max
-    f.bounded_note = f"Y <= {ym:g} I (no certificate with T >= I/{ym:g})"
-    set_objective(f, problem, W, sets.g)
-
-    def set_data(pr: Problem) -> None:
-        assert pr.u_max is not None
-        sets.set_data(pr)
-        mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
-        if Ks is not None:
-            assert pr.K is not None
-            Ks.value = pr.K
-
-    def extract(pr: Problem, _aux: AuxSolve | None) -> dict[str, Any]:
-        Wv = sym_value(W.value)
-        yv = np.asarray(y.value, dtype=float).reshape(-1)
-        Zv = np.asarray(Z.value, dtype=float).reshape(nu, n)
-        if Ks is not None:
-            assert pr.K is not None
-            K = np.array(pr.K, dtype=float)
-            Rv = K @ Wv
-        else:
-            Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
-            K = np.linalg.solve(Wv, Rv.T).T
-        out: dict[str, Any] = {
-            "controller": {"K": K},
-            "barrier": {"P": inv_sym(Wv), "p": sets.level()},
-            "multipliers": {"G": np.linalg.solve(Wv, Zv.T).T, "T": np.diag(1.0 / yv)},
-            "variables": {"W": Wv, "Y": np.diag(yv), "Z": Zv, "R": Rv},
-        }
-        changes = sets.problem_changes()
-        if changes:
-            out["problem_changes"] = changes
-        return out
-
-    f.on_set_data(set_data)
-    f.on_extract(extract)
-    f.set_data(problem)
-    return f
+    """(dt-26), (27) and the exact containments in cvxpy (Theorem 4's program with (dt-26) in
+    place of (26)); objective from ``design.objective``.  ``reduced``: the containments'
+    n_x-block form (default) or the full one (:mod:`lmisafe.methods.containment`)."""
+    return common_w_formulate(problem, discrete_sector, reduced=reduced)
 
 
 def solver_size(problem: Problem) -> tuple[int, list[int]]:

@@ -214,6 +214,7 @@ def formulate(problem: Problem) -> Formulation:
 
     cp = import_cvxpy()
 
+    from lmisafe.methods.containment import VertexContainment
     from lmisafe.methods.formulation import Formulation, inv_sym, scalar_value, sym_value
 
     n, nu, N = problem.n_x, problem.n_u, problem.N
@@ -229,14 +230,6 @@ def formulate(problem: Problem) -> Formulation:
     xi.value = XI_START
     xi_used = [XI_START]  # the xi of the point the variables hold
     mu2 = f.param("mu2", (nu,), nonneg=True)
-    sSinv = f.param("s_S_inv", (n, n), symmetric=True)
-    h_var = None
-    if obj == "max-h":
-        h_var = f.var("h")
-        f.scalar("h > 0", h_var)
-        Hinv = f.param("H_inv", (n, n), symmetric=True)
-    else:
-        hHinv = f.param("h_H_inv", (n, n), symmetric=True)
     for i, (A, B, W, J) in enumerate(zip(problem.A, problem.B, Ws, Js, strict=True)):
         F = A @ G + B @ L
         c13 = W - G.T + xi * F
@@ -250,10 +243,8 @@ def formulate(problem: Problem) -> Formulation:
             d = L[j : j + 1, :] - J[j : j + 1, :]
             mu = cp.reshape(mu2[j], (1, 1), order="F")
             f.lmi(f"(U) vertex {i + 1} input {j + 1}", cp.bmat([[G + G.T - W, d.T], [d, mu]]))
-    for i, W in enumerate(Ws):
-        low = h_var * Hinv if h_var is not None else hHinv
-        f.lmi(f"I ⊆ B_i vertex {i + 1} (W_i - h H^-1)", W - low)
-        f.lmi(f"B_i ⊆ S vertex {i + 1} (s S^-1 - W_i)", sSinv - W)
+    sets = VertexContainment(f, problem, Ws)
+    h_var = sets.h_var
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)
     ym = problem.design.y_max
@@ -266,11 +257,7 @@ def formulate(problem: Problem) -> Formulation:
     def set_data(pr: Problem) -> None:
         assert pr.u_max is not None
         mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
-        sSinv.value = pr.s * inv_sym(pr.S)
-        if h_var is not None:
-            Hinv.value = inv_sym(pr.H)
-        else:
-            hHinv.value = pr.h * inv_sym(pr.H)
+        sets.set_data(pr)
 
     def holds(margin: float) -> bool:
         """The program's LMIs at the current values, with ``margin`` (numpy, untrusted)."""
@@ -320,13 +307,9 @@ def formulate(problem: Problem) -> Formulation:
             "multipliers": {"J_vertices": Jv, "Y": np.diag(yv), "xi": xi_used[0]},
             "variables": {"G_slack": Gv, "L": Lv},
         }
-        if h_var is not None:
-            from lmisafe.methods.containment import round_down
-
-            hv = scalar_value(h_var)
-            if not (hv > 0 and np.isfinite(hv)):
-                raise ValueError(f"the solver's largest level h = {hv!r} is not positive")
-            out["problem_changes"] = {"h": round_down(hv)}
+        changes = sets.problem_changes()
+        if changes:
+            out["problem_changes"] = changes
         return out
 
     f.on_set_data(set_data)

@@ -58,7 +58,7 @@ Remark 2.  Boyd et al., *LMIs in System and Control Theory* (1994), sec. 2.6.3.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -121,9 +121,21 @@ def diagonal_condition(T: np.ndarray) -> Condition:
     return Condition("T diagonal", "9", "scalar", scalar(val))
 
 
+#: A per-vertex sector condition in P-coordinates: (A, B, K, P, G, T) -> a matrix that must be
+#: > 0 (Theorem 4's :func:`~lmisafe.methods.conditions.sector_lmi`, or the discrete-time one of
+#: :mod:`lmisafe.methods.dt_theorem4`).
+SectorCondition = Callable[..., np.ndarray]
+
+
 def conditions(v: Mapping[str, Any]) -> list[Condition]:
     """The conditions of Theorem 4 in P-coordinates, then the semantic checks (for an exact
     certificate: no (22)-(25), no multipliers, (27) at the level p; see the module doc)."""
+    return common_w_conditions(v, sector_lmi, "26")
+
+
+def common_w_conditions(v: Mapping[str, Any], sector: SectorCondition, eq: str) -> list[Condition]:
+    """:func:`conditions` with the per-vertex sector condition ``sector`` (named ``(eq)``):
+    shared by every common-W method with one G (Theorem 4 and its discrete-time form)."""
     P, p, K, G, T = v["P"], v["p"], v["K"], v["G"], v["T"]
     exact = v.get("formulation") == "exact"
     if exact:
@@ -137,7 +149,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     out.append(diagonal_condition(T))
     out.append(Condition("T > 0", "9", "lmi", sym(T)))
     for i, (A, B) in enumerate(zip(v["A"], v["B"], strict=True)):
-        out.append(Condition(f"(26) vertex {i + 1}", "26", "lmi", sector_lmi(A, B, K, P, G, T)))
+        out.append(Condition(f"({eq}) vertex {i + 1}", eq, "lmi", sector(A, B, K, P, G, T)))
     u = v["u_max"]
     for j in range(K.shape[0]):
         c = (K - G)[j : j + 1, :]
@@ -152,6 +164,12 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     return out
 
 
+def continuous_sector(cp: Any, A: Any, B: Any, W: Any, R: Any, Y: Any, Z: Any) -> tuple[str, Any]:
+    """(26) in cvxpy: ("26", -M) with M = [[W A' + R'B' + A W + B R, B Y - Z'], [*, -2Y]]."""
+    M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T], [Y @ B.T - Z, -2 * Y]])
+    return "26", -M
+
+
 def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     """Theorem 4's LMIs in cvxpy: (22)-(25) or their exact replacement (``formulation``),
     (26), (27); objective from ``design.objective`` (:mod:`lmisafe.objectives`).
@@ -159,15 +177,27 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     ``reduced``: the containments in their n_x-block form (default) or the full 2n_x-block
     one (:mod:`lmisafe.methods.containment`).
     """
+    return common_w_formulate(problem, continuous_sector, reduced=reduced)
+
+
+def common_w_formulate(
+    problem: Problem,
+    sector: Callable[..., tuple[str, Any]],
+    *,
+    reduced: bool = True,
+) -> Formulation:
+    """:func:`formulate` with the per-vertex sector LMI ``sector(cp, A, B, W, R, Y, Z)`` ->
+    (equation, matrix that must be > 0); K given (R = K W) when the method's gain is given."""
     from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
 
+    from lmisafe.methods import get_method
     from lmisafe.methods.containment import add_containment
     from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
     from lmisafe.methods.objectives import set_objective
 
-    analysis = problem.method == "theorem4-analysis"
+    analysis = get_method(problem.method).gain == GIVEN
     n, nu = problem.n_x, problem.n_u
     f = Formulation(problem.method, problem)
     W = f.var("W", (n, n), symmetric=True)
@@ -182,8 +212,8 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     if not sets.exact and not sets.reduced:  # the reduced form folds p < 1 into tau > h/m
         f.scalar("p < 1", 1 - sets.p)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
-        M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T], [Y @ B.T - Z, -2 * Y]])
-        f.lmi(f"(26) vertex {i + 1}", -M)
+        eq, M = sector(cp, A, B, W, R, Y, Z)
+        f.lmi(f"({eq}) vertex {i + 1}", M)
     for j in range(nu):
         d = R[j : j + 1, :] - Z[j : j + 1, :]
         f.lmi(

@@ -5,6 +5,7 @@ reference number."""
 from __future__ import annotations
 
 import copy
+import json
 
 import numpy as np
 import pytest
@@ -93,3 +94,56 @@ def test_simulation_constant_alpha_only(dd_cert, tmp_path) -> None:
     r = runner.invoke(app, ["simulate", str(f), "--samples", "2", "--steps", "300", "--json"])
     assert r.exit_code == 0, r.output
     assert "switching" not in r.output
+
+
+@pytest.fixture(scope="module")
+def tv_cert() -> dict:
+    return design(zoh_problem("example2.yaml", 0.05, method="dt-dilated-tv"))
+
+
+def test_pairwise_form_sits_between_common_w_and_constant_alpha(tv_cert, dd_cert) -> None:
+    """dt-dilated-tv contains dt-theorem4 (W_i = X = W) and is contained in dt-dilated (its
+    i = j LMIs are dt-dilated's): 0.4955 <= h_tv <= 0.6165 on Example 2 at T = 0.05."""
+    assert lmisafe.verify_certificate(tv_cert, exact=True).valid
+    h = tv_cert["problem"]["initial"]["h"]
+    assert 0.4955 - 1e-4 <= h <= dd_cert["problem"]["initial"]["h"] + 1e-6
+    assert h > 0.5  # strictly better than one common W here (measured 0.5159)
+
+
+def test_pairwise_independent_check_for_switching(tv_cert) -> None:
+    """For random pairs (alpha, beta) (alpha(k), alpha(k+1)), with P(.) = W(.)^-1:
+    V_beta(x+) - V_alpha(x) - 2 psi'T(psi + G x) < 0, x+ = A_cl(alpha) x + B(alpha) psi."""
+    verts = tv_cert["problem"]["system"]["vertices"]
+    As = [np.array(v["A"], float) for v in verts]
+    Bs = [np.array(v["B"], float) for v in verts]
+    K = np.array(tv_cert["controller"]["K"], float)
+    Ws = [np.array(W, float) for W in tv_cert["barrier"]["W_vertices"]]
+    X = np.array(tv_cert["variables"]["X_slack"], float)
+    G = np.array(tv_cert["multipliers"]["Z"], float) @ np.linalg.inv(X)
+    T = np.linalg.inv(np.array(tv_cert["multipliers"]["Y"], float))
+    n = K.shape[1]
+    rng = np.random.default_rng(9)
+    alphas = sample_alphas(len(As), rng, random=30)
+    for a in alphas:
+        b = alphas[int(rng.integers(len(alphas)))]
+        A = sum(w * M for w, M in zip(a, As, strict=True))
+        B = sum(w * M for w, M in zip(a, Bs, strict=True))
+        Pa = np.linalg.inv(sum(w * M for w, M in zip(a, Ws, strict=True)))
+        Pb = np.linalg.inv(sum(w * M for w, M in zip(b, Ws, strict=True)))
+        M = np.hstack([A + B @ K, B])
+        Q = M.T @ Pb @ M
+        Q[:n, :n] -= Pa
+        Q[n:, n:] -= 2 * T
+        Q[n:, :n] -= T @ G
+        Q[:n, n:] -= G.T @ T
+        assert np.linalg.eigvalsh((Q + Q.T) / 2).max() < -1e-9
+
+
+def test_pairwise_simulation_includes_switching_attacks(tv_cert, tmp_path) -> None:
+    f = tmp_path / "tv.json"
+    Certificate.of(tv_cert).write(f)
+    r = runner.invoke(app, ["simulate", str(f), "--samples", "2", "--steps", "300", "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert {"switching random", "switching greedy"} <= {x["label"] for x in d["per_run"]}
+    assert d["max_barrier_level"] <= 1 + 1e-9

@@ -17,6 +17,7 @@ theorem3               Theorem 3 with OP1 (21): barrier E(P(alpha), p) for a giv
 dt-theorem4            discrete time (``time.kind: discrete``): common W, the discrete
                        generalized sector condition (``-analysis``: K given)
 dt-dilated             discrete time: vertex W_i, common slack X (constant alpha)
+dt-dilated-tv          discrete time: the same at every pair of vertices (time-varying alpha)
 dt-theorem3            discrete time, K given, no saturation: vertex P_i, common slack X
 =====================  =====================================================================
 """

@@ -43,9 +43,23 @@ these LMIs with W_i = X = W, L = R: X + X' - W_i = W, and (dt-D_i) is (dt-26).  
 set contains ``dt-theorem4``'s and the largest h is at least its.
 
 *Constant alpha only.*  P(alpha) depends on alpha; with alpha(k) varying the next step's
-barrier is P(alpha(k+1)) and nothing here relates the two: nothing is claimed for
-time-varying alpha (the pairwise form of Daafouz & Bernussou 2001, which would, is not
-implemented).
+barrier is P(alpha(k+1)) and nothing in (dt-D_i) relates the two: nothing is claimed for
+time-varying alpha by ``dt-dilated``.
+
+``dt-dilated-tv``: the pairwise form (Daafouz & Bernussou 2001), time-varying alpha
+-------------------------------------------------------------------------------------
+(dt-D_ij) is (dt-D_i) with W_j in place of W_i in the (3, 3) block, for every ordered pair
+(i, j) (N^2 LMIs; (dt-U_ij) and the containments unchanged).  For alpha = alpha(k) and
+beta = alpha(k+1), sum_ij alpha_i beta_j (dt-D_ij) is the LMI with A(alpha), B(alpha),
+W(alpha) in the (1, 1) block and W(beta) in the (3, 3) block (each block is affine in its own
+weights).  The slack bound and congruence above, then the Schur complement on W(beta), give
+
+    V_beta(x+) - V_alpha(x) - 2 psi'T (psi + G x) < 0,  V_alpha(x) = x'W(alpha)^-1 x,
+
+so x(k) ∈ B(alpha(k)) (⊆ D_u(G)) implies x(k+1) ∈ B(alpha(k+1)), for every sequence
+alpha(k): with I ⊆ B(alpha) ⊆ S for all alpha, every trajectory from I stays in S.  The
+i = j LMIs are ``dt-dilated``'s, and W_i = X = W gives ``dt-theorem4``'s point, so its largest
+h lies between the two.
 
 Verification (the certificate's variables; no solver number trusted): p = 1, Y diagonal > 0,
 W_i symmetric and > 0, (dt-D_i) and (dt-U_ij) with L := K X computed from the stored K and X
@@ -59,7 +73,8 @@ References
 M. C. de Oliveira, J. Bernussou and J. C. Geromel, "A new discrete-time robust stability
 condition", Systems & Control Letters 37(4):261-265, 1999.  J. Daafouz and J. Bernussou,
 "Parameter dependent Lyapunov functions for discrete time systems with time varying
-parametric uncertainties", Systems & Control Letters 43(5):355-359, 2001.
+parametric uncertainties", Systems & Control Letters 43(5):355-359, 2001 (the pairwise
+conditions).
 J. M. Gomes da Silva Jr. and S. Tarbouriech, IEEE TAC 50(1):106-111, 2005 (Lemma 1).
 """
 
@@ -87,7 +102,14 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import AuxSolve, Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["conditions", "dilated_lmi", "formulate", "solver_size"]
+__all__ = [
+    "conditions",
+    "dilated_lmi",
+    "formulate",
+    "pairwise_conditions",
+    "pairwise_formulate",
+    "solver_size",
+]
 
 FIELDS = {
     "K": GAIN_FIELD,
@@ -116,16 +138,36 @@ def dilated_lmi(
     W: np.ndarray,
     Z: np.ndarray,
     Y: np.ndarray,
+    W_next: np.ndarray | None = None,
 ) -> np.ndarray:
-    """The matrix of (dt-D_i), which must be > 0; exact for Fraction arrays."""
+    """The matrix of (dt-D_i) (``W_next`` = W_j: of (dt-D_ij)), which must be > 0; exact
+    for Fraction arrays."""
     F = mm(A, X) + mm(B, L)
     BY = mm(B, Y)
-    M = np.block([[X + X.T - W, Z.T, F.T], [Z, 2 * Y, BY.T], [F, BY, W]])
+    Wn = W if W_next is None else W_next
+    M = np.block([[X + X.T - W, Z.T, F.T], [Z, 2 * Y, BY.T], [F, BY, Wn]])
     return sym(M)
+
+
+def _pairs(N: int, pairwise: bool) -> list[tuple[int, int, str]]:
+    """(i, j, name): the (dt-D) LMIs, with W_i in the (1, 1) block and W_j in the (3, 3) one:
+    i = j (constant alpha) or every ordered pair (``dt-dilated-tv``, Daafouz & Bernussou)."""
+    if not pairwise:
+        return [(i, i, f"vertex {i + 1}") for i in range(N)]
+    return [(i, j, f"vertices {i + 1} -> {j + 1}") for i in range(N) for j in range(N)]
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:
     """The conditions of ``dt-dilated`` (module docstring, "Verification")."""
+    return _conditions(v, pairwise=False)
+
+
+def pairwise_conditions(v: Mapping[str, Any]) -> list[Condition]:
+    """The conditions of ``dt-dilated-tv``: (dt-D_ij) for every ordered pair of vertices."""
+    return _conditions(v, pairwise=True)
+
+
+def _conditions(v: Mapping[str, Any], *, pairwise: bool) -> list[Condition]:
     K, Ws, p, X, Z, Y = v["K"], v["W_vertices"], v["p"], v["X_slack"], v["Z"], v["Y"]
     u = v["u_max"]
     one = 1 + 0 * p
@@ -137,10 +179,10 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     ]
     for i, W in enumerate(Ws):
         out.append(Condition(f"W_i > 0 vertex {i + 1}", "12", "lmi", sym(W)))
-    for i, (A, B, W) in enumerate(zip(v["A"], v["B"], Ws, strict=True)):
-        out.append(
-            Condition(f"(dt-D) vertex {i + 1}", "dt-D", "lmi", dilated_lmi(A, B, X, L, W, Z, Y))
-        )
+    for i, j, tag in _pairs(len(Ws), pairwise):
+        A, B = v["A"][i], v["B"][i]
+        M = dilated_lmi(A, B, X, L, Ws[i], Z, Y, Ws[j])
+        out.append(Condition(f"(dt-D) {tag}", "dt-D", "lmi", M))
     for i, W in enumerate(Ws):
         for j in range(K.shape[0]):
             d = (L - Z)[j : j + 1, :]
@@ -155,6 +197,15 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
 def formulate(problem: Problem) -> Formulation:
     """The dilated LMIs in cvxpy; objective from ``design.objective`` (max-trace: the sum of
     trace W_i; max-logdet: the sum of log det W_i; max-h: h a variable)."""
+    return _formulate(problem, pairwise=False)
+
+
+def pairwise_formulate(problem: Problem) -> Formulation:
+    """:func:`formulate` with (dt-D_ij) for every ordered pair (``dt-dilated-tv``)."""
+    return _formulate(problem, pairwise=True)
+
+
+def _formulate(problem: Problem, *, pairwise: bool) -> Formulation:
     from lmisafe._cvxpy import import_cvxpy
 
     cp = import_cvxpy()
@@ -172,11 +223,12 @@ def formulate(problem: Problem) -> Formulation:
     Y = cp.diag(y)
     Ws = [f.var(f"W{i + 1}", (n, n), symmetric=True) for i in range(N)]
     mu2 = f.param("mu2", (nu,), nonneg=True)
-    for i, (A, B, W) in enumerate(zip(problem.A, problem.B, Ws, strict=True)):
+    for i, j, tag in _pairs(N, pairwise):
+        A, B = problem.A[i], problem.B[i]
         F = A @ X + B @ L
         BY = B @ Y
-        M = cp.bmat([[X + X.T - W, Z.T, F.T], [Z, 2 * Y, BY.T], [F, BY, W]])
-        f.lmi(f"(dt-D) vertex {i + 1}", M)
+        M = cp.bmat([[X + X.T - Ws[i], Z.T, F.T], [Z, 2 * Y, BY.T], [F, BY, Ws[j]]])
+        f.lmi(f"(dt-D) {tag}", M)
     for i, W in enumerate(Ws):
         for j in range(nu):
             d = L[j : j + 1, :] - Z[j : j + 1, :]
@@ -234,12 +286,51 @@ def solver_size(problem: Problem) -> tuple[int, list[int]]:
     return m, [2 * n + nu] * N + [n + 1] * (N * nu) + [n] * (2 * N)
 
 
+def pairwise_solver_size(problem: Problem) -> tuple[int, list[int]]:
+    """As :func:`solver_size` with N^2 cones of order 2 n_x + n_u ((dt-D_ij))."""
+    m, cones = solver_size(problem)
+    N = problem.N
+    return m, cones[:1] * (N * N) + cones[N:]
+
+
 CERTIFIED = (
     "For every CONSTANT alpha in the simplex, the discrete-time saturated loop x(k+1) = "
     "A(alpha) x(k) + B(alpha) sat(K x(k)) leaves B(alpha) = E(W(alpha)^-1, 1), W(alpha) = "
     "sum_i alpha_i W_i, invariant, with I ⊆ B(alpha) ⊆ S and B(alpha) ⊆ D_u(G), G = Z X^-1 "
     "(dilated LMIs checked at the vertices with L = K X); every trajectory from I stays in S. "
     "Nothing is claimed for time-varying alpha(k)."
+)
+
+TV_CERTIFIED = (
+    "For every sequence alpha(k) in the simplex (constant or time-varying), the discrete-time "
+    "saturated loop x(k+1) = A(alpha(k)) x(k) + B(alpha(k)) sat(K x(k)) satisfies: x(k) in "
+    "B(alpha(k)) implies x(k+1) in B(alpha(k+1)), B(alpha) = E(W(alpha)^-1, 1), W(alpha) = "
+    "sum_i alpha_i W_i; I ⊆ B(alpha) ⊆ S and B(alpha) ⊆ D_u(G), G = Z X^-1 (dilated LMIs "
+    "checked at every ordered pair of vertices with L = K X); every trajectory from I stays "
+    "in S."
+)
+
+register(
+    Method(
+        "dt-dilated-tv",
+        "Discrete-time vertex-dependent barriers W_i for time-varying alpha: dilated LMIs at "
+        "every pair of vertices (common slack X; Daafouz & Bernussou 2001)",
+        FIELDS,
+        pairwise_conditions,
+        pairwise_formulate,
+        TV_CERTIFIED,
+        objectives=("max-h", "max-trace", "max-logdet", "feasibility"),
+        formulations=("exact",),
+        problem_requires=("saturation", "time"),
+        label="DT dilated, pairwise (time-varying alpha)",
+        gain=DESIGNS,
+        saturation=USES,
+        default_rank=None,
+        solver_size=pairwise_solver_size,
+        variables=VARIABLES,
+        time=DISCRETE,
+        varying_alpha=True,
+    )
 )
 
 register(

@@ -22,12 +22,12 @@ Discrete time (issue 18).  A certificate whose problem has ``time.kind: discrete
 simulated by iterating its saturated map x(k+1) = A(α) x(k) + B(α) sat(K x(k)) for ``steps``
 steps (default 2,000; :func:`lmisafe.studies.trajectories.iterate`, exact in float64) from
 the same initial points, at the vertices and random constant α.  When the method claims
-time-varying α (``Method.varying_alpha``, a common barrier: ``dt-theorem4``), every
+time-varying α (``Method.varying_alpha``: ``dt-theorem4``, ``dt-dilated-tv``), every
 initial point is also run under two switching-α attacks: α(k) drawn anew at every step
 (``switching random``), and a greedy adversary that picks at every step the vertex
-maximizing the next barrier level x(k+1)'P x(k+1) (``switching greedy``; its ``alpha`` is
-the fraction of steps spent at each vertex).  Levels are read at every step; "times" are
-step indices.
+maximizing the next barrier level (``switching greedy``; its ``alpha`` is the fraction of
+steps spent at each vertex); :func:`switching_runs` says which barrier level they report.
+Levels are read at every step; "times" are step indices.
 
 References
 ----------
@@ -363,19 +363,31 @@ def claims_varying_alpha(loop: ClosedLoop) -> bool:
 
 def switching_runs(loop: ClosedLoop, samples: int, seed: int, steps: int) -> list[Run]:
     """The two switching-α attacks of a discrete-time certificate (module docstring) from
-    the initial points of the barrier at the first vertex (a common barrier: the same at
-    every α)."""
+    the initial points of the barrier at the first vertex, with α(0) = that vertex.
+
+    The claim of a method with ``varying_alpha`` is x(k) ∈ B(α(k)) ⇒ x(k+1) ∈ B(α(k+1)) for
+    every α(k+1), hence x(k+1) ∈ ∩_j B(e_j): a switching run's barrier level is x(0)'P_1x(0)/p
+    at the start and max_j x(k)'P_j x(k)/p after it (P_j the barrier at vertex j; one common
+    P for ``dt-theorem4``).  The greedy adversary picks, at every step k >= 1, the vertex
+    that maximizes that level at the next step."""
     N = loop.problem.N
     verts = [loop.system(loop.vertex_alpha(i)) for i in range(N)]
+    Ps = [loop.barrier_matrix(loop.vertex_alpha(i)) / loop.p for i in range(N)]
     a0 = loop.vertex_alpha(0)
-    P = loop.barrier_matrix(a0)
     sat = np.full(loop.K.shape[0], np.inf) if loop.problem.u_max is None else loop.problem.u_max
+
+    def level(X: np.ndarray) -> float:
+        first = float(X[0] @ Ps[0] @ X[0])
+        rest = max(float(np.einsum("ij,jk,ik->i", X[1:], P, X[1:]).max()) for P in Ps)
+        return max(first, rest) if len(X) > 1 else first
+
     out: list[Run] = []
     for start, x0 in initial_points(loop, a0, samples, seed):
         rng = np.random.default_rng([seed, 3])
         draws = rng.dirichlet(np.ones(N), size=steps)
+        draws[0] = a0
         schedule = [loop.system(a) for a in draws]
-        run, _ = run_one(
+        run, tr = run_one(
             loop,
             "switching random",
             draws.mean(axis=0),
@@ -385,17 +397,23 @@ def switching_runs(loop: ClosedLoop, samples: int, seed: int, steps: int) -> lis
             steps=steps,
             schedule=schedule,
         )
+        run.max_barrier_level = level(tr.x)
         out.append(run)
         counts = np.zeros(N)
 
-        def greedy(_k: int, x: np.ndarray, counts: np.ndarray = counts) -> tuple[Any, Any]:
-            v = np.clip(loop.K @ x, -sat, sat)
-            nxt = [A @ x + B @ v for A, B in verts]
-            i = int(np.argmax([y @ P @ y for y in nxt]))
+        def greedy(k: int, x: np.ndarray, counts: np.ndarray = counts) -> tuple[Any, Any]:
+            i = 0
+            if k > 0:
+                v = np.clip(loop.K @ x, -sat, sat)
+                nxt = [A @ x + B @ v for A, B in verts]
+                i = int(np.argmax([max(y @ P @ y for P in Ps) for y in nxt]))
             counts[i] += 1
             return verts[i]
 
-        run, _ = run_one(loop, "switching greedy", a0, start, x0, 0.0, steps=steps, schedule=greedy)
+        run, tr = run_one(
+            loop, "switching greedy", a0, start, x0, 0.0, steps=steps, schedule=greedy
+        )
+        run.max_barrier_level = level(tr.x)
         run.alpha = [float(c) for c in counts / max(counts.sum(), 1.0)]
         out.append(run)
     return out

@@ -2,9 +2,9 @@
 
 Example 1 and Example 2 are discretized by ``lmisafe discretize`` (ZOH per vertex,
 :func:`lmisafe.model.discretize.discretize`) at T = 0.2, 0.1, 0.05, 0.01, and the largest
-certifiable h (``max-h``) is found with the common-W ``dt-theorem4`` and the dilated
-``dt-dilated``; the continuous row is Theorem 4 (exact formulation) and, for the dilated
-column, the continuous ``pd-dilated``.  Every number comes from a certificate that passed
+certifiable h (``max-h``) is found with the common-W ``dt-theorem4``, the dilated
+``dt-dilated`` and its time-varying form ``dt-dilated-tv``; the continuous row is Theorem 4
+(exact formulation) and, for the dilated column, the continuous ``pd-dilated``.  Every number comes from a certificate that passed
 the float check of the design pipeline and ``verify --exact``.  The table replaces the text
 between ``<!-- dt-table:begin -->`` and ``<!-- dt-table:end -->`` in README.md (``--print``:
 stdout only).
@@ -22,8 +22,9 @@ from lmisafe.model.discretize import discretize
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- dt-table:begin -->", "<!-- dt-table:end -->"
 STEPS = (0.2, 0.1, 0.05, 0.01)
-COMMON, DILATED = "dt-theorem4", "dt-dilated"
+COMMON, DILATED, PAIRWISE = "dt-theorem4", "dt-dilated", "dt-dilated-tv"
 CONTINUOUS = {COMMON: "theorem4", DILATED: "pd-dilated"}
+DISCRETE = (COMMON, DILATED, PAIRWISE)
 FINE_MARGIN = 1e-8
 
 
@@ -51,18 +52,18 @@ def row(name: str) -> list[list[str]]:
             ],
         )
         cells.append(largest_h(pr))
-    out.append([*cells, "-"])
+    out.append([*cells, "-", "-"])
     for T in STEPS:
         data, rep = discretize(base, T)
         cells = [f"{T:g}"]
-        for m in (COMMON, DILATED):
+        for m in DISCRETE:
             data["design"] = {**data["design"], "method": m, "objective": "max-h"}
             cells.append(largest_h(lmisafe.problem_from_dict(data, source=f"{name}@T={T:g}")))
         cells.append(f"{rep.max_distance_vertices:.2g}")
         out.append(cells)
     # the margin of the strict LMIs costs O(margin / T) at small T: the last step again
     cells = [f"{STEPS[-1]:g}, margin {FINE_MARGIN:g}"]
-    for m in (COMMON, DILATED):
+    for m in DISCRETE:
         data["design"] = {**data["design"], "method": m, "margin": FINE_MARGIN}
         cells.append(largest_h(lmisafe.problem_from_dict(data, source=f"{name}@fine")))
     out.append([*cells, "-"])
@@ -75,8 +76,9 @@ def table() -> str:
         lines += [
             f"`{name}`, ZOH per vertex, largest certified h (`max-h`, each verified `--exact`):",
             "",
-            "| T | common W (`dt-theorem4`) | dilated (`dt-dilated`) | hull gap (sampled) |",
-            "|---|---|---|---|",
+            "| T | common W (`dt-theorem4`) | dilated, constant α (`dt-dilated`) "
+            "| dilated, time-varying α (`dt-dilated-tv`) | hull gap (sampled) |",
+            "|---|---|---|---|---|",
         ]
         lines += ["| " + " | ".join(r) + " |" for r in row(name)]
         lines.append("")

@@ -4,8 +4,9 @@ Example 1 and Example 2 are discretized by ``lmisafe discretize`` (ZOH per verte
 :func:`lmisafe.model.discretize.discretize`) at T = 0.2, 0.1, 0.05, 0.01, and the largest
 certifiable h (``max-h``) is found with the common-W ``dt-theorem4``, the dilated
 ``dt-dilated`` and its time-varying form ``dt-dilated-tv``; the continuous row is Theorem 4
-(exact formulation) and, for the dilated column, the continuous ``pd-dilated``.  Every number comes from a certificate that passed
-the float check of the design pipeline and ``verify --exact``.  The table replaces the text
+(exact formulation) and, for the dilated column, the continuous ``pd-dilated``.  Every
+number comes from a certificate that passed the float check of the design pipeline and
+``verify --exact``.  The table replaces the text
 between ``<!-- dt-table:begin -->`` and ``<!-- dt-table:end -->`` in README.md (``--print``:
 stdout only).
 """

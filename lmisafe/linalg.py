@@ -512,6 +512,36 @@ def exact_charpoly(M: Any) -> list[Fraction]:
     return coeffs
 
 
+def schur_stable(coeffs: list[Fraction]) -> bool:
+    """Whether every root of sum_k coeffs[k] z^(n-k) lies in the open unit disc, exactly:
+    the bilinear map z = (1 + s)/(1 - s) takes the open unit disc onto the open left
+    half-plane, so the roots are inside iff those of
+    q(s) = sum_k coeffs[k] (1 + s)^(n-k) (1 - s)^k have negative real parts
+    (:func:`routh_hurwitz`).  deg q < n means z = -1 is a root (on the circle): not inside."""
+    n = len(coeffs) - 1
+
+    def mul(a: list[Fraction], b: list[Fraction]) -> list[Fraction]:
+        out = [Fraction(0)] * (len(a) + len(b) - 1)
+        for i, x in enumerate(a):
+            for j, y in enumerate(b):
+                out[i + j] += x * y
+        return out
+
+    q = [Fraction(0)] * (n + 1)  # ascending powers of s
+    for k, c in enumerate(coeffs):
+        term = [Fraction(c)]
+        for _ in range(n - k):
+            term = mul(term, [Fraction(1), Fraction(1)])
+        for _ in range(k):
+            term = mul(term, [Fraction(1), Fraction(-1)])
+        for i, t in enumerate(term):
+            q[i] += t
+    lead = q[n]
+    if lead == 0:
+        return False
+    return routh_hurwitz([x / lead for x in reversed(q)])
+
+
 def routh_hurwitz(coeffs: list[Fraction]) -> bool:
     """Whether every root of the polynomial sum_k coeffs[k] s^(n-k) (leading coefficient
     > 0) has a negative real part: every entry of the first column of the Routh array is

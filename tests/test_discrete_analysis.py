@@ -50,10 +50,44 @@ def test_dt_theorem3_is_the_default_and_checks_independently(gain) -> None:
         assert np.linalg.eigvalsh(P - np.eye(2)).min() >= -1e-9
 
 
-def test_dt_theorem3_a_destabilizing_gain_is_infeasible_with_a_proof() -> None:
-    res = lmisafe.design(lmisafe.problem_from_dict(_given([[5.0, 5.0]], saturated=False)))
-    assert res.status == "infeasible"
-    assert "Farkas" in res.message
+def test_a_destabilizing_gain_is_infeasible_with_a_proof() -> None:
+    """K = [5, 5] makes A_i + B_i K not Schur at some vertex: the exact pre-check says so
+    without a solve (for dt-theorem3 and dt-theorem4-analysis alike)."""
+    for saturated in (False, True):
+        d = _given([[5.0, 5.0]], saturated=saturated)
+        res = lmisafe.design(lmisafe.problem_from_dict(d))
+        assert res.status == "infeasible"
+        assert "not Schur" in res.message and "nothing was solved" in res.message
+        As = [
+            np.array(v["A"]) + np.array(v["B"]) @ np.array([[5.0, 5.0]])
+            for v in d["system"]["vertices"]
+        ]
+        assert max(max(abs(np.linalg.eigvals(A))) for A in As) >= 1
+
+
+def test_schur_stable_against_eigenvalues() -> None:
+    """linalg.schur_stable on exact characteristic polynomials agrees with numpy's spectral
+    radius on random 3x3 matrices (away from the circle), and on boundary cases."""
+    from fractions import Fraction
+
+    from lmisafe.linalg import exact_charpoly, schur_stable, to_fractions
+
+    F = Fraction
+    assert schur_stable([F(1), F(-1, 2)])
+    assert not schur_stable([F(1), F(-1)])  # z = 1
+    assert not schur_stable([F(1), F(1)])  # z = -1
+    assert schur_stable([F(1), F(0), F(1, 4)])  # +-i/2
+    assert not schur_stable([F(1), F(0), F(1)])  # +-i
+    rng = np.random.default_rng(1)
+    seen = set()
+    for _ in range(60):
+        M = rng.normal(size=(3, 3)) * 0.6
+        rho = max(abs(np.linalg.eigvals(M)))
+        if abs(rho - 1) < 1e-6:
+            continue
+        assert schur_stable(exact_charpoly(to_fractions(M))) == (rho < 1)
+        seen.add(rho < 1)
+    assert seen == {True, False}
 
 
 def test_dt_theorem3_certificate_with_another_gain_is_rejected(gain) -> None:

@@ -384,13 +384,22 @@ class HurwitzEvidence:
 
     vertices: list[int]
     proved: bool = True
+    #: A discrete-time problem: A_i + B_i K is not Schur (spectral radius >= 1), decided by
+    #: :func:`lmisafe.linalg.schur_stable`.
+    discrete: bool = False
 
     def claim(self, margin: float) -> str:
         listed = ", ".join(map(str, self.vertices))
+        if self.discrete:
+            return (
+                f"A_i + B_i K is not Schur at vertices {listed} (exact Routh-Hurwitz test of "
+                "the bilinear transform): no barrier exists for this gain, with any margin"
+            )
         return (
             f"A_i + B_i K is not Hurwitz at vertices {listed} (exact Routh-Hurwitz test): "
             "no barrier exists for this gain, with any margin"
         )
 
     def to_dict(self) -> dict[str, Any]:
-        return {"kind": "routh-hurwitz", "vertices": self.vertices, "proved": self.proved}
+        out = {"kind": "routh-hurwitz", "vertices": self.vertices, "proved": self.proved}
+        return out | ({"time": "discrete"} if self.discrete else {})

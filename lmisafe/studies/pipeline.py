@@ -183,25 +183,42 @@ def closed_loop_precheck(problem: Problem) -> tuple[str, HurwitzEvidence] | None
     A_i + B_i K in rational arithmetic, Routh-Hurwitz), and only vertices proved not
     Hurwitz count; when none is, the LMIs decide (and a Farkas certificate proves it).
 
-    A discrete-time problem (``time.kind: discrete``) has no such pre-check (the condition
-    there is a Schur A_i + B_i K, not a Hurwitz one): its LMIs decide.
+    A discrete-time problem (``time.kind: discrete``) needs a Schur A_i + B_i K (spectral
+    radius < 1: (a) of ``dt-theorem4`` and the slack LMIs imply P - A_cl'P A_cl > 0), decided
+    the same way (:func:`lmisafe.linalg.schur_stable` on the exact characteristic
+    polynomial); the float test is then the spectral radius.
     """
-    if problem.K is None or problem.discrete:
+    if problem.K is None:
         return None
-    from lmisafe.linalg import exact_charpoly, routh_hurwitz, to_fractions
+    from lmisafe.linalg import exact_charpoly, routh_hurwitz, schur_stable, to_fractions
 
+    discrete = problem.discrete
+    stable = schur_stable if discrete else routh_hurwitz
     bad = []
     Kq = to_fractions(np.asarray(problem.K, dtype=float))
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
-        re = float(np.linalg.eigvals(A + B @ problem.K).real.max())
-        if not re < 0:
+        eig = np.linalg.eigvals(A + B @ problem.K)
+        re = float(abs(eig).max()) if discrete else float(eig.real.max())
+        if not re < (1.0 if discrete else 0.0):
             Acl = to_fractions(np.asarray(A, dtype=float)) + to_fractions(
                 np.asarray(B, dtype=float)
             ).dot(Kq)
-            if not routh_hurwitz(exact_charpoly(Acl)):
+            if not stable(exact_charpoly(Acl)):
                 bad.append((re, i + 1))
     if not bad:
         return None
+    if discrete:
+        re, worst = max(bad, key=lambda b: b[0])
+        listed = ", ".join(str(i) for _, i in bad[:10]) + (", ..." if len(bad) > 10 else "")
+        message = (
+            f"infeasible: the discrete-time closed loop A_i + B_i K with the given K is not "
+            f"Schur at vertex {worst} (spectral radius {re:.6g}); failing vertices: {listed} "
+            f"of {problem.N}, proved exactly (Routh-Hurwitz on the bilinear transform of the "
+            "characteristic polynomial, in rational arithmetic). No barrier exists for this K "
+            f"(a Schur A_i + B_i K at every vertex is necessary for {problem.method}); nothing "
+            "was solved"
+        )
+        return message, HurwitzEvidence([i for _, i in bad], discrete=True)
     re, worst = max(bad, key=lambda b: b[0])  # the first of the worst
     listed = ", ".join(str(i) for _, i in bad[:10]) + (", ..." if len(bad) > 10 else "")
     message = (

@@ -45,6 +45,22 @@ def zoh_problem(name: str, T: float, **design: object) -> dict:
     return d
 
 
+def decrease_form(
+    Acl: np.ndarray, B: np.ndarray, P: np.ndarray, P_next: np.ndarray, G: np.ndarray, T: np.ndarray
+) -> np.ndarray:
+    """The symmetric matrix of V_next(x+) - V(x) - 2 psi'T(psi + G x) as a quadratic form in
+    (x, psi), x+ = Acl x + B psi, V(x) = x'P x, V_next(x) = x'P_next x (computed here from
+    its definition, independently of lmisafe's conditions)."""
+    n = P.shape[0]
+    M = np.hstack([Acl, B])
+    Q = M.T @ P_next @ M
+    Q[:n, :n] -= P
+    Q[n:, n:] -= 2 * T
+    Q[n:, :n] -= T @ G
+    Q[:n, n:] -= G.T @ T
+    return (Q + Q.T) / 2
+
+
 def design(d: dict) -> dict:
     res = lmisafe.design(lmisafe.problem_from_dict(d))
     assert res.status == "feasible", res.message
@@ -153,7 +169,7 @@ def test_independent_checks_at_vertices_and_random_alpha(ex2_cert) -> None:
     discrete Lyapunov difference A_cl'P A_cl - P is negative definite, and the quadratic form
     V(x+) - V(x) - 2 psi'T(psi + G x) in (x, psi) is negative definite (eigenvalues)."""
     As, Bs, K, P, G, T = _arrays(ex2_cert)
-    n, nu = K.shape[1], K.shape[0]
+    nu = K.shape[0]
     alphas = sample_alphas(len(As), np.random.default_rng(7), random=200)
     for a in alphas:
         A = sum(w * Ai for w, Ai in zip(a, As, strict=True))
@@ -162,13 +178,7 @@ def test_independent_checks_at_vertices_and_random_alpha(ex2_cert) -> None:
         assert max(abs(np.linalg.eigvals(Acl))) < 1 - 1e-9
         assert np.linalg.eigvalsh(Acl.T @ P @ Acl - P).max() < -1e-9
         # x+ = Acl x + B psi: V(x+) - V(x) - 2 psi'T psi - 2 psi'T G x
-        M = np.hstack([Acl, B])
-        Q = M.T @ P @ M
-        Q[:n, :n] -= P
-        Q[n:, n:] -= 2 * T
-        Q[n:, :n] -= T @ G
-        Q[:n, n:] -= G.T @ T
-        assert np.linalg.eigvalsh((Q + Q.T) / 2).max() < -1e-9
+        assert np.linalg.eigvalsh(decrease_form(Acl, B, P, P, G, T)).max() < -1e-9
     # B ⊆ D_u(G): max over E(P, 1) of |(K - G)_j x| <= mu_0
     W = np.linalg.inv(P)
     for j in range(nu):

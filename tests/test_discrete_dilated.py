@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 from simplex import sample_alphas
-from test_discrete import design, zoh_problem
+from test_discrete import decrease_form, design, zoh_problem
 from typer.testing import CliRunner
 
 import lmisafe
@@ -58,7 +58,6 @@ def test_independent_checks_at_constant_alpha(dd_cert) -> None:
     Z = np.array(dd_cert["multipliers"]["Z"], float)
     T = np.linalg.inv(np.array(dd_cert["multipliers"]["Y"], float))
     G = Z @ np.linalg.inv(X)
-    n = K.shape[1]
     for a in sample_alphas(len(As), np.random.default_rng(2), random=100):
         A = sum(w * M for w, M in zip(a, As, strict=True))
         B = sum(w * M for w, M in zip(a, Bs, strict=True))
@@ -66,13 +65,7 @@ def test_independent_checks_at_constant_alpha(dd_cert) -> None:
         P = np.linalg.inv(W)
         Acl = A + B @ K
         assert max(abs(np.linalg.eigvals(Acl))) < 1 - 1e-9
-        M = np.hstack([Acl, B])
-        Q = M.T @ P @ M
-        Q[:n, :n] -= P
-        Q[n:, n:] -= 2 * T
-        Q[n:, :n] -= T @ G
-        Q[:n, n:] -= G.T @ T
-        assert np.linalg.eigvalsh((Q + Q.T) / 2).max() < -1e-9
+        assert np.linalg.eigvalsh(decrease_form(Acl, B, P, P, G, T)).max() < -1e-9
         c = (K - G)[0]
         assert np.sqrt(c @ W @ c) <= 0.5 * (1 + 1e-9)
 
@@ -121,7 +114,6 @@ def test_pairwise_independent_check_for_switching(tv_cert) -> None:
     X = np.array(tv_cert["variables"]["X_slack"], float)
     G = np.array(tv_cert["multipliers"]["Z"], float) @ np.linalg.inv(X)
     T = np.linalg.inv(np.array(tv_cert["multipliers"]["Y"], float))
-    n = K.shape[1]
     rng = np.random.default_rng(9)
     alphas = sample_alphas(len(As), rng, random=30)
     for a in alphas:
@@ -130,13 +122,8 @@ def test_pairwise_independent_check_for_switching(tv_cert) -> None:
         B = sum(w * M for w, M in zip(a, Bs, strict=True))
         Pa = np.linalg.inv(sum(w * M for w, M in zip(a, Ws, strict=True)))
         Pb = np.linalg.inv(sum(w * M for w, M in zip(b, Ws, strict=True)))
-        M = np.hstack([A + B @ K, B])
-        Q = M.T @ Pb @ M
-        Q[:n, :n] -= Pa
-        Q[n:, n:] -= 2 * T
-        Q[n:, :n] -= T @ G
-        Q[:n, n:] -= G.T @ T
-        assert np.linalg.eigvalsh((Q + Q.T) / 2).max() < -1e-9
+        Q = decrease_form(A + B @ K, B, Pa, Pb, G, T)
+        assert np.linalg.eigvalsh(Q).max() < -1e-9
 
 
 def test_pairwise_simulation_includes_switching_attacks(tv_cert, tmp_path) -> None:

@@ -310,47 +310,48 @@ TV_CERTIFIED = (
     "in S."
 )
 
-register(
-    Method(
-        "dt-dilated-tv",
-        "Discrete-time vertex-dependent barriers W_i for time-varying alpha: dilated LMIs at "
-        "every pair of vertices (common slack X; Daafouz & Bernussou 2001)",
-        FIELDS,
-        pairwise_conditions,
-        pairwise_formulate,
-        TV_CERTIFIED,
-        objectives=("max-h", "max-trace", "max-logdet", "feasibility"),
-        formulations=("exact",),
-        problem_requires=("saturation", "time"),
-        label="DT dilated, pairwise (time-varying alpha)",
-        gain=DESIGNS,
-        saturation=USES,
-        default_rank=None,
-        solver_size=pairwise_solver_size,
-        variables=VARIABLES,
-        time=DISCRETE,
-        varying_alpha=True,
-    )
-)
-
-register(
-    Method(
+for _name, _title, _conds, _form, _certified, _label, _size, _varying in (
+    (
         "dt-dilated",
         "Discrete-time vertex-dependent barriers W_i by dilated LMIs (common slack X, "
         "K = L X^-1; de Oliveira, Bernussou & Geromel 1999)",
-        FIELDS,
         conditions,
         formulate,
         CERTIFIED,
-        objectives=("max-h", "max-trace", "max-logdet", "feasibility"),
-        formulations=("exact",),
-        problem_requires=("saturation", "time"),
-        label="DT dilated, vertex W_i",
-        gain=DESIGNS,
-        saturation=USES,
-        default_rank=None,
-        solver_size=solver_size,
-        variables=VARIABLES,
-        time=DISCRETE,
+        "DT dilated, vertex W_i",
+        solver_size,
+        False,
+    ),
+    (
+        "dt-dilated-tv",
+        "Discrete-time vertex-dependent barriers W_i for time-varying alpha: dilated LMIs at "
+        "every pair of vertices (common slack X; Daafouz & Bernussou 2001)",
+        pairwise_conditions,
+        pairwise_formulate,
+        TV_CERTIFIED,
+        "DT dilated, pairwise (time-varying alpha)",
+        pairwise_solver_size,
+        True,
+    ),
+):
+    register(
+        Method(
+            _name,
+            _title,
+            FIELDS,
+            _conds,
+            _form,
+            _certified,
+            objectives=("max-h", "max-trace", "max-logdet", "feasibility"),
+            formulations=("exact",),
+            problem_requires=("saturation", "time"),
+            label=_label,
+            gain=DESIGNS,
+            saturation=USES,
+            default_rank=None,
+            solver_size=_size,
+            variables=VARIABLES,
+            time=DISCRETE,
+            varying_alpha=_varying,
+        )
     )
-)

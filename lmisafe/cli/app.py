@@ -479,9 +479,13 @@ def simulate(
     ] = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
+    steps: Annotated[
+        int, typer.Option(help="Discrete-time certificates: steps of the map per run.")
+    ] = 2000,
 ) -> None:
     """Simulate the saturated closed loop x' = A(α)x + B(α) sat(Kx) from the boundaries of B and
-    I: a falsification test that runs on any certificate.
+    I: a falsification test that runs on any certificate (discrete time: the map
+    x+ = A(α)x + B(α) sat(Kx) for --steps steps, with switching-α attacks).
 
     Exit 0 no trajectory left S, 1 one did (printed), 2 bad input, 3 integration failure.
     """
@@ -498,7 +502,9 @@ def simulate(
         if out is not None:
             check_output_dir(out)
         loop = closed_loop_from_certificate(Certificate.read(cert))
-        rep = run_simulation(loop, samples=samples, alpha=alpha, t_final=t_final, seed=seed)
+        rep = run_simulation(
+            loop, samples=samples, alpha=alpha, t_final=t_final, seed=seed, steps=steps
+        )
         # the states' names, for the per-state numbers (x0 of every run)
         names = {"states": [sig.to_dict() for sig in loop.problem.states]}
         if out is not None:
@@ -628,6 +634,45 @@ def export(
                 atomic_write_text(latex, text)
                 if not quiet:
                     err.print(f"LaTeX written to {latex}")
+
+
+@app.command()
+def discretize(
+    file: Annotated[Path, typer.Argument(help="Continuous-time problem YAML file.")],
+    step: Annotated[float, typer.Option("--step", help="Sampling period T > 0 (ZOH).")],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Discrete problem file to write.")],
+    refine: Annotated[
+        int, typer.Option(help="Vertices: the ZOH at the simplex lattice of this order (1: none).")
+    ] = 1,
+    samples: Annotated[int, typer.Option(help="Random α at which the hull gap is measured.")] = 200,
+    seed: Annotated[int, typer.Option(help="Seed of the sampled α.")] = 0,
+    sets: Annotated[
+        list[str] | None, typer.Option("--set", help="Override a field of FILE: PATH=VALUE.")
+    ] = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Discretize a continuous problem by zero-order hold per vertex and measure how far the
+    ZOH of the polytope is from the hull of the ZOH'd vertices (lmisafe.model.discretize).
+
+    Exit 0 written, 2 bad input.
+    """
+    with guarded(json_out):
+        from lmisafe.checking.certificate import atomic_write_text, check_output_dir
+        from lmisafe.methods.loading import load_problem
+        from lmisafe.model.discretize import discretize as run_discretize
+        from lmisafe.model.discretize import problem_yaml
+
+        check_output_dir(out)
+        problem = load_problem(file, list(sets or []))
+        data, rep = run_discretize(problem, step, refine=refine, samples=samples, seed=seed)
+        atomic_write_text(out, problem_yaml(data, rep))
+        if json_out:
+            emit_json({"status": "written", "out": str(out), **rep.to_dict()})
+        elif not quiet:
+            for line in rep.lines():
+                err.print(escape(line))
+            err.print(f"discrete problem written to {escape(str(out))}")
 
 
 def unwrap_help(text: str) -> str:

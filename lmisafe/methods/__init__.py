@@ -14,6 +14,11 @@ theorem4-analysis      Theorem 4's LMIs with K given (R = K W): barrier for a gi
 corollary5             Corollary 5: co-design without saturation
 theorem3               Theorem 3 with OP1 (21): barrier E(P(alpha), p) for a given K, no
                        saturation (problem P1 for model (3))
+dt-theorem4            discrete time (``time.kind: discrete``): common W, the discrete
+                       generalized sector condition (``-analysis``: K given)
+dt-dilated             discrete time: vertex W_i, common slack X (constant alpha)
+dt-dilated-tv          discrete time: the same at every pair of vertices (time-varying alpha)
+dt-theorem3            discrete time, K given, no saturation: vertex P_i, common slack X
 =====================  =====================================================================
 """
 
@@ -31,7 +36,9 @@ if TYPE_CHECKING:
     from lmisafe.model.problem import Problem
 
 __all__ = [
+    "CONTINUOUS",
     "DESIGNS",
+    "DISCRETE",
     "GIVEN",
     "IGNORES",
     "REGISTRY",
@@ -50,6 +57,8 @@ __all__ = [
 DESIGNS, GIVEN = "designs", "given"
 #: ``Method.saturation``: the method's model uses the limits mu_0 (model (7)) or not (3).
 USES, IGNORES = "uses", "ignores"
+#: ``Method.time``: the time kind of the model the method's theorem is about (``time.kind``).
+CONTINUOUS, DISCRETE = "continuous", "discrete"
 
 #: Monotone fields of feasibility (for sweeps): dotted-field regex -> (direction, reason).
 #: ``decreasing``: feasible at v implies feasible at every smaller value.
@@ -143,6 +152,12 @@ class Method:
         The certificate's informational ``variables`` (the solver's W, Y, Z, R...) as
         :class:`Field` s with their ``units`` (the conditions do not read them; the change of
         coordinates maps them back like the fields).
+    time : str
+        ``continuous`` (x' = A x + B u, the paper's methods) or ``discrete``
+        (x+ = A x + B u): the ``time.kind`` of the problems it applies to.
+    varying_alpha : bool
+        The certificate claims time-varying alpha (a common barrier): ``lmisafe simulate`` of
+        a discrete-time certificate then adds a switching-alpha attack.
     """
 
     name: str
@@ -166,11 +181,14 @@ class Method:
     unsaturated: str | None = None
     report_notes: Callable[[Mapping[str, Any]], list[str]] | None = None
     variables: Mapping[str, Field] = field(default_factory=dict)
+    time: str = CONTINUOUS
+    varying_alpha: bool = False
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""
         gain_ok = (problem.K is not None) == (self.gain == GIVEN)
-        return gain_ok and problem.saturated == (self.saturation == USES)
+        time_ok = problem.time.kind == self.time
+        return gain_ok and time_ok and problem.saturated == (self.saturation == USES)
 
     def certified_for(self, formulation: str, vertices: int) -> str:
         """The sentence a valid certificate of this formulation, for a system with this many
@@ -214,6 +232,13 @@ class Method:
             return InputError("", source=src, field=fld, expected=expected, found=found)
 
         m, d = self.name, problem.design
+        if problem.time.kind != self.time:
+            same = [x.name for x in all_methods() if x.time == problem.time.kind]
+            raise fail(
+                "design.method",
+                f"a method for time.kind {problem.time.kind} ({', '.join(same) or 'none'})",
+                f"{m}, a method for time.kind {self.time}",
+            )
         if self.saturation == USES and not problem.saturated:
             alt = [x for x in all_methods() if x.saturation != USES]
             raise fail(

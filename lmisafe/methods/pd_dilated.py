@@ -101,7 +101,13 @@ from lmisafe.linalg import Bounded
 from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DESIGNS, USES, Field, Method, register
 from lmisafe.methods.claims import over_alpha
-from lmisafe.methods.conditions import Condition, is_exact, scalar, sym
+from lmisafe.methods.conditions import (
+    Condition,
+    is_exact,
+    scalar,
+    sym,
+    vertex_containment_conditions,
+)
 from lmisafe.methods.containment import GAIN_FIELD
 from lmisafe.methods.theorem4 import diagonal_condition
 
@@ -175,12 +181,10 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
         v["Y"],
         v["xi"],
     )
-    H, h, S, s, u = v["H"], v["h"], v["S"], v["s"], v["u_max"]
+    u = v["u_max"]
     one = 1 + 0 * xi
     exact = is_exact(G)
     L = mm(K, G)  # the applied gain's L; the solver's L is never read
-    n = G.shape[0]
-    I = np.eye(n, dtype=object) * one if exact else np.eye(n)
     out = [
         Condition("xi > 0", "D", "scalar", scalar(xi)),
         Condition("p = 1", "12", "scalar", scalar(one if _is_one(p) else -one)),
@@ -200,12 +204,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
             if exact:
                 M = M.astype(object)
             out.append(Condition(f"(U) vertex {i + 1} input {j + 1}", "U", "lmi", sym(M)))
-    for i, W in enumerate(Ws):
-        tag = f"vertex {i + 1}"
-        inner = np.block([[W, h * I], [h * I, h * H]])
-        outer = np.block([[s * W, mm(W, S)], [mm(S, W), S]])
-        out.append(Condition(f"I ⊆ B_i {tag}", "I ⊆ B", "semantic", sym(inner), strict=False))
-        out.append(Condition(f"B_i ⊆ S {tag}", "B ⊆ S", "semantic", sym(outer), strict=False))
+    out += vertex_containment_conditions(v, Ws, one)
     return out
 
 
@@ -216,6 +215,7 @@ def formulate(problem: Problem) -> Formulation:
 
     cp = import_cvxpy()
 
+    from lmisafe.methods.containment import VertexContainment
     from lmisafe.methods.formulation import Formulation, inv_sym, scalar_value, sym_value
 
     n, nu, N = problem.n_x, problem.n_u, problem.N
@@ -231,14 +231,6 @@ def formulate(problem: Problem) -> Formulation:
     xi.value = XI_START
     xi_used = [XI_START]  # the xi of the point the variables hold
     mu2 = f.param("mu2", (nu,), nonneg=True)
-    sSinv = f.param("s_S_inv", (n, n), symmetric=True)
-    h_var = None
-    if obj == "max-h":
-        h_var = f.var("h")
-        f.scalar("h > 0", h_var)
-        Hinv = f.param("H_inv", (n, n), symmetric=True)
-    else:
-        hHinv = f.param("h_H_inv", (n, n), symmetric=True)
     for i, (A, B, W, J) in enumerate(zip(problem.A, problem.B, Ws, Js, strict=True)):
         F = A @ G + B @ L
         c13 = W - G.T + xi * F
@@ -252,10 +244,8 @@ def formulate(problem: Problem) -> Formulation:
             d = L[j : j + 1, :] - J[j : j + 1, :]
             mu = cp.reshape(mu2[j], (1, 1), order="F")
             f.lmi(f"(U) vertex {i + 1} input {j + 1}", cp.bmat([[G + G.T - W, d.T], [d, mu]]))
-    for i, W in enumerate(Ws):
-        low = h_var * Hinv if h_var is not None else hHinv
-        f.lmi(f"I ⊆ B_i vertex {i + 1} (W_i - h H^-1)", W - low)
-        f.lmi(f"B_i ⊆ S vertex {i + 1} (s S^-1 - W_i)", sSinv - W)
+    sets = VertexContainment(f, problem, Ws)
+    h_var = sets.h_var
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)
     ym = problem.design.y_max
@@ -268,11 +258,7 @@ def formulate(problem: Problem) -> Formulation:
     def set_data(pr: Problem) -> None:
         assert pr.u_max is not None
         mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
-        sSinv.value = pr.s * inv_sym(pr.S)
-        if h_var is not None:
-            Hinv.value = inv_sym(pr.H)
-        else:
-            hHinv.value = pr.h * inv_sym(pr.H)
+        sets.set_data(pr)
 
     def holds(margin: float) -> bool:
         """The program's LMIs at the current values, with ``margin`` (numpy, untrusted)."""
@@ -322,13 +308,9 @@ def formulate(problem: Problem) -> Formulation:
             "multipliers": {"J_vertices": Jv, "Y": np.diag(yv), "xi": xi_used[0]},
             "variables": {"G_slack": Gv, "L": Lv},
         }
-        if h_var is not None:
-            from lmisafe.methods.containment import round_down
-
-            hv = scalar_value(h_var)
-            if not (hv > 0 and np.isfinite(hv)):
-                raise ValueError(f"the solver's largest level h = {hv!r} is not positive")
-            out["problem_changes"] = {"h": round_down(hv)}
+        changes = sets.problem_changes()
+        if changes:
+            out["problem_changes"] = changes
         return out
 
     f.on_set_data(set_data)

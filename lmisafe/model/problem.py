@@ -24,10 +24,12 @@ __all__ = [
     "MAGNITUDE",
     "OBJECTIVES",
     "SCHEMA",
+    "TIME_KINDS",
     "DesignOptions",
     "Problem",
     "Signal",
     "SolverOptions",
+    "TimeModel",
 ]
 
 #: Documented limits on a problem file (checked before any numerical work).
@@ -70,6 +72,7 @@ SCHEMA: dict[str, Any] = {
         "y_max": None,
     },
     "solver": {"name": None, "fallback": None, "verbose": None},
+    "time": {"kind": None, "step": None},
 }
 VERTEX_KEYS = ("A", "B", "params")
 
@@ -152,6 +155,34 @@ class SolverOptions:
     verbose: bool = False
 
 
+#: ``time.kind``: x' = A x + B u (the paper's model) or x+ = A x + B u (issue 18).
+TIME_KINDS = ("continuous", "discrete")
+
+
+@dataclass(frozen=True)
+class TimeModel:
+    """The time axis of the model (``time`` in the problem file).
+
+    Attributes
+    ----------
+    kind : str
+        ``continuous`` (default: x' = A(alpha) x + B(alpha) u, the paper's (1)/(7)) or
+        ``discrete`` (x(k+1) = A(alpha) x(k) + B(alpha) u(k)); a method applies to one kind
+        (:attr:`lmisafe.methods.Method.time`).
+    step : float or None
+        The sampling period T > 0 of a discrete model: informational (what ``lmisafe
+        discretize`` used; no condition reads it).  Optional for a discrete model, refused
+        for a continuous one.
+    """
+
+    kind: str = "continuous"
+    step: float | None = None
+
+    @property
+    def discrete(self) -> bool:
+        return self.kind == "discrete"
+
+
 @dataclass(frozen=True, eq=False)
 class Problem:
     """An immutable, validated problem (numpy arrays with checked shapes).
@@ -171,6 +202,8 @@ class Problem:
         A given gain (problem P1), ``None`` for co-design (problem P2).
     vertex_params : tuple of dict or None
         For a parametric system, each vertex's parameter values.
+    time : TimeModel
+        Continuous (default) or discrete time (``time`` in the file).
     parameters : dict or None
         For a parametric system (see :mod:`lmisafe.uncertainty`): ``intervals`` (name ->
         [lo, hi], as declared), ``A`` and ``B`` (the entries as written), ``warnings`` and
@@ -204,6 +237,13 @@ class Problem:
     def inputs(self) -> tuple[Signal, ...]:
         """The inputs' names and units: the file's ``inputs``, else ``u1 .. um``."""
         return self.input_signals or default_signals("u", self.n_u)
+
+    time: TimeModel = field(default_factory=TimeModel)
+
+    @property
+    def discrete(self) -> bool:
+        """A discrete-time model (``time.kind: discrete``)."""
+        return self.time.discrete
 
     @property
     def n_x(self) -> int:
@@ -282,6 +322,10 @@ class Problem:
         if self.input_signals:
             out["inputs"] = [sig.to_dict() for sig in self.input_signals]
         out["system"] = system
+        if self.time != TimeModel():  # continuous files and certificates are unchanged
+            out["time"] = {"kind": self.time.kind} | (
+                {"step": self.time.step} if self.time.step is not None else {}
+            )
         if self.u_max is not None:
             out["saturation"] = {"u_max": self.u_max.tolist()}
         out["initial"] = {"H": self.H.tolist(), "h": self.h}

@@ -185,6 +185,9 @@ def test_certified_sentence_says_only_what_holds() -> None:
             one, many = m.certified_for(form, 1), m.certified_for(form, 3)
             assert one and many
             assert "simplex" not in one or isinstance(m.certified, str), m.name
+    # the discrete methods too (their time variable is k)
+    assert "nominal system" in get_method("dt-theorem4").certified_for("exact", 1)
+    assert "alpha(k)" in get_method("dt-dilated").certified_for("exact", 2)
     # verify passes the certificate's own formulation and vertex count
     cert = design(load_problem(ROOT / "problems" / "example1.yaml")).certificate
     from lmisafe.checking.verify import verify_certificate

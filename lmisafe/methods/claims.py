@@ -16,15 +16,19 @@ __all__ = ["CONVERGES", "over_alpha"]
 CONVERGES = "and converges to the origin (V = x'Px strictly decreases on B except at 0)"
 
 
-def over_alpha(vertices: int, common: bool) -> str:
+def over_alpha(vertices: int, common: bool, time: str = "t") -> str:
     """The uncertainty clause: nothing for one vertex (Remark 4: no uncertainty); "every
     alpha(t), constant or time-varying" for a barrier common to all vertices (the vertex
-    conditions are affine in alpha at every instant); "every constant alpha" otherwise."""
+    conditions are affine in alpha at every instant); "every constant alpha" otherwise.
+    ``time``: ``t`` (continuous) or ``k`` (discrete)."""
     if vertices <= 1:
         return "(a nominal system: one vertex, no uncertainty)"
     if common:
         return (
-            "and every alpha(t) in the simplex, constant or time-varying (one barrier for "
-            "every alpha)"
+            f"and every alpha({time}) in the simplex, constant or time-varying (one barrier "
+            "for every alpha)"
         )
-    return "and every CONSTANT alpha in the simplex (nothing is claimed for time-varying alpha(t))"
+    return (
+        "and every CONSTANT alpha in the simplex (nothing is claimed for time-varying "
+        f"alpha({time}))"
+    )

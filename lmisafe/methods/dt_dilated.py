@@ -87,6 +87,7 @@ import numpy as np
 
 from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DESIGNS, DISCRETE, USES, Field, Method, register
+from lmisafe.methods.claims import over_alpha
 from lmisafe.methods.conditions import (
     Condition,
     is_exact,
@@ -293,13 +294,16 @@ def pairwise_solver_size(problem: Problem) -> tuple[int, list[int]]:
     return m, cones[:1] * (N * N) + cones[N:]
 
 
-CERTIFIED = (
-    "For every CONSTANT alpha in the simplex, the discrete-time saturated loop x(k+1) = "
-    "A(alpha) x(k) + B(alpha) sat(K x(k)) leaves B(alpha) = E(W(alpha)^-1, 1), W(alpha) = "
-    "sum_i alpha_i W_i, invariant, with I ⊆ B(alpha) ⊆ S and B(alpha) ⊆ D_u(G), G = Z X^-1 "
-    "(dilated LMIs checked at the vertices with L = K X); every trajectory from I stays in S. "
-    "Nothing is claimed for time-varying alpha(k)."
-)
+def certified(formulation: str, vertices: int) -> str:
+    """``dt-dilated``'s claim: per constant alpha (:mod:`~lmisafe.methods.claims`)."""
+    return (
+        f"For every initial state in I = E(H, h) {over_alpha(vertices, False, 'k')}, the "
+        "discrete-time saturated loop x(k+1) = A(alpha) x(k) + B(alpha) sat(K x(k)) leaves "
+        "B(alpha) = E(W(alpha)^-1, 1), W(alpha) = sum_i alpha_i W_i, invariant, with "
+        "I ⊆ B(alpha) ⊆ S and B(alpha) ⊆ D_u(G), G = Z X^-1 (dilated LMIs checked at the "
+        "vertices with L = K X); every trajectory from I stays in S."
+    )
+
 
 TV_CERTIFIED = (
     "For every sequence alpha(k) in the simplex (constant or time-varying), the discrete-time "
@@ -317,7 +321,7 @@ for _name, _title, _conds, _form, _certified, _label, _size, _varying in (
         "K = L X^-1; de Oliveira, Bernussou & Geromel 1999)",
         conditions,
         formulate,
-        CERTIFIED,
+        certified,
         "DT dilated, vertex W_i",
         solver_size,
         False,

@@ -53,6 +53,7 @@ import numpy as np
 
 from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DISCRETE, GIVEN, IGNORES, Field, Method, register
+from lmisafe.methods.claims import over_alpha
 from lmisafe.methods.conditions import (
     Condition,
     containment_conditions,
@@ -167,12 +168,16 @@ def solver_size(problem: Problem) -> tuple[int, list[int]]:
     return N * (n * (n + 1) // 2) + n * n + 1, [2 * n] * N + [n] * (2 * N)
 
 
-CERTIFIED = (
-    "For every CONSTANT alpha in the simplex, the discrete-time loop x(k+1) = (A(alpha) + "
-    "B(alpha) K) x(k) (no saturation: u = Kx) leaves B(alpha) = E(P(alpha), 1), P(alpha) = "
-    "sum_i alpha_i P_i, invariant, with x'P(alpha)x strictly decreasing and "
-    "I ⊆ B(alpha) ⊆ S. Nothing is claimed for time-varying alpha(k) or for saturated inputs."
-)
+def certified(formulation: str, vertices: int) -> str:
+    """``dt-theorem3``'s claim: per constant alpha (:mod:`~lmisafe.methods.claims`)."""
+    return (
+        f"For every initial state in I = E(H, h) {over_alpha(vertices, False, 'k')}, the "
+        "discrete-time loop x(k+1) = (A(alpha) + B(alpha) K) x(k) (no saturation: u = Kx) "
+        "leaves B(alpha) = E(P(alpha), 1), P(alpha) = sum_i alpha_i P_i, invariant, with "
+        "x'P(alpha)x strictly decreasing and I ⊆ B(alpha) ⊆ S. Nothing is claimed for "
+        "saturated inputs."
+    )
+
 
 register(
     Method(
@@ -182,7 +187,7 @@ register(
         FIELDS,
         conditions,
         formulate,
-        CERTIFIED,
+        certified,
         objectives=("feasibility", "max-h", "max-trace"),
         formulations=("exact",),
         problem_requires=("controller", "time"),

@@ -77,6 +77,7 @@ import numpy as np
 
 from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DESIGNS, DISCRETE, GIVEN, USES, Method, register
+from lmisafe.methods.claims import over_alpha
 from lmisafe.methods.conditions import Condition, sym
 from lmisafe.methods.containment import (
     BARRIER_FIELDS,
@@ -136,12 +137,15 @@ def solver_size(problem: Problem) -> tuple[int, list[int]]:
     return m, [2 * n + nu] * N + cones[N:]
 
 
-CERTIFIED = (
-    "For every initial state in I = E(H, h) and every sequence alpha(k) in the simplex "
-    "(constant or time-varying), the discrete-time saturated loop x(k+1) = A(alpha(k)) x(k) "
-    "+ B(alpha(k)) sat(K x(k)) stays in B = E(P, p), along which x'Px decreases strictly; "
-    "I ⊆ B ⊆ S and B ⊆ D_u(G), where the sector condition (9) holds."
-)
+def certified(formulation: str, vertices: int) -> str:
+    """The claim, with only the uncertainty clause that applies (:mod:`~lmisafe.methods.claims`)."""
+    return (
+        f"For every initial state in I = E(H, h) {over_alpha(vertices, True, 'k')}, the "
+        "discrete-time saturated loop x(k+1) = A(alpha(k)) x(k) + B(alpha(k)) sat(K x(k)) "
+        "stays in B = E(P, p), along which x'Px decreases strictly; I ⊆ B ⊆ S and "
+        "B ⊆ D_u(G), where the sector condition (9) holds."
+    )
+
 
 for _name, _title, _requires, _label, _gain, _rank in (
     (
@@ -168,7 +172,7 @@ for _name, _title, _requires, _label, _gain, _rank in (
             FIELDS,
             conditions,
             formulate,
-            CERTIFIED,
+            certified,
             objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
             formulations=("exact",),
             problem_requires=_requires,

@@ -80,3 +80,43 @@ def test_ipm_thread_rule(monkeypatch) -> None:
         assert blas and all(i["num_threads"] == 1 for i in blas)
     res = lmisafe.design(lmisafe.load_problem(EX2, ["solver.name=ipm"]))
     assert res.feasible and res.certificate["solver"]["name"] == "ipm"
+
+
+def test_time_budget_bounds_the_plan() -> None:
+    """solver.time_limit: every solver gets what is left of it, and a spent budget stops the
+    plan (no verdict is invented: failed or undecided, saying so)."""
+    from lmisafe.solving.policy import with_time_limit
+    from lmisafe.solving.settings import DEFAULT_SETTINGS
+
+    s = with_time_limit(DEFAULT_SETTINGS, "clarabel", 2.5)
+    assert s.options("clarabel")["time_limit"] == 2.5
+    assert with_time_limit(s, "clarabel", 9.0).options("clarabel")["time_limit"] == 2.5
+    assert with_time_limit(DEFAULT_SETTINGS, "scs", 1.0).options("scs")["time_limit_secs"] == 1.0
+    assert with_time_limit(DEFAULT_SETTINGS, "ipm", 1.0).options("ipm")["max_time"] == 1.0
+    # a generous budget changes nothing
+    prob = lmisafe.load_problem(EX2, ["solver.time_limit=600"])
+    assert prob.solver.time_limit == 600
+    assert lmisafe.design(prob).feasible
+    # a budget too small for anything: ipm stops at once, the plan ends without a verdict
+    tiny = lmisafe.load_problem(EX2, ["solver.name=ipm", "solver.time_limit=1e-9"])
+    res = lmisafe.design(tiny)
+    assert res.status in ("failed", "undecided") and not res.feasible
+    assert "solver.time_limit" in res.message
+    assert len(res.attempts) <= 1
+    with pytest.raises(lmisafe.InputError) as e:
+        lmisafe.load_problem(EX2, ["solver.time_limit=-1"])
+    assert e.value.field == "solver.time_limit"
+
+
+def test_ipm_max_time_stops_without_a_verdict() -> None:
+    from lmisafe.solving import ipm
+
+    # min -t s.t. [[1, t], [t, 1]] >= 0 as A x + s = b (svec rows: (0,0), (0,1)*sqrt2, (1,1))
+    r2 = np.sqrt(2.0)
+    A = np.array([[0.0], [-r2], [0.0]])
+    b = np.array([1.0, 0.0, 1.0])
+    full = ipm.solve(np.array([-1.0]), A, b, 0, 0, [2])
+    assert full.status == "optimal" and full.x is not None and full.x[0] == pytest.approx(1.0)
+    cut = ipm.solve(np.array([-1.0]), A, b, 0, 0, [2], {"max_time": 0.0})
+    assert cut.status == "solver_error" and cut.iterations == 1
+    assert cut.info["time_limit"] == 0.0

@@ -602,6 +602,9 @@ def build_problem(
         name=c.choice(sd.get("name", "auto"), "solver.name", SOLVERS),
         fallback=c.boolean(sd.get("fallback", True), "solver.fallback"),
         verbose=c.boolean(sd.get("verbose", False), "solver.verbose"),
+        time_limit=None
+        if sd.get("time_limit") is None
+        else c.number(sd["time_limit"], "solver.time_limit", positive=True),
     )
     prob = Problem(
         name=name,

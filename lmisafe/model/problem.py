@@ -71,7 +71,7 @@ SCHEMA: dict[str, Any] = {
         "input_bound": None,
         "y_max": None,
     },
-    "solver": {"name": None, "fallback": None, "verbose": None},
+    "solver": {"name": None, "fallback": None, "verbose": None, "time_limit": None},
     "time": {"kind": None, "step": None},
 }
 VERTEX_KEYS = ("A", "B", "params")
@@ -148,11 +148,14 @@ class DesignOptions:
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """Which solver first (the other one is the fallback), and how chatty."""
+    """Which solver first (the other one is the fallback), how chatty, and the time budget
+    of one design's solves (``time_limit`` seconds, None: none; every solver is given what
+    remains of it, and a plan that exhausts it stops: issue 21's bounded verdicts)."""
 
     name: str = "auto"
     fallback: bool = True
     verbose: bool = False
+    time_limit: float | None = None
 
 
 #: ``time.kind``: x' = A x + B u (the paper's model) or x+ = A x + B u (issue 18).
@@ -346,7 +349,7 @@ class Problem:
             "name": self.solver.name,
             "fallback": self.solver.fallback,
             "verbose": self.solver.verbose,
-        }
+        } | ({"time_limit": self.solver.time_limit} if self.solver.time_limit else {})
         return out
 
     def with_changes(self, **changes: Any) -> Problem:

@@ -85,6 +85,7 @@ SETTINGS: dict[str, Any] = {
     "infeasible_radius": 1e8,
     "refine": 1,
     "stall_window": 12,
+    "max_time": None,  # seconds from the call (None: no limit); then no verdict
 }
 
 SQRT2 = float(np.sqrt(2.0))
@@ -514,6 +515,10 @@ def solve(
         history.append((score, radius))
         if _stalled(history, int(opts["stall_window"])):
             break  # neither optimality nor a Farkas certificate is getting nearer: no verdict
+        limit = opts.get("max_time")
+        if limit is not None and time.perf_counter() - t0 > float(limit):
+            info["time_limit"] = float(limit)
+            break  # the caller's time budget: no verdict (the best iterate, if any)
         try:
             nt = _Newton(P, s, z, rp, rd, int(opts["refine"]))
         except np.linalg.LinAlgError:

@@ -86,6 +86,7 @@ class SolveOutcome:
     message: str = ""
     auto: dict[str, str] | None = None
     evidence: Any = None
+    timed_out: bool = False  # solver.time_limit was spent before the plan's end
 
 
 def _call(
@@ -346,7 +347,15 @@ def run_policy(
     form.aux_solve = _auxiliary_solver(settings)
     said: list[Attempt] = []
     tried_refute: dict[bool, Any] = {}
+    budget = problem.solver.time_limit
+    started = time.perf_counter()
     for solver, bounded in plan:
+        if budget is not None:
+            left = budget - (time.perf_counter() - started)
+            if left <= 0:
+                out.timed_out = True
+                break
+            settings = with_time_limit(settings, solver, left)
         att = _call(form, solver, bounded, problem.solver.verbose, settings)
         out.attempts.append(att)
         if att.status in POINT_STATUSES:
@@ -369,9 +378,15 @@ def run_policy(
                 )
                 return out
             att.message = (att.message + " no checked Farkas certificate").strip()
+    spent = (
+        f"; the time budget solver.time_limit = {budget:g} s was spent"
+        if budget is not None and (out.timed_out or time.perf_counter() - started > budget)
+        else ""
+    )
     if said:
-        names = ", ".join(
-            f"{a.solver}{' (bounded)' if a.bounded else ''}: {a.status}" for a in said
+        names = (
+            ", ".join(f"{a.solver}{' (bounded)' if a.bounded else ''}: {a.status}" for a in said)
+            + spent
         )
         out.verdict = "undecided"
         out.message = (
@@ -386,7 +401,28 @@ def run_policy(
         for a in out.attempts
     )
     out.message = (
-        "numerical failure, nothing trusted was produced (" + tried + "); try "
+        "numerical failure, nothing trusted was produced (" + tried + spent + "); try "
         "another solver (--solver), a smaller design.margin, or rescaling the data"
     )
     return out
+
+
+#: Each solver's name for a time limit in seconds (cvxpy's SCS keyword, Clarabel's and
+#: QICS's settings, ipm's option).
+TIME_LIMIT_KEYS = {
+    "clarabel": "time_limit",
+    "scs": "time_limit_secs",
+    "ipm": "max_time",
+    "qics": "max_time",
+}
+
+
+def with_time_limit(settings: SolverSettings, solver: str, seconds: float) -> SolverSettings:
+    """``settings`` with ``solver`` limited to ``seconds`` (the rest of a time budget)."""
+    from dataclasses import replace
+
+    key = TIME_LIMIT_KEYS[solver]
+    current = settings.options(solver)
+    limit = min(float(current.get(key, seconds) or seconds), seconds)
+    changed: dict[str, Any] = {solver: {**current, key: limit}}
+    return replace(settings, **changed)

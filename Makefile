@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint format bench figures clean compare-table dt-table
+.PHONY: run test lint format bench bench-large figures clean compare-table dt-table
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -32,6 +32,13 @@ format: $(STAMP)
 # and in bench/results.md; the curated before/after tables are in docs/benchmarks.md).
 bench: $(STAMP)
 	$(BIN)/python bench/bench_suite.py --grid quick --limit 20 --rounds 5 --out bench/results.md
+
+# Issue 21: ipm, QICS and Clarabel on large programs up to 64 x 16 x 2, time to a verified
+# certificate or to a verdict (a 300 s budget per design), ratios to `import cvxpy`; takes
+# about an hour on two cores.
+bench-large: $(STAMP)
+	$(BIN)/python bench/bench_large.py --sizes 16x16,32x16,48x16,64x16 --nu 2 --limit 300 --out bench/large-feasible.md
+	$(BIN)/python bench/bench_large.py --sizes 16x16,32x16,48x16,64x16 --nu 2 --limit 300 --infeasible --out bench/large-infeasible.md
 
 # Regenerate the README's `lmisafe compare` table for the bundled examples.
 compare-table: $(STAMP)

@@ -268,7 +268,9 @@ def certificate_values(
             v[name] = found_multipliers[name]
             continue
         shape = tuple(dims[d] if isinstance(d, str) else d for d in fld.shape)
-        if fld.per_vertex:
+        if fld.per_piece:
+            v[name] = _per_piece(c, fld, shape, problem)
+        elif fld.per_vertex:
             raw = c.lookup(fld.path)
             if not isinstance(raw, list) or len(raw) != problem.N:
                 found = f"{len(raw)} items" if isinstance(raw, list) else type(raw).__name__
@@ -301,6 +303,40 @@ def certificate_values(
         )
     v["formulation"] = formulation
     return method, problem, v
+
+
+def _matrix_list(
+    c: Certificate, raw: Any, count: int, what: str, path: str, shape: tuple[int, ...]
+) -> list[Any]:
+    """``raw`` as a list of ``count`` items (InputError naming ``path`` otherwise)."""
+    if not isinstance(raw, list) or len(raw) != count:
+        found = f"{len(raw)} items" if isinstance(raw, list) else type(raw).__name__
+        raise InputError(
+            "", source=c.source, field=path, expected=f"a list of {count} {what}", found=found
+        )
+    return raw
+
+
+def _per_piece(c: Certificate, fld: Any, shape: tuple[int, ...], problem: Problem) -> list[Any]:
+    """A ``per_piece`` field: J = design.pieces matrices, or (``per_vertex``) J lists of N."""
+    J = problem.design.pieces
+    what = "lists of matrices (one per piece)" if fld.per_vertex else "matrices (one per piece)"
+    raw = _matrix_list(c, c.lookup(fld.path), J, what, fld.path, shape)
+
+    def one(m: Any, path: str) -> np.ndarray:
+        M = matrix(m, shape, c.source, path)  # type: ignore[arg-type]
+        if fld.symmetric:
+            check_symmetric(M, c.source, path)
+        return M
+
+    if not fld.per_vertex:
+        return [one(m, f"{fld.path}[{k}]") for k, m in enumerate(raw)]
+    out = []
+    for k, item in enumerate(raw):
+        path = f"{fld.path}[{k}]"
+        row = _matrix_list(c, item, problem.N, "matrices (one per vertex)", path, shape)
+        out.append([one(m, f"{path}[{i}]") for i, m in enumerate(row)])
+    return out
 
 
 def _gen_eig_range(P: np.ndarray, Q: np.ndarray) -> tuple[float, float]:

@@ -80,6 +80,9 @@ class Field:
     per_vertex: bool = False
     symmetric: bool = False
     units: tuple[str, ...] | None = None
+    #: A list of J = ``design.pieces`` items (``hull``), each one such matrix, or with
+    #: ``per_vertex`` a list of N of them (J lists of N matrices).
+    per_piece: bool = False
 
 
 @dataclass(frozen=True)
@@ -165,6 +168,8 @@ class Method:
     unsaturated: str | None = None
     report_notes: Callable[[Mapping[str, Any]], list[str]] | None = None
     variables: Mapping[str, Field] = field(default_factory=dict)
+    #: Whether the method reads ``design.pieces`` (else a value other than 1 is an error).
+    pieces: bool = False
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""
@@ -234,6 +239,9 @@ class Method:
                 "a number (ignored) or auto only with design.formulation: paper",
                 "auto with the exact formulation, which has no sigma1",
             )
+        if not self.pieces and d.pieces != 1:
+            takes = " / ".join(x.name for x in all_methods() if x.pieces)
+            raise fail("design.pieces", f"1 for {m} (only {takes} reads it)", repr(d.pieces))
         if self.gain == DESIGNS and problem.K is not None:
             given = " / ".join(x.name for x in all_methods() if x.gain == GIVEN)
             raise fail(

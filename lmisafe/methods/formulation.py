@@ -36,7 +36,7 @@ from lmisafe.model.problem import Problem
 import_cvxpy()  # the first import of cvxpy, without scipy.stats (see lmisafe._cvxpy)
 import cvxpy as cp  # noqa: E402
 
-__all__ = ["AuxSolve", "Coordinates", "Formulation"]
+__all__ = ["AuxSolve", "Coordinates", "Formulation", "best_on_grid", "lmis_hold"]
 
 #: Solves an auxiliary cvxpy Problem with the named solver (the problem's ``solver.name``;
 #: the callee picks the actual solver) and returns (usable, status): whether the variables
@@ -216,3 +216,59 @@ def scalar_value(v: Any) -> float:
     if v.value is None:
         raise ValueError(f"variable {v.name()} has no value")
     return float(np.asarray(v.value, dtype=float).reshape(()))
+
+
+def lmis_hold(f: Formulation, margin: float) -> bool:
+    """Whether every LMI of ``f`` holds at the variables' current values with ``margin``
+    (numpy, untrusted: a pre-check of a line search; the certificate is verified anyway)."""
+    for e in f.lmis.values():
+        val = e.value
+        if val is None:
+            return False
+        a = np.atleast_2d(np.asarray(val, dtype=float))
+        if not np.all(np.isfinite(a)):
+            return False
+        lo = float(np.linalg.eigvalsh((a + a.T) / 2).min()) if a.shape[0] > 1 else a.min()
+        if lo < margin:
+            return False
+    return True
+
+
+def best_on_grid(
+    f: Formulation,
+    score: Callable[[], float],
+    params: tuple[Any, ...],
+    current: tuple[float, ...],
+    points: Any,
+    aux: AuxSolve,
+    solver: str,
+) -> tuple[float, ...]:
+    """The line (or grid) search of a max-h program that is convex once the scalar
+    Parameters ``params`` are fixed (the dilation's xi, the hull's lambda).
+
+    The variables hold a solution at ``params`` = ``current``; ``score()`` is the objective
+    at the variables' values (h for max-h).  The program is re-solved at every point of
+    ``points`` (tuples of values, one per Parameter) by ``aux``; a point counts if its
+    solution holds with half the margin (:func:`lmis_hold`).  The variables and the
+    Parameters are left at the best score found (``current`` if no point beat it), which is
+    returned."""
+    import warnings
+
+    variables = list(f.variables.values())
+    best = (score(), current, [np.array(x.value) for x in variables])
+    prob = cp.Problem(f.objective, f.constraints + f.bounded_constraints)
+    for point in points:
+        for par, value in zip(params, point, strict=True):
+            par.value = value
+        with warnings.catch_warnings():  # an inaccurate try is judged by lmis_hold()
+            warnings.simplefilter("ignore", UserWarning)
+            usable, _status = aux(prob, solver)
+        if usable and lmis_hold(f, f.margin / 2):
+            hv = score()
+            if np.isfinite(hv) and hv > best[0]:
+                best = (hv, tuple(point), [np.array(v.value) for v in variables])
+    for par, value in zip(params, best[1], strict=True):
+        par.value = value
+    for var, val in zip(variables, best[2], strict=True):
+        var.value = val
+    return best[1]

@@ -91,7 +91,6 @@ J. C. Geromel, "A new discrete-time robust stability condition", Systems & Contr
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -108,7 +107,18 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import AuxSolve, Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["XI_GRID", "XI_START", "conditions", "dilated_lmi", "formulate", "solver_size"]
+__all__ = [
+    "XI_GRID",
+    "XI_START",
+    "conditions",
+    "dilated_cvx",
+    "dilated_lmi",
+    "formulate",
+    "inner_condition",
+    "input_region_conditions",
+    "outer_condition",
+    "solver_size",
+]
 
 NAME = "pd-dilated"
 #: xi of the first solve (the best of XI_GRID-like values on Example 2, issue 17).
@@ -156,6 +166,18 @@ def dilated_lmi(
     return -sym(M)
 
 
+def dilated_cvx(
+    cp: Any, A: np.ndarray, B: np.ndarray, G: Any, L: Any, W: Any, J: Any, Y: Any, xi: Any
+) -> Any:
+    """The dilated matrix M_i as a cvxpy expression (must be < 0)."""
+    F = A @ G + B @ L
+    c13 = W - G.T + xi * F
+    c12 = B @ Y - J.T
+    return cp.bmat(
+        [[F + F.T, c12, c13], [c12.T, -2 * Y, -xi * J], [c13.T, -xi * J.T, -xi * (G + G.T)]]
+    )
+
+
 def _is_one(p: Any) -> bool:
     """Whether the stored p is exactly 1 (a Bounded stored integer has no error)."""
     if isinstance(p, Bounded):
@@ -193,19 +215,38 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
             Condition(f"(D) vertex {i + 1}", "D", "lmi", dilated_lmi(A, B, G, L, W, J, Y, xi))
         )
     for i, (W, J) in enumerate(zip(Ws, Js, strict=True)):
-        for j in range(K.shape[0]):
-            d = (L - J)[j : j + 1, :]
-            M = np.block([[G + G.T - W, d.T], [d, scalar(u[j] * u[j])]])
-            if exact:
-                M = M.astype(object)
-            out.append(Condition(f"(U) vertex {i + 1} input {j + 1}", "U", "lmi", sym(M)))
+        out += input_region_conditions(G, L, W, J, u, f"vertex {i + 1}")
     for i, W in enumerate(Ws):
         tag = f"vertex {i + 1}"
-        inner = np.block([[W, h * I], [h * I, h * H]])
-        outer = np.block([[s * W, mm(W, S)], [mm(S, W), S]])
-        out.append(Condition(f"I ⊆ B_i {tag}", "I ⊆ B", "semantic", sym(inner), strict=False))
-        out.append(Condition(f"B_i ⊆ S {tag}", "B ⊆ S", "semantic", sym(outer), strict=False))
+        out.append(inner_condition(W, h, H, I, f"I ⊆ B_i {tag}"))
+        out.append(outer_condition(W, s, S, f"B_i ⊆ S {tag}"))
     return out
+
+
+def input_region_conditions(
+    G: np.ndarray, L: np.ndarray, W: np.ndarray, J: np.ndarray, u: Any, tag: str
+) -> list[Condition]:
+    """(U) at ``tag``: [[G + G' - W, (L - J)_(j)'], [*, mu_0(j)^2]] > 0 for every input j."""
+    out = []
+    for j in range(L.shape[0]):
+        d = (L - J)[j : j + 1, :]
+        M = np.block([[G + G.T - W, d.T], [d, scalar(u[j] * u[j])]])
+        if is_exact(G):
+            M = M.astype(object)
+        out.append(Condition(f"(U) {tag} input {j + 1}", "U", "lmi", sym(M)))
+    return out
+
+
+def inner_condition(W: np.ndarray, h: Any, H: np.ndarray, I: np.ndarray, name: str) -> Condition:
+    """I ⊆ E(W^-1, 1), i.e. h H^-1 ⪯ W, as [[W, h I], [h I, h H]] ⪰ 0 (no inverse)."""
+    inner = np.block([[W, h * I], [h * I, h * H]])
+    return Condition(name, "I ⊆ B", "semantic", sym(inner), strict=False)
+
+
+def outer_condition(W: np.ndarray, s: Any, S: np.ndarray, name: str) -> Condition:
+    """E(W^-1, 1) ⊆ S, i.e. W ⪯ s S^-1, as [[s W, W S], [S W, S]] ⪰ 0 (no inverse)."""
+    outer = np.block([[s * W, mm(W, S)], [mm(S, W), S]])
+    return Condition(name, "B ⊆ S", "semantic", sym(outer), strict=False)
 
 
 def formulate(problem: Problem) -> Formulation:
@@ -215,7 +256,13 @@ def formulate(problem: Problem) -> Formulation:
 
     cp = import_cvxpy()
 
-    from lmisafe.methods.formulation import Formulation, inv_sym, scalar_value, sym_value
+    from lmisafe.methods.formulation import (
+        Formulation,
+        best_on_grid,
+        inv_sym,
+        scalar_value,
+        sym_value,
+    )
 
     n, nu, N = problem.n_x, problem.n_u, problem.N
     obj = problem.design.objective
@@ -239,13 +286,7 @@ def formulate(problem: Problem) -> Formulation:
     else:
         hHinv = f.param("h_H_inv", (n, n), symmetric=True)
     for i, (A, B, W, J) in enumerate(zip(problem.A, problem.B, Ws, Js, strict=True)):
-        F = A @ G + B @ L
-        c13 = W - G.T + xi * F
-        c12 = B @ Y - J.T
-        M = cp.bmat(
-            [[F + F.T, c12, c13], [c12.T, -2 * Y, -xi * J], [c13.T, -xi * J.T, -xi * (G + G.T)]]
-        )
-        f.lmi(f"(D) vertex {i + 1}", -M)
+        f.lmi(f"(D) vertex {i + 1}", -dilated_cvx(cp, A, B, G, L, W, J, Y, xi))
     for i, (W, J) in enumerate(zip(Ws, Js, strict=True)):
         for j in range(nu):
             d = L[j : j + 1, :] - J[j : j + 1, :]
@@ -273,39 +314,17 @@ def formulate(problem: Problem) -> Formulation:
         else:
             hHinv.value = pr.h * inv_sym(pr.H)
 
-    def holds(margin: float) -> bool:
-        """The program's LMIs at the current values, with ``margin`` (numpy, untrusted)."""
-        for e in f.lmis.values():
-            val = e.value
-            if val is None:
-                return False
-            a = np.atleast_2d(np.asarray(val, dtype=float))
-            if not np.all(np.isfinite(a)):
-                return False
-            lo = float(np.linalg.eigvalsh((a + a.T) / 2).min()) if a.shape[0] > 1 else a.min()
-            if lo < margin:
-                return False
-        return True
-
     def search(pr: Problem, aux: AuxSolve | None) -> None:
         """max-h: re-solve at every xi of XI_GRID, keep the largest h that holds."""
         if h_var is None or aux is None:
             return
-        variables = list(f.variables.values())
-        best = (scalar_value(h_var), xi_used[0], [np.array(x.value) for x in variables])
-        prob = cp.Problem(f.objective, f.constraints + f.bounded_constraints)
-        for x in XI_GRID:
-            xi.value = x
-            with warnings.catch_warnings():  # an inaccurate try is judged by holds()
-                warnings.simplefilter("ignore", UserWarning)
-                usable, _status = aux(prob, pr.solver.name)
-            if usable and h_var.value is not None and holds(f.margin / 2):
-                hv = scalar_value(h_var)
-                if hv > best[0]:
-                    best = (hv, x, [np.array(v.value) for v in variables])
-        xi.value = xi_used[0] = best[1]
-        for var, val in zip(variables, best[2], strict=True):
-            var.value = val
+        grid = [(x,) for x in XI_GRID]
+        hv = h_var
+
+        def score() -> float:
+            return scalar_value(hv)
+
+        (xi_used[0],) = best_on_grid(f, score, (xi,), (xi_used[0],), grid, aux, pr.solver.name)
 
     def extract(pr: Problem, aux: AuxSolve | None) -> dict[str, Any]:
         search(pr, aux)

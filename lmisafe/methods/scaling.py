@@ -275,7 +275,9 @@ class Scaling:
                 rule = rules.get(path)
                 if rule is None or rule.units is None:
                     raise ValueError(f"{path}: no units declared (lmisafe.methods.Field.units)")
-                if rule.per_vertex:
+                if rule.per_piece and rule.per_vertex:
+                    mapped[key] = [[self.to_user(v, rule.units) for v in vs] for vs in value]
+                elif rule.per_vertex or rule.per_piece:
                     mapped[key] = [self.to_user(v, rule.units) for v in value]
                 else:
                     mapped[key] = self.to_user(value, rule.units)

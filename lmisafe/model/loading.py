@@ -251,6 +251,12 @@ class _Checker:
             ) from None
         return M
 
+    def count(self, value: Any, fld: str, *, limit: int = 64) -> int:
+        """An integer in [1, limit] (a float such as 2.0 or a bool is refused)."""
+        if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= limit:
+            raise self.fail(fld, f"an integer between 1 and {limit}", describe(value))
+        return value
+
     def choice(self, value: Any, fld: str, options: Sequence[str]) -> str:
         if not isinstance(value, str) or value not in options:
             raise self.fail(fld, "one of " + ", ".join(options), describe(value))
@@ -549,6 +555,7 @@ def build_problem(
             dd.get("input_bound", defaults.input_bound), "design.input_bound", positive=True
         ),
         y_max=c.number(dd.get("y_max", defaults.y_max), "design.y_max", positive=True),
+        pieces=c.count(dd.get("pieces", defaults.pieces), "design.pieces"),
     )
     sd = c.mapping(top.get("solver") or {}, "solver", list(SCHEMA["solver"]))
     solver = SolverOptions(

@@ -65,6 +65,7 @@ SCHEMA: dict[str, Any] = {
         "margin": None,
         "input_bound": None,
         "y_max": None,
+        "pieces": None,
     },
     "solver": {"name": None, "fallback": None, "verbose": None},
 }
@@ -103,6 +104,9 @@ class DesignOptions:
         Theorem 4 only: the bound ``Y <= y_max I`` (equivalently ``T >= I / y_max``) used in the
         retry that lets the solver prove infeasibility; an "infeasible" verdict from that retry
         means "no certificate with T >= I / y_max".
+    pieces : int
+        ``hull`` only: the number J >= 1 of ellipsoids whose convex hull is the barrier
+        (:mod:`lmisafe.methods.hull`); every other method requires 1.
     """
 
     method: str | None = None
@@ -113,6 +117,7 @@ class DesignOptions:
     input_bound: float = 10.0
     y_max: float = 1e3
     sigma1_auto: bool = False
+    pieces: int = 1
 
 
 @dataclass(frozen=True)
@@ -254,6 +259,8 @@ class Problem:
             "input_bound": d.input_bound,
             "y_max": d.y_max,
         }
+        if d.pieces != 1:
+            out["design"]["pieces"] = d.pieces
         out["solver"] = {
             "name": self.solver.name,
             "fallback": self.solver.fallback,

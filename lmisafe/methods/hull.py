@@ -1,0 +1,393 @@
+"""``hull``: the barrier is the convex hull of J ellipsoids (Hu & Lin's composite quadratic
+function), with a linear gain K = L G^-1 by dilation; invariant for time-varying alpha.
+
+B = co{E(W_k^-1, 1), k = 1..J}, J = ``design.pieces``, each W_k common to all vertices.
+
+Variables: G (n_x x n_x, the common slack), L (n_u x n_x), Y = diag(y) > 0, per piece
+W_k = W_k' (n_x x n_x), per piece and vertex J_ki (n_u x n_x); two scalars fixed per solve,
+xi > 0 (the dilation) and lambda >= 0 (the hull's S-procedure multiplier; a line search,
+below).  With F_i = A_i G + B_i L and D_k = sum_{l != k} (W_l - W_k), the LMIs are
+
+* (D_ki) M_ki = [[He(F_i) - lambda D_k, B_i Y - J_ki', W_k - G' + xi F_i],
+  [*, -2Y, -xi J_ki], [*, *, -xi (G + G')]] < 0, k = 1..J, i = 1..N;
+* (U_kij) [[G + G' - W_k, (L - J_ki)_(j)'], [*, mu_0(j)^2]] > 0 for every input j;
+* h H^-1 ⪯ W_1 (I ⊆ E(W_1^-1, 1) ⊆ B) and W_k ⪯ s S^-1, k = 1..J (every piece in S, so B,
+  their convex hull, is in the convex S).
+
+K = L G^-1.  With J = 1 the hull term vanishes (D_1 = 0): the LMIs are ``pd-dilated``'s with
+one W common to all vertices, a one-ellipsoid method (Theorem 4's LMIs in the limit xi -> 0,
+W = G).
+
+Derivation
+----------
+*Un-dilating.*  Exactly as in :mod:`lmisafe.methods.pd_dilated` (the projection with
+N = [[I, 0], [0, I], [A_cl', -G_k'^T]], A_cl = A_i + B_i K, G_ki = J_ki G^-1): M_ki < 0
+implies, with Z_ki = G_ki W_k,
+
+    [[He(A_cl W_k) - lambda D_k, B_i Y - Z_ki'], [*, -2Y]] < 0.            (H_ki)
+
+(the extra -lambda D_k sits in the (1,1) block of Theta, which the projection keeps.)  All of
+G, L, Y, W_k, lambda, xi are common to the vertices and J_ki, A_i, B_i enter affinely, so
+(H_ki) and (U_kij) at the vertices give them at every alpha with Z_k(alpha) =
+sum_i alpha_i Z_ki, G_k(alpha) = sum_i alpha_i G_ki.  (U_kij) gives, as in pd-dilated,
+|(K - G_k(alpha))_(j) z| < mu_0(j) for every z in E(W_k^-1, 1).
+
+*The gauge.*  V(x) = min_{gamma in the simplex} x'Q(gamma)^-1 x, Q(gamma) = sum_k gamma_k
+W_k (:mod:`lmisafe.model.hull_sets`), B = {V <= 1}.  Fix x != 0 in B, a minimizer gamma*,
+xi = Q(gamma*)^-1 x, and put x_k = W_k xi, so x = sum_k gamma*_k x_k.  Optimality of gamma*
+(the partial derivatives of the convex map gamma -> x'Q(gamma)^-1 x are -xi'W_k xi) gives
+xi'W_k xi <= V(x) for all k with equality where gamma*_k > 0; hence
+x_k'W_k^-1 x_k = xi'W_k xi <= V(x) <= 1: every x_k lies in E(W_k^-1, 1), and
+xi'D_k xi = sum_l (xi'W_l xi - xi'W_k xi) <= 0 whenever gamma*_k > 0.
+Since V(x + t d) <= (x + t d)'Q(gamma*)^-1 (x + t d) with equality at t = 0, the upper
+right Dini derivative of V at x in direction d is at most 2 xi'd (no differentiability of V
+is needed; Hu & Lin show V is C^1).
+
+*The sector condition at x.*  With psi = Kx - sat(Kx) the saturated loop (7) is
+dx/dt = A_cl x - B psi at any alpha (constant or not: everything below is pointwise in
+time).  Let v = sum_k gamma*_k G_k(alpha) x_k.  Then Kx - v = sum_k gamma*_k (K - G_k) x_k,
+and each x_k in E(W_k^-1, 1) gives |(Kx - v)_(j)| < mu_0(j).  Lemma 1 (generalized sector
+condition, applied to the vector v: for |u - v| <= mu, (u - sat u)(u - sat u - v) <= 0)
+gives psi'T(psi - v) <= 0 for T = Y^-1 diagonal > 0.
+
+*Decrease.*  Writing x = sum gamma*_k W_k xi and v = sum gamma*_k Z_k xi,
+2 xi' dx/dt <= 2 xi'(A_cl x - B psi) - 2 psi'T(psi - v)
+           = sum_k gamma*_k [2 xi'A_cl W_k xi - 2 xi'B psi - 2 psi'T psi + 2 psi'T Z_k xi],
+and each bracket is the quadratic form of (H_ki) at (xi, -T psi) (w = -T psi, so psi = -Y w)
+plus lambda xi'D_k xi.  For gamma*_k > 0 the form is < 0 (xi != 0) and lambda xi'D_k xi <= 0
+(lambda >= 0): D^+V < 0 along every trajectory at every x != 0 in B, whatever alpha(t).  V is
+continuous, so V(x(t)) cannot cross the level 1 upwards: **B is forward invariant for every
+time-varying alpha(t)** (measurable, in the simplex), and I ⊆ E(W_1^-1, 1) ⊆ B ⊆ S.
+
+*The gain and the multipliers.*  As in pd-dilated, the verifier never reads the solver's
+L: it checks every LMI with L := K G, so the proof is about the applied ``controller.K``.
+xi and lambda are part of the certificate (``multipliers.xi``, ``multipliers.lambda``).
+
+*The scalars, a search.*  For fixed (xi, lambda) the program is convex.  The first solve is
+at (XI_START, LAMBDA_START); for ``max-h`` and ``max-logdet`` the extraction then re-solves
+the same program on the grid XI_GRID x LAMBDA_GRID (XI_GRID alone for J = 1) and refines the
+best point by a pattern search (factors 10^(+-1/4), then 10^(+-1/8) in each scalar), keeping
+the best objective whose LMIs hold at the solver's point with half the margin
+(:func:`lmisafe.methods.formulation.best_on_grid`; the certificate is then verified
+independently as always).  An "infeasible" of this method speaks of the first program only.
+
+*Objectives.*  ``max-h``: maximize h in h H^-1 ⪯ W_1.  ``max-logdet``: maximize
+log det W_1, the volume of the piece that contains I (the other pieces are free to help it).
+The volume of a hull has no concave expression, and sum_k log det W_k is no substitute: it is
+concave and symmetric in the pieces, so identical pieces (one ellipsoid) are among its
+maximizers (on Example 1 the solver returns exactly those).  The report gives the exact
+log det of each piece and the hull's volume estimated by sampling, labelled as an estimate.
+``max-trace``: sum_k trace W_k.
+
+Verification (no solver number trusted): xi > 0, lambda >= 0, p = 1, Y diagonal > 0, W_k
+symmetric (else malformed) and > 0, (D_ki) with L = K G, (U_kij), I ⊆ E(W_1^-1, 1) as
+[[W_1, h I], [h I, h H]] ⪰ 0 and E(W_k^-1, 1) ⊆ S as [[s W_k, W_k S], [S W_k, S]] ⪰ 0.  The
+number of pieces is the embedded ``problem.design.pieces``.  That finite check is the whole
+proof.  ``barrier.P_pieces`` = W_k^-1 is information for simulate and plot (not read).
+
+References
+----------
+T. Hu and Z. Lin, "Composite quadratic Lyapunov functions for constrained control systems",
+IEEE TAC 48(3):440-450, 2003 (the convex hull function and its invariance condition).
+Lacerda & Silva, Theorem 4, Lemma 1.  Dilation: Shaked 2001; Ebihara & Hagiwara 2004 (see
+:mod:`lmisafe.methods.pd_dilated`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from lmisafe.linalg import matmul as mm
+from lmisafe.methods import DESIGNS, USES, Field, Method, register
+from lmisafe.methods.conditions import Condition, is_exact, scalar, sym
+from lmisafe.methods.containment import GAIN_FIELD
+from lmisafe.methods.pd_dilated import (
+    XI_GRID,
+    _is_one,
+    dilated_cvx,
+    dilated_lmi,
+    inner_condition,
+    input_region_conditions,
+    outer_condition,
+)
+from lmisafe.methods.theorem4 import diagonal_condition
+
+if TYPE_CHECKING:
+    from lmisafe.methods.formulation import AuxSolve, Formulation
+    from lmisafe.model.problem import Problem
+
+__all__ = ["LAMBDA_GRID", "conditions", "formulate", "hull_lmi", "solver_size"]
+
+NAME = "hull"
+#: (xi, lambda) of the first solve (near the best on Example 1, J = 2..4).
+XI_START, LAMBDA_START = 0.1, 0.5
+#: The search's lambda values: 5, log-spaced on [0.1, 10] (xi: pd-dilated's XI_GRID).
+LAMBDA_GRID = tuple(float(x) for x in np.logspace(-1.0, 1.0, 5))
+#: The pattern search's factors after the grid.
+REFINE = (10.0**0.25, 10.0**0.125)
+
+FIELDS = {
+    "K": GAIN_FIELD,
+    "W_pieces": Field(
+        "barrier.W_pieces", ("nx", "nx"), per_piece=True, symmetric=True, units=("x", "x")
+    ),
+    "p": Field("barrier.p", (), units=()),
+    "G_slack": Field("variables.G_slack", ("nx", "nx"), units=("x", "x")),
+    "J_pieces": Field(
+        "multipliers.J_pieces", ("nu", "nx"), per_piece=True, per_vertex=True, units=("u", "x")
+    ),
+    "Y": Field("multipliers.Y", ("nu", "nu"), units=("u", "u")),
+    "xi": Field("multipliers.xi", (), units=()),
+    # lambda multiplies W_l - W_k next to He(A G): units 1/time, unchanged by x = T x~
+    "lam": Field("multipliers.lambda", (), units=()),
+}
+#: Information (not read by the verifier): the solver's L and P_k = W_k^-1.
+VARIABLES = {
+    "L": Field("variables.L", ("nu", "nx"), units=("u", "x")),
+    "P_pieces": Field("barrier.P_pieces", ("nx", "nx"), per_piece=True, units=("x*", "x*")),
+}
+
+
+def hull_lmi(
+    A: np.ndarray,
+    B: np.ndarray,
+    G: np.ndarray,
+    L: np.ndarray,
+    Ws: list[np.ndarray],
+    k: int,
+    J: np.ndarray,
+    Y: np.ndarray,
+    xi: Any,
+    lam: Any,
+) -> np.ndarray:
+    """Minus M_ki (must be > 0): pd-dilated's matrix at W_k with lambda D_k added to the
+    (1,1) block of its negative; exact for Fraction arrays."""
+    out = dilated_lmi(A, B, G, L, Ws[k], J, Y, xi)
+    if len(Ws) > 1:
+        n = G.shape[0]
+        D = sum(Ws[l] - Ws[k] for l in range(len(Ws)) if l != k)
+        out[:n, :n] = out[:n, :n] + lam * D
+    return out
+
+
+def conditions(v: Mapping[str, Any]) -> list[Condition]:
+    """The conditions of ``hull`` (module docstring, "Verification")."""
+    K, Ws, p, G = v["K"], v["W_pieces"], v["p"], v["G_slack"]
+    Jss, Y, xi, lam = v["J_pieces"], v["Y"], v["xi"], v["lam"]
+    H, h, S, s, u = v["H"], v["h"], v["S"], v["s"], v["u_max"]
+    one = 1 + 0 * xi
+    L = mm(K, G)  # the applied gain's L; the solver's L is never read
+    n = G.shape[0]
+    I = np.eye(n, dtype=object) * one if is_exact(G) else np.eye(n)
+    out = [
+        Condition("xi > 0", "D", "scalar", scalar(xi)),
+        Condition("lambda >= 0", "H", "scalar", scalar(lam), strict=False),
+        Condition("p = 1", "12", "scalar", scalar(one if _is_one(p) else -one)),
+        diagonal_condition(Y),
+        Condition("Y > 0", "9", "lmi", sym(Y)),
+    ]
+    for k, W in enumerate(Ws):
+        out.append(Condition(f"W_k > 0 piece {k + 1}", "12", "lmi", sym(W)))
+    for k, Js in enumerate(Jss):
+        for i, (A, B, J) in enumerate(zip(v["A"], v["B"], Js, strict=True)):
+            tag = f"piece {k + 1} vertex {i + 1}"
+            M = hull_lmi(A, B, G, L, Ws, k, J, Y, xi, lam)
+            out.append(Condition(f"(D) {tag}", "D", "lmi", M))
+            out += input_region_conditions(G, L, Ws[k], J, u, tag)
+    out.append(inner_condition(Ws[0], h, H, I, "I ⊆ B_1 piece 1"))
+    for k, W in enumerate(Ws):
+        out.append(outer_condition(W, s, S, f"B_k ⊆ S piece {k + 1}"))
+    return out
+
+
+def formulate(problem: Problem) -> Formulation:
+    """The hull LMIs in cvxpy at (xi, lambda) = (XI_START, LAMBDA_START) (Parameters),
+    objective from ``design.objective``; max-h and max-logdet search (xi, lambda)."""
+    from lmisafe._cvxpy import import_cvxpy
+
+    cp = import_cvxpy()
+
+    from lmisafe.methods.formulation import (
+        Formulation,
+        best_on_grid,
+        inv_sym,
+        scalar_value,
+        sym_value,
+    )
+
+    n, nu, N, Jn = problem.n_x, problem.n_u, problem.N, problem.design.pieces
+    obj = problem.design.objective
+    f = Formulation(problem.method, problem)
+    G = f.var("G", (n, n))
+    L = f.var("L", (nu, n))
+    y = f.var("y", (nu,))
+    Y = cp.diag(y)
+    Ws = [f.var(f"W{k + 1}", (n, n), symmetric=True) for k in range(Jn)]
+    Jss = [[f.var(f"J{k + 1}_{i + 1}", (nu, n)) for i in range(N)] for k in range(Jn)]
+    xi = f.param("xi", nonneg=True)
+    lam = f.param("lambda", nonneg=True)
+    xi.value, lam.value = XI_START, LAMBDA_START
+    used: list[tuple[float, ...]] = [
+        (XI_START, LAMBDA_START)
+    ]  # the (xi, lambda) of the point the variables hold
+    mu2 = f.param("mu2", (nu,), nonneg=True)
+    sSinv = f.param("s_S_inv", (n, n), symmetric=True)
+    h_var = None
+    if obj == "max-h":
+        h_var = f.var("h")
+        f.scalar("h > 0", h_var)
+        Hinv = f.param("H_inv", (n, n), symmetric=True)
+    else:
+        hHinv = f.param("h_H_inv", (n, n), symmetric=True)
+    for k, Js in enumerate(Jss):
+        D = sum(Ws[l] - Ws[k] for l in range(Jn) if l != k) if Jn > 1 else None
+        for i, (A, B, J) in enumerate(zip(problem.A, problem.B, Js, strict=True)):
+            M = dilated_cvx(cp, A, B, G, L, Ws[k], J, Y, xi)
+            if D is not None:
+                Z = np.zeros((n, n + nu))
+                M = M - cp.bmat([[lam * D, Z], [Z.T, np.zeros((n + nu, n + nu))]])
+            tag = f"piece {k + 1} vertex {i + 1}"
+            f.lmi(f"(D) {tag}", -M)
+            for j in range(nu):
+                d = L[j : j + 1, :] - J[j : j + 1, :]
+                mu = cp.reshape(mu2[j], (1, 1), order="F")
+                f.lmi(f"(U) {tag} input {j + 1}", cp.bmat([[G + G.T - Ws[k], d.T], [d, mu]]))
+    low = h_var * Hinv if h_var is not None else hHinv
+    f.lmi("I ⊆ B_1 (W_1 - h H^-1)", Ws[0] - low)
+    for k, W in enumerate(Ws):
+        f.lmi(f"B_k ⊆ S piece {k + 1} (s S^-1 - W_k)", sSinv - W)
+    f.scalar("Y > 0", y)
+    f.bounded_constraints.append(y <= problem.design.y_max)
+    ym = problem.design.y_max
+    f.bounded_note = f"Y <= {ym:g} I (no certificate with Y^-1 >= I/{ym:g})"
+    if obj == "max-trace":
+        f.objective = cp.Maximize(sum(cp.trace(W) for W in Ws))
+    elif obj == "max-logdet":
+        f.objective = cp.Maximize(cp.log_det(Ws[0]))
+    elif h_var is not None:
+        f.objective = cp.Maximize(h_var)
+
+    def set_data(pr: Problem) -> None:
+        assert pr.u_max is not None
+        mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
+        sSinv.value = pr.s * inv_sym(pr.S)
+        if h_var is not None:
+            Hinv.value = inv_sym(pr.H)
+        else:
+            hHinv.value = pr.h * inv_sym(pr.H)
+
+    def score() -> float:
+        return scalar_value(h_var) if h_var is not None else float(f.objective.value)
+
+    def search(pr: Problem, aux: AuxSolve | None) -> None:
+        """max-h, max-logdet: the (xi, lambda) grid, then a pattern search around the best."""
+        if obj not in ("max-h", "max-logdet") or aux is None:
+            return
+        lams = LAMBDA_GRID if Jn > 1 else (used[0][1],)
+        grid = [(x, la) for x in XI_GRID for la in lams]
+        used[0] = best_on_grid(f, score, (xi, lam), used[0], grid, aux, pr.solver.name)
+        for r in REFINE:
+            x0, l0 = used[0]
+            near = [(x0 * r, l0), (x0 / r, l0)]
+            if Jn > 1:
+                near += [(x0, l0 * r), (x0, l0 / r)]
+            used[0] = best_on_grid(f, score, (xi, lam), used[0], near, aux, pr.solver.name)
+
+    def extract(pr: Problem, aux: AuxSolve | None) -> dict[str, Any]:
+        search(pr, aux)
+        Gv = np.asarray(G.value, dtype=float).reshape(n, n)
+        Lv = np.asarray(L.value, dtype=float).reshape(nu, n)
+        yv = np.asarray(y.value, dtype=float).reshape(-1)
+        Wv = [sym_value(W.value) for W in Ws]
+        Jv = [[np.asarray(J.value, dtype=float).reshape(nu, n) for J in Js] for Js in Jss]
+        K = np.linalg.solve(Gv.T, Lv.T).T  # K = L G^-1
+        out: dict[str, Any] = {
+            "controller": {"K": K},
+            "barrier": {"W_pieces": Wv, "p": 1.0, "P_pieces": [inv_sym(W) for W in Wv]},
+            "multipliers": {
+                "J_pieces": Jv,
+                "Y": np.diag(yv),
+                "xi": used[0][0],
+                "lambda": used[0][1],
+            },
+            "variables": {"G_slack": Gv, "L": Lv},
+        }
+        if h_var is not None:
+            from lmisafe.methods.containment import round_down
+
+            hv = scalar_value(h_var)
+            if not (hv > 0 and np.isfinite(hv)):
+                raise ValueError(f"the solver's largest level h = {hv!r} is not positive")
+            out["problem_changes"] = {"h": round_down(hv)}
+        return out
+
+    f.on_set_data(set_data)
+    f.on_extract(extract)
+    f.set_data(problem)
+    return f
+
+
+def solver_size(problem: Problem) -> tuple[int, list[int]]:
+    """(m, PSD cone orders): G, L, Y, the J W_k, the J N J_ki, h; per piece and vertex one
+    cone of order 2 n_x + n_u ((D_ki)) and n_u of order n_x + 1 ((U_kij)); J + 1 of order
+    n_x (containments)."""
+    n, nu, N, Jn = problem.n_x, problem.n_u, problem.N, problem.design.pieces
+    m = n * n + n * nu + nu + Jn * (n * (n + 1) // 2 + N * nu * n) + 1
+    return m, [2 * n + nu] * (Jn * N) + [n + 1] * (Jn * N * nu) + [n] * (Jn + 1)
+
+
+def report_notes(cert: Mapping[str, Any]) -> list[str]:
+    """The size of the hull: exact log det of each piece, the volume by sampling."""
+    from lmisafe.model.hull_sets import hull_volume_estimate
+    from lmisafe.model.sets import volume
+
+    Ws = [np.asarray(W, dtype=float) for W in cert["barrier"]["W_pieces"]]
+    safe = cert["problem"]["safe"]
+    vol_S = volume(np.asarray(safe["S"], dtype=float), float(safe["s"]))
+    lines = []
+    for k, W in enumerate(Ws):
+        _sign, ld = np.linalg.slogdet(W)
+        lines.append(f"piece {k + 1}: log det W_{k + 1} = {ld:.6g}")
+    est, err = hull_volume_estimate(Ws)
+    lines.append(
+        f"hull volume / vol(S) = {est / vol_S:.4g} ± {err / vol_S:.2g} "
+        "(an ESTIMATE by sampling 2000 directions, not certified)"
+    )
+    m = cert["multipliers"]
+    lines.append(f"xi = {m['xi']:.4g}, lambda = {m['lambda']:.4g} (searched)")
+    return lines
+
+
+CERTIFIED = (
+    "For every alpha(t) in the simplex, constant or TIME-VARYING, the saturated closed loop "
+    "(7) with u = sat(Kx) leaves the convex hull B = co{E(W_k^-1, 1), k = 1..J} invariant "
+    "(Hu & Lin's convex hull function decreases on it), with I ⊆ E(W_1^-1, 1) ⊆ B ⊆ S "
+    "(hull LMIs checked at every piece and vertex with L = K G); every trajectory from I "
+    "stays in S."
+)
+
+register(
+    Method(
+        NAME,
+        "Convex hull of J ellipsoids (Hu & Lin), dilated LMIs (common slack G, K = L G^-1)",
+        FIELDS,
+        conditions,
+        formulate,
+        CERTIFIED,
+        objectives=("max-h", "max-logdet", "max-trace", "feasibility"),
+        formulations=("exact",),
+        problem_requires=("saturation",),
+        label="hull of J ellipsoids",
+        gain=DESIGNS,
+        saturation=USES,
+        default_rank=None,
+        solver_size=solver_size,
+        variables=VARIABLES,
+        unsaturated="corollary5",
+        report_notes=report_notes,
+        pieces=True,
+    )
+)

@@ -1,0 +1,109 @@
+"""The convex hull of centred ellipsoids, B = co{E(W_k^-1, 1), k = 1..J}, and its gauge.
+
+Hu & Lin's convex hull function (composite quadratic function) is
+
+    V(x) = min over gamma in the simplex of x' Q(gamma)^-1 x,  Q(gamma) = sum_k gamma_k W_k,
+
+convex, homogeneous of degree 2, and B = {x : V(x) <= 1} = union over gamma of
+E(Q(gamma)^-1, 1) (Hu & Lin 2003, Theorem 1).  The map gamma -> x'Q(gamma)^-1 x is convex on
+the simplex, with partial derivatives -xi'W_k xi, xi = Q(gamma)^-1 x; a minimizer gamma*
+satisfies xi'W_k xi <= V(x) for every k, with equality where gamma*_k > 0.
+
+Size.  B is star-shaped about 0 with radius r(d) = V(d)^-1/2 along a unit vector d, so
+vol(B) = vol(unit ball) * E[r(d)^n] over uniform d; :func:`hull_volume_estimate` samples it
+(an *estimate*, returned with its standard error; the volume of a hull has no closed form).
+
+numpy and scipy only; no solver of the design.
+
+References
+----------
+T. Hu and Z. Lin, "Composite quadratic Lyapunov functions for constrained control systems",
+IEEE TAC 48(3):440-450, 2003.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from math import gamma as _gamma
+from math import pi
+
+import numpy as np
+
+__all__ = ["hull_boundary_points", "hull_gauge", "hull_outline_2d", "hull_volume_estimate"]
+
+
+def hull_gauge(
+    x: np.ndarray, Ws: Sequence[np.ndarray], start: np.ndarray | None = None
+) -> tuple[float, np.ndarray]:
+    """(V(x), gamma*): Hu & Lin's convex hull function of the W_k at x and a minimizer.
+
+    SLSQP on the simplex with the exact gradient -xi'W_k xi (the
+    problem is convex and smooth, every Q(gamma) being positive definite); ``start`` warm
+    starts it.  Accurate to ~1e-10 relative, enough for tests and plots (not a proof)."""
+    from scipy.optimize import minimize
+
+    x = np.asarray(x, dtype=float)
+    J = len(Ws)
+    if J == 1 or not np.any(x):
+        return float(x @ np.linalg.solve(Ws[0], x)), np.eye(J)[0]
+
+    def f(g: np.ndarray) -> tuple[float, np.ndarray]:
+        Q = sum(gk * Wk for gk, Wk in zip(g, Ws, strict=True))
+        xi = np.linalg.solve(Q, x)
+        return float(x @ xi), np.array([-(xi @ Wk @ xi) for Wk in Ws])
+
+    # the best vertex of the simplex, then SLSQP from it (or from ``start``)
+    vals = [float(x @ np.linalg.solve(W, x)) for W in Ws]
+    g0 = np.eye(J)[int(np.argmin(vals))] if start is None else np.asarray(start, dtype=float)
+    g0 = 0.9 * g0 + 0.1 / J
+    res = minimize(
+        f,
+        g0,
+        jac=True,
+        method="SLSQP",
+        bounds=[(0.0, 1.0)] * J,
+        constraints=[{"type": "eq", "fun": lambda g: np.sum(g) - 1.0, "jac": lambda g: np.ones(J)}],
+        options={"ftol": 1e-14, "maxiter": 200},
+    )
+    g = np.clip(res.x, 0.0, None)
+    g = g / g.sum()
+    val = f(g)[0]
+    best = min(vals)
+    if best <= val:  # never worse than the best single piece
+        return best, np.eye(J)[int(np.argmin(vals))]
+    return val, g
+
+
+def hull_boundary_points(
+    Ws: Sequence[np.ndarray], count: int, rng: np.random.Generator
+) -> np.ndarray:
+    """``count`` points (count x n) on the boundary V(x) = 1, uniform directions."""
+    n = Ws[0].shape[0]
+    d = rng.standard_normal((count, n))
+    return np.array([di / np.sqrt(hull_gauge(di, Ws)[0]) for di in d])
+
+
+def hull_outline_2d(Ws: Sequence[np.ndarray], num: int = 240) -> np.ndarray:
+    """Points (num x 2) on the boundary of a 2-D hull, by angle (for plots)."""
+    t = np.linspace(0.0, 2.0 * np.pi, num)
+    pts = []
+    g = None
+    for ti in t:
+        d = np.array([np.cos(ti), np.sin(ti)])
+        v, g = hull_gauge(d, Ws, g)
+        pts.append(d / np.sqrt(v))
+    return np.array(pts)
+
+
+def hull_volume_estimate(
+    Ws: Sequence[np.ndarray], samples: int = 2000, seed: int = 0
+) -> tuple[float, float]:
+    """(estimated volume of B, its standard error), by sampling uniform directions
+    (module docstring).  The volume of a single ellipsoid (J = 1) is exact in the limit."""
+    n = Ws[0].shape[0]
+    rng = np.random.default_rng(seed)
+    d = rng.standard_normal((samples, n))
+    d /= np.linalg.norm(d, axis=1)[:, None]
+    r_n = np.array([hull_gauge(di, Ws)[0] ** (-n / 2) for di in d])
+    unit = pi ** (n / 2) / _gamma(n / 2 + 1)
+    return float(unit * r_n.mean()), float(unit * r_n.std(ddof=1) / np.sqrt(samples))

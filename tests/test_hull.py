@@ -316,3 +316,35 @@ def test_bad_pieces_exit_2(method, value, tmp_path):
     assert res.exit_code == 2, res.output
     assert "design.pieces" in res.output and "Traceback" not in res.output
     assert not out.exists()
+
+
+def test_simulate_starts_on_the_hull_boundary(ex2_j2):
+    """``simulate`` on a hull certificate: starts on ∂B (V = 1) and ∂I, no run leaves S and
+    the barrier level (the gauge V) stays at most 1."""
+    from lmisafe.studies.simulate import simulate
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    loop = closed_loop_from_certificate(ex2_j2)
+    assert loop.W_pieces is not None and len(loop.W_pieces) == 2
+    rep = simulate(loop, samples=2, alpha="both", t_final=6.0, seed=4)
+    assert rep.safe and rep.return_code == 0
+    starts = [r for r in rep.runs if r.start == "B"]
+    assert starts and {r.start for r in rep.runs} == {"B", "I"}
+    for r in starts:
+        assert abs(hull_gauge(np.array(r.x0), loop.W_pieces)[0] - 1) < 1e-8
+    assert rep.max_barrier_level <= 1 + V_TOL
+    bad = copy.deepcopy(ex2_j2)
+    bad["barrier"]["W_pieces"] = []
+    with pytest.raises(lmisafe.InputError, match="W_pieces"):
+        closed_loop_from_certificate(bad)
+
+
+def test_plot_draws_the_hull_and_its_pieces(ex1_j4, tmp_path):
+    from lmisafe.cli.plot import plot_certificates
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    loop = closed_loop_from_certificate(ex1_j4)
+    out = plot_certificates([loop], tmp_path / "hull.png", trajectories=2, t_final=5.0)
+    labels = " | ".join(out["labels"])
+    assert "co{E(W_k⁻¹, 1)}" in labels and "k = 1..4" in labels
+    assert out["trajectories"] == 2 and (tmp_path / "hull.png").stat().st_size > 0

@@ -73,6 +73,30 @@ def _plane(M: np.ndarray, m: float, dims: tuple[int, int]) -> np.ndarray:
     return ellipse_2d(Q, q)
 
 
+def _draw_hull(
+    ax: Any,
+    Ws: Sequence[np.ndarray],
+    dims: tuple[int, int],
+    color: str,
+    name: str,
+    what: str,
+    extent: list[np.ndarray],
+) -> None:
+    """B = co{E(W_k^-1, 1)} in the plane (the projection of a hull is the hull of the
+    projected pieces, E(W_k[dims]^-1, 1)), and its pieces faintly."""
+    from lmisafe.model.hull_sets import hull_outline_2d
+
+    idx = np.ix_(dims, dims)
+    planar = [np.asarray(W, dtype=float)[idx] for W in Ws]
+    for k, Wk in enumerate(planar):
+        pts = ellipse_2d(np.linalg.inv(Wk), 1.0)
+        label = f"pieces E(W_k⁻¹, 1), k = 1..{len(planar)}" if k == 0 else None
+        ax.plot(pts[:, 0], pts[:, 1], color=color, lw=0.7, ls=":", alpha=0.6, label=label)
+    pts = hull_outline_2d(planar)
+    extent.append(pts)
+    ax.plot(pts[:, 0], pts[:, 1], color=color, lw=2.0, label=f"{name} = co{{E(W_k⁻¹, 1)}}: {what}")
+
+
 def _label_method(loop: ClosedLoop) -> str:
     known = REGISTRY.get(loop.method) if loop.method else None
     name = known.label if known is not None else (loop.method or "certificate")
@@ -215,6 +239,8 @@ def plot_certificates(
                 lw=2.0,
                 label=rf"{pre}$\mathcal{{B}}{sub}$ = E(P, p): {what}",
             )
+        elif lp.W_pieces is not None:
+            _draw_hull(ax, lp.W_pieces, dims, color, f"{pre}$\\mathcal{{B}}{sub}$", what, extent)
         else:
             assert lp.P_vertices is not None
             for i, Pi in enumerate(lp.P_vertices):

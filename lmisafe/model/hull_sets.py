@@ -29,7 +29,13 @@ from math import pi
 
 import numpy as np
 
-__all__ = ["hull_boundary_points", "hull_gauge", "hull_outline_2d", "hull_volume_estimate"]
+__all__ = [
+    "hull_boundary_points",
+    "hull_gauge",
+    "hull_levels",
+    "hull_outline_2d",
+    "hull_volume_estimate",
+]
 
 
 def hull_gauge(
@@ -107,3 +113,23 @@ def hull_volume_estimate(
     r_n = np.array([hull_gauge(di, Ws)[0] ** (-n / 2) for di in d])
     unit = pi ** (n / 2) / _gamma(n / 2 + 1)
     return float(unit * r_n.mean()), float(unit * r_n.std(ddof=1) / np.sqrt(samples))
+
+
+def hull_levels(X: np.ndarray, Ws: Sequence[np.ndarray], budget: int = 400) -> np.ndarray:
+    """V at the rows of ``X`` (a trajectory), its maximum exact: every row starts at the
+    upper bound min_k x'W_k^-1 x >= V(x); rows are then evaluated exactly (:func:`hull_gauge`)
+    in decreasing order of that bound until the next bound is below the largest exact value
+    (no later row can exceed it).  After ``budget`` exact evaluations the remaining rows
+    keep their upper bounds, so the maximum is then an over-estimate, never an under-one."""
+    X = np.asarray(X, dtype=float)
+    inv = [np.linalg.inv(W) for W in Ws]
+    ub = np.min([np.einsum("ij,jk,ik->i", X, P, X) for P in inv], axis=0)
+    out = ub.copy()
+    best = -np.inf
+    g = None
+    for count, r in enumerate(np.argsort(-ub)):
+        if ub[r] <= best or count >= budget:
+            break
+        out[r], g = hull_gauge(X[r], Ws, g)
+        best = max(best, out[r])
+    return out

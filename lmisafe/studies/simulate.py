@@ -203,12 +203,9 @@ def initial_points(
     """``samples`` points on the boundary of B(α) = E(P(α), p) and as many on the boundary
     of I = E(H, h), in the same (seeded) directions for every α."""
     prob = loop.problem
-    pts: list[tuple[str, np.ndarray]] = []
-    for k, (name, M, m) in enumerate(
-        (("B", loop.barrier_matrix(alpha), loop.p), ("I", prob.H, prob.h))
-    ):
-        rng = np.random.default_rng([seed, k])
-        pts += [(name, x) for x in boundary_points(M, m, samples, rng)]
+    pts = [("B", x) for x in loop.boundary(alpha, samples, np.random.default_rng([seed, 0]))]
+    rng = np.random.default_rng([seed, 1])
+    pts += [("I", x) for x in boundary_points(prob.H, prob.h, samples, rng)]
     return pts
 
 
@@ -219,10 +216,9 @@ def run_one(
     prob = loop.problem
     A, B = loop.system(alpha)
     Sn = prob.S / prob.s
-    Pn = loop.barrier_matrix(alpha) / loop.p
     tr = integrate(A, B, loop.K, prob.u_max, x0, t_final, Sn)
     safe_lv = np.einsum("ij,jk,ik->i", tr.x, Sn, tr.x)
-    bar_lv = np.einsum("ij,jk,ik->i", tr.x, Pn, tr.x)
+    bar_lv = loop.levels(alpha, tr.x)
     t_end = float(tr.t[-1])
     exit_time = tr.exit_time
     if exit_time is None and safe_lv.max() > 1.0:  # a crossing inside one step, seen on the grid
@@ -309,8 +305,7 @@ def sample_trajectories(
     N = loop.problem.N
     draws = rng.dirichlet(np.ones(N), size=count) if N > 1 else np.ones((count, 1))
     for k, a in enumerate(draws):
-        P = loop.barrier_matrix(a)
-        x0 = boundary_points(P, loop.p, 1, np.random.default_rng([seed, 2, k]))[0]
+        x0 = loop.boundary(a, 1, np.random.default_rng([seed, 2, k]))[0]
         _, tr = run_one(loop, "", a, "B", x0, t_final)
         out.append((a, tr))
     return out

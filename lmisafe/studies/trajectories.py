@@ -47,6 +47,7 @@ import numpy as np
 from lmisafe.checking.certificate import Certificate, matrix
 from lmisafe.errors import InputError, SolverFailure
 from lmisafe.model.problem import Problem
+from lmisafe.model.sets import boundary_points
 
 __all__ = [
     "ATOL",
@@ -86,6 +87,9 @@ class ClosedLoop:
     G : ndarray or None
         The sector multiplier of Lemma 1 (``multipliers.G``); D_u of (8) uses K - G.
     method, objective : str
+    W_pieces : tuple of ndarray or None
+        ``hull``: the pieces W_k of B = co{E(W_k^-1, 1)} (``barrier.W_pieces``); B is then
+        no ellipsoid: use :meth:`boundary` and :meth:`levels`, not :meth:`barrier_matrix`.
     """
 
     problem: Problem
@@ -97,6 +101,7 @@ class ClosedLoop:
     G: np.ndarray | None = None
     method: str = ""
     objective: str = ""
+    W_pieces: tuple[np.ndarray, ...] | None = None
 
     def vertex_alpha(self, i: int) -> np.ndarray:
         a = np.zeros(self.problem.N)
@@ -117,6 +122,23 @@ class ClosedLoop:
         return np.asarray(
             sum(a * Pi for a, Pi in zip(alpha, self.P_vertices, strict=True)), dtype=float
         )
+
+    def boundary(self, alpha: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+        """``count`` points (count x n_x) on the boundary of B(α), uniform directions."""
+        if self.W_pieces is not None:
+            from lmisafe.model.hull_sets import hull_boundary_points
+
+            return hull_boundary_points(self.W_pieces, count, rng)
+        return boundary_points(self.barrier_matrix(alpha), self.p, count, rng)
+
+    def levels(self, alpha: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """The barrier's level at the rows of ``X`` (1 on the boundary of B(α)): x'P(α)x/p,
+        or for a hull the gauge V (its maximum exact, ``hull_sets.hull_levels``)."""
+        if self.W_pieces is not None:
+            from lmisafe.model.hull_sets import hull_levels
+
+            return hull_levels(X, self.W_pieces)
+        return np.einsum("ij,jk,ik->i", X, self.barrier_matrix(alpha) / self.p, X)
 
 
 def _spd(M: np.ndarray, source: str, path: str) -> np.ndarray:
@@ -139,8 +161,8 @@ def closed_loop_from_certificate(
 ) -> ClosedLoop:
     """Read the closed loop and its barrier from a certificate mapping, without verifying it.
 
-    Supports ``barrier.P`` (Theorem 4, Corollary 5) and ``barrier.P_vertices`` with the
-    optional ``barrier.V`` (Theorem 3).
+    Supports ``barrier.P`` (Theorem 4, Corollary 5), ``barrier.P_vertices`` with the
+    optional ``barrier.V`` (Theorem 3) and ``barrier.W_pieces`` (``hull``).
 
     Raises
     ------
@@ -165,7 +187,7 @@ def closed_loop_from_certificate(
     p = c.number("barrier.p")
     if p <= 0:
         raise InputError("", source=source, field="barrier.p", expected="p > 0", found=f"{p:g}")
-    P = Pv = V = None
+    P = Pv = V = Wp = None
     if "P" in bar:
         P = _spd(c.matrix("barrier.P", (n, n)), source, "barrier.P")
     elif "P_vertices" in bar:
@@ -185,12 +207,26 @@ def closed_loop_from_certificate(
         )
         if "V" in bar:
             V = _spd(c.matrix("barrier.V", (n, n)), source, "barrier.V")
+    elif "W_pieces" in bar:
+        raw_w = bar["W_pieces"]
+        if not isinstance(raw_w, list) or not raw_w:
+            raise InputError(
+                "",
+                source=source,
+                field="barrier.W_pieces",
+                expected="a non-empty list of matrices (one per piece)",
+                found=type(raw_w).__name__,
+            )
+        Wp = tuple(
+            _spd(matrix(m, (n, n), source, f"barrier.W_pieces[{k}]"), source, "barrier.W_pieces")
+            for k, m in enumerate(raw_w)
+        )
     else:
         raise InputError(
             "",
             source=source,
             field="barrier",
-            expected="barrier.P or barrier.P_vertices",
+            expected="barrier.P, barrier.P_vertices or barrier.W_pieces",
             found="neither",
         )
     G = None
@@ -206,6 +242,7 @@ def closed_loop_from_certificate(
         G=G,
         method=str(c.document.get("method", "")),
         objective=c.objective,
+        W_pieces=Wp,
     )
 
 

@@ -348,3 +348,25 @@ def test_plot_draws_the_hull_and_its_pieces(ex1_j4, tmp_path):
     labels = " | ".join(out["labels"])
     assert "co{E(W_k⁻¹, 1)}" in labels and "k = 1..4" in labels
     assert out["trajectories"] == 2 and (tmp_path / "hull.png").stat().st_size > 0
+
+
+def test_compare_rows_of_the_less_conservative_methods(monkeypatch):
+    """``lmisafe compare`` on Example 1 (max-h): after the paper's variants (left out here
+    for time) come pd-sector, pd-dilated and hull with J = 2, 3, 4, each with what it
+    certifies; the hull's h grows with J beyond the ellipsoid limit."""
+    from lmisafe.studies import compare as cmp
+
+    problem = lmisafe.load_problem(PROBLEMS / "example1.yaml")
+    labels = [label for label, _pr in cmp._alternatives(problem)]
+    assert labels == ["pd-sector", "pd-dilated", "hull, J = 2", "hull, J = 3", "hull, J = 4"]
+    monkeypatch.setattr(cmp, "_variants", lambda _p: [])
+    rows = cmp.compare(problem, "max-h")
+    by = {r.variant: r for r in rows}
+    assert all(r.status == "feasible" for r in rows)
+    assert by["pd-dilated"].alpha == "constant" and by["hull, J = 4"].alpha == "time-varying"
+    hs = [by[f"hull, J = {J}"].largest_h for J in (2, 3, 4)]
+    assert hs == sorted(hs) and hs[0] > by["pd-sector"].largest_h + 0.01
+    assert by["hull, J = 2"].volume_estimated and not by["pd-sector"].volume_estimated
+    header, cells = cmp.table_rows(rows)
+    assert "α certified" in header and cells[-1][0] == "hull (J = 4)"
+    assert cells[-1][header.index("vol B / vol S")].startswith("≈")

@@ -170,6 +170,9 @@ class Method:
     variables: Mapping[str, Field] = field(default_factory=dict)
     #: Whether the method reads ``design.pieces`` (else a value other than 1 is an error).
     pieces: bool = False
+    #: Whether what is certified holds for time-varying alpha(t) (a barrier common to every
+    #: alpha) or only for each constant alpha (a barrier B(alpha)): ``lmisafe compare``.
+    alpha_varying: bool = True
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""

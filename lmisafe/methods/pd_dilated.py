@@ -389,5 +389,6 @@ register(
         solver_size=solver_size,
         variables=VARIABLES,
         unsaturated="corollary5",
+        alpha_varying=False,
     )
 )

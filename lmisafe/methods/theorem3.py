@@ -292,5 +292,6 @@ register(
         default_rank=0,
         solver_size=solver_size,
         variables=VARIABLES,
+        alpha_varying=False,
     )
 )

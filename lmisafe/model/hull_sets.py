@@ -23,7 +23,7 @@ IEEE TAC 48(3):440-450, 2003.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from math import gamma as _gamma
 from math import pi
 
@@ -35,6 +35,7 @@ __all__ = [
     "hull_levels",
     "hull_outline_2d",
     "hull_volume_estimate",
+    "intersection_volume_estimate",
 ]
 
 
@@ -101,18 +102,35 @@ def hull_outline_2d(Ws: Sequence[np.ndarray], num: int = 240) -> np.ndarray:
     return np.array(pts)
 
 
-def hull_volume_estimate(
-    Ws: Sequence[np.ndarray], samples: int = 2000, seed: int = 0
+def _radial_volume(
+    gauge: Callable[[np.ndarray], float], n: int, samples: int, seed: int
 ) -> tuple[float, float]:
-    """(estimated volume of B, its standard error), by sampling uniform directions
-    (module docstring).  The volume of a single ellipsoid (J = 1) is exact in the limit."""
-    n = Ws[0].shape[0]
+    """(volume, standard error) of the star-shaped set {x : gauge(x) <= 1}, gauge
+    homogeneous of degree 2: vol(unit ball) * mean of gauge(d)^(-n/2) over uniform unit d."""
     rng = np.random.default_rng(seed)
     d = rng.standard_normal((samples, n))
     d /= np.linalg.norm(d, axis=1)[:, None]
-    r_n = np.array([hull_gauge(di, Ws)[0] ** (-n / 2) for di in d])
+    r_n = np.array([gauge(di) ** (-n / 2) for di in d])
     unit = pi ** (n / 2) / _gamma(n / 2 + 1)
     return float(unit * r_n.mean()), float(unit * r_n.std(ddof=1) / np.sqrt(samples))
+
+
+def hull_volume_estimate(
+    Ws: Sequence[np.ndarray], samples: int = 2000, seed: int = 0
+) -> tuple[float, float]:
+    """(estimated volume of B = co{E(W_k^-1, 1)}, its standard error), by sampling uniform
+    directions (module docstring).  For J = 1 it estimates the ellipsoid's volume."""
+    return _radial_volume(lambda d: hull_gauge(d, Ws)[0], Ws[0].shape[0], samples, seed)
+
+
+def intersection_volume_estimate(
+    Ps: Sequence[np.ndarray], samples: int = 2000, seed: int = 0
+) -> tuple[float, float]:
+    """(estimated volume of ∩_i E(P_i, 1), its standard error): the same sampling, with the
+    gauge max_i x'P_i x (pd-dilated's set certified for every constant alpha)."""
+    return _radial_volume(
+        lambda d: max(float(d @ P @ d) for P in Ps), Ps[0].shape[0], samples, seed
+    )
 
 
 def hull_levels(X: np.ndarray, Ws: Sequence[np.ndarray], budget: int = 400) -> np.ndarray:

@@ -9,6 +9,15 @@ does not certify shows its status.  The barrier is measured as a set
 (P/p)^-1, vol(B)/vol(S),
 and the largest certifiable h (a separate ``max-h`` run of the same variant).
 
+The other registered methods that fit the problem (same gain rule and saturation; for
+Theorem 4: ``pd-sector``, ``pd-dilated`` and ``hull`` with J = 2, 3, 4 pieces) follow, in
+their exact formulation, with a column saying whether what they certify holds for
+time-varying alpha or for each constant alpha only (``Method.alpha_varying``).  A barrier
+that is no single ellipsoid has no trace / log det of (P/p)^-1: its size is vol B / vol S
+*estimated* by sampling directions (``≈`` in the table;
+:mod:`lmisafe.model.hull_sets`): the hull for ``hull``, and ∩_i E(W_i^-1, 1) (the set
+certified whatever the constant alpha) for vertex-dependent barriers.
+
 References
 ----------
 Lacerda & Silva, Theorem 4, Corollary 5, Remark 2, OP2 (28).
@@ -52,6 +61,12 @@ class CompareRow:
     time: float = 0.0
     time_largest_h: float = 0.0
     message: str = ""
+    #: ``time-varying`` or ``constant``: the alpha(t) for which the certificate holds.
+    alpha: str = ""
+    #: Whether ``volume_ratio`` is a sampled estimate (a barrier that is no ellipsoid).
+    volume_estimated: bool = False
+    #: ``design.pieces`` of the run (``hull``).
+    pieces: int = 1
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -93,6 +108,54 @@ def _variants(problem: Problem) -> list[tuple[str, Problem]]:
     return out
 
 
+#: The numbers of pieces compare runs for a method that reads ``design.pieces``.
+PIECES = (2, 3, 4)
+
+
+def _alternatives(problem: Problem) -> list[tuple[str, Problem]]:
+    """The other registered methods that fit the problem, exact formulation (J = PIECES for
+    a method with pieces)."""
+    out = []
+    # one-ellipsoid methods with a paper formulation first, methods with pieces last
+    order = sorted(all_methods(), key=lambda m: (m.pieces, "paper" not in m.formulations, m.name))
+    for m in order:
+        if m.name == problem.method or not m.fits(problem):
+            continue
+        form = "exact" if "exact" in m.formulations else m.formulations[0]
+        d = replace(problem.design, method=m.name, formulation=form, sigma1_auto=False)
+        if m.pieces:
+            for J in PIECES:
+                pr = problem.with_changes(design=replace(d, pieces=J))
+                out.append((f"{m.name}, J = {J}", pr))
+        else:
+            out.append((m.name, problem.with_changes(design=d)))
+    return out
+
+
+def _measures(cert: dict[str, Any]) -> tuple[dict[str, float | None], bool]:
+    """The barrier's size: :meth:`Certificate.barrier_measures` for an ellipsoid, else the
+    sampled volume ratio only (the hull, or the intersection of the vertex barriers), with
+    whether it is an estimate."""
+    import numpy as np
+
+    from lmisafe.model.hull_sets import hull_volume_estimate, intersection_volume_estimate
+    from lmisafe.model.sets import volume
+
+    bar = cert["barrier"]
+    if "P" in bar:
+        return dict(Certificate.of(cert).barrier_measures()), False
+    safe = cert["problem"]["safe"]
+    vol_S = volume(np.asarray(safe["S"], dtype=float), float(safe["s"]))
+    if "W_pieces" in bar:
+        est, _err = hull_volume_estimate([np.asarray(W, dtype=float) for W in bar["W_pieces"]])
+    elif "W_vertices" in bar:
+        Ps = [np.linalg.inv(np.asarray(W, dtype=float)) for W in bar["W_vertices"]]
+        est, _err = intersection_volume_estimate(Ps)
+    else:
+        return {}, False
+    return {"volume_ratio": est / vol_S}, True
+
+
 def _with_objective(problem: Problem, objective: str) -> Problem:
     return problem.with_changes(design=replace(problem.design, objective=objective))
 
@@ -123,31 +186,37 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
         )
     objective = objective or problem.design.objective
     rows = []
-    for label, pr in _variants(problem):
+    for label, pr in _variants(problem) + _alternatives(problem):
+        method = get_method(pr.method)
         main = _with_objective(pr, objective)
-        t0 = time.perf_counter()
-        res = design(main)
-        elapsed = time.perf_counter() - t0
-        cert = res.certificate
         row = CompareRow(
             label,
             main.method,
             main.formulation,
             "auto" if main.design.sigma1_auto else main.design.sigma1,
             objective,
-            res.status,
-            time=elapsed,
-            message=res.message,
+            "",
+            alpha="time-varying" if method.alpha_varying else "constant",
+            pieces=main.design.pieces,
         )
+        cert = None
+        if objective in method.objectives:
+            t0 = time.perf_counter()
+            res = design(main)
+            row.time = time.perf_counter() - t0
+            row.status, row.message, cert = res.status, res.message, res.certificate
+        else:
+            row.status, row.message = "n/a", f"{main.method} has no objective {objective}"
         if main.design.formulation == "exact":
             row.sigma1 = None
         if cert is not None:
-            m = Certificate.of(cert).barrier_measures()
-            row.trace_W, row.trace_B = m["trace_W"], m["trace_B"]
-            row.logdet_B, row.volume_ratio = m["logdet_B"], m["volume_ratio"]
+            m, row.volume_estimated = _measures(cert)
+            row.trace_W, row.trace_B = m.get("trace_W"), m.get("trace_B")
+            row.logdet_B, row.volume_ratio = m.get("logdet_B"), m.get("volume_ratio")
             if main.design.sigma1_auto:
                 row.sigma1 = cert["search"]["sigma1"]
         if objective == "max-h":
+            elapsed = row.time
             row.largest_h = float(cert["problem"]["initial"]["h"]) if cert else None
             row.largest_h_status, row.time_largest_h = res.status, elapsed
         else:
@@ -177,6 +246,8 @@ def table_rows(rows: list[CompareRow]) -> tuple[list[str], list[list[str]]]:
         "largest h",
         "vol B / vol S",
         "time (s)",
+        "time h (s)",
+        "α certified",
     ]
     cells = []
     for r in rows:
@@ -188,15 +259,18 @@ def table_rows(rows: list[CompareRow]) -> tuple[list[str], list[list[str]]]:
             s1 = f"{r.sigma1:g}" if not isinstance(r.sigma1, str) else r.sigma1
         cells.append(
             [
-                r.method,
+                r.method + (f" (J = {r.pieces})" if r.pieces != 1 else ""),
                 r.formulation,
                 s1,
                 r.status,
                 _fmt(r.trace_B),
                 _fmt(r.logdet_B),
                 _fmt(r.largest_h),
-                _fmt(r.volume_ratio, 3),
+                ("≈" if r.volume_estimated and r.volume_ratio is not None else "")
+                + _fmt(r.volume_ratio, 3),
                 f"{r.time:.2f}",
+                f"{r.time_largest_h:.2f}",
+                r.alpha,
             ]
         )
     return header, cells

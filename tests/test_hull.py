@@ -370,3 +370,31 @@ def test_compare_rows_of_the_less_conservative_methods(monkeypatch):
     header, cells = cmp.table_rows(rows)
     assert "α certified" in header and cells[-1][0] == "hull (J = 4)"
     assert cells[-1][header.index("vol B / vol S")].startswith("≈")
+
+
+def test_balanced_coordinates_map_the_piece_lists_back():
+    """A safe set in mixed units makes the solver work in x = T x~ (T != I): the per-piece
+    (and per-piece-per-vertex) fields are mapped back and verify exactly."""
+    sets = [
+        "design.method=hull",
+        "design.formulation=exact",
+        "design.objective=max-h",
+        "design.pieces=2",
+        "safe.S=[[4, 0], [0, 1]]",
+    ]
+    res = lmisafe.design(lmisafe.load_problem(PROBLEMS / "example1.yaml", sets))
+    assert res.feasible and res.certificate is not None, res.message
+    cert = res.certificate
+    assert not cert["scaling"]["identity"]
+    assert lmisafe.verify_certificate(cert, exact=True).valid
+
+
+def test_hull_levels_maximum_is_the_exact_maximum():
+    from lmisafe.model.hull_sets import hull_levels
+
+    Ws = [np.array([[0.7, -0.1], [-0.1, 0.9]]), np.array([[0.9, 0.2], [0.2, 0.5]])]
+    X = np.random.default_rng(5).standard_normal((300, 2))
+    exact = [hull_gauge(x, Ws)[0] for x in X]
+    lv = hull_levels(X, Ws)
+    assert np.all(lv >= np.array(exact) - 1e-9)  # every entry an upper bound (or exact)
+    assert abs(lv.max() - max(exact)) < 1e-9

@@ -55,9 +55,11 @@ gives psi'T(psi - v) <= 0 for T = Y^-1 diagonal > 0.
            = sum_k gamma*_k [2 xi'A_cl W_k xi - 2 xi'B psi - 2 psi'T psi + 2 psi'T Z_k xi],
 and each bracket is the quadratic form of (H_ki) at (xi, -T psi) (w = -T psi, so psi = -Y w)
 plus lambda xi'D_k xi.  For gamma*_k > 0 the form is < 0 (xi != 0) and lambda xi'D_k xi <= 0
-(lambda >= 0): D^+V < 0 along every trajectory at every x != 0 in B, whatever alpha(t).  V is
-continuous, so V(x(t)) cannot cross the level 1 upwards: **B is forward invariant for every
-time-varying alpha(t)** (measurable, in the simplex), and I ⊆ E(W_1^-1, 1) ⊆ B ⊆ S.
+(lambda >= 0).  V is convex, hence locally Lipschitz, so along a trajectory (absolutely
+continuous for a measurable alpha(t)) t -> V(x(t)) is absolutely continuous, and at almost
+every t its derivative is at most 2 xi'dx/dt < 0 while x(t) != 0 lies in B.  So V(x(t)) cannot
+cross the level 1 upwards: **B is forward invariant for every time-varying alpha(t)**
+(measurable, in the simplex), and I ⊆ E(W_1^-1, 1) ⊆ B ⊆ S.
 
 *The gain and the multipliers.*  As in pd-dilated, the verifier never reads the solver's
 L: it checks every LMI with L := K G, so the proof is about the applied ``controller.K``.

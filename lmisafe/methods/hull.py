@@ -124,8 +124,11 @@ if TYPE_CHECKING:
 __all__ = ["LAMBDA_GRID", "conditions", "formulate", "hull_lmi", "solver_size"]
 
 NAME = "hull"
-#: (xi, lambda) of the first solve (near the best on Example 1, J = 2..4).
-XI_START, LAMBDA_START = 0.1, 0.5
+#: (xi, lambda) of the first solve: the smallest xi of the grid, where the dilated LMIs are
+#: closest to their xi -> 0 limit (Theorem 4's LMIs for identical pieces), so that the first
+#: program is feasible whenever Theorem 4 is, up to that gap (a larger xi, 0.1, is better on
+#: Example 1 but infeasible on some random systems where Theorem 4 certifies).
+XI_START, LAMBDA_START = float(XI_GRID[0]), 0.5
 #: The search's lambda values: 5, log-spaced on [0.1, 10] (xi: pd-dilated's XI_GRID).
 LAMBDA_GRID = tuple(float(x) for x in np.logspace(-1.0, 1.0, 5))
 #: The pattern search's factors after the grid.

@@ -398,3 +398,25 @@ def test_hull_levels_maximum_is_the_exact_maximum():
     lv = hull_levels(X, Ws)
     assert np.all(lv >= np.array(exact) - 1e-9)  # every entry an upper bound (or exact)
     assert abs(lv.max() - max(exact)) < 1e-9
+
+
+def test_infeasible_program_has_a_checked_farkas_certificate(tmp_path):
+    """Above the hull's reach (Example 1, J = 2, h = 0.75, the program at its first
+    (xi, lambda)): "infeasible" (exit 1) comes with a Farkas certificate that verify
+    re-checks in float and exactly."""
+    out = tmp_path / "inf.json"
+    sets = [
+        "design.method=hull",
+        "design.formulation=exact",
+        "design.objective=feasibility",
+        "design.pieces=2",
+        "initial.h=0.75",
+    ]
+    args = ["design", str(PROBLEMS / "example1.yaml"), "-o", str(out)]
+    for x in sets:
+        args += ["--set", x]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 1 and "infeasibility certificate written" in r.output, r.output
+    for mode in ([], ["--exact"]):
+        v = CliRunner().invoke(app, ["verify", str(out), *mode])
+        assert v.exit_code == 0 and "have no solution" in v.output, v.output

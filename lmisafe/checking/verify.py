@@ -271,16 +271,8 @@ def certificate_values(
         if fld.per_piece:
             v[name] = _per_piece(c, fld, shape, problem)
         elif fld.per_vertex:
-            raw = c.lookup(fld.path)
-            if not isinstance(raw, list) or len(raw) != problem.N:
-                found = f"{len(raw)} items" if isinstance(raw, list) else type(raw).__name__
-                raise InputError(
-                    "",
-                    source=c.source,
-                    field=fld.path,
-                    expected=f"a list of {problem.N} matrices (one per vertex)",
-                    found=found,
-                )
+            what = "matrices (one per vertex)"
+            raw = _matrix_list(c, c.lookup(fld.path), problem.N, what, fld.path)
             mats = [matrix(m, shape, c.source, f"{fld.path}[{i}]") for i, m in enumerate(raw)]  # type: ignore[arg-type]
             if fld.symmetric:
                 for i, m in enumerate(mats):
@@ -305,9 +297,7 @@ def certificate_values(
     return method, problem, v
 
 
-def _matrix_list(
-    c: Certificate, raw: Any, count: int, what: str, path: str, shape: tuple[int, ...]
-) -> list[Any]:
+def _matrix_list(c: Certificate, raw: Any, count: int, what: str, path: str) -> list[Any]:
     """``raw`` as a list of ``count`` items (InputError naming ``path`` otherwise)."""
     if not isinstance(raw, list) or len(raw) != count:
         found = f"{len(raw)} items" if isinstance(raw, list) else type(raw).__name__
@@ -321,7 +311,7 @@ def _per_piece(c: Certificate, fld: Any, shape: tuple[int, ...], problem: Proble
     """A ``per_piece`` field: J = design.pieces matrices, or (``per_vertex``) J lists of N."""
     J = problem.design.pieces
     what = "lists of matrices (one per piece)" if fld.per_vertex else "matrices (one per piece)"
-    raw = _matrix_list(c, c.lookup(fld.path), J, what, fld.path, shape)
+    raw = _matrix_list(c, c.lookup(fld.path), J, what, fld.path)
 
     def one(m: Any, path: str) -> np.ndarray:
         M = matrix(m, shape, c.source, path)  # type: ignore[arg-type]
@@ -334,7 +324,7 @@ def _per_piece(c: Certificate, fld: Any, shape: tuple[int, ...], problem: Proble
     out = []
     for k, item in enumerate(raw):
         path = f"{fld.path}[{k}]"
-        row = _matrix_list(c, item, problem.N, "matrices (one per vertex)", path, shape)
+        row = _matrix_list(c, item, problem.N, "matrices (one per vertex)", path)
         out.append([one(m, f"{path}[{i}]") for i, m in enumerate(row)])
     return out
 

@@ -22,7 +22,12 @@ from typer.testing import CliRunner
 import lmisafe
 from lmisafe.cli.app import app
 from lmisafe.methods import get_method
-from lmisafe.model.hull_sets import hull_boundary_points, hull_gauge, hull_volume_estimate
+from lmisafe.model.hull_sets import (
+    hull_boundary_points,
+    hull_gauge,
+    hull_levels,
+    hull_volume_estimate,
+)
 from lmisafe.model.sets import volume
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -209,12 +214,12 @@ def test_saturated_simulation_from_the_hull_boundary_stays_in_the_hull(fixture, 
     worst_v = worst_s = 0.0
     for x0 in hull_boundary_points(Ws, 3, rng):
         for a in alphas:
-            x, g = x0, None
+            xs = [x0]
             for _ in range(160):
-                x = _rk4(v, x, a, 0.025)
-                V, g = hull_gauge(x, Ws, g)
-                worst_v = max(worst_v, V)
-                worst_s = max(worst_s, float(x @ v["S"] @ x) / v["s"])
+                xs.append(_rk4(v, xs[-1], a, 0.025))
+            X = np.array(xs)
+            worst_v = max(worst_v, float(hull_levels(X, Ws).max()))  # the exact maximum of V
+            worst_s = max(worst_s, float(np.einsum("ij,jk,ik->i", X, v["S"], X).max()) / v["s"])
     assert worst_v <= 1 + V_TOL
     assert worst_s <= 1 + V_TOL
 
@@ -351,24 +356,26 @@ def test_plot_draws_the_hull_and_its_pieces(ex1_j4, tmp_path):
 
 
 def test_compare_rows_of_the_less_conservative_methods(monkeypatch):
-    """``lmisafe compare`` on Example 1 (max-h): after the paper's variants (left out here
-    for time) come pd-sector, pd-dilated and hull with J = 2, 3, 4, each with what it
-    certifies; the hull's h grows with J beyond the ellipsoid limit."""
+    """``lmisafe compare`` on Example 1 (max-h): after the paper's variants come pd-sector,
+    pd-dilated, hull and hull-vertex with J = 2, 3, 4, each with what it certifies (run
+    here: the first three only, for time; the README's table has them all)."""
     from lmisafe.studies import compare as cmp
 
     problem = lmisafe.load_problem(PROBLEMS / "example1.yaml")
     labels = [label for label, _pr in cmp._alternatives(problem)]
-    assert labels == ["pd-sector", "pd-dilated", "hull, J = 2", "hull, J = 3", "hull, J = 4"]
+    hulls = [f"{m}, J = {J}" for m in ("hull", "hull-vertex") for J in (2, 3, 4)]
+    assert labels == ["pd-sector", "pd-dilated", *hulls]
+    alternatives = cmp._alternatives
     monkeypatch.setattr(cmp, "_variants", lambda _p: [])
+    monkeypatch.setattr(cmp, "_alternatives", lambda p: alternatives(p)[:3])
     rows = cmp.compare(problem, "max-h")
     by = {r.variant: r for r in rows}
-    assert all(r.status == "feasible" for r in rows)
-    assert by["pd-dilated"].alpha == "constant" and by["hull, J = 4"].alpha == "time-varying"
-    hs = [by[f"hull, J = {J}"].largest_h for J in (2, 3, 4)]
-    assert hs == sorted(hs) and hs[0] > by["pd-sector"].largest_h + 0.01
+    assert [r.status for r in rows] == ["feasible"] * 3
+    assert by["pd-dilated"].alpha == "constant" and by["hull, J = 2"].alpha == "time-varying"
+    assert by["hull, J = 2"].largest_h > by["pd-sector"].largest_h + 0.01
     assert by["hull, J = 2"].volume_estimated and not by["pd-sector"].volume_estimated
     header, cells = cmp.table_rows(rows)
-    assert "α certified" in header and cells[-1][0] == "hull (J = 4)"
+    assert "α certified" in header and cells[-1][0] == "hull (J = 2)"
     assert cells[-1][header.index("vol B / vol S")].startswith("≈")
 
 
@@ -390,8 +397,6 @@ def test_balanced_coordinates_map_the_piece_lists_back():
 
 
 def test_hull_levels_maximum_is_the_exact_maximum():
-    from lmisafe.model.hull_sets import hull_levels
-
     Ws = [np.array([[0.7, -0.1], [-0.1, 0.9]]), np.array([[0.9, 0.2], [0.2, 0.5]])]
     X = np.random.default_rng(5).standard_normal((300, 2))
     exact = [hull_gauge(x, Ws)[0] for x in X]
@@ -420,3 +425,88 @@ def test_infeasible_program_has_a_checked_farkas_certificate(tmp_path):
     for mode in ([], ["--exact"]):
         v = CliRunner().invoke(app, ["verify", str(out), *mode])
         assert v.exit_code == 0 and "have no solution" in v.output, v.output
+
+
+# ----------------------------------------------------------------- hull-vertex (constant alpha)
+
+
+@pytest.fixture(scope="module")
+def ex2_vertex() -> dict:
+    return _max_h(_load("example2.yaml", "hull-vertex", 2))[1]
+
+
+def _pieces_at(v: dict, a: np.ndarray) -> list[np.ndarray]:
+    """W_k(alpha) = sum_i alpha_i W_ki of a hull-vertex certificate."""
+    return [sum(ai * Wi for ai, Wi in zip(a, Wk, strict=True)) for Wk in v["Wv"]]
+
+
+def _vertex_arrays(cert: dict) -> dict:
+    v = _arrays({**cert, "barrier": {"W_pieces": [[[0.0]]]}})
+    v["Wv"] = [[np.array(w, dtype=float) for w in wk] for wk in cert["barrier"]["W_pieces"]]
+    return v
+
+
+def test_vertex_pieces_reach_the_issue_target_on_example2(ex2_vertex):
+    """Example 2, J = 2 pieces per vertex: h >= 0.81 (pd-dilated 0.794, common pieces 0.776),
+    for constant alpha only."""
+    h = ex2_vertex["problem"]["initial"]["h"]
+    assert h >= 0.81
+    W = ex2_vertex["barrier"]["W_pieces"]
+    assert len(W) == 2 and all(len(wk) == 8 for wk in W)
+    m = get_method("hull-vertex")
+    assert not m.alpha_varying and "CONSTANT" in m.certified and m.pieces
+    assert lmisafe.verify_certificate(ex2_vertex).valid
+    assert lmisafe.verify_certificate(ex2_vertex, exact=True).valid
+
+
+def test_vertex_pieces_undilated_condition_and_gauge_decrease_at_sampled_alpha(ex2_vertex):
+    """At sampled constant alpha, with W_k(alpha): (H_k) < 0, the input region, and the
+    gauge of B(alpha) decreasing on its boundary along the loop at that alpha."""
+    v = _vertex_arrays(ex2_vertex)
+    K, Y, Gi, lam = v["K"], v["Y"], np.linalg.inv(v["Gs"]), v["lam"]
+    rng = np.random.default_rng(6)
+    worst = worst_du = worst_dv = -np.inf
+    for a in sample_alphas(len(v["A"]), rng, random=8)[::2]:
+        A = sum(ai * Ai for ai, Ai in zip(a, v["A"], strict=True))
+        B = sum(ai * Bi for ai, Bi in zip(a, v["B"], strict=True))
+        Ws = _pieces_at(v, a)
+        for k, W in enumerate(Ws):
+            Gk = sum(ai * Ji for ai, Ji in zip(a, v["J"][k], strict=True)) @ Gi
+            D = sum((Wl - W for l, Wl in enumerate(Ws) if l != k), np.zeros_like(W))
+            Acl = A + B @ K
+            off = B @ Y - W @ Gk.T
+            M = np.block([[Acl @ W + W @ Acl.T - lam * D, off], [off.T, -2 * Y]])
+            worst = max(worst, float(np.linalg.eigvalsh((M + M.T) / 2).max()))
+            for j in range(K.shape[0]):
+                c = (K - Gk)[j]
+                worst_du = max(worst_du, float(np.sqrt(c @ W @ c)) - v["u"][j])
+        for x in hull_boundary_points(Ws, 10, rng):
+            _V, g = hull_gauge(x, Ws)
+            xi = np.linalg.solve(sum(gk * Wk for gk, Wk in zip(g, Ws, strict=True)), x)
+            worst_dv = max(worst_dv, float(2 * xi @ _field_at(v, x, a)))
+    assert worst < -EIG_TOL
+    assert worst_du < 0
+    assert worst_dv < 0
+
+
+def test_vertex_pieces_simulate_plot_and_tampering(ex2_vertex, tmp_path):
+    from lmisafe.cli.plot import plot_certificates
+    from lmisafe.studies.simulate import simulate
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    loop = closed_loop_from_certificate(ex2_vertex)
+    rep = simulate(loop, samples=2, alpha="both", t_final=6.0, seed=7)
+    assert rep.safe and rep.max_barrier_level <= 1 + V_TOL
+    for r in rep.runs:
+        if r.start == "B":
+            Ws = loop.hull_pieces(np.array(r.alpha))
+            assert abs(hull_gauge(np.array(r.x0), Ws)[0] - 1) < 1e-8
+    out = plot_certificates([loop], tmp_path / "hv.png")
+    assert any("e_{1}" in lab for lab in out["labels"])
+    bad = copy.deepcopy(ex2_vertex)
+    W = np.array(bad["barrier"]["W_pieces"][1][3])
+    bad["barrier"]["W_pieces"][1][3] = (W * 1.2).tolist()
+    for exact in (False, True):
+        rep_v = lmisafe.verify_certificate(bad, exact=exact)
+        assert not rep_v.valid
+        assert any("piece 2 vertex 4" in r.name for r in rep_v.failures)

@@ -78,23 +78,27 @@ def _draw_hull(
     Ws: Sequence[np.ndarray],
     dims: tuple[int, int],
     color: str,
-    name: str,
+    name: str | None,
     what: str,
     extent: list[np.ndarray],
+    thin: bool = False,
 ) -> None:
     """B = co{E(W_k^-1, 1)} in the plane (the projection of a hull is the hull of the
-    projected pieces, E(W_k[dims]^-1, 1)), and its pieces faintly."""
+    projected pieces, E(W_k[dims]^-1, 1)), and its pieces faintly (``thin``: the hull
+    only, thin, labelled once when ``name`` is not None: hull-vertex's B(α) at a vertex)."""
     from lmisafe.model.hull_sets import hull_outline_2d
 
     idx = np.ix_(dims, dims)
     planar = [np.asarray(W, dtype=float)[idx] for W in Ws]
-    for k, Wk in enumerate(planar):
-        pts = ellipse_2d(np.linalg.inv(Wk), 1.0)
-        label = f"pieces E(W_k⁻¹, 1), k = 1..{len(planar)}" if k == 0 else None
-        ax.plot(pts[:, 0], pts[:, 1], color=color, lw=0.7, ls=":", alpha=0.6, label=label)
+    if not thin:
+        for k, Wk in enumerate(planar):
+            pts = ellipse_2d(np.linalg.inv(Wk), 1.0)
+            label = f"pieces E(W_k⁻¹, 1), k = 1..{len(planar)}" if k == 0 else None
+            ax.plot(pts[:, 0], pts[:, 1], color=color, lw=0.7, ls=":", alpha=0.6, label=label)
     pts = hull_outline_2d(planar)
     extent.append(pts)
-    ax.plot(pts[:, 0], pts[:, 1], color=color, lw=2.0, label=f"{name} = co{{E(W_k⁻¹, 1)}}: {what}")
+    label = None if name is None else f"{name} = co{{E(W_k⁻¹, 1)}}: {what}"
+    ax.plot(pts[:, 0], pts[:, 1], color=color, lw=0.9 if thin else 2.0, label=label)
 
 
 def _label_method(loop: ClosedLoop) -> str:
@@ -239,8 +243,13 @@ def plot_certificates(
                 lw=2.0,
                 label=rf"{pre}$\mathcal{{B}}{sub}$ = E(P, p): {what}",
             )
-        elif lp.W_pieces is not None:
+        elif lp.W_pieces is not None and all(isinstance(W, np.ndarray) for W in lp.W_pieces):
             _draw_hull(ax, lp.W_pieces, dims, color, f"{pre}$\\mathcal{{B}}{sub}$", what, extent)
+        elif lp.W_pieces is not None:  # hull-vertex: B(α) at every vertex, thin
+            for i in range(lp.problem.N):
+                name = f"{pre}$\\mathcal{{B}}(e_{{{i + 1}}})$" if i == 0 else None
+                Wi = lp.hull_pieces(lp.vertex_alpha(i))
+                _draw_hull(ax, Wi, dims, color, name, what, extent, thin=True)
         else:
             assert lp.P_vertices is not None
             for i, Pi in enumerate(lp.P_vertices):

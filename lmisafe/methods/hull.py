@@ -87,6 +87,15 @@ symmetric (else malformed) and > 0, (D_ki) with L = K G, (U_kij), I ⊆ E(W_1^-1
 number of pieces is the embedded ``problem.design.pieces``.  That finite check is the whole
 proof.  ``barrier.P_pieces`` = W_k^-1 is information for simulate and plot (not read).
 
+``hull-vertex`` (registered by this module too): the pieces may depend on the vertex,
+W_ki, k = 1..J, i = 1..N.  The LMIs are the same with W_ki in place of W_k at vertex i
+(D_ki = sum_{l != k} (W_li - W_ki)), h H^-1 ⪯ W_1i and W_ki ⪯ s S^-1 at every vertex.  They are
+affine in (A_i, B_i, W_ki, J_ki), so they hold at every alpha with W_k(alpha) = sum_i alpha_i
+W_ki, and the derivation above, at a fixed alpha, gives: **for every constant alpha**,
+B(alpha) = co{E(W_k(alpha)^-1, 1)} is invariant and I ⊆ E(W_1(alpha)^-1, 1) ⊆ B(alpha) ⊆ S.
+The gauge now depends on alpha, so nothing is claimed for time-varying alpha(t) (as for
+pd-dilated).  Certificate: ``barrier.W_pieces`` as J lists of N matrices.
+
 References
 ----------
 T. Hu and Z. Lin, "Composite quadratic Lyapunov functions for constrained control systems",
@@ -154,6 +163,24 @@ VARIABLES = {
     "L": Field("variables.L", ("nu", "nx"), units=("u", "x")),
     "P_pieces": Field("barrier.P_pieces", ("nx", "nx"), per_piece=True, units=("x*", "x*")),
 }
+#: hull-vertex: the pieces (and their inverses) per piece and vertex.
+FIELDS_VERTEX = {
+    **FIELDS,
+    "W_pieces": Field(
+        "barrier.W_pieces",
+        ("nx", "nx"),
+        per_piece=True,
+        per_vertex=True,
+        symmetric=True,
+        units=("x", "x"),
+    ),
+}
+VARIABLES_VERTEX = {
+    **VARIABLES,
+    "P_pieces": Field(
+        "barrier.P_pieces", ("nx", "nx"), per_piece=True, per_vertex=True, units=("x*", "x*")
+    ),
+}
 
 
 def hull_lmi(
@@ -178,11 +205,20 @@ def hull_lmi(
     return out
 
 
-def conditions(v: Mapping[str, Any]) -> list[Condition]:
-    """The conditions of ``hull`` (module docstring, "Verification")."""
-    K, Ws, p, G = v["K"], v["W_pieces"], v["p"], v["G_slack"]
+def _pieces_at_vertices(Ws: Any, N: int, vertex: bool) -> list[list[Any]]:
+    """W[k][i], the piece k at vertex i: the stored J x N lists (vertex-dependent pieces) or
+    each common W_k repeated N times."""
+    return [list(Wk) for Wk in Ws] if vertex else [[Wk] * N for Wk in Ws]
+
+
+def _conditions(v: Mapping[str, Any], vertex: bool) -> list[Condition]:
+    """The conditions of ``hull`` (``vertex``: of ``hull-vertex``), module docstring,
+    "Verification"."""
+    K, p, G = v["K"], v["p"], v["G_slack"]
     Jss, Y, xi, lam = v["J_pieces"], v["Y"], v["xi"], v["lam"]
     H, h, S, s, u = v["H"], v["h"], v["S"], v["s"], v["u_max"]
+    N = len(v["A"])
+    Wss = _pieces_at_vertices(v["W_pieces"], N, vertex)
     one = 1 + 0 * xi
     L = mm(K, G)  # the applied gain's L; the solver's L is never read
     n = G.shape[0]
@@ -194,21 +230,50 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
         diagonal_condition(Y),
         Condition("Y > 0", "9", "lmi", sym(Y)),
     ]
-    for k, W in enumerate(Ws):
-        out.append(Condition(f"W_k > 0 piece {k + 1}", "12", "lmi", sym(W)))
+    # the distinct matrices: (tag, k, i) per piece, or per piece and vertex
+    own = [
+        (f"piece {k + 1}" + (f" vertex {i + 1}" if vertex else ""), k, i)
+        for k in range(len(Wss))
+        for i in (range(N) if vertex else (0,))
+    ]
+    for tag, k, i in own:
+        out.append(Condition(f"W_k > 0 {tag}", "12", "lmi", sym(Wss[k][i])))
     for k, Js in enumerate(Jss):
         for i, (A, B, J) in enumerate(zip(v["A"], v["B"], Js, strict=True)):
             tag = f"piece {k + 1} vertex {i + 1}"
-            M = hull_lmi(A, B, G, L, Ws, k, J, Y, xi, lam)
+            at_i = [Wl[i] for Wl in Wss]
+            M = hull_lmi(A, B, G, L, at_i, k, J, Y, xi, lam)
             out.append(Condition(f"(D) {tag}", "D", "lmi", M))
-            out += input_region_conditions(G, L, Ws[k], J, u, tag)
-    out.append(inner_condition(Ws[0], h, H, I, "I ⊆ B_1 piece 1"))
-    for k, W in enumerate(Ws):
-        out.append(outer_condition(W, s, S, f"B_k ⊆ S piece {k + 1}"))
+            out += input_region_conditions(G, L, Wss[k][i], J, u, tag)
+    for tag, k, i in own:
+        if k == 0:
+            out.append(inner_condition(Wss[0][i], h, H, I, f"I ⊆ B_1 {tag}"))
+    for tag, k, i in own:
+        out.append(outer_condition(Wss[k][i], s, S, f"B_k ⊆ S {tag}"))
     return out
 
 
+def conditions(v: Mapping[str, Any]) -> list[Condition]:
+    """The conditions of ``hull`` (pieces common to the vertices)."""
+    return _conditions(v, vertex=False)
+
+
+def conditions_vertex(v: Mapping[str, Any]) -> list[Condition]:
+    """The conditions of ``hull-vertex`` (a piece W_ki per piece and vertex)."""
+    return _conditions(v, vertex=True)
+
+
 def formulate(problem: Problem) -> Formulation:
+    """``hull``: pieces common to the vertices (:func:`_formulate`)."""
+    return _formulate(problem, vertex=False)
+
+
+def formulate_vertex(problem: Problem) -> Formulation:
+    """``hull-vertex``: a piece per piece and vertex (:func:`_formulate`)."""
+    return _formulate(problem, vertex=True)
+
+
+def _formulate(problem: Problem, vertex: bool) -> Formulation:
     """The hull LMIs in cvxpy at (xi, lambda) = (XI_START, LAMBDA_START) (Parameters),
     objective from ``design.objective``; max-h and max-logdet search (xi, lambda)."""
     from lmisafe._cvxpy import import_cvxpy
@@ -230,7 +295,14 @@ def formulate(problem: Problem) -> Formulation:
     L = f.var("L", (nu, n))
     y = f.var("y", (nu,))
     Y = cp.diag(y)
-    Ws = [f.var(f"W{k + 1}", (n, n), symmetric=True) for k in range(Jn)]
+    if vertex:
+        Wss = [
+            [f.var(f"W{k + 1}_{i + 1}", (n, n), symmetric=True) for i in range(N)]
+            for k in range(Jn)
+        ]
+    else:
+        Wss = [[f.var(f"W{k + 1}", (n, n), symmetric=True)] * N for k in range(Jn)]
+    own = [(k, i) for k in range(Jn) for i in (range(N) if vertex else (0,))]
     Jss = [[f.var(f"J{k + 1}_{i + 1}", (nu, n)) for i in range(N)] for k in range(Jn)]
     xi = f.param("xi", nonneg=True)
     lam = f.param("lambda", nonneg=True)
@@ -248,10 +320,11 @@ def formulate(problem: Problem) -> Formulation:
     else:
         hHinv = f.param("h_H_inv", (n, n), symmetric=True)
     for k, Js in enumerate(Jss):
-        D = sum(Ws[l] - Ws[k] for l in range(Jn) if l != k) if Jn > 1 else None
         for i, (A, B, J) in enumerate(zip(problem.A, problem.B, Js, strict=True)):
-            M = dilated_cvx(cp, A, B, G, L, Ws[k], J, Y, xi)
-            if D is not None:
+            Wk = Wss[k][i]
+            M = dilated_cvx(cp, A, B, G, L, Wk, J, Y, xi)
+            if Jn > 1:
+                D = sum(Wss[l][i] - Wk for l in range(Jn) if l != k)
                 Z = np.zeros((n, n + nu))
                 M = M - cp.bmat([[lam * D, Z], [Z.T, np.zeros((n + nu, n + nu))]])
             tag = f"piece {k + 1} vertex {i + 1}"
@@ -259,19 +332,21 @@ def formulate(problem: Problem) -> Formulation:
             for j in range(nu):
                 d = L[j : j + 1, :] - J[j : j + 1, :]
                 mu = cp.reshape(mu2[j], (1, 1), order="F")
-                f.lmi(f"(U) {tag} input {j + 1}", cp.bmat([[G + G.T - Ws[k], d.T], [d, mu]]))
+                f.lmi(f"(U) {tag} input {j + 1}", cp.bmat([[G + G.T - Wk, d.T], [d, mu]]))
     low = h_var * Hinv if h_var is not None else hHinv
-    f.lmi("I ⊆ B_1 (W_1 - h H^-1)", Ws[0] - low)
-    for k, W in enumerate(Ws):
-        f.lmi(f"B_k ⊆ S piece {k + 1} (s S^-1 - W_k)", sSinv - W)
+    for k, i in own:
+        tag = f"piece {k + 1}" + (f" vertex {i + 1}" if vertex else "")
+        if k == 0:
+            f.lmi(f"I ⊆ B_1 {tag} (W_1 - h H^-1)", Wss[0][i] - low)
+        f.lmi(f"B_k ⊆ S {tag} (s S^-1 - W_k)", sSinv - Wss[k][i])
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)
     ym = problem.design.y_max
     f.bounded_note = f"Y <= {ym:g} I (no certificate with Y^-1 >= I/{ym:g})"
     if obj == "max-trace":
-        f.objective = cp.Maximize(sum(cp.trace(W) for W in Ws))
+        f.objective = cp.Maximize(sum(cp.trace(Wss[k][i]) for k, i in own))
     elif obj == "max-logdet":
-        f.objective = cp.Maximize(cp.log_det(Ws[0]))
+        f.objective = cp.Maximize(sum(cp.log_det(Wss[0][i]) for k, i in own if k == 0))
     elif h_var is not None:
         f.objective = cp.Maximize(h_var)
 
@@ -306,12 +381,17 @@ def formulate(problem: Problem) -> Formulation:
         Gv = np.asarray(G.value, dtype=float).reshape(n, n)
         Lv = np.asarray(L.value, dtype=float).reshape(nu, n)
         yv = np.asarray(y.value, dtype=float).reshape(-1)
-        Wv = [sym_value(W.value) for W in Ws]
+        Wv: list[Any] = [
+            [sym_value(W.value) for W in Wss[k][: N if vertex else 1]] for k in range(Jn)
+        ]
+        Pv: list[Any] = [[inv_sym(W) for W in Wk] for Wk in Wv]
+        if not vertex:
+            Wv, Pv = [Wk[0] for Wk in Wv], [Pk[0] for Pk in Pv]
         Jv = [[np.asarray(J.value, dtype=float).reshape(nu, n) for J in Js] for Js in Jss]
         K = np.linalg.solve(Gv.T, Lv.T).T  # K = L G^-1
         out: dict[str, Any] = {
             "controller": {"K": K},
-            "barrier": {"W_pieces": Wv, "p": 1.0, "P_pieces": [inv_sym(W) for W in Wv]},
+            "barrier": {"W_pieces": Wv, "p": 1.0, "P_pieces": Pv},
             "multipliers": {
                 "J_pieces": Jv,
                 "Y": np.diag(yv),
@@ -344,23 +424,39 @@ def solver_size(problem: Problem) -> tuple[int, list[int]]:
     return m, [2 * n + nu] * (Jn * N) + [n + 1] * (Jn * N * nu) + [n] * (Jn + 1)
 
 
+def solver_size_vertex(problem: Problem) -> tuple[int, list[int]]:
+    """:func:`solver_size` with J N pieces W_ki (and N + J N containment cones)."""
+    n, N, Jn = problem.n_x, problem.N, problem.design.pieces
+    m, cones = solver_size(problem)
+    extra = (N - 1) * Jn * (n * (n + 1) // 2)
+    return m + extra, cones[: -(Jn + 1)] + [n] * (N + Jn * N)
+
+
 def report_notes(cert: Mapping[str, Any]) -> list[str]:
-    """The size of the hull: exact log det of each piece, the volume by sampling."""
+    """The size of the hull: exact log det of each piece, the volume by sampling (for
+    hull-vertex: of B(alpha) at every vertex, 400 directions each)."""
     from lmisafe.model.hull_sets import hull_volume_estimate
     from lmisafe.model.sets import volume
 
-    Ws = [np.asarray(W, dtype=float) for W in cert["barrier"]["W_pieces"]]
+    raw = cert["barrier"]["W_pieces"]
+    vertex = np.asarray(raw[0], dtype=float).ndim == 3
+    Wss = [[np.asarray(W, dtype=float) for W in (Wk if vertex else [Wk])] for Wk in raw]
     safe = cert["problem"]["safe"]
     vol_S = volume(np.asarray(safe["S"], dtype=float), float(safe["s"]))
     lines = []
-    for k, W in enumerate(Ws):
-        _sign, ld = np.linalg.slogdet(W)
-        lines.append(f"piece {k + 1}: log det W_{k + 1} = {ld:.6g}")
-    est, err = hull_volume_estimate(Ws)
-    lines.append(
-        f"hull volume / vol(S) = {est / vol_S:.4g} ± {err / vol_S:.2g} "
-        "(an ESTIMATE by sampling 2000 directions, not certified)"
-    )
+    for k, Wk in enumerate(Wss):
+        lds = ", ".join(f"{np.linalg.slogdet(W)[1]:.6g}" for W in Wk)
+        lines.append(
+            f"piece {k + 1}: log det W_{k + 1} = {lds}" + (" (per vertex)" if vertex else "")
+        )
+    samples = 400 if vertex else 2000
+    for i in range(len(Wss[0])):
+        est, err = hull_volume_estimate([Wk[i] for Wk in Wss], samples=samples)
+        at = f" at vertex {i + 1}" if vertex else ""
+        lines.append(
+            f"hull volume{at} / vol(S) = {est / vol_S:.4g} ± {err / vol_S:.2g} "
+            f"(an ESTIMATE by sampling {samples} directions, not certified)"
+        )
     m = cert["multipliers"]
     lines.append(f"xi = {m['xi']:.4g}, lambda = {m['lambda']:.4g} (searched)")
     return lines
@@ -394,5 +490,37 @@ register(
         unsaturated="corollary5",
         report_notes=report_notes,
         pieces=True,
+    )
+)
+
+CERTIFIED_VERTEX = (
+    "For every CONSTANT alpha in the simplex, the saturated closed loop (7) with u = sat(Kx) "
+    "leaves the convex hull B(alpha) = co{E(W_k(alpha)^-1, 1), k = 1..J}, W_k(alpha) = "
+    "sum_i alpha_i W_ki, invariant, with I ⊆ E(W_1(alpha)^-1, 1) ⊆ B(alpha) ⊆ S (hull LMIs "
+    "checked at every piece and vertex with L = K G); every trajectory from I stays in S. "
+    "Nothing is claimed for time-varying alpha(t)."
+)
+
+register(
+    Method(
+        "hull-vertex",
+        "Convex hull of J ellipsoids with vertex-dependent pieces W_ki (dilated, K = L G^-1)",
+        FIELDS_VERTEX,
+        conditions_vertex,
+        formulate_vertex,
+        CERTIFIED_VERTEX,
+        objectives=("max-h", "max-logdet", "max-trace", "feasibility"),
+        formulations=("exact",),
+        problem_requires=("saturation",),
+        label="hull, vertex pieces",
+        gain=DESIGNS,
+        saturation=USES,
+        default_rank=None,
+        solver_size=solver_size_vertex,
+        variables=VARIABLES_VERTEX,
+        unsaturated="corollary5",
+        report_notes=report_notes,
+        pieces=True,
+        alpha_varying=False,
     )
 )

@@ -10,13 +10,15 @@ does not certify shows its status.  The barrier is measured as a set
 and the largest certifiable h (a separate ``max-h`` run of the same variant).
 
 The other registered methods that fit the problem (same gain rule and saturation; for
-Theorem 4: ``pd-sector``, ``pd-dilated`` and ``hull`` with J = 2, 3, 4 pieces) follow, in
+Theorem 4: ``pd-sector``, ``pd-dilated``, ``hull`` and ``hull-vertex`` with J = 2, 3, 4
+pieces) follow, in
 their exact formulation, with a column saying whether what they certify holds for
 time-varying alpha or for each constant alpha only (``Method.alpha_varying``).  A barrier
 that is no single ellipsoid has no trace / log det of (P/p)^-1: its size is vol B / vol S
 *estimated* by sampling directions (``≈`` in the table;
 :mod:`lmisafe.model.hull_sets`): the hull for ``hull``, and ∩_i E(W_i^-1, 1) (the set
-certified whatever the constant alpha) for vertex-dependent barriers.
+certified whatever the constant alpha) for pd-dilated's vertex barriers; none for
+hull-vertex (B(alpha) varies and no one set is certified).
 
 References
 ----------
@@ -147,7 +149,10 @@ def _measures(cert: dict[str, Any]) -> tuple[dict[str, float | None], bool]:
     safe = cert["problem"]["safe"]
     vol_S = volume(np.asarray(safe["S"], dtype=float), float(safe["s"]))
     if "W_pieces" in bar:
-        est, _err = hull_volume_estimate([np.asarray(W, dtype=float) for W in bar["W_pieces"]])
+        Ws = [np.asarray(W, dtype=float) for W in bar["W_pieces"]]
+        if Ws[0].ndim != 2:  # hull-vertex: B(alpha) varies, no one set to measure here
+            return {}, False
+        est, _err = hull_volume_estimate(Ws)
     elif "W_vertices" in bar:
         Ps = [np.linalg.inv(np.asarray(W, dtype=float)) for W in bar["W_vertices"]]
         est, _err = intersection_volume_estimate(Ps)

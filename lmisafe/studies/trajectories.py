@@ -87,9 +87,11 @@ class ClosedLoop:
     G : ndarray or None
         The sector multiplier of Lemma 1 (``multipliers.G``); D_u of (8) uses K - G.
     method, objective : str
-    W_pieces : tuple of ndarray or None
+    W_pieces : tuple or None
         ``hull``: the pieces W_k of B = co{E(W_k^-1, 1)} (``barrier.W_pieces``); B is then
         no ellipsoid: use :meth:`boundary` and :meth:`levels`, not :meth:`barrier_matrix`.
+        ``hull-vertex``: each piece is a tuple of N vertex matrices W_ki, and B(α) is the hull
+        of the W_k(α) = Σ α_i W_ki (:meth:`hull_pieces`).
     """
 
     problem: Problem
@@ -101,7 +103,7 @@ class ClosedLoop:
     G: np.ndarray | None = None
     method: str = ""
     objective: str = ""
-    W_pieces: tuple[np.ndarray, ...] | None = None
+    W_pieces: tuple[Any, ...] | None = None
 
     def vertex_alpha(self, i: int) -> np.ndarray:
         a = np.zeros(self.problem.N)
@@ -128,8 +130,18 @@ class ClosedLoop:
         if self.W_pieces is not None:
             from lmisafe.model.hull_sets import hull_boundary_points
 
-            return hull_boundary_points(self.W_pieces, count, rng)
+            return hull_boundary_points(self.hull_pieces(alpha), count, rng)
         return boundary_points(self.barrier_matrix(alpha), self.p, count, rng)
+
+    def hull_pieces(self, alpha: np.ndarray) -> list[np.ndarray]:
+        """The pieces W_k(α) of a hull barrier at α (common pieces: the W_k themselves)."""
+        assert self.W_pieces is not None
+        return [
+            Wk
+            if isinstance(Wk, np.ndarray)
+            else np.asarray(sum(a * Wi for a, Wi in zip(alpha, Wk, strict=True)), dtype=float)
+            for Wk in self.W_pieces
+        ]
 
     def levels(self, alpha: np.ndarray, X: np.ndarray) -> np.ndarray:
         """The barrier's level at the rows of ``X`` (1 on the boundary of B(α)): x'P(α)x/p,
@@ -137,7 +149,7 @@ class ClosedLoop:
         if self.W_pieces is not None:
             from lmisafe.model.hull_sets import hull_levels
 
-            return hull_levels(X, self.W_pieces)
+            return hull_levels(X, self.hull_pieces(alpha))
         return np.einsum("ij,jk,ik->i", X, self.barrier_matrix(alpha) / self.p, X)
 
 
@@ -217,10 +229,22 @@ def closed_loop_from_certificate(
                 expected="a non-empty list of matrices (one per piece)",
                 found=type(raw_w).__name__,
             )
-        Wp = tuple(
-            _spd(matrix(m, (n, n), source, f"barrier.W_pieces[{k}]"), source, "barrier.W_pieces")
-            for k, m in enumerate(raw_w)
-        )
+
+        def piece(m: Any, path: str) -> Any:
+            nested = isinstance(m, list) and m and isinstance(m[0], list) and m[0]
+            if nested and isinstance(m[0][0], list):  # hull-vertex: one matrix per vertex
+                if len(m) != prob.N:
+                    raise InputError(
+                        "",
+                        source=source,
+                        field=path,
+                        expected=f"{prob.N} matrices (one per vertex)",
+                        found=f"{len(m)}",
+                    )
+                return tuple(piece(mi, f"{path}[{i}]") for i, mi in enumerate(m))
+            return _spd(matrix(m, (n, n), source, path), source, path)
+
+        Wp = tuple(piece(m, f"barrier.W_pieces[{k}]") for k, m in enumerate(raw_w))
     else:
         raise InputError(
             "",

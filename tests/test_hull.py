@@ -502,7 +502,7 @@ def test_vertex_pieces_simulate_plot_and_tampering(ex2_vertex, tmp_path):
             Ws = loop.hull_pieces(np.array(r.alpha))
             assert abs(hull_gauge(np.array(r.x0), Ws)[0] - 1) < 1e-8
     out = plot_certificates([loop], tmp_path / "hv.png")
-    assert any("e_{1}" in lab for lab in out["labels"])
+    assert any("(e_i)$, i = 1..8" in lab for lab in out["labels"])
     bad = copy.deepcopy(ex2_vertex)
     W = np.array(bad["barrier"]["W_pieces"][1][3])
     bad["barrier"]["W_pieces"][1][3] = (W * 1.2).tolist()
@@ -510,3 +510,16 @@ def test_vertex_pieces_simulate_plot_and_tampering(ex2_vertex, tmp_path):
         rep_v = lmisafe.verify_certificate(bad, exact=exact)
         assert not rep_v.valid
         assert any("piece 2 vertex 4" in r.name for r in rep_v.failures)
+
+
+def test_every_piece_is_positive_definite_regression():
+    """A random system (tests/data/hull_indefinite_piece.yaml) on which max-h once returned
+    an indefinite W_2 (the formulation bounded only W_1 below; verify rejected it and the
+    design failed): now a verified certificate, every piece positive definite."""
+    path = Path(__file__).resolve().parent / "data" / "hull_indefinite_piece.yaml"
+    sets = ["design.method=hull", "design.objective=max-h", "design.pieces=2"]
+    h, cert = _max_h(lmisafe.load_problem(path, sets))
+    assert h > 0.26  # Theorem 4 certifies 0.266
+    for W in cert["barrier"]["W_pieces"]:
+        assert np.linalg.eigvalsh(np.array(W)).min() > 0
+    assert lmisafe.verify_certificate(cert, exact=True).valid

@@ -145,9 +145,13 @@ SEED0, SPREAD, UMAX = 1000, 0.5, (1.0, 3.0)
 
 def _exact_methods() -> list[str]:
     """The methods with the exact formulation and max-h (Theorem 4 and its variants,
-    Corollary 5), by name."""
+    Corollary 5), by name; not those whose max-h also searches scalars fixed in each
+    program (``Method.scalar_search``: pd-dilated, hull), whose answer can exceed the
+    boundary of the one fixed-h program that a bisection probes."""
     return sorted(
-        m.name for m in all_methods() if "exact" in m.formulations and "max-h" in m.objectives
+        m.name
+        for m in all_methods()
+        if "exact" in m.formulations and "max-h" in m.objectives and not m.scalar_search
     )
 
 

@@ -247,7 +247,8 @@ def plot_certificates(
             _draw_hull(ax, lp.W_pieces, dims, color, f"{pre}$\\mathcal{{B}}{sub}$", what, extent)
         elif lp.W_pieces is not None:  # hull-vertex: B(α) at every vertex, thin
             for i in range(lp.problem.N):
-                name = f"{pre}$\\mathcal{{B}}(e_{{{i + 1}}})$" if i == 0 else None
+                n_v = lp.problem.N
+                name = f"{pre}$\\mathcal{{B}}(e_i)$, i = 1..{n_v}" if i == 0 else None
                 Wi = lp.hull_pieces(lp.vertex_alpha(i))
                 _draw_hull(ax, Wi, dims, color, name, what, extent, thin=True)
         else:

@@ -173,6 +173,10 @@ class Method:
     #: Whether what is certified holds for time-varying alpha(t) (a barrier common to every
     #: alpha) or only for each constant alpha (a barrier B(alpha)): ``lmisafe compare``.
     alpha_varying: bool = True
+    #: Whether max-h searches scalars that are fixed in each program (the dilation's xi, the
+    #: hull's lambda) and keeps the best: its answer can then exceed the feasibility boundary
+    #: in h of the one program that a fixed-h design (or a sweep, a bisection) solves.
+    scalar_search: bool = False
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""

@@ -12,7 +12,9 @@ below).  With F_i = A_i G + B_i L and D_k = sum_{l != k} (W_l - W_k), the LMIs a
   [*, -2Y, -xi J_ki], [*, *, -xi (G + G')]] < 0, k = 1..J, i = 1..N;
 * (U_kij) [[G + G' - W_k, (L - J_ki)_(j)'], [*, mu_0(j)^2]] > 0 for every input j;
 * h H^-1 ⪯ W_1 (I ⊆ E(W_1^-1, 1) ⊆ B) and W_k ⪯ s S^-1, k = 1..J (every piece in S, so B,
-  their convex hull, is in the convex S).
+  their convex hull, is in the convex S);
+* W_k > 0, k = 2..J (W_1 > 0 follows from h H^-1 ⪯ W_1; nothing else bounds the other
+  pieces below, and an indefinite W_k is no ellipsoid).
 
 K = L G^-1.  With J = 1 the hull term vanishes (D_1 = 0): the LMIs are ``pd-dilated``'s with
 one W common to all vertices, a one-ellipsoid method (Theorem 4's LMIs in the limit xi -> 0,
@@ -338,6 +340,8 @@ def _formulate(problem: Problem, vertex: bool) -> Formulation:
         tag = f"piece {k + 1}" + (f" vertex {i + 1}" if vertex else "")
         if k == 0:
             f.lmi(f"I ⊆ B_1 {tag} (W_1 - h H^-1)", Wss[0][i] - low)
+        else:  # nothing else bounds the other pieces below
+            f.lmi(f"W_k > 0 {tag}", Wss[k][i])
         f.lmi(f"B_k ⊆ S {tag} (s S^-1 - W_k)", sSinv - Wss[k][i])
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)
@@ -417,19 +421,19 @@ def _formulate(problem: Problem, vertex: bool) -> Formulation:
 
 def solver_size(problem: Problem) -> tuple[int, list[int]]:
     """(m, PSD cone orders): G, L, Y, the J W_k, the J N J_ki, h; per piece and vertex one
-    cone of order 2 n_x + n_u ((D_ki)) and n_u of order n_x + 1 ((U_kij)); J + 1 of order
-    n_x (containments)."""
+    cone of order 2 n_x + n_u ((D_ki)) and n_u of order n_x + 1 ((U_kij)); 2 J of order n_x
+    (J + 1 containments, J - 1 for W_k > 0)."""
     n, nu, N, Jn = problem.n_x, problem.n_u, problem.N, problem.design.pieces
     m = n * n + n * nu + nu + Jn * (n * (n + 1) // 2 + N * nu * n) + 1
-    return m, [2 * n + nu] * (Jn * N) + [n + 1] * (Jn * N * nu) + [n] * (Jn + 1)
+    return m, [2 * n + nu] * (Jn * N) + [n + 1] * (Jn * N * nu) + [n] * (2 * Jn)
 
 
 def solver_size_vertex(problem: Problem) -> tuple[int, list[int]]:
-    """:func:`solver_size` with J N pieces W_ki (and N + J N containment cones)."""
+    """:func:`solver_size` with J N pieces W_ki (and 2 J N cones of order n_x)."""
     n, N, Jn = problem.n_x, problem.N, problem.design.pieces
     m, cones = solver_size(problem)
     extra = (N - 1) * Jn * (n * (n + 1) // 2)
-    return m + extra, cones[: -(Jn + 1)] + [n] * (N + Jn * N)
+    return m + extra, cones[: -2 * Jn] + [n] * (2 * Jn * N)
 
 
 def report_notes(cert: Mapping[str, Any]) -> list[str]:
@@ -490,6 +494,7 @@ register(
         unsaturated="corollary5",
         report_notes=report_notes,
         pieces=True,
+        scalar_search=True,
     )
 )
 
@@ -521,6 +526,7 @@ register(
         unsaturated="corollary5",
         report_notes=report_notes,
         pieces=True,
+        scalar_search=True,
         alpha_varying=False,
     )
 )

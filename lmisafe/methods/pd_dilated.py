@@ -390,5 +390,6 @@ register(
         variables=VARIABLES,
         unsaturated="corollary5",
         alpha_varying=False,
+        scalar_search=True,
     )
 )

@@ -227,3 +227,18 @@ def test_simulate_names_the_states(tmp_path: Path) -> None:
     assert json.loads(r.stdout)["states"][1] == {"name": "theta", "unit": "rad"}
     r = runner.invoke(app, ["simulate", str(f), "--samples", "2", "--t-final", "2"])
     assert "theta [rad] = " in r.stdout
+
+
+def test_named_certificate_and_design_json_match_the_schema(tmp_path: Path) -> None:
+    import jsonschema
+
+    from lmisafe.checking.schema import certificate_schema
+
+    validator = jsonschema.Draft202012Validator(certificate_schema())
+    r = runner.invoke(app, ["design", str(write(tmp_path, NAMED)), "--json"])
+    assert r.exit_code == 0
+    doc = json.loads(r.stdout)  # status, readout and the names: all in the schema
+    errors = [e.message for e in validator.iter_errors(doc)]
+    assert not errors, errors
+    doc["problem"]["states"][0]["colour"] = "red"
+    assert list(validator.iter_errors(doc))

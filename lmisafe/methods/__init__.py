@@ -89,6 +89,9 @@ class Field:
     per_vertex: bool = False
     symmetric: bool = False
     units: tuple[str, ...] | None = None
+    #: A list of J = ``design.pieces`` items (``hull``), each one such matrix, or with
+    #: ``per_vertex`` a list of N of them (J lists of N matrices).
+    per_piece: bool = False
 
 
 @dataclass(frozen=True)
@@ -155,9 +158,12 @@ class Method:
     time : str
         ``continuous`` (x' = A x + B u, the paper's methods) or ``discrete``
         (x+ = A x + B u): the ``time.kind`` of the problems it applies to.
-    varying_alpha : bool
-        The certificate claims time-varying alpha (a common barrier): ``lmisafe simulate`` of
-        a discrete-time certificate then adds a switching-alpha attack.
+    alpha_varying : bool
+        The certificate claims time-varying alpha (a common barrier; default) or only each
+        constant alpha: ``lmisafe compare``'s column; ``lmisafe simulate`` of a discrete-time
+        certificate that claims it adds switching-alpha attacks.
+    pieces, scalar_search : bool
+        See the attributes' comments.
     """
 
     name: str
@@ -182,7 +188,16 @@ class Method:
     report_notes: Callable[[Mapping[str, Any]], list[str]] | None = None
     variables: Mapping[str, Field] = field(default_factory=dict)
     time: str = CONTINUOUS
-    varying_alpha: bool = False
+    #: Whether the method reads ``design.pieces`` (else a value other than 1 is an error).
+    pieces: bool = False
+    #: Whether what is certified holds for time-varying alpha(t) (a barrier common to every
+    #: alpha) or only for each constant alpha (a barrier B(alpha)): ``lmisafe compare``'s
+    #: column, and ``simulate``'s switching-alpha attacks on discrete-time certificates.
+    alpha_varying: bool = True
+    #: Whether max-h searches scalars that are fixed in each program (the dilation's xi, the
+    #: hull's lambda) and keeps the best: its answer can then exceed the feasibility boundary
+    #: in h of the one program that a fixed-h design (or a sweep, a bisection) solves.
+    scalar_search: bool = False
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""
@@ -266,6 +281,9 @@ class Method:
                 "a number (ignored) or auto only with design.formulation: paper",
                 "auto with the exact formulation, which has no sigma1",
             )
+        if not self.pieces and d.pieces != 1:
+            takes = " / ".join(x.name for x in all_methods() if x.pieces)
+            raise fail("design.pieces", f"1 for {m} (only {takes} reads it)", repr(d.pieces))
         if self.gain == DESIGNS and problem.K is not None:
             given = " / ".join(x.name for x in all_methods() if x.gain == GIVEN)
             raise fail(

@@ -161,18 +161,30 @@ def given_gain_condition(K: np.ndarray, K_given: np.ndarray, one: Any) -> Condit
     return Condition("K is the given K", "P1", "scalar", scalar(-worst if worst else one))
 
 
+def inner_condition(W: np.ndarray, h: Any, H: np.ndarray, I: np.ndarray, name: str) -> Condition:
+    """I ⊆ E(W^-1, 1), i.e. h H^-1 ⪯ W, as [[W, h I], [h I, h H]] ⪰ 0 (Schur complement on
+    h H > 0; no inverse formed)."""
+    inner = np.block([[W, h * I], [h * I, h * H]])
+    return Condition(name, "I ⊆ B", "semantic", sym(inner), strict=False)
+
+
+def outer_condition(W: np.ndarray, s: Any, S: np.ndarray, name: str) -> Condition:
+    """E(W^-1, 1) ⊆ S, i.e. W ⪯ s S^-1, as [[s W, W S], [S W, S]] ⪰ 0 (Schur complement on
+    S > 0; no inverse formed)."""
+    outer = np.block([[s * W, mm(W, S)], [mm(S, W), S]])
+    return Condition(name, "B ⊆ S", "semantic", sym(outer), strict=False)
+
+
 def vertex_containment_conditions(v: Values, Ws: list[np.ndarray], one: Any) -> list[Condition]:
-    """I ⊆ E(W_i^-1, 1) ⊆ S per vertex for vertex barriers W_i (h H^-1 ⪯ W_i ⪯ s S^-1), as
-    [[W_i, h I], [h I, h H]] ⪰ 0 and [[s W_i, W_i S], [S W_i, S]] ⪰ 0 (Schur complements on
-    h H > 0 and S > 0; no inverse formed).  ``one`` is 1 in the values' number type."""
+    """I ⊆ E(W_i^-1, 1) ⊆ S per vertex for vertex barriers W_i (h H^-1 ⪯ W_i ⪯ s S^-1):
+    :func:`inner_condition` and :func:`outer_condition` at each vertex.  ``one`` is 1 in the
+    values' number type."""
     H, h, S, s = v["H"], v["h"], v["S"], v["s"]
     n = H.shape[0]
     I = np.eye(n, dtype=object) * one if is_exact(Ws[0]) else np.eye(n)
     out = []
     for i, W in enumerate(Ws):
         tag = f"vertex {i + 1}"
-        inner = np.block([[W, h * I], [h * I, h * H]])
-        outer = np.block([[s * W, mm(W, S)], [mm(S, W), S]])
-        out.append(Condition(f"I ⊆ B_i {tag}", "I ⊆ B", "semantic", sym(inner), strict=False))
-        out.append(Condition(f"B_i ⊆ S {tag}", "B ⊆ S", "semantic", sym(outer), strict=False))
+        out.append(inner_condition(W, h, H, I, f"I ⊆ B_i {tag}"))
+        out.append(outer_condition(W, s, S, f"B_i ⊆ S {tag}"))
     return out

@@ -356,6 +356,6 @@ for _name, _title, _conds, _form, _certified, _label, _size, _varying in (
             solver_size=_size,
             variables=VARIABLES,
             time=DISCRETE,
-            varying_alpha=_varying,
+            alpha_varying=_varying,
         )
     )

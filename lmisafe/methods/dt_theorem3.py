@@ -197,5 +197,6 @@ register(
         default_rank=0,
         solver_size=solver_size,
         time=DISCRETE,
+        alpha_varying=False,
     )
 )

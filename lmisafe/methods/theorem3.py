@@ -297,5 +297,6 @@ register(
         default_rank=0,
         solver_size=solver_size,
         variables=VARIABLES,
+        alpha_varying=False,
     )
 )

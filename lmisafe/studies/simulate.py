@@ -22,7 +22,7 @@ Discrete time (issue 18).  A certificate whose problem has ``time.kind: discrete
 simulated by iterating its saturated map x(k+1) = A(α) x(k) + B(α) sat(K x(k)) for ``steps``
 steps (default 2,000; :func:`lmisafe.studies.trajectories.iterate`, exact in float64) from
 the same initial points, at the vertices and random constant α.  When the method claims
-time-varying α (``Method.varying_alpha``: ``dt-theorem4``, ``dt-dilated-tv``), every
+time-varying α (``Method.alpha_varying``: ``dt-theorem4``, ``dt-dilated-tv``), every
 initial point is also run under two switching-α attacks: α(k) drawn anew at every step
 (``switching random``), and a greedy adversary that picks at every step the vertex
 maximizing the next barrier level (``switching greedy``; its ``alpha`` is the fraction of
@@ -228,12 +228,9 @@ def initial_points(
     """``samples`` points on the boundary of B(α) = E(P(α), p) and as many on the boundary
     of I = E(H, h), in the same (seeded) directions for every α."""
     prob = loop.problem
-    pts: list[tuple[str, np.ndarray]] = []
-    for k, (name, M, m) in enumerate(
-        (("B", loop.barrier_matrix(alpha), loop.p), ("I", prob.H, prob.h))
-    ):
-        rng = np.random.default_rng([seed, k])
-        pts += [(name, x) for x in boundary_points(M, m, samples, rng)]
+    pts = [("B", x) for x in loop.boundary(alpha, samples, np.random.default_rng([seed, 0]))]
+    rng = np.random.default_rng([seed, 1])
+    pts += [("I", x) for x in boundary_points(prob.H, prob.h, samples, rng)]
     return pts
 
 
@@ -254,7 +251,6 @@ def run_one(
     prob = loop.problem
     A, B = loop.system(alpha)
     Sn = prob.S / prob.s
-    Pn = loop.barrier_matrix(alpha) / loop.p
     if prob.discrete:
         tr = iterate(
             schedule if schedule is not None else [(A, B)], loop.K, prob.u_max, x0, steps, Sn
@@ -262,7 +258,7 @@ def run_one(
     else:
         tr = integrate(A, B, loop.K, prob.u_max, x0, t_final, Sn)
     safe_lv = np.einsum("ij,jk,ik->i", tr.x, Sn, tr.x)
-    bar_lv = np.einsum("ij,jk,ik->i", tr.x, Pn, tr.x)
+    bar_lv = loop.levels(alpha, tr.x)
     t_end = float(tr.t[-1])
     exit_time = tr.exit_time
     if exit_time is None and safe_lv.max() > 1.0:  # a crossing inside one step, seen on the grid
@@ -352,20 +348,20 @@ def simulate(
 
 
 def claims_varying_alpha(loop: ClosedLoop) -> bool:
-    """Whether the certificate's method claims time-varying α (``Method.varying_alpha``);
+    """Whether the certificate's method claims time-varying α (``Method.alpha_varying``);
     an unknown method claims nothing."""
     from lmisafe.methods import REGISTRY, _load_all
 
     _load_all()
     m = REGISTRY.get(loop.method)
-    return bool(m is not None and m.varying_alpha)
+    return bool(m is not None and m.alpha_varying)
 
 
 def switching_runs(loop: ClosedLoop, samples: int, seed: int, steps: int) -> list[Run]:
     """The two switching-α attacks of a discrete-time certificate (module docstring) from
     the initial points of the barrier at the first vertex, with α(0) = that vertex.
 
-    The claim of a method with ``varying_alpha`` is x(k) ∈ B(α(k)) ⇒ x(k+1) ∈ B(α(k+1)) for
+    The claim of a method with ``alpha_varying`` is x(k) ∈ B(α(k)) ⇒ x(k+1) ∈ B(α(k+1)) for
     every α(k+1), hence x(k+1) ∈ ∩_j B(e_j): a switching run's barrier level is x(0)'P_1x(0)/p
     at the start and max_j x(k)'P_j x(k)/p after it (P_j the barrier at vertex j; one common
     P for ``dt-theorem4``).  The greedy adversary picks, at every step k >= 1, the vertex
@@ -430,8 +426,7 @@ def sample_trajectories(
     N = loop.problem.N
     draws = rng.dirichlet(np.ones(N), size=count) if N > 1 else np.ones((count, 1))
     for k, a in enumerate(draws):
-        P = loop.barrier_matrix(a)
-        x0 = boundary_points(P, loop.p, 1, np.random.default_rng([seed, 2, k]))[0]
+        x0 = loop.boundary(a, 1, np.random.default_rng([seed, 2, k]))[0]
         _, tr = run_one(loop, "", a, "B", x0, t_final, steps=steps)
         out.append((a, tr))
     return out

@@ -52,6 +52,7 @@ import numpy as np
 from lmisafe.checking.certificate import Certificate, matrix
 from lmisafe.errors import InputError, SolverFailure
 from lmisafe.model.problem import Problem
+from lmisafe.model.sets import boundary_points
 
 __all__ = [
     "ATOL",
@@ -92,6 +93,11 @@ class ClosedLoop:
     G : ndarray or None
         The sector multiplier of Lemma 1 (``multipliers.G``); D_u of (8) uses K - G.
     method, objective : str
+    W_pieces : tuple or None
+        ``hull``: the pieces W_k of B = co{E(W_k^-1, 1)} (``barrier.W_pieces``); B is then
+        no ellipsoid: use :meth:`boundary` and :meth:`levels`, not :meth:`barrier_matrix`.
+        ``hull-vertex``: each piece is a tuple of N vertex matrices W_ki, and B(α) is the hull
+        of the W_k(α) = Σ α_i W_ki (:meth:`hull_pieces`).
     """
 
     problem: Problem
@@ -103,6 +109,7 @@ class ClosedLoop:
     G: np.ndarray | None = None
     method: str = ""
     objective: str = ""
+    W_pieces: tuple[Any, ...] | None = None
 
     def vertex_alpha(self, i: int) -> np.ndarray:
         a = np.zeros(self.problem.N)
@@ -123,6 +130,33 @@ class ClosedLoop:
         return np.asarray(
             sum(a * Pi for a, Pi in zip(alpha, self.P_vertices, strict=True)), dtype=float
         )
+
+    def boundary(self, alpha: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+        """``count`` points (count x n_x) on the boundary of B(α), uniform directions."""
+        if self.W_pieces is not None:
+            from lmisafe.model.hull_sets import hull_boundary_points
+
+            return hull_boundary_points(self.hull_pieces(alpha), count, rng)
+        return boundary_points(self.barrier_matrix(alpha), self.p, count, rng)
+
+    def hull_pieces(self, alpha: np.ndarray) -> list[np.ndarray]:
+        """The pieces W_k(α) of a hull barrier at α (common pieces: the W_k themselves)."""
+        assert self.W_pieces is not None
+        return [
+            Wk
+            if isinstance(Wk, np.ndarray)
+            else np.asarray(sum(a * Wi for a, Wi in zip(alpha, Wk, strict=True)), dtype=float)
+            for Wk in self.W_pieces
+        ]
+
+    def levels(self, alpha: np.ndarray, X: np.ndarray) -> np.ndarray:
+        """The barrier's level at the rows of ``X`` (1 on the boundary of B(α)): x'P(α)x/p,
+        or for a hull the gauge V (its maximum exact, ``hull_sets.hull_levels``)."""
+        if self.W_pieces is not None:
+            from lmisafe.model.hull_sets import hull_levels
+
+            return hull_levels(X, self.hull_pieces(alpha))
+        return np.einsum("ij,jk,ik->i", X, self.barrier_matrix(alpha) / self.p, X)
 
 
 def _spd(M: np.ndarray, source: str, path: str) -> np.ndarray:
@@ -145,8 +179,8 @@ def closed_loop_from_certificate(
 ) -> ClosedLoop:
     """Read the closed loop and its barrier from a certificate mapping, without verifying it.
 
-    Supports ``barrier.P`` (Theorem 4, Corollary 5) and ``barrier.P_vertices`` with the
-    optional ``barrier.V`` (Theorem 3).
+    Supports ``barrier.P`` (Theorem 4, Corollary 5), ``barrier.P_vertices`` with the
+    optional ``barrier.V`` (Theorem 3) and ``barrier.W_pieces`` (``hull``).
 
     Raises
     ------
@@ -171,7 +205,7 @@ def closed_loop_from_certificate(
     p = c.number("barrier.p")
     if p <= 0:
         raise InputError("", source=source, field="barrier.p", expected="p > 0", found=f"{p:g}")
-    P = Pv = V = None
+    P = Pv = V = Wp = None
     if "P" in bar:
         P = _spd(c.matrix("barrier.P", (n, n)), source, "barrier.P")
     elif "P_vertices" in bar:
@@ -191,12 +225,38 @@ def closed_loop_from_certificate(
         )
         if "V" in bar:
             V = _spd(c.matrix("barrier.V", (n, n)), source, "barrier.V")
+    elif "W_pieces" in bar:
+        raw_w = bar["W_pieces"]
+        if not isinstance(raw_w, list) or not raw_w:
+            raise InputError(
+                "",
+                source=source,
+                field="barrier.W_pieces",
+                expected="a non-empty list of matrices (one per piece)",
+                found=type(raw_w).__name__,
+            )
+
+        def piece(m: Any, path: str) -> Any:
+            nested = isinstance(m, list) and m and isinstance(m[0], list) and m[0]
+            if nested and isinstance(m[0][0], list):  # hull-vertex: one matrix per vertex
+                if len(m) != prob.N:
+                    raise InputError(
+                        "",
+                        source=source,
+                        field=path,
+                        expected=f"{prob.N} matrices (one per vertex)",
+                        found=f"{len(m)}",
+                    )
+                return tuple(piece(mi, f"{path}[{i}]") for i, mi in enumerate(m))
+            return _spd(matrix(m, (n, n), source, path), source, path)
+
+        Wp = tuple(piece(m, f"barrier.W_pieces[{k}]") for k, m in enumerate(raw_w))
     else:
         raise InputError(
             "",
             source=source,
             field="barrier",
-            expected="barrier.P or barrier.P_vertices",
+            expected="barrier.P, barrier.P_vertices or barrier.W_pieces",
             found="neither",
         )
     G = None
@@ -212,6 +272,7 @@ def closed_loop_from_certificate(
         G=G,
         method=str(c.document.get("method", "")),
         objective=c.objective,
+        W_pieces=Wp,
     )
 
 

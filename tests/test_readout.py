@@ -242,3 +242,30 @@ def test_named_certificate_and_design_json_match_the_schema(tmp_path: Path) -> N
     assert not errors, errors
     doc["problem"]["states"][0]["colour"] = "red"
     assert list(validator.iter_errors(doc))
+
+
+@pytest.mark.parametrize("method", ["hull", "hull-vertex"])
+def test_readout_of_hull_barriers(method: str) -> None:
+    """Over a convex hull (of every B(alpha) for hull-vertex) max |c x| is the largest over
+    the pieces (a linear function's maximum over a hull is at a piece): the read-out equals
+    that maximum computed piece by piece."""
+    prob = load_problem(
+        ROOT / "problems" / "example2.yaml",
+        [
+            f"design.method={method}",
+            "design.formulation=exact",
+            "design.objective=feasibility",
+            "design.pieces=2",
+        ],
+    )
+    cert = design(prob).certificate
+    assert cert is not None
+    ro = readout(cert)
+    assert ro.kind == method
+    pieces = np.asarray(cert["barrier"]["P_pieces"], dtype=float)
+    flat = pieces.reshape(-1, 2, 2)
+    for i, st in enumerate(ro.states):
+        want = max(np.sqrt(np.linalg.inv(P)[i, i]) for P in flat)
+        assert st["max_abs"] == pytest.approx(want, rel=1e-12)
+    assert ro.decay_rate is None and "hull" in ro.decay_note
+    assert len(ro.axes) == len(flat)

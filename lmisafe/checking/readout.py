@@ -42,17 +42,29 @@ __all__ = ["ACTIVE", "Readout", "barrier_ellipsoids", "readout", "try_readout"]
 ACTIVE = 1e-4
 
 
-def barrier_ellipsoids(cert: Mapping[str, Any]) -> tuple[str, list[tuple[np.ndarray, float]]]:
-    """The barrier of a certificate as ellipsoids E(P_k, p): ``("common", [(P, p)])`` for
-    ``barrier.P``, ``("vertex", [(P_i, p)...])`` for ``barrier.P_vertices`` (a barrier per
-    constant α, B(α) between the vertices' ones), ``("hull", [...])`` for the pieces of a
-    convex hull (``barrier.P_pieces``)."""
+def barrier_ellipsoids(
+    cert: Mapping[str, Any],
+) -> tuple[str, list[list[tuple[np.ndarray, float]]]]:
+    """The barrier of a certificate as groups of ellipsoids E(P, p), one group per barrier
+    set whose union over the groups is what the certificate covers: ``common`` ([[P]] for
+    ``barrier.P``), ``vertex`` ([[P_i]] per vertex: ``barrier.P_vertices``, B(alpha) between
+    them), ``hull`` ([[P_1..P_J]]: the convex hull of the pieces, ``barrier.P_pieces``) and
+    ``hull-vertex`` (per vertex i the pieces P_ki: ``barrier.P_pieces`` of shape J x N)."""
     bar = cert["barrier"]
     p = float(bar.get("p", 1.0))
-    for key, kind in (("P", "common"), ("P_pieces", "hull"), ("P_vertices", "vertex")):
-        if key in bar:
-            mats = [bar[key]] if kind == "common" else list(bar[key])
-            return kind, [(np.asarray(M, dtype=float), p) for M in mats]
+
+    def ell(M: Any) -> tuple[np.ndarray, float]:
+        return np.asarray(M, dtype=float), p
+
+    if "P" in bar:
+        return "common", [[ell(bar["P"])]]
+    if "P_pieces" in bar:
+        pieces = np.asarray(bar["P_pieces"], dtype=float)
+        if pieces.ndim == 4:  # piece x vertex x n x n
+            return "hull-vertex", [[ell(M) for M in pieces[:, i]] for i in range(pieces.shape[1])]
+        return "hull", [[ell(M) for M in pieces]]
+    if "P_vertices" in bar:
+        return "vertex", [[ell(M)] for M in bar["P_vertices"]]
     raise KeyError("barrier.P, barrier.P_vertices or barrier.P_pieces")
 
 
@@ -105,7 +117,8 @@ def _signals(prob: Mapping[str, Any], key: str, prefix: str, n: int) -> list[dic
 def readout(cert: Mapping[str, Any]) -> Readout:
     """The engineering read-out of a (verified) certificate mapping."""
     prob = cert["problem"]
-    kind, ells = barrier_ellipsoids(cert)
+    kind, groups = barrier_ellipsoids(cert)
+    ells = [e for group in groups for e in group]
     n = ells[0][0].shape[0]
     eye = np.eye(n)
 
@@ -124,7 +137,7 @@ def readout(cert: Mapping[str, Any]) -> Readout:
         inp["u_max"] = mu
         inp["saturation_possible"] = None if mu is None else bool(inp["max_abs_Kx"] > mu)
     axes = []
-    for P, p in ells:
+    for P, p in ells:  # group by group
         lengths, dirs = semi_axes(P, p)
         axes.append(
             [
@@ -137,10 +150,10 @@ def readout(cert: Mapping[str, Any]) -> Readout:
     h, s = float(prob["initial"]["h"]), float(prob["safe"]["s"])
     # I inside a hull: inside one piece is enough (a sufficient ratio); inside every B(alpha):
     # inside every vertex's
-    inner = min if kind == "hull" else max
+    inner = max(min(containment_ratio(H, h, P, p) for P, p in group) for group in groups)
     contain = []
     for name, quantity, ratio in (
-        ("I ⊆ B", "max over I of x'Px/p", inner(containment_ratio(H, h, P, p) for P, p in ells)),
+        ("I ⊆ B", "max over I of x'Px/p", inner),
         ("B ⊆ S", "max over B of x'Sx/s", max(containment_ratio(P, p, S, s) for P, p in ells)),
     ):
         contain.append(
@@ -162,8 +175,10 @@ def _decay(
     ells: list[tuple[np.ndarray, float]],
     inputs: list[dict[str, Any]],
 ) -> tuple[float | None, str]:
-    if kind != "common":
+    if kind == "vertex":
         return None, "not given: the barrier depends on alpha"
+    if kind != "common":
+        return None, "not given: the barrier is a convex hull, not one quadratic V"
     if any(i["saturation_possible"] for i in inputs):
         return None, "not given: saturation can be active inside B (the sector bound gives none)"
     P = ells[0][0]
@@ -188,5 +203,5 @@ def try_readout(cert: Mapping[str, Any]) -> Readout | None:
         return None
     try:
         return readout(cert)
-    except (KeyError, np.linalg.LinAlgError):
-        return None
+    except (KeyError, TypeError, ValueError, np.linalg.LinAlgError):
+        return None  # an information display: never a reason to fail a command

@@ -144,7 +144,12 @@ def readout_table(ro: Readout) -> Table:
     """Per-state and per-input bounds over the barrier, in the problem's names and units."""
     from rich.table import Table
 
-    over = {"common": "B", "vertex": "every B(α)", "hull": "the hull B"}[ro.kind]
+    over = {
+        "common": "B",
+        "vertex": "every B(α)",
+        "hull": "the hull B",
+        "hull-vertex": "every hull B(α)",
+    }[ro.kind]
     t = Table(title=f"bounds over {over} (float)", title_justify="left")
     for col in ("signal", "max over B", "limit", "note"):
         t.add_column(col, justify="right" if col in ("max over B", "limit") else "left")
@@ -176,7 +181,7 @@ def print_readout(console: Console, ro: Readout) -> None:
     console.print(readout_table(ro))
     names = [st["name"] for st in ro.states]
     for k, axes in enumerate(ro.axes[:4]):
-        head = "semi-axes of B" if ro.kind == "common" else f"semi-axes of piece/vertex {k + 1}"
+        head = "semi-axes of B" if ro.kind == "common" else f"semi-axes of ellipsoid {k + 1}"
         parts = []
         for ax in axes:
             d = ", ".join(f"{x:+.3f}" for x in ax["direction"])

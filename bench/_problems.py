@@ -1,43 +1,11 @@
 """Random polytopic test problems for the scaling benchmarks (fixed seeds; not a test module).
 
-``rand_problem(n, N, nu, seed)``: a mildly unstable A_0 (largest real part of an eigenvalue
-0.2), a Gaussian B_0 (generically controllable, so the system is stabilizable), and N
-vertices A_0 + 0.05 E_i / n, B_0 + 0.02 F_i / sqrt(n) (E_i, F_i standard Gaussian: the
-uncertainty's spectral norm is about 0.1 / sqrt(n), so one gain can stabilize all vertices
-at every size; with 0.05 E_i / sqrt(n), an earlier version, most problems with n >= 8 and
-N >= 4 were numerically infeasible); I = E(I, h) with h = 1e-3, S = E(I, 1), mu_0 = 10 per
-input.  Small h and generous limits keep the problems feasible, so the grid measures time
-to a verified certificate.
+The generator is the package's (:func:`lmisafe.studies.generate.rand_problem`, shared with
+``lmisafe study``); this module re-exports it for the benchmark scripts.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
-import numpy as np
+from lmisafe.studies.generate import rand_problem
 
 __all__ = ["rand_problem"]
-
-
-def rand_problem(
-    n: int, N: int, nu: int, seed: int = 0, *, saturation: bool = True, h: float = 1e-3
-) -> dict[str, Any]:
-    """The problem as a YAML-shaped mapping (for :func:`lmisafe.problem_from_dict`)."""
-    rng = np.random.default_rng(seed)
-    A0 = rng.standard_normal((n, n)) / np.sqrt(n)
-    A0 -= (np.linalg.eigvals(A0).real.max() - 0.2) * np.eye(n)
-    B0 = rng.standard_normal((n, nu))
-    verts = []
-    for _ in range(N):
-        A = A0 + 0.05 * rng.standard_normal((n, n)) / n
-        B = B0 + 0.02 * rng.standard_normal((n, nu)) / np.sqrt(n)
-        verts.append({"A": A.tolist(), "B": B.tolist()})
-    d: dict[str, Any] = {
-        "name": f"rand-{n}-{N}-{nu}",
-        "system": {"vertices": verts},
-        "initial": {"H": np.eye(n).tolist(), "h": h},
-        "safe": {"S": np.eye(n).tolist(), "s": 1.0},
-    }
-    if saturation:
-        d["saturation"] = {"u_max": [10.0] * nu}
-    return d

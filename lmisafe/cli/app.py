@@ -505,6 +505,41 @@ def plot(
             err.print(f"figure written to {out}")
 
 
+@app.command()
+def study(
+    file: Annotated[Path, typer.Argument(help="YAML study file (README: Studies).")],
+    scheduler: Annotated[
+        str | None,
+        typer.Option(help="An existing Dask scheduler, tcp://HOST:PORT (default: a local one)."),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            help="Worker processes of the local cluster (default: one per core; 0: no Dask, "
+            "one process)."
+        ),
+    ] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option("--out", "-o", help="Results directory (default: NAME-study)."),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option(help="Keep the results already in --out; run only the rest.")
+    ] = False,
+    figures: Annotated[bool, typer.Option(help="Draw the summary's figures.")] = True,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Run a study (problems x grid x methods) on Dask, with verified certificates."""
+    with guarded(json_out):
+        from lmisafe.cli.study_cmd import run_study_command
+
+        code = run_study_command(
+            file, scheduler, workers, out, resume, figures, json_out, quiet, err, out_console()
+        )
+        raise typer.Exit(code)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Console-script entry point."""
     app(args=argv, prog_name="lmisafe")

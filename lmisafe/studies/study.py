@@ -407,6 +407,7 @@ COLUMNS = (
     "min_margin",
     "solve_ms",
     "wall_ms",
+    "started",
     "solver",
     "attempts",
     "path",
@@ -536,8 +537,9 @@ def _run(task: Task, programs: Programs) -> TaskOutput:
     from lmisafe.studies.design import design, searched
 
     t0 = time.perf_counter()
-    problem = task.load()
     row = _base_row(task)
+    row["started"] = time.time()
+    problem = task.load()
     row.update(
         method=problem.method,
         formulation=problem.formulation,

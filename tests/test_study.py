@@ -146,6 +146,7 @@ def test_generator_is_shared_and_seeded(tmp_path):
         ({**SMALL, "problems": [{"generate": {"n_u": 1, "N": 1}}]}, "n_x", "nothing"),
         ({**SMALL, "problems": [EX1, EX1]}, "problems", "repeats"),
         ({**SMALL, "record": {"largest_h": "yes"}}, "record.largest_h", "yes"),
+        ({**SMALL, "grid": {"initial.h": [-1]}}, "problem example1 (initial.h=-1.0", "> 0"),
         (
             {**SMALL, "methods": [{"label": "a"}, {"label": "a", "formulation": "exact"}]},
             "methods[1].label",

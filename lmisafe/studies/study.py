@@ -377,9 +377,16 @@ def study_from_dict(
     for (label, src, d), point, variant in itertools.product(study.problems, points, variants):
         key = task_key(d, point, variant, largest_h)
         task = Task(key, len(study.tasks), label, src, d, tuple(point), variant, largest_h)
-        task.load()  # InputError naming the problem, the point and the variant
-        if largest_h:
-            task.load(["design.objective=max-h"])
+        try:  # every task loads: an InputError names the study, the task and the field
+            task.load()
+            if largest_h:
+                task.load(["design.objective=max-h"])
+        except InputError as e:
+            where = ", ".join([f"{f}={v!r}" for f, v in point] + [f"variant {variant.label}"])
+            fld = f"problem {label} ({where}): {e.field or '(top level)'}"
+            if e.expected is not None:
+                raise c.fail(fld, e.expected, e.found or "") from None
+            raise InputError(e.detail, source=source, field=fld) from None
         study.tasks.append(task)
     return study
 

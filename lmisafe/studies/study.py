@@ -242,10 +242,13 @@ def _generated(c: _Checker, spec: Any, fld: str) -> list[tuple[str, str, dict[st
     nx = _ints(c, spec["n_x"], f"{fld}.n_x", 1, LIMITS["states"])
     nu = _ints(c, spec["n_u"], f"{fld}.n_u", 1, LIMITS["inputs"])
     nv = _ints(c, spec["N"], f"{fld}.N", 1, LIMITS["vertices"])
-    count = _ints(c, spec.get("count", 1), f"{fld}.count", 1, MAX_TASKS)
-    seed = _ints(c, spec.get("seed", 0), f"{fld}.seed", 0, 2**63 - 1)
-    if len(count) != 1 or len(seed) != 1:
-        raise c.fail(f"{fld}.count/seed", "one integer each", "a list")
+    count, seed = (
+        _ints(c, spec.get(name, d), f"{fld}.{name}", lo, hi)
+        for name, d, lo, hi in (("count", 1, 1, MAX_TASKS), ("seed", 0, 0, 2**63 - 1))
+    )
+    for name, v in (("count", count), ("seed", seed)):
+        if len(v) != 1:
+            raise c.fail(f"{fld}.{name}", "one integer", f"{len(v)} values")
     h = c.number(spec.get("h", 1e-3), f"{fld}.h", positive=True)
     u_max = c.number(spec.get("u_max", 10.0), f"{fld}.u_max", positive=True)
     sat = c.boolean(spec.get("saturation", True), f"{fld}.saturation")

@@ -293,6 +293,14 @@ def test_resume_recomputes_only_what_is_missing(tmp_path):
     assert third.computed == 0 and len(ran) == 3
 
 
+def test_unreachable_scheduler_is_bad_input_and_leaves_no_directory(tmp_path):
+    path = _study(tmp_path, SMALL)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["study", str(path), "--scheduler", "nohost", "--out", str(out)])
+    assert r.exit_code == 2 and "--scheduler" in r.output and "Traceback" not in r.output
+    assert not out.exists()
+
+
 def test_results_dir_without_resume_is_refused(tmp_path):
     s = read_study(_study(tmp_path, {**SMALL, "grid": {"initial.h": [0.3]}}))
     run_study(s, tmp_path / "out", workers=0)

@@ -22,17 +22,29 @@ from __future__ import annotations
 import logging
 import os
 import time
+import warnings
 from collections import Counter
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lmisafe.errors import InputError
 from lmisafe.status import Status
-from lmisafe.studies.results import Journal, check_directory, write_documents, write_tables
+from lmisafe.studies.results import (
+    Journal,
+    check_directory,
+    read_rows,
+    write_documents,
+    write_tables,
+)
 from lmisafe.studies.study import COLUMNS, Study, Task, TaskOutput, failed_row, run_task
 
 __all__ = ["COUNTED", "StudyRun", "run_study"]
+
+#: How long to try to reach ``--scheduler`` before calling it bad input.
+CONNECT_TIMEOUT = "10s"
 
 #: The statuses the progress counts.
 COUNTED = (Status.FEASIBLE, Status.INFEASIBLE, Status.UNDECIDED, Status.FAILED)
@@ -63,44 +75,57 @@ def _serial(tasks: list[Task], fn: Callable[[Task], TaskOutput]) -> Iterator[Tas
         yield fn(t)
 
 
-def _dask(
-    tasks: list[Task],
-    fn: Callable[[Task], TaskOutput],
-    scheduler: str | None,
-    workers: int | None,
-    info: dict[str, int],
-) -> Iterator[TaskOutput]:
-    """Submit every task, yield outputs as they finish (a lost task becomes a failed row)."""
-    from distributed import Client, LocalCluster, as_completed
+@contextmanager
+def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    """A Dask client: of a new LocalCluster (``workers`` processes, default one per core) or
+    of the cluster at ``scheduler`` (InputError if it cannot be reached); closed on exit."""
+    from distributed import Client, LocalCluster
 
     cluster = None
     if scheduler is None:
         n = workers or os.cpu_count() or 1
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        )
+        with warnings.catch_warnings():  # another cluster's HTTP port: Dask takes a free one
+            warnings.filterwarnings("ignore", message=".*already in use")
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
         client = Client(cluster)
     else:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, ValueError) as e:  # unreachable, or not an address
+            raise InputError(
+                "",
+                source=scheduler,
+                field="--scheduler",
+                expected="the address of a running Dask scheduler (tcp://HOST:PORT)",
+                found=str(e),
+            ) from None
     try:
-        info["workers"] = len(client.scheduler_info().get("workers", {}))
-        by_key = {f"study-{t.key}": t for t in tasks}
-        futures = [client.submit(fn, t, key=k, pure=False, retries=1) for k, t in by_key.items()]
-        for fut in as_completed(futures):
-            try:
-                out = fut.result()
-            except Exception as e:  # KilledWorker after too many deaths, a lost pickle...
-                out = TaskOutput(failed_row(by_key[fut.key], f"{type(e).__name__}: {e}"))
-            fut.release()
-            yield out
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _dask(client: Any, tasks: list[Task], fn: Callable[[Task], TaskOutput]) -> Iterator[TaskOutput]:
+    """Submit every task, yield outputs as they finish (a lost task becomes a failed row)."""
+    from distributed import as_completed
+
+    by_key = {f"study-{t.key}": t for t in tasks}
+    futures = [client.submit(fn, t, key=k, pure=False, retries=1) for k, t in by_key.items()]
+    for fut in as_completed(futures):
+        try:
+            out = fut.result()
+        except Exception as e:  # KilledWorker after too many deaths, a lost pickle...
+            out = TaskOutput(failed_row(by_key[fut.key], f"{type(e).__name__}: {e}"))
+        fut.release()
+        yield out
 
 
 def run_study(
@@ -120,40 +145,41 @@ def run_study(
     are written at the end, also when interrupted (then with the rows finished so far).
     """
     d = Path(directory)
-    kept = check_directory(d, resume)
-    wanted = {t.key for t in study.tasks}
-    done = {k: r for k, r in kept.items() if k in wanted}
-    todo = [t for t in study.tasks if t.key not in done]
-    counts: Counter[str] = Counter()
-    for t in study.tasks:
-        if t.key in done:
-            counts[done[t.key]["status"]] += 1
-            if on_row is not None:
-                on_row(done[t.key], counts)
-    info = {"workers": 0}
-    t0 = time.perf_counter()
-    journal = Journal(d, kept).open()
-    rows = dict(done)
-    computed = 0
-    try:
-        outputs: Iterable[TaskOutput]
-        if workers == 0 and scheduler is None:
-            outputs = _serial(todo, task_fn)
-        else:
-            outputs = _dask(todo, task_fn, scheduler, workers, info)
-        for out in outputs:
-            write_documents(d, out.documents)
-            journal.append(out.row)
-            rows[out.row["key"]] = out.row
-            computed += 1
-            counts[out.row["status"]] += 1
-            if on_row is not None:
-                on_row(out.row, counts)
-    finally:
-        journal.close()
-        ordered = [rows[t.key] for t in study.tasks if t.key in rows]
-        first = [*COLUMNS[:4], *study.fields, *COLUMNS[4:]]
-        tables = write_tables(d, ordered, first) if ordered else None
+    if not resume and read_rows(d):  # refused before a cluster is started for nothing
+        check_directory(d, resume)
+    serial = workers == 0 and scheduler is None
+    with ExitStack() as stack:  # the cluster first: an unreachable one leaves no DIR behind
+        client = None if serial else stack.enter_context(_client(scheduler, workers))
+        n_workers = 0 if client is None else len(client.scheduler_info().get("workers", {}))
+        kept = check_directory(d, resume)
+        wanted = {t.key for t in study.tasks}
+        done = {k: r for k, r in kept.items() if k in wanted}
+        todo = [t for t in study.tasks if t.key not in done]
+        counts: Counter[str] = Counter()
+        for t in study.tasks:
+            if t.key in done:
+                counts[done[t.key]["status"]] += 1
+                if on_row is not None:
+                    on_row(done[t.key], counts)
+        t0 = time.perf_counter()
+        journal = Journal(d, kept).open()
+        rows = dict(done)
+        computed = 0
+        try:
+            outputs = _serial(todo, task_fn) if client is None else _dask(client, todo, task_fn)
+            for out in outputs:
+                write_documents(d, out.documents)
+                journal.append(out.row)
+                rows[out.row["key"]] = out.row
+                computed += 1
+                counts[out.row["status"]] += 1
+                if on_row is not None:
+                    on_row(out.row, counts)
+        finally:
+            journal.close()
+            ordered = [rows[t.key] for t in study.tasks if t.key in rows]
+            first = [*COLUMNS[:4], *study.fields, *COLUMNS[4:]]
+            tables = write_tables(d, ordered, first) if ordered else None
     return StudyRun(
         study,
         d,
@@ -161,7 +187,7 @@ def run_study(
         computed,
         len(done),
         time.perf_counter() - t0,
-        info["workers"],
+        n_workers,
         tables,
         counts,
     )

@@ -340,3 +340,13 @@ def test_cli_study_writes_tables_summary_and_figures(tmp_path):
     assert (out / "feasibility-map.png").stat().st_size > 0
     assert (out / "performance-profile.png").stat().st_size > 0
     assert "| paper | 2 | 50.0% |" in (out / "summary.md").read_text()
+
+
+def test_cli_study_prints_the_summary_table(tmp_path):
+    path = _study(tmp_path, {**SMALL, "grid": {"initial.h": [0.3]}})
+    r = CliRunner().invoke(
+        app, ["study", str(path), "--workers", "0", "--out", str(tmp_path / "o")]
+    )
+    assert r.exit_code == 0, r.output
+    assert "certified" in r.stdout and "100.0%" in r.stdout and "1/0/0/0" in r.stdout
+    assert "2 feasible, 0 infeasible, 0 undecided, 0 failed" in r.stderr

@@ -44,14 +44,18 @@ def study_progress(
 
 
 def print_summary(console: Console, title: str, summaries: Sequence[VariantSummary]) -> None:
-    """The summary as a rich table."""
+    """The summary as a rich table (compact: the counts in one column, no n; ``summary.md``
+    has every column)."""
     from rich.table import Table
 
     table = Table(title=title)
-    for h in HEADER:
-        table.add_column(h, overflow="fold")
+    heads = ("variant", "tasks", "certified", "feas/inf/und/fail", *HEADER[7:])
+    for h in heads:
+        table.add_column(h.replace(" med [q1, q3]", "\nmed [q1, q3]"), overflow="fold")
     for s in summaries:
-        table.add_row(*cells(s))
+        c = cells(s)
+        counts = "/".join(c[3:7])
+        table.add_row(*c[:3], counts, *(x.split(" (n=")[0] for x in c[7:]))
     console.print(table)
 
 

@@ -145,9 +145,11 @@ def run_study(
     are written at the end, also when interrupted (then with the rows finished so far).
     """
     d = Path(directory)
-    if not resume and read_rows(d):  # refused before a cluster is started for nothing
+    prior = read_rows(d)
+    if not resume and prior:  # refused before a cluster is started for nothing
         check_directory(d, resume)
-    serial = workers == 0 and scheduler is None
+    pending = any(prior.get(t.key, {}).get("status") in (None, Status.FAILED) for t in study.tasks)
+    serial = (workers == 0 and scheduler is None) or not pending  # nothing to do: no cluster
     with ExitStack() as stack:  # the cluster first: an unreachable one leaves no DIR behind
         client = None if serial else stack.enter_context(_client(scheduler, workers))
         n_workers = 0 if client is None else len(client.scheduler_info().get("workers", {}))

@@ -89,8 +89,10 @@ class DirectRun:
     note: str = ""
 
 
-#: ipm's BLAS threads on a machine of at most this many cores: one (bench/bench_threads.py:
-#: two threads on two cores that other processes share were 1.7-5x slower than one).
+#: ipm's BLAS threads on a machine of at most this many cores: one.  bench/bench_threads.py,
+#: 16 x 16, 2 cores: quiet, two threads took 0.89x one thread's time; beside two busy
+#: processes, 1.51x (the issue measured up to 5x): one thread gives up 11% when the machine
+#: is idle to avoid 50% and more when it is not.
 IPM_ONE_THREAD_UP_TO_CORES = 2
 
 

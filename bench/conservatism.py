@@ -41,14 +41,18 @@ BETTER = 1e-4
 
 
 def methods(reference: str) -> list[str]:
-    """The registered co-design methods under saturation other than ``reference``."""
+    """The registered co-design methods under saturation, of the same time kind, other than
+    ``reference``."""
     ref = get_method(reference)
     # one-ellipsoid methods with a paper formulation first, methods with pieces last
     order = sorted(all_methods(), key=lambda m: (m.pieces, "paper" not in m.formulations, m.name))
     return [
         m.name
         for m in order
-        if m.name != reference and m.gain == ref.gain and m.saturation == ref.saturation
+        if m.name != reference
+        and m.gain == ref.gain
+        and m.saturation == ref.saturation
+        and m.time == ref.time  # the random plants are continuous-time
     ]
 
 

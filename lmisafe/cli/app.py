@@ -136,7 +136,9 @@ def design(
     method: Annotated[
         str | None,
         typer.Option(
-            help="theorem4, corollary5, theorem3, theorem4-analysis (default: from the problem)."
+            help="design.method: theorem4, corollary5, theorem3, theorem4-analysis, "
+            "pd-sector, pd-dilated, hull, hull-vertex, dt-theorem4, ... (README: Problem file; "
+            "default: from the problem)."
         ),
     ] = None,
     objective: Annotated[

@@ -52,14 +52,23 @@ def test_from_statespace_matches_the_problem_file() -> None:
     np.testing.assert_allclose(got["controller"]["K"], ref["controller"]["K"], rtol=1e-6)
 
 
-def test_from_statespace_refuses_discrete_and_non_systems() -> None:
-    d = control.ss([[1.0]], [[1.0]], [[1.0]], [[0.0]], dt=0.1)
-    with pytest.raises(InputError) as e:
-        lmisafe.from_statespace(d, h=0.1, s=1.0)
-    assert e.value.field == "systems[0].dt"
+def test_from_statespace_discrete_systems_and_bad_input() -> None:
+    d = control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], dt=0.1)
+    prob = lmisafe.from_statespace(d, h=0.1, s=1.0, u_max=1.0)
+    assert prob.discrete and prob.time.step == 0.1
+    assert prob.method.startswith("dt-")  # a discrete default method
+    assert lmisafe.design(prob).feasible
+    c = control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    with pytest.raises(InputError) as e:  # vertices of different kinds
+        lmisafe.from_statespace([c, d], h=0.1, s=1.0)
+    assert e.value.field == "systems[*].dt"
     with pytest.raises(InputError) as e:
         lmisafe.from_statespace([d.A], h=0.1, s=1.0)
     assert e.value.field == "systems[0]"
+    for kwargs, fld in (({"u_max": "abc"}, "u_max"), ({"H": [[1, 2], [3]]}, "H")):
+        with pytest.raises(InputError) as e:
+            lmisafe.from_statespace(c, h=0.1, s=1.0, **kwargs)
+        assert e.value.field == fld
     # default python-control labels (x[0], u[0]) are not taken as names
     plain = lmisafe.from_statespace(control.ss([[-1.0]], [[1.0]], [[1.0]], [[0.0]]), h=0.1, s=1.0)
     assert plain.states[0].name == "x1"

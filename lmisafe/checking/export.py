@@ -28,9 +28,11 @@ def _array(value: Any) -> np.ndarray | None:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         return None
-    if a.ndim == 3:  # [vertex][row][col] -> row x col x vertex (MATLAB's X(:, :, i))
-        return np.moveaxis(a, 0, 2)
-    return a if a.ndim <= 2 else None
+    if a.ndim >= 3:  # [vertex][row][col] -> row x col x vertex (MATLAB's X(:, :, i)), and
+        # [piece][vertex][row][col] -> row x col x piece x vertex
+        lead = list(range(a.ndim - 2))
+        return np.moveaxis(a, lead, [k + 2 for k in lead])
+    return a
 
 
 def to_mat_dict(cert: Mapping[str, Any]) -> dict[str, Any]:
@@ -60,8 +62,12 @@ def to_mat_dict(cert: Mapping[str, Any]) -> dict[str, Any]:
     for key in ("states", "inputs"):
         if prob.get(key):
             names = np.empty(len(prob[key]), dtype=object)
-            names[:] = [sig["name"] for sig in prob[key]]
+            names[:] = [sig if isinstance(sig, str) else sig["name"] for sig in prob[key]]
             out[f"{key}_names"] = names
+    time_model = prob.get("time") or {}
+    out["time_kind"] = str(time_model.get("kind", "continuous"))
+    if time_model.get("step") is not None:
+        out["time_step"] = float(time_model["step"])
     return out
 
 
@@ -121,6 +127,9 @@ def to_latex(cert: Mapping[str, Any], digits: int = 4) -> str:
         eq("p", bar["p"])
     if "G" in mult:
         eq("G", mult["G"])
+    for k, Wk in enumerate(bar.get("W_pieces") or []):
+        if np.asarray(Wk).ndim == 2:  # a hull's pieces (per vertex: in the .mat file only)
+            eq(f"W_{{{k + 1}}}", Wk)
     for i, Gi in enumerate(mult.get("G_vertices") or []):
         eq(f"G_{{{i + 1}}}", Gi)
     if "T" in mult:

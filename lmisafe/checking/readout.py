@@ -18,7 +18,10 @@ active (I ⊆ B, B ⊆ S: the ratio max x'Mx/m over the inner set is 1 up to ``A
 for a common P when saturation cannot be active inside B, the guaranteed decay rate beta of
 V = x'Px along every vertex's linear closed loop, V(x(t)) <= V(x(0)) e^(-beta t), beta the
 smallest generalized eigenvalue of (-(A_i + B_i K)'P - P(A_i + B_i K), P) over the vertices
-(V' is affine in α, so the vertices are enough).
+(V' is affine in α, so the vertices are enough); for a discrete-time problem the factor
+rho = max over the vertices of the largest generalized eigenvalue of ((A_i + B_i K)'P(A_i +
+B_i K), P), V(x(k+1)) <= rho V(x(k)) (x'(A+BK)'P(A+BK)x = |P^(1/2)(A+BK)x|^2 is convex in
+alpha: the vertices are enough).
 
 References
 ----------
@@ -56,13 +59,21 @@ def barrier_ellipsoids(
     def ell(M: Any) -> tuple[np.ndarray, float]:
         return np.asarray(M, dtype=float), p
 
+    def inverse(W: Any) -> np.ndarray:  # the verified W; its inverse for the formulas
+        Wm = np.asarray(W, dtype=float)
+        return np.linalg.inv((Wm + np.swapaxes(Wm, -1, -2)) / 2)
+
     if "P" in bar:
         return "common", [[ell(bar["P"])]]
-    if "P_pieces" in bar:
-        pieces = np.asarray(bar["P_pieces"], dtype=float)
+    # the verifier checks W_pieces / W_vertices (the P_ are informational copies): use W
+    if "W_pieces" in bar or "P_pieces" in bar:
+        pieces = inverse(bar["W_pieces"]) if "W_pieces" in bar else np.asarray(bar["P_pieces"])
+        pieces = np.asarray(pieces, dtype=float)
         if pieces.ndim == 4:  # piece x vertex x n x n
             return "hull-vertex", [[ell(M) for M in pieces[:, i]] for i in range(pieces.shape[1])]
         return "hull", [[ell(M) for M in pieces]]
+    if "W_vertices" in bar:
+        return "vertex", [[ell(M)] for M in inverse(bar["W_vertices"])]
     if "P_vertices" in bar:
         return "vertex", [[ell(M)] for M in bar["P_vertices"]]
     raise KeyError("barrier.P, barrier.P_vertices or barrier.P_pieces")
@@ -75,7 +86,8 @@ class Readout:
     ``states``: one mapping per state (name, unit, max_abs); ``inputs``: one per input (name,
     unit, max_abs_Kx, u_max, saturation_possible); ``axes``: the semi-axes (length and unit
     direction) of each barrier ellipsoid; ``containments``: I ⊆ B and B ⊆ S ratios and
-    whether each is active; ``decay_rate`` (None when not given) and ``decay_note``.
+    whether each is active; ``decay_rate`` (None when not given; for a discrete-time problem
+    the contraction factor per step) and ``decay_note``.
     """
 
     kind: str
@@ -110,6 +122,8 @@ def _signals(prob: Mapping[str, Any], key: str, prefix: str, n: int) -> list[dic
     out = []
     for i in range(n):
         sig = given[i] if i < len(given) else {}
+        if isinstance(sig, str):  # the short form: the name alone
+            sig = {"name": sig}
         out.append({"name": sig.get("name", f"{prefix}{i + 1}"), "unit": sig.get("unit")})
     return out
 
@@ -185,12 +199,20 @@ def _decay(
     K = np.atleast_2d(np.asarray(cert["controller"]["K"], dtype=float))
     L = np.linalg.cholesky((P + P.T) / 2)
     Li = np.linalg.inv(L)
-    rate = np.inf
+    discrete = (cert["problem"].get("time") or {}).get("kind") == "discrete"
+    rate = -np.inf if discrete else np.inf
     for v in cert["problem"]["system"]["vertices"]:
         Acl = np.asarray(v["A"], dtype=float) + np.asarray(v["B"], dtype=float) @ K
-        Q = -(Acl.T @ P + P @ Acl)
-        M = Li @ Q @ Li.T
-        rate = min(rate, float(np.linalg.eigvalsh((M + M.T) / 2).min()))
+        if discrete:  # V(x+) / V(x) <= the largest generalized eigenvalue of (Acl'P Acl, P)
+            M = Li @ (Acl.T @ P @ Acl) @ Li.T
+            rate = max(rate, float(np.linalg.eigvalsh((M + M.T) / 2).max()))
+        else:
+            M = Li @ (-(Acl.T @ P + P @ Acl)) @ Li.T
+            rate = min(rate, float(np.linalg.eigvalsh((M + M.T) / 2).min()))
+    if discrete:
+        if rate >= 1:
+            return None, "not given: V = x'Px does not contract at every vertex"
+        return rate, "per step: V(x(k+1)) <= rate V(x(k)) inside B, every alpha (float)"
     if rate <= 0:
         return None, "not given: V = x'Px does not decrease at every vertex"
     return rate, "V(x(t)) <= V(x(0)) exp(-rate t) inside B, every alpha (float)"
@@ -203,5 +225,5 @@ def try_readout(cert: Mapping[str, Any]) -> Readout | None:
         return None
     try:
         return readout(cert)
-    except (KeyError, TypeError, ValueError, np.linalg.LinAlgError):
+    except (KeyError, TypeError, ValueError, AttributeError, np.linalg.LinAlgError):
         return None  # an information display: never a reason to fail a command

@@ -78,6 +78,14 @@ def guarded(json_out: bool = False) -> Iterator[None]:
             f"[red]internal error:[/] {type(e).__name__}: {e} "
             "(set LMISAFE_DEBUG=1 for the traceback)"
         )
+        if json_out:  # one JSON object whatever happens
+            emit_json(
+                {
+                    "status": Status.FAILED,
+                    "exit_code": Status.FAILED.exit_code,
+                    "message": f"internal error: {type(e).__name__}: {e}",
+                }
+            )
         raise typer.Exit(Status.FAILED.exit_code) from None
 
 
@@ -146,7 +154,7 @@ def design(
     ] = None,
     solver: Annotated[
         str | None,
-        typer.Option(help="auto (default: by size), clarabel, ipm or scs (first solver)."),
+        typer.Option(help="auto (default: by size), clarabel, ipm, qics or scs (first solver)."),
     ] = None,
     strict: StrictOpt = False,
     explain: Annotated[
@@ -173,6 +181,14 @@ def design(
         )
         if out is not None:
             check_output_dir(out)  # before any work: a bad --out is exit 2, not exit 3 later
+            if out.resolve() == file.resolve():
+                raise InputError(
+                    "",
+                    source=str(file),
+                    field="--out",
+                    expected="a certificate file other than the problem file",
+                    found=str(out),
+                )
         problem = load_problem(file, ov, strict=strict)
         print_problem_diagnostics(problem, quiet)
         chosen = get_method(problem.method)
@@ -184,15 +200,18 @@ def design(
                 "problem has no saturation section: it certifies u = Kx only"
             )
         result = run_design(problem)
+        proof = result.infeasibility  # a Farkas certificate: written like a certificate
+        if out is not None:  # before --explain's searches: the answer is kept whatever follows
+            if result.feasible and result.certificate is not None:
+                Certificate.of(result.certificate).write(out)
+            elif proof is not None:
+                Certificate.of(proof).write(out)
         why = None
         if explain:
             from lmisafe.studies.explain import explain as run_explain
 
             why = run_explain(problem, result.feasible)
         if not result.feasible or result.certificate is None:
-            proof = result.infeasibility  # a Farkas certificate: written like a certificate
-            if proof is not None and out is not None:
-                Certificate.of(proof).write(out)
             if json_out:
                 payload: dict[str, Any] = {
                     "status": result.status,
@@ -218,8 +237,6 @@ def design(
                 err.print(f"infeasibility certificate written to {out} (lmisafe verify checks it)")
             raise typer.Exit(result.return_code)
         cert = result.certificate
-        if out is not None:
-            Certificate.of(cert).write(out)
         if json_out:  # the certificate, with the status key of every --json answer first
             from lmisafe.checking.readout import try_readout
 
@@ -619,7 +636,25 @@ def export(
         for target in (mat, latex):
             if target is not None and str(target) != "-":
                 check_output_dir(target)
+        targets = [Path(t).resolve() for t in (mat, latex) if t is not None and str(t) != "-"]
+        if Path(cert).resolve() in targets or len(set(targets)) < len(targets):
+            raise InputError(
+                "",
+                source="export",
+                field="--mat/--latex",
+                expected="output files other than the certificate and each other",
+                found=", ".join(str(t) for t in targets),
+            )
         c = Certificate.read(cert)
+        if c.kind == "infeasibility":
+            raise InputError(
+                "",
+                source=str(cert),
+                field="kind",
+                expected="a barrier certificate (an infeasibility certificate has no design "
+                "to export)",
+                found="infeasibility",
+            )
         report = verify_certificate(c)
         if not report.valid:
             err.print(f"{cert}: {report.message}; nothing exported")
@@ -728,9 +763,42 @@ def _unwrap_commands() -> None:
             info.help = unwrap_help(doc)
 
 
+def _usage_errors() -> tuple[type[Exception], ...]:
+    """Click's UsageError, as the installed Typer raises it (recent Typer vendors click as
+    ``typer._click``; older ones use click itself)."""
+    import importlib
+
+    found: list[type[Exception]] = []
+    for name in ("typer._click.exceptions", "click.exceptions"):
+        try:
+            found.append(importlib.import_module(name).UsageError)
+        except (ImportError, AttributeError):
+            continue
+    return tuple(found)
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Console-script entry point."""
-    app(args=argv, prog_name="lmisafe")
+    """Console-script entry point.  With ``--json`` among the arguments, a usage error
+    (unknown option, missing argument) still leaves one JSON object on stdout."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if "--json" not in args:
+        app(args=args, prog_name="lmisafe")
+        return
+    try:
+        code = app(args=args, prog_name="lmisafe", standalone_mode=False)
+    except _usage_errors() as e:
+        e.show()  # type: ignore[attr-defined]
+        emit_json(
+            {
+                "status": Status.BAD_INPUT,
+                "exit_code": Status.BAD_INPUT.exit_code,
+                "message": e.format_message(),  # type: ignore[attr-defined]
+            }
+        )
+        sys.exit(Status.BAD_INPUT.exit_code)
+    except typer.Abort:
+        sys.exit(INTERRUPTED)
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 _unwrap_commands()  # after every command is registered (new commands go above this line)

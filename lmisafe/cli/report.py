@@ -307,7 +307,14 @@ def solver_line(s: Mapping[str, Any]) -> str:
     st = s.get("solve_time")
     attempts = s.get("attempts") or []
     first = attempts[0].get("solver", s["name"]) if attempts else s["name"]
-    chooser = "solver.name auto" if s.get("auto") else "solver.name"
+    auto = s.get("auto") or {}
+    chooser = (
+        f"solver.name {auto['replaced']} replaced: {auto.get('reason', '')}"
+        if isinstance(auto, Mapping) and auto.get("replaced")
+        else "solver.name auto"
+        if auto
+        else "solver.name"
+    )
     choice = (
         f"the first choice ({chooser})"
         if first == s["name"]

@@ -53,7 +53,8 @@ def statespace_dict(
     ``H``, ``S`` default to the identity (I = E(I, h), S = E(I, s)); ``u_max`` a number or
     one limit per input (None: no saturation); ``K`` a given gain (problem P1);
     ``states``/``inputs`` names (strings) or ``{name, unit}`` mappings.  A discrete-time
-    system (``dt`` not 0 or None) is refused: these are continuous-time methods.
+    system (python-control's ``dt`` > 0, or True) gives ``time: {kind: discrete, step: dt}``
+    (the ``dt-`` methods); every vertex must have the same ``dt``.
     """
     vertices = list(systems) if isinstance(systems, list | tuple) else [systems]
     if not vertices:
@@ -65,6 +66,7 @@ def statespace_dict(
             found="an empty list",
         )
     rows = []
+    steps: set[float | None] = set()
     for i, sys in enumerate(vertices):
         fld = f"systems[{i}]"
         if not (hasattr(sys, "A") and hasattr(sys, "B")):
@@ -76,19 +78,20 @@ def statespace_dict(
                 found=describe(sys),
             )
         dt = getattr(sys, "dt", 0)
-        if dt not in (0, None, False):
-            raise InputError(
-                "",
-                source="from_statespace",
-                field=f"{fld}.dt",
-                expected="a continuous-time system (dt = 0)",
-                found=repr(dt),
-            )
-        rows.append(
-            {
-                "A": np.asarray(sys.A, dtype=float).tolist(),
-                "B": np.asarray(sys.B, dtype=float).tolist(),
-            }
+        if dt is True:  # python-control's "discrete, step unspecified"
+            steps.add(None)
+        elif dt in (0, None, False):
+            steps.add(0.0)
+        else:
+            steps.add(_number(dt, f"{fld}.dt"))
+        rows.append({"A": _matrix(sys.A, f"{fld}.A"), "B": _matrix(sys.B, f"{fld}.B")})
+    if len(steps) > 1:
+        raise InputError(
+            "",
+            source="from_statespace",
+            field="systems[*].dt",
+            expected="one sampling time for every vertex (0: continuous)",
+            found=", ".join(sorted(repr(x) for x in steps)),
         )
     n = len(rows[0]["A"])
     eye = np.eye(n).tolist()
@@ -100,14 +103,38 @@ def statespace_dict(
     if ip is not None:
         out["inputs"] = ip
     out["system"] = {"vertices": rows}
+    (step,) = steps
+    if step != 0.0:  # a discrete-time model (lmisafe's dt- methods)
+        out["time"] = {"kind": "discrete"} | ({"step": step} if step is not None else {})
     if u_max is not None:
-        out["saturation"] = {"u_max": np.asarray(u_max, dtype=float).tolist()}
-    out["initial"] = {"H": eye if H is None else np.asarray(H, dtype=float).tolist(), "h": h}
-    out["safe"] = {"S": eye if S is None else np.asarray(S, dtype=float).tolist(), "s": s}
+        out["saturation"] = {"u_max": _matrix(u_max, "u_max")}
+    out["initial"] = {"H": eye if H is None else _matrix(H, "H"), "h": h}
+    out["safe"] = {"S": eye if S is None else _matrix(S, "S"), "s": s}
     if K is not None:
-        out["controller"] = {"K": np.atleast_2d(np.asarray(K, dtype=float)).tolist()}
+        out["controller"] = {"K": np.atleast_2d(_matrix(K, "K")).tolist()}
     if design:
         out["design"] = dict(design)
     if solver:
         out["solver"] = dict(solver)
     return out
+
+
+def _number(value: Any, fld: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InputError(
+            "", source="from_statespace", field=fld, expected="a number", found=describe(value)
+        ) from None
+
+
+def _matrix(value: Any, fld: str) -> Any:
+    """A real array as nested lists (a scalar as a number), or InputError naming ``fld``."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        found = f"dtype {value.dtype}" if isinstance(value, np.ndarray) else describe(value)
+        raise InputError(
+            "", source="from_statespace", field=fld, expected="real numbers", found=found
+        ) from None
+    return a.tolist()

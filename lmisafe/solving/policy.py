@@ -335,6 +335,7 @@ def run_policy(
         auto = {
             "chose": "clarabel",
             "reason": f"max-logdet needs exponential cones; {first} has none here",
+            "replaced": first,
         }
         first = "clarabel"
     second = fallback_for(first)

@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 from dataclasses import field as dc_field
 from typing import Any
 
+from lmisafe.errors import LmisafeError
 from lmisafe.methods import USES, get_method
 from lmisafe.model.problem import Problem
 from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
@@ -103,6 +104,15 @@ def _probe_problem(problem: Problem) -> Problem:
 
 
 def _largest_h(problem: Problem, settings: SolverSettings) -> Move:
+    if "max-h" not in get_method(problem.method).objectives:
+        return Move(
+            "initial set I",
+            "initial.h",
+            None,
+            (None, None),
+            0,
+            f"not computed: {problem.method} has no max-h objective",
+        )
     res = design(
         problem.with_changes(design=replace(problem.design, objective="max-h")), settings=settings
     )
@@ -136,9 +146,13 @@ def _smallest_scale(
     docstring: doubling or halving from 1, then bisection)."""
     solved: dict[float, DesignResult] = {}
 
+    failed = 0
+
     def probe(c: float) -> Status:
+        nonlocal failed
         res = design(_probe_problem(scaled(c)), settings=step_settings(settings))
         solved[c] = res
+        failed += res.status is Status.FAILED
         return Status.FEASIBLE if res.feasible else Status.INFEASIBLE
 
     # walk from 1 (doubling, or halving for a feasible problem) until the verdict changes
@@ -152,6 +166,10 @@ def _smallest_scale(
         else:
             bad = c
     assumed = "" if monotone_reason else " (assuming feasibility monotone in the factor)"
+    if failed:
+        assumed += (
+            f"; {failed} of {len(solved)} probes failed numerically (counted as not certified)"
+        )
     if good is None:
         return Move(
             ingredient,
@@ -204,29 +222,46 @@ def explain(
     ``feasible``: whether the problem as given was certified (the caller designed it).
     """
     method = get_method(problem.method)
-    moves = [_largest_h(problem, settings)]
+    moves = [_guarded("initial set I", "initial.h", lambda: _largest_h(problem, settings))]
     s_dir, s_reason = method.monotone_in("safe.s", problem.formulation)
     moves.append(
-        _smallest_scale(
+        _guarded(
             "safe set S",
             "safe.s",
-            lambda c: problem.with_changes(s=problem.s * c),
-            feasible,
-            s_reason if s_dir == "increasing" else None,
-            settings,
+            lambda: _smallest_scale(
+                "safe set S",
+                "safe.s",
+                lambda c: problem.with_changes(s=problem.s * c),
+                feasible,
+                s_reason if s_dir == "increasing" else None,
+                settings,
+            ),
         )
     )
     if problem.u_max is not None and method.saturation == USES:
         u_dir, u_reason = method.monotone_in("saturation.u_max", problem.formulation)
         u_max = problem.u_max
         moves.append(
-            _smallest_scale(
+            _guarded(
                 "limits u_max",
                 "saturation.u_max",
-                lambda c: problem.with_changes(u_max=u_max * c),
-                feasible,
-                u_reason if u_dir == "increasing" else None,
-                settings,
+                lambda: _smallest_scale(
+                    "limits u_max",
+                    "saturation.u_max",
+                    lambda c: problem.with_changes(u_max=u_max * c),
+                    feasible,
+                    u_reason if u_dir == "increasing" else None,
+                    settings,
+                ),
             )
         )
     return Explanation(problem.name, feasible, moves)
+
+
+def _guarded(ingredient: str, fld: str, run: Callable[[], Move]) -> Move:
+    """One row: what cannot be computed for this method (a search it does not support, a
+    solver error) is said in the row, never raised: the design itself stands."""
+    try:
+        return run()
+    except (LmisafeError, RuntimeError, ValueError) as e:
+        return Move(ingredient, fld, None, (None, None), 0, f"not computed: {e}")

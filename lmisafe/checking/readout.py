@@ -163,8 +163,12 @@ def readout(cert: Mapping[str, Any]) -> Readout:
     S = np.asarray(prob["safe"]["S"], dtype=float)
     h, s = float(prob["initial"]["h"]), float(prob["safe"]["s"])
     # I inside a hull: inside one piece is enough (a sufficient ratio); inside every B(alpha):
-    # inside every vertex's
-    inner = max(min(containment_ratio(H, h, P, p) for P, p in group) for group in groups)
+    # inside every vertex's; for vertex-dependent pieces, inside the first piece W_1(alpha) at
+    # every vertex (h H^-1 <= W_1(alpha) is linear in alpha: then at every alpha)
+    if kind == "hull-vertex":
+        inner = max(containment_ratio(H, h, *group[0]) for group in groups)
+    else:
+        inner = max(min(containment_ratio(H, h, P, p) for P, p in group) for group in groups)
     contain = []
     for name, quantity, ratio in (
         ("I ⊆ B", "max over I of x'Px/p", inner),

@@ -104,3 +104,10 @@ def test_export_refuses_an_infeasibility_certificate(tmp_path: Path) -> None:
     r = runner.invoke(app, ["export", str(proof), "--mat", str(tmp_path / "inf.mat")])
     assert r.exit_code == 2 and not (tmp_path / "inf.mat").exists()
     assert "infeasibility" in r.stderr
+
+
+def test_output_path_errors_name_their_option(tmp_path: Path) -> None:
+    src = str(ROOT / "examples" / "example2-minimal.cert.json")
+    for option in ("--latex", "--mat"):
+        r = runner.invoke(app, ["export", src, option, str(tmp_path / "no" / "x")])
+        assert r.exit_code == 2 and f"{option}:" in r.stderr

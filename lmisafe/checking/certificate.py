@@ -151,19 +151,19 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
     atomic_write(path, lambda fh: fh.write(data))
 
 
-def check_output_dir(path: str | os.PathLike[str]) -> Path:
+def check_output_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     """The directory an output file goes to, checked *before* any work is done.
 
-    InputError (exit 2) for an empty path, a path that is a directory, a missing or
-    unwritable parent directory.
+    InputError (exit 2, naming ``option``) for an empty path, a path that is a directory, a
+    missing or unwritable parent directory.
     """
     if not str(path).strip():
-        raise InputError("", field="--out", expected="a file path", found="an empty path")
+        raise InputError("", field=option, expected="a file path", found="an empty path")
     target = Path(path)
     directory = target.parent if str(target.parent) else Path(".")
 
     def fail(expected: str, found: str) -> InputError:
-        return InputError("", source=str(path), field="--out", expected=expected, found=found)
+        return InputError("", source=str(path), field=option, expected=expected, found=found)
 
     if len(target.name.encode("utf-8", "surrogateescape")) > NAME_MAX:
         raise fail(f"a file name of at most {NAME_MAX} bytes", f"{len(target.name)} characters")

@@ -423,7 +423,7 @@ def sweep(
             from lmisafe.cli.plot import figure_format
 
             figure_format(plot_out, "--plot")
-            check_output_dir(plot_out)
+            check_output_dir(plot_out, "--plot")
         if certs is not None:  # an existing writable directory, or one that can be created
             check_output_dir(certs / "certificate.json" if certs.is_dir() else certs)
         data = apply_overrides(read_problem_dict(file), list(sets or []))
@@ -633,9 +633,9 @@ def export(
             raise InputError(
                 "", source="export", field="--digits", expected="1 to 17", found=str(digits)
             )
-        for target in (mat, latex):
+        for target, option in ((mat, "--mat"), (latex, "--latex")):
             if target is not None and str(target) != "-":
-                check_output_dir(target)
+                check_output_dir(target, option)
         targets = [Path(t).resolve() for t in (mat, latex) if t is not None and str(t) != "-"]
         if Path(cert).resolve() in targets or len(set(targets)) < len(targets):
             raise InputError(

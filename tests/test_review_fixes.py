@@ -111,3 +111,13 @@ def test_output_path_errors_name_their_option(tmp_path: Path) -> None:
     for option in ("--latex", "--mat"):
         r = runner.invoke(app, ["export", src, option, str(tmp_path / "no" / "x")])
         assert r.exit_code == 2 and f"{option}:" in r.stderr
+
+
+def test_explain_stops_when_every_probe_fails() -> None:
+    from lmisafe.studies.explain import FAILED_STOP, explain
+
+    prob = load_problem(P / "example1.yaml", ["solver.time_limit=1e-6"])
+    why = explain(prob, feasible=False)
+    scaled = [m for m in why.moves if m.field != "initial.h"]
+    assert scaled and all(m.factor is None and m.solves == FAILED_STOP for m in scaled)
+    assert all("failed numerically" in m.note for m in scaled)

@@ -50,6 +50,8 @@ __all__ = ["REL_TOL", "SCALE_RANGE", "Explanation", "Move", "explain"]
 REL_TOL = 1e-3
 #: The factors tried: from 1/SCALE_RANGE to SCALE_RANGE.
 SCALE_RANGE = 2.0**20
+#: A search whose first this many probes all fail numerically stops without an answer.
+FAILED_STOP = 3
 
 
 @dataclass
@@ -165,6 +167,15 @@ def _smallest_scale(
             good = c
         else:
             bad = c
+        if failed >= FAILED_STOP and failed == len(solved):  # every probe failed: no answer
+            return Move(
+                ingredient,
+                fld,
+                None,
+                (None, None),
+                len(solved),
+                f"not computed: the first {failed} probes failed numerically",
+            )
     assumed = "" if monotone_reason else " (assuming feasibility monotone in the factor)"
     if failed:
         assumed += (

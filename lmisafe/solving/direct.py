@@ -201,9 +201,22 @@ def solve_direct(
             )
         else:
             threads = opts.pop("threads", None) or ipm_threads()
+            terms = None
+            if opts.get("structure", True):
+                from lmisafe.solving.structure import lmi_terms
+
+                terms = lmi_terms(prob, chain, inverse, var_id, q.size, len(dims.psd))
             with blas_threads(threads):
                 res = ipm.solve(
-                    q, A, np.atleast_1d(b), dims.zero, dims.nonneg, list(dims.psd), opts, verbose
+                    q,
+                    A,
+                    np.atleast_1d(b),
+                    dims.zero,
+                    dims.nonneg,
+                    list(dims.psd),
+                    opts,
+                    verbose,
+                    structure=terms,
                 )
         status, x, n_it, t_solve = res.status, res.x, res.iterations, res.solve_time
         obj_val = res.obj_val

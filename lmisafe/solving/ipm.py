@@ -69,10 +69,14 @@ programming" (1999), sec. 4 (the Schur complement).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
+
+from lmisafe.solving.congruence import CongruenceSchur, Term, check_terms
 
 __all__ = ["SETTINGS", "IPMResult", "dense_bytes", "solve"]
 
@@ -86,6 +90,7 @@ SETTINGS: dict[str, Any] = {
     "refine": 1,
     "stall_window": 12,
     "max_time": None,  # seconds from the call (None: no limit); then no verdict
+    "structure": True,  # use checked congruence terms for the Schur complement
 }
 
 SQRT2 = float(np.sqrt(2.0))
@@ -121,7 +126,7 @@ class _Cone:
     column, off-diagonal entries times sqrt(2), so svec(X)'svec(Y) = trace(X Y).
     """
 
-    def __init__(self, n: int, A: np.ndarray, b: np.ndarray) -> None:
+    def __init__(self, n: int, A: sp.csr_array, b: np.ndarray) -> None:
         self.n = n
         # column-major upper triangle: (i, j) with i <= j, ordered by j, then i
         self.iu = np.array([i for j in range(n) for i in range(j + 1)], dtype=np.intp)
@@ -138,7 +143,7 @@ class _Cone:
         makes them about 1.7x faster than one product over all columns), built on first use."""
         if self._chunks is None:
             n, m = self.n, self.A.shape[1]
-            vals = self.A / self.w[:, None]
+            vals = self.A.toarray() / self.w[:, None]
             self._chunks = []
             for a in range(0, m, CHUNK):
                 b = min(m, a + CHUNK)
@@ -166,45 +171,68 @@ def _min_step(lam: np.ndarray, d: np.ndarray) -> float:
 
 
 class _Scaled:
-    """The problem after eliminating equalities and scaling (see :func:`solve`)."""
+    """The problem after eliminating equalities and scaling (see :func:`solve`); the PSD
+    cones with checked congruence terms (``structure``, :mod:`lmisafe.solving.congruence`)
+    get their Schur blocks from those, the others from their data."""
 
     def __init__(
-        self, c: np.ndarray, A: np.ndarray, b: np.ndarray, zero: int, nonneg: int, psd: list[int]
+        self,
+        c: np.ndarray,
+        A: sp.csr_array,
+        b: np.ndarray,
+        zero: int,
+        nonneg: int,
+        psd: list[int],
+        structure: list[list[Term] | None] | None = None,
     ) -> None:
         m0 = A.shape[1]
         self.x_p = np.zeros(m0)
         self.N: np.ndarray | None = None
         self.c_const = 0.0
         self.consistent = True
+        structure = structure if structure is not None and not zero else [None] * len(psd)
         if zero:  # x = x_p + N xi spans {x : A_eq x = b_eq}
-            Aeq, beq = A[:zero], b[:zero]
+            Ad = A.toarray()
+            Aeq, beq = Ad[:zero], b[:zero]
             U, sv, Vt = np.linalg.svd(Aeq, full_matrices=True)
             rank = int((sv > sv.max() * 1e-12 * max(Aeq.shape)).sum()) if sv.size else 0
             self.x_p = Vt[:rank].T @ ((U[:, :rank].T @ beq) / sv[:rank])
             res = np.linalg.norm(Aeq @ self.x_p - beq)
             self.consistent = bool(res <= 1e-9 * max(1.0, float(np.linalg.norm(beq))))
             self.N = Vt[rank:].T
-            b = b[zero:] - A[zero:] @ self.x_p
+            b = b[zero:] - Ad[zero:] @ self.x_p
             self.c_const = float(c @ self.x_p)
             c = self.N.T @ c
-            A = A[zero:] @ self.N
+            A = sp.csr_array(Ad[zero:] @ self.N)
         self.m = m = A.shape[1]
-        self.colscale = np.linalg.norm(A, axis=0)
+        self.colscale = np.sqrt(np.asarray(A.multiply(A).sum(axis=0)).ravel())
         self.colscale[self.colscale == 0] = 1.0
-        A = A / self.colscale
+        A = sp.csr_array(A.multiply(1.0 / self.colscale[None, :]))
         c = c / self.colscale
-        rs = np.linalg.norm(A[:nonneg], axis=1)
+        lp = A[:nonneg].toarray()
+        rs = np.linalg.norm(lp, axis=1)
         rs[rs == 0] = 1.0
-        self.lp_A = A[:nonneg] / rs[:, None]
+        self.lp_A = lp / rs[:, None]
         self.lp_b = b[:nonneg] / rs
         self.cones: list[_Cone] = []
+        structured: list[list[Term]] = []
+        self.structured: list[int] = []  # cones with checked terms, and their scales
+        self.kscale: list[float] = []
         off = nonneg
-        for k in psd:
+        for j, k in enumerate(psd):
             r = k * (k + 1) // 2
             Aj, bj = A[off : off + r], b[off : off + r]
-            sc = float(np.linalg.norm(Aj)) or 1.0
-            self.cones.append(_Cone(k, Aj / sc, bj / sc))
+            sc = float(np.sqrt((Aj.data**2).sum())) or 1.0
+            cone = _Cone(k, sp.csr_array(Aj / sc), bj / sc)
+            terms = structure[j]
+            if terms is not None and check_terms(terms, self._unscaled(cone, sc), m):
+                structured.append(terms)
+                self.structured.append(j)
+                self.kscale.append(sc)
+            self.cones.append(cone)
             off += r
+        self.congruence = CongruenceSchur(m, structured) if structured else None
+        self.dense = [j for j in range(len(psd)) if j not in set(self.structured)]
         self.cscale = max(1.0, float(np.linalg.norm(c)))
         self.c = c / self.cscale
         self.degree = nonneg + sum(psd)
@@ -213,8 +241,12 @@ class _Scaled:
             1.0, float(np.sqrt(self.lp_b @ self.lp_b + sum(k.b @ k.b for k in self.cones)))
         )
         self.cnorm = max(1.0, float(np.linalg.norm(self.c)))
-        self.rows = sum(cone.A.shape[0] for cone in self.cones)
+        self.rows = sum(self.cones[j].A.shape[0] for j in self.dense)
         self._G = np.empty((self.rows, m))
+
+    def _unscaled(self, cone: _Cone, sc: float) -> Callable[[np.ndarray], np.ndarray]:
+        """x -> the cone's matrix A_j x in the caller's (unscaled) variables and units."""
+        return lambda x: cone.mat(cone.A @ (x * self.colscale)) * sc
 
     # A x and A' z, by blocks: (orthant part, [PSD matrices])
     def Aop(self, x: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -228,10 +260,17 @@ class _Scaled:
 
     def schur(self, d_l: np.ndarray, Ts: list[np.ndarray]) -> np.ndarray:
         """M = A_l' diag(d_l) A_l + sum_j G_j' G_j, G_j = svec(T_j A_j(.) T_j') (module doc):
-        two matrix products per chunk of columns, then one symmetric product for all cones."""
+        two matrix products per chunk of columns, then one symmetric product for all cones;
+        the cones with congruence terms through :class:`CongruenceSchur` instead."""
         M = (self.lp_A.T * d_l) @ self.lp_A
+        if self.congruence is not None:
+            Mx = np.zeros_like(M)
+            Vs = [Ts[j].T @ Ts[j] / sc for j, sc in zip(self.structured, self.kscale, strict=True)]
+            self.congruence.add(Mx, Vs)
+            M += Mx / np.outer(self.colscale, self.colscale)
         off = 0
-        for cone, T in zip(self.cones, Ts, strict=True):
+        for j in self.dense:
+            cone, T = self.cones[j], Ts[j]
             n, r = cone.n, cone.A.shape[0]
             G = self._G[off : off + r]
             for a, b, F in cone.chunks():
@@ -239,7 +278,8 @@ class _Scaled:
                 G2 = np.matmul(T, G1)  # (T A_p) T' (contracting the second index)
                 np.multiply(G2.reshape(n * n, b - a)[cone.sidx], cone.w[:, None], out=G[:, a:b])
             off += r
-        M += self._G.T @ self._G
+        if self.dense:
+            M += self._G.T @ self._G
         return M
 
     def unscale(self, x: np.ndarray) -> np.ndarray:
@@ -436,16 +476,23 @@ def solve(
     psd: list[int],
     settings: dict[str, Any] | None = None,
     verbose: bool = False,
+    structure: list[list[Term] | None] | None = None,
 ) -> IPMResult:
     """Solve ``min c'x s.t. A x + s = b, s in {0}^zero x R_+^nonneg x PSD(psd[0]) x ...``.
 
     ``A`` may be a scipy sparse matrix or an array; rows in cvxpy's Clarabel order (zero
-    cone, orthant, then each PSD cone's svec).  See the module docstring for the method and
-    the statuses.
+    cone, orthant, then each PSD cone's svec).  ``structure``: per PSD cone, congruence
+    terms of its linear part (:mod:`lmisafe.solving.congruence`) or None; each is checked
+    against the cone's data and used for its Schur block only if it reproduces it.  See the
+    module docstring for the method and the statuses.
     """
     opts = {**SETTINGS, **(settings or {})}
     t0 = time.perf_counter()
-    A = A.toarray() if hasattr(A, "toarray") else np.array(A, dtype=float)
+    A = (
+        sp.csr_array(A, dtype=float)
+        if hasattr(A, "toarray")
+        else sp.csr_array(np.array(A, dtype=float))
+    )
     b = np.asarray(b, dtype=float)
     c = np.asarray(c, dtype=float)
     rows = zero + nonneg + sum(k * (k + 1) // 2 for k in psd)
@@ -453,7 +500,7 @@ def solve(
         raise ValueError("ipm: inconsistent problem dimensions")
     if nonneg + len(psd) == 0:
         raise ValueError("ipm: the program has no inequality (no orthant, no PSD cone)")
-    P = _Scaled(c, A, b, zero, nonneg, psd)
+    P = _Scaled(c, A, b, zero, nonneg, psd, structure if opts["structure"] else None)
     if not P.consistent or P.m == 0:
         # the equalities, as numerically reduced, have no solution or fix x: not a proof of
         # anything, so no verdict (the caller's fallback decides)
@@ -469,7 +516,7 @@ def solve(
         )
 
     # initial point (CVXOPT's): least-squares x and z, shifted into the cone interior
-    L0 = _cholesky(P.lp_A.T @ P.lp_A + sum(k.A.T @ k.A for k in P.cones))
+    L0 = _cholesky(P.lp_A.T @ P.lp_A + sum((k.A.T @ k.A).toarray() for k in P.cones))
     x = _chol_solve(L0, P.lp_A.T @ P.lp_b + sum(k.A.T @ k.b for k in P.cones))
     axl, axs = P.Aop(x)
     s = _into_cone(_Vec(P.lp_b - axl, [B - a for B, a in zip(P.bmats, axs, strict=True)]))
@@ -537,6 +584,7 @@ def solve(
             break
         x, s, z = x + step * dx, s.plus(step, ds), z.plus(step, dz)
 
+    info["structured_cones"] = float(len(P.structured))
     xs = x if status == "optimal" else None
     if status not in ("optimal", "infeasible") and best is not None:
         status, xs, info = "optimal_inaccurate", best[1], best[2]

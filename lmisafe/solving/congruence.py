@@ -1,0 +1,197 @@
+"""The Schur complement of LMIs given as sums of congruence terms: :class:`CongruenceSchur`.
+
+Why
+---
+ipm's Newton step needs, per PSD cone j of order k and at every iteration, the m x m block
+``M_pq = tr(F_p V F_q V)`` (F_p the cone's matrix for variable p, V = T'T the NT scaling;
+:mod:`lmisafe.solving.ipm`).  Formed from the data as a Gram matrix of the k(k+1)/2 rows
+``svec(T F_p T')`` it costs about ``k^2 m^2 / 2`` flops per cone: at n_x = 48, N = 16 (m =
+1,370, k = 50) 38 GFlop per iteration, 72 % of the solve (profile in docs/benchmarks.md).
+
+But the LMIs of Theorem 4 are not arbitrary data.  Each is a sum of *congruence terms* in
+the matrix variables X_s (W, R, Z, diag(y)):
+
+    F(x) = F_0 + sum_s L_s X_s M_s'          e.g. (26): A_i W + W A_i' + B_i R + R'B_i' + ...
+
+(placed in blocks: L_s, M_s are k x a_s and k x b_s; the transposed terms are terms too).
+Then, by cyclicity of the trace,
+
+    tr(F(X) V F(Y) V) = sum_{s,t} tr(X_s P_st Y_t Q_st),  P_st = M_s'V L_t,  Q_st = M_t'V L_s,
+
+and ``tr(X P Y Q) = sum X[i,j] P[j,k] Y[k,l] Q[l,i]``: the block of M between the entries
+of X_s and of Y_t is ``K[(i,j),(k,l)] = sum_c P_c[j,k] Q_c[l,i]``, summed over every cone c
+and term pair with the same two variables.  That sum is *one* matrix product with inner
+dimension (cones x term pairs): at n_x = 48 the W-W block is (48^2 x 64) @ (64 x 48^2),
+0.7 GFlop, instead of 38.  The entries of X_s are mapped to the program's columns by an
+index map ``e_s`` (``e_s[i, j]`` = the column of the variable entry, -1 for a structural
+zero such as the off-diagonal of diag(y)), so a symmetric W's (i, j) and (j, i) land on one
+column.
+
+The terms are *hints*: :func:`check_terms` compares them with the cone's own data on random
+points, and a cone whose terms do not reproduce it exactly (to rounding) is left to ipm's
+dense path.  Tested (tests/test_congruence.py) against the dense Gram matrix.
+
+References
+----------
+K. Fujisawa, M. Kojima, K. Nakata, "Exploiting sparsity in primal-dual interior-point
+methods for semidefinite programming", Math. Program. 79 (1997) (the Schur complement from
+the data's structure).  K. C. Toh, M. J. Todd, R. H. Tutuncu, SDPT3 (1999), sec. 4.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["CongruenceSchur", "Term", "check_terms", "terms_matrix"]
+
+#: One congruence term (L, e, M): the matrix L X M' with X[i, j] = x[e[i, j]] (0 where e < 0);
+#: L is k x a, e is a x b (integers), M is k x b.
+Term = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _x_of(e: np.ndarray, x: np.ndarray) -> np.ndarray:
+    X = np.zeros(e.shape)
+    on = e >= 0
+    X[on] = x[e[on]]
+    return X
+
+
+def terms_matrix(terms: Sequence[Term], x: np.ndarray) -> np.ndarray:
+    """sum_s L_s X_s(x) M_s' (the linear part of the LMI at x)."""
+    k = terms[0][0].shape[0]
+    out = np.zeros((k, k))
+    for L, e, M in terms:
+        out += L @ _x_of(e, x) @ M.T
+    return out
+
+
+def check_terms(
+    terms: Sequence[Term], mat_of: Callable[[np.ndarray], np.ndarray], m: int, rtol: float = 1e-10
+) -> bool:
+    """Whether the terms reproduce a cone's linear part ``mat_of(x)`` (a k x k matrix, up to
+    its sign) at two random points; the terms are only a hint until this holds."""
+    if not terms:
+        return False
+    k = terms[0][0].shape[0]
+    for L, e, M in terms:
+        if L.shape[0] != k or M.shape[0] != k or e.shape != (L.shape[1], M.shape[1]):
+            return False
+        if e.size and int(e.max()) >= m:
+            return False
+    rng = np.random.default_rng(20261215)
+    sign = 0.0
+    for _ in range(2):
+        x = rng.standard_normal(m)
+        want, got = mat_of(x), terms_matrix(terms, x)
+        if want.shape != got.shape:
+            return False
+        scale = max(float(np.abs(want).max()), 1e-300)
+        for s in (1.0, -1.0) if sign == 0.0 else (sign,):
+            if float(np.abs(want - s * got).max()) <= rtol * scale:
+                sign = s
+                break
+        else:
+            return False
+    return True
+
+
+def _occurrences(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """For an index map: its distinct columns u and the entries holding each (see
+    :attr:`CongruenceSchur.occ`); weight None when every column has exactly r entries."""
+    i, j = np.nonzero(e >= 0)
+    x = e[i, j]
+    order = np.argsort(x, kind="stable")
+    i, j, x = i[order], j[order], x[order]
+    u, first, counts = np.unique(x, return_index=True, return_counts=True)
+    r = int(counts.max()) if counts.size else 1
+    rank = np.arange(x.size) - np.repeat(first, counts)
+    I = np.repeat(i[first][:, None], r, axis=1)
+    J = np.repeat(j[first][:, None], r, axis=1)
+    w = np.zeros((u.size, r))
+    row = np.repeat(np.arange(u.size), counts)
+    I[row, rank], J[row, rank], w[row, rank] = i, j, 1.0
+    return u, I, J, (None if np.all(w == 1.0) else w)
+
+
+def _weighted(parts: list[np.ndarray], w: np.ndarray | None, axis: int) -> np.ndarray:
+    """sum_r w[:, r] * parts[r], the weights along ``axis`` (all 1 for None)."""
+    out = parts[0] if w is None else _scale(parts[0], w[:, 0], axis)
+    for r in range(1, len(parts)):
+        out = out + (parts[r] if w is None else _scale(parts[r], w[:, r], axis))
+    return out
+
+
+def _scale(a: np.ndarray, w: np.ndarray, axis: int) -> np.ndarray:
+    shape = [1] * a.ndim
+    shape[axis] = -1
+    return a * w.reshape(shape)
+
+
+class CongruenceSchur:
+    """``sum_j [tr(F_p V_j F_q V_j)]_pq`` for cones whose linear parts are congruence terms
+    (module docstring); :meth:`add` adds it to an m x m matrix for given V_j.
+
+    Cones with the same terms up to the values of L and M (the N vertices of (26)) are
+    stacked, so each term pair costs one batched product over those cones."""
+
+    def __init__(self, m: int, cones: Sequence[Sequence[Term]]) -> None:
+        self.m = m
+        keys: dict[tuple[tuple[int, ...], bytes], int] = {}
+        self.maps: list[np.ndarray] = []  # index map per id
+        #: per index map: its columns u (sorted) and, per column, the entries (i, j) that hold
+        #: it (padded to the largest count r with weight 0): (u, I, J, weight), I, J: (len u, r)
+        self.occ: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = []
+        batches: dict[tuple[Any, ...], list[int]] = {}
+        ids: list[list[int]] = []
+        for j, terms in enumerate(cones):
+            row = []
+            for _, e, _ in terms:
+                e = np.ascontiguousarray(e, dtype=np.intp)
+                key = (e.shape, e.tobytes())
+                if key not in keys:
+                    keys[key] = len(self.maps)
+                    self.maps.append(e)
+                    self.occ.append(_occurrences(e))
+                row.append(keys[key])
+            ids.append(row)
+            k = terms[0][0].shape[0]
+            batches.setdefault((k, tuple(row)), []).append(j)
+        #: per batch: the cones' positions, the index-map ids, L and M stacked over the cones
+        self.batches: list[tuple[list[int], list[int], list[np.ndarray], list[np.ndarray]]] = []
+        for (_, row), members in batches.items():
+            Ls = [
+                np.stack([np.asarray(cones[j][s][0], float) for j in members])
+                for s in range(len(row))
+            ]
+            Ms = [
+                np.stack([np.asarray(cones[j][s][2], float) for j in members])
+                for s in range(len(row))
+            ]
+            self.batches.append((members, list(row), Ls, Ms))
+
+    def add(self, out: np.ndarray, Vs: Sequence[np.ndarray]) -> None:
+        """out += sum over the cones of tr(F_p V F_q V) (V = ``Vs[j]``, symmetric)."""
+        groups: dict[tuple[int, int], tuple[list[np.ndarray], list[np.ndarray]]] = {}
+        for members, row, Ls, Ms in self.batches:
+            V = np.stack([Vs[j] for j in members])
+            MV = [np.matmul(M.transpose(0, 2, 1), V) for M in Ms]  # M_s' V, (c, b_s, k)
+            for s, es in enumerate(row):
+                for t, et in enumerate(row):
+                    Ps, Qs = groups.setdefault((es, et), ([], []))
+                    Ps.append(np.matmul(MV[s], Ls[t]))  # P_st = M_s' V L_t  (c, b_s, a_t)
+                    Qs.append(np.matmul(MV[t], Ls[s]))  # Q_st = M_t' V L_s  (c, b_t, a_s)
+        for (es, et), (Ps, Qs) in groups.items():
+            a_s, b_s = self.maps[es].shape
+            a_t, b_t = self.maps[et].shape
+            P = np.concatenate(Ps).reshape(-1, b_s * a_t)  # [c, (j, k)]
+            Q = np.concatenate(Qs).transpose(0, 2, 1).reshape(-1, a_s * b_t)  # [c, (i, l)]
+            K = (Q.T @ P).reshape(a_s, b_t, b_s, a_t)  # [i, l, j, k]
+            us, Is, Js, ws = self.occ[es]
+            ut, It, Jt, wt = self.occ[et]
+            # sum over the entries (i, j) of column p, then over the entries (k, l) of q
+            G = _weighted([K[Is[:, r], :, Js[:, r], :] for r in range(Is.shape[1])], ws, 0)
+            G2 = _weighted([G[:, Jt[:, r], It[:, r]] for r in range(It.shape[1])], wt, 1)
+            out[np.ix_(us, ut)] += G2  # G: [p, l, k], G2: [p, q]

@@ -1,0 +1,181 @@
+"""ipm's structured Schur complement (issue 21): congruence terms read from the cvxpy
+expressions (:mod:`lmisafe.solving.structure`) and the Schur blocks they give
+(:mod:`lmisafe.solving.congruence`).
+
+The reference is ipm's dense Gram matrix of the same data: at random scalings both must
+agree to rounding, terms that do not reproduce a cone's data must be refused (that cone
+then takes the dense path), and the solver must take the same iterates either way.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import lmisafe
+from lmisafe._cvxpy import import_cvxpy
+from lmisafe.methods import get_method
+from lmisafe.solving import ipm
+from lmisafe.solving.congruence import CongruenceSchur, check_terms, terms_matrix
+from lmisafe.solving.settings import SolverSettings
+from lmisafe.solving.structure import lmi_terms
+from lmisafe.studies.generate import rand_problem
+
+PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+
+
+def compiled(problem: Any) -> tuple[Any, dict[str, Any], list[Any]]:
+    """The formulation's cvxpy Problem compiled for Clarabel, and its congruence terms."""
+    cp = import_cvxpy()
+    import cvxpy.settings as s
+    from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
+
+    f = get_method(problem.method).formulate(problem)
+    prob = f.cvx_problem()
+    data, chain, inv = prob.get_problem_data(cp.CLARABEL)
+    dims = data[ConicSolver.DIMS]
+    m = data[s.A].shape[1]
+    terms = lmi_terms(prob, chain, inv, inv[-1][chain.solver.VAR_ID], m, len(dims.psd))
+    prog = {
+        "c": data[s.C],
+        "A": sp.csr_array(data[s.A]),
+        "b": data[s.B],
+        "zero": dims.zero,
+        "nonneg": dims.nonneg,
+        "psd": list(dims.psd),
+    }
+    return f, prog, terms
+
+
+def scaled(prog: dict[str, Any], terms: list[Any] | None) -> Any:
+    return ipm._Scaled(
+        prog["c"], prog["A"], prog["b"], prog["zero"], prog["nonneg"], prog["psd"], terms
+    )
+
+
+def random_scalings(psd: list[int], seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    return [rng.standard_normal((k, k)) + 3 * np.eye(k) for k in psd]
+
+
+@pytest.mark.parametrize(
+    ("formulation", "seed"), [("exact", 1), ("paper", 2)], ids=["exact", "paper"]
+)
+def test_theorem4_every_lmi_structured(formulation: str, seed: int) -> None:
+    """Theorem 4's LMIs -- (26) per vertex, (27) per input, the containments -- all come out
+    as congruence terms that reproduce the compiled data."""
+    d = rand_problem(6, 3, 2, seed)
+    d["design"] = {"formulation": formulation}
+    _, prog, terms = compiled(lmisafe.problem_from_dict(d))
+    assert all(t is not None for t in terms)
+    P = scaled(prog, terms)
+    assert P.structured == list(range(len(prog["psd"])))
+    assert P.dense == []
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_structured_schur_equals_dense(seed: int) -> None:
+    """The Schur complement from the terms equals the dense Gram matrix of the same data,
+    at random (non-symmetric, well-conditioned) scalings T: relative 1e-12."""
+    d = rand_problem(5, 3, 2, seed)
+    _, prog, terms = compiled(lmisafe.problem_from_dict(d))
+    Ts = random_scalings(prog["psd"], seed)
+    d_l = np.random.default_rng(seed).uniform(0.5, 2.0, prog["nonneg"])
+    M_dense = scaled(prog, None).schur(d_l, Ts)
+    M_kron = scaled(prog, terms).schur(d_l, Ts)
+    assert np.abs(M_kron - M_dense).max() <= 1e-12 * np.abs(M_dense).max()
+
+
+def test_wrong_terms_are_refused() -> None:
+    """A term that does not reproduce its cone (one entry of L changed) is refused: that
+    cone takes the dense path and the Schur complement is still the dense one."""
+    d = rand_problem(4, 2, 1, 3)
+    _, prog, terms = compiled(lmisafe.problem_from_dict(d))
+    j = 2  # a vertex LMI (26)
+    bad = [list(t) for t in terms]
+    L, e, M = bad[j][0]
+    L = L.copy()
+    L.flat[int(np.argmax(np.abs(L)))] *= 1.0 + 1e-6
+    bad[j][0] = (L, e, M)
+    P = scaled(prog, bad)
+    assert j not in P.structured and j in P.dense
+    Ts = random_scalings(prog["psd"], 4)
+    d_l = np.ones(prog["nonneg"])
+    M_dense = scaled(prog, None).schur(d_l, Ts)
+    assert np.abs(P.schur(d_l, Ts) - M_dense).max() <= 1e-12 * np.abs(M_dense).max()
+
+
+def test_check_terms_sign_and_shape() -> None:
+    """check_terms accepts the cone's linear part up to its sign, and refuses terms of the
+    wrong order or pointing past the program's columns."""
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((3, 3))
+    e = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
+    terms = [(A, e, np.eye(3)), (np.eye(3), e, A)]  # A X + X A'
+    assert check_terms(terms, lambda x: -terms_matrix(terms, x), 6)
+    assert not check_terms(terms, lambda x: 2 * terms_matrix(terms, x), 6)
+    assert not check_terms(terms, lambda x: terms_matrix(terms, x), 5)  # column 5 >= m
+    assert not check_terms([(A[:2], e, np.eye(3))], lambda x: np.zeros((3, 3)), 6)
+
+
+def test_congruence_schur_against_definition() -> None:
+    """tr(F_p V F_q V) from its definition, F_p = dF/dx_p, for F(x) = A X + X A' + B Y + Y'B'
+    with X symmetric (shared columns) and Y a general 3 x 2 block."""
+    rng = np.random.default_rng(5)
+    A, B = rng.standard_normal((5, 3)), rng.standard_normal((5, 3))
+    J = np.zeros((5, 3))
+    J[:3] = np.eye(3)
+    Jy = np.zeros((5, 2))
+    Jy[3:] = np.eye(2)
+    ex = np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]])
+    ey = np.arange(6, 12).reshape(3, 2)
+    terms = [(A, ex, J), (J, ex, A), (B, ey, Jy), (Jy, ey.T, B)]
+    m = 12
+    F = [terms_matrix(terms, np.eye(m)[p]) for p in range(m)]
+    X = rng.standard_normal((5, 5))
+    V = X @ X.T + np.eye(5)
+    want = np.array([[np.trace(F[p] @ V @ F[q] @ V) for q in range(m)] for p in range(m)])
+    got = np.zeros((m, m))
+    CongruenceSchur(m, [terms]).add(got, [V])
+    assert np.abs(got - want).max() <= 1e-12 * np.abs(want).max()
+
+
+def test_unsupported_lmi_has_no_terms() -> None:
+    """An LMI the walk does not know (an elementwise product with a matrix) gets None, and
+    the others keep their terms."""
+    cp = import_cvxpy()
+    import cvxpy.settings as s
+    from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
+
+    W = cp.Variable((3, 3), symmetric=True)
+    C = np.arange(9.0).reshape(3, 3) + 1
+    prob = cp.Problem(cp.Minimize(cp.trace(W)), [W >> np.eye(3), cp.multiply(C + C.T, W) >> 0])
+    data, chain, inv = prob.get_problem_data(cp.CLARABEL)
+    dims = data[ConicSolver.DIMS]
+    terms = lmi_terms(
+        prob, chain, inv, inv[-1][chain.solver.VAR_ID], data[s.A].shape[1], len(dims.psd)
+    )
+    assert terms[0] is not None and terms[1] is None
+
+
+def _design(path: Path, structure: bool) -> Any:
+    problem = lmisafe.load_problem(path, overrides=["solver.name=ipm", "solver.fallback=false"])
+    settings = SolverSettings(ipm={"structure": structure})
+    return lmisafe.design(problem, settings=settings)
+
+
+@pytest.mark.parametrize("name", ["example1.yaml", "example2.yaml", "cartpole.yaml"])
+def test_design_same_with_and_without_structure(name: str) -> None:
+    """Through the pipeline with ``solver.name: ipm``: the same verified verdict and the same
+    barrier (relative 1e-6) with the structured and the dense Schur complement."""
+    a, b = _design(PROBLEMS / name, True), _design(PROBLEMS / name, False)
+    assert a.status == b.status == "feasible"
+    assert a.report is not None and a.report.valid
+    assert a.certificate is not None and b.certificate is not None
+    Pa = np.array(a.certificate["barrier"]["P"])
+    Pb = np.array(b.certificate["barrier"]["P"])
+    assert np.abs(Pa - Pb).max() <= 1e-6 * np.abs(Pb).max()

@@ -87,6 +87,9 @@ class DirectRun:
     compile_time: float
     wall_time: float
     note: str = ""
+    #: ipm's "infeasible": its dual iterate in the compiled program's rows (orthant, then the
+    #: PSD svec blocks), the proposal :func:`lmisafe.solving.farkas.dual_ray` checks first
+    ray: Any = None
 
 
 #: ipm's BLAS threads on a machine of at most this many cores: one.  bench/bench_threads.py,
@@ -219,7 +222,7 @@ def solve_direct(
                     structure=terms,
                 )
         status, x, n_it, t_solve = res.status, res.x, res.iterations, res.solve_time
-        obj_val = res.obj_val
+        obj_val, ray = res.obj_val, getattr(res, "ray", None)
         if status == "infeasible" and backend == "ipm":
             note = (
                 "ipm: Farkas test on the dual iterate, no solution with |x| < "
@@ -232,6 +235,7 @@ def solve_direct(
                 f"{res.info['pres']:.1e}, dual {res.info['dres']:.1e}"
             )
     else:
+        ray = None
         P = sp.triu(data[s.P]).tocsc() if stash is None and s.P in data else None
         if P is None:
             P = sp.csc_array((q.size, q.size))
@@ -266,4 +270,5 @@ def solve_direct(
         t1 - t0,
         time.perf_counter() - t0,
         note,
+        ray if status == "infeasible" else None,
     )

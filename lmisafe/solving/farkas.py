@@ -13,6 +13,7 @@ whether it proves anything: this module only proposes).
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -47,15 +48,83 @@ def _into_cone(value: Any, psd: bool) -> np.ndarray:
     return np.maximum(np.atleast_1d(Z).reshape(-1), 0.0)
 
 
-def dual_ray(form: Formulation, bounded: bool) -> dict[str, Any] | None:
-    """Name -> dual (lists) for the formulation's program (plain or ``bounded``), normalized
-    to c_0 = -1, or ``None`` when Clarabel returns no infeasibility ray for it."""
-    cp = import_cvxpy()
+def rows_to_duals(cons: list[Any], rows: np.ndarray) -> list[np.ndarray] | None:
+    """A dual vector over a compiled program's rows (orthant rows, then each PSD cone's svec,
+    as cvxpy stuffs them: constraints in order within each cone type) as one dual per
+    constraint, or None when the rows do not match the constraints one to one."""
+    from cvxpy.constraints.nonpos import Inequality, NonNeg
     from cvxpy.constraints.psd import PSD
+
+    lin = [c for c in cons if isinstance(c, (Inequality, NonNeg))]
+    psd = [c for c in cons if isinstance(c, PSD)]
+    if len(lin) + len(psd) != len(cons):
+        return None
+    sizes = [int(np.prod(c.shape)) if c.shape else 1 for c in lin]
+    sizes += [c.shape[0] * (c.shape[0] + 1) // 2 for c in psd]
+    if sum(sizes) != rows.size:
+        return None
+    out: dict[int, np.ndarray] = {}
+    off = 0
+    for c in lin:
+        k = int(np.prod(c.shape)) if c.shape else 1
+        out[id(c)] = rows[off : off + k].reshape(c.shape or (), order="F")
+        off += k
+    for c in psd:
+        n = c.shape[0]
+        iu = np.array([i for j in range(n) for i in range(j + 1)], dtype=np.intp)
+        ju = np.array([j for j in range(n) for _ in range(j + 1)], dtype=np.intp)
+        v = rows[off : off + iu.size] / np.where(iu == ju, 1.0, np.sqrt(2.0))
+        Z = np.zeros((n, n))
+        Z[iu, ju] = v
+        Z[ju, iu] = v
+        out[id(c)] = Z
+        off += iu.size
+    return [out[id(c)] for c in cons]
+
+
+def _normalized(
+    raw: list[Any], cons: list[Any], program: Any, names: list[str]
+) -> dict[str, Any] | None:
+    """Each dual moved into its cone, the whole scaled to c_0 = -1 (None if c_0 >= 0)."""
+    from cvxpy.constraints.psd import PSD
+
+    Zs = [_into_cone(r, isinstance(c, PSD)) for r, c in zip(raw, cons, strict=True)]
+    c0 = sum(float(np.sum(Z * b.constant)) for Z, b in zip(Zs, program.blocks, strict=True))
+    if not c0 < 0:
+        return None
+    return {n: (Z / -c0).tolist() for n, Z in zip(names, Zs, strict=True)}
+
+
+def dual_ray(
+    form: Formulation, bounded: bool, rows: np.ndarray | None = None
+) -> dict[str, Any] | None:
+    """Name -> dual (lists) for the formulation's program (plain or ``bounded``), normalized
+    to c_0 = -1, or ``None`` when no solver returns an infeasibility ray for it.
+
+    ``rows``: a solver's own ray over the compiled rows (ipm's dual iterate); it is proposed
+    first (:func:`rows_to_duals`), before Clarabel and SCS are asked, and at 48-64 states it
+    is what saves their minutes (:func:`ray_proposals` gives them all, lazily).
+    """
+    for _, duals in ray_proposals(form, bounded, rows):
+        return duals
+    return None
+
+
+def ray_proposals(
+    form: Formulation, bounded: bool, rows: np.ndarray | None = None
+) -> Iterator[tuple[str, dict[str, Any]]]:
+    """(who, ray) for the rays :func:`dual_ray` would propose, in turn (the solver's own
+    first, then Clarabel's and SCS's), lazily: a caller stops at the first one that proves."""
+    cp = import_cvxpy()
 
     cons = form.constraints + (form.bounded_constraints if bounded else [])
     program = formulation_program(form, bounded)
     names = constraint_names(form, bounded)
+    if rows is not None:
+        raw = rows_to_duals(cons, np.asarray(rows, dtype=float))
+        own = _normalized(raw, cons, program, names) if raw is not None else None
+        if own is not None:
+            yield "the solver's own dual iterate", own
     for solver, opts in RAY_SOLVERS:
         feas = cp.Problem(cp.Minimize(0), cons)
         try:
@@ -69,8 +138,6 @@ def dual_ray(form: Formulation, bounded: bool) -> dict[str, Any] | None:
         raw = [c.dual_value for c in cons]
         if any(r is None for r in raw):
             continue
-        Zs = [_into_cone(r, isinstance(c, PSD)) for r, c in zip(raw, cons, strict=True)]
-        c0 = sum(float(np.sum(Z * b.constant)) for Z, b in zip(Zs, program.blocks, strict=True))
-        if c0 < 0:
-            return {n: (Z / -c0).tolist() for n, Z in zip(names, Zs, strict=True)}
-    return None
+        duals = _normalized(raw, cons, program, names)
+        if duals is not None:
+            yield solver.lower(), duals

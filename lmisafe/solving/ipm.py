@@ -116,6 +116,10 @@ class IPMResult:
     solve_time: float
     obj_val: float = float("nan")
     info: dict[str, float] = field(default_factory=dict)
+    #: For ``infeasible``: the dual iterate that passed the Farkas test, in the caller's rows
+    #: (orthant entries, then each PSD cone's svec; None with equalities, whose multipliers
+    #: the elimination does not keep) -- a proposal for the independent Farkas check.
+    ray: np.ndarray | None = None
 
 
 class _Cone:
@@ -213,17 +217,20 @@ class _Scaled:
         rs = np.linalg.norm(lp, axis=1)
         rs[rs == 0] = 1.0
         self.lp_A = lp / rs[:, None]
+        self._rs = rs
         self.lp_b = b[:nonneg] / rs
         self.cones: list[_Cone] = []
         structured: list[list[Term]] = []
         self.structured: list[int] = []  # cones with checked terms, and their scales
         self.kscale: list[float] = []
+        self._sc: list[float] = []
         off = nonneg
         for j, k in enumerate(psd):
             r = k * (k + 1) // 2
             Aj, bj = A[off : off + r], b[off : off + r]
             sc = float(np.sqrt((Aj.data**2).sum())) or 1.0
             cone = _Cone(k, sp.csr_array(Aj / sc), bj / sc)
+            self._sc.append(sc)
             terms = structure[j]
             if terms is not None and check_terms(terms, self._unscaled(cone, sc), m):
                 structured.append(terms)
@@ -281,6 +288,16 @@ class _Scaled:
         if self.dense:
             M += self._G.T @ self._G
         return M
+
+    def ray_rows(self, z: _Vec) -> np.ndarray | None:
+        """The dual z in the caller's rows (zero cone excluded): the scaled rows' duals
+        divided by their row scales (orthant) and cone scales (PSD)."""
+        if self.N is not None:
+            return None
+        parts = [z.l / self._rs] + [
+            cone.vec(Z) / sc for cone, Z, sc in zip(self.cones, z.m, self._sc, strict=True)
+        ]
+        return np.concatenate(parts)
 
     def unscale(self, x: np.ndarray) -> np.ndarray:
         xi = x / self.colscale
@@ -589,6 +606,7 @@ def solve(
     if status not in ("optimal", "infeasible") and best is not None:
         status, xs, info = "optimal_inaccurate", best[1], best[2]
     if xs is None:
-        return IPMResult(status, None, it, time.perf_counter() - t0, info=info)
+        ray = P.ray_rows(z) if status == "infeasible" else None
+        return IPMResult(status, None, it, time.perf_counter() - t0, info=info, ray=ray)
     obj = info["pobj"] * P.cscale + P.c_const
     return IPMResult(status, P.unscale(xs), it, time.perf_counter() - t0, obj, info)

@@ -59,6 +59,8 @@ class Attempt:
     iterations: int | None = None
     message: str = ""
     verified: bool | None = None
+    #: the solver's own dual ray for an "infeasible" (ipm's), checked before asking others
+    ray: Any = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -157,6 +159,7 @@ def _solve_once(
             compile_time=run.compile_time,
             iterations=run.iterations,
             message=msg,
+            ray=run.ray,
         )
     t0 = time.perf_counter()
     try:

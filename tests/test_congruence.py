@@ -19,8 +19,9 @@ import scipy.sparse as sp
 import lmisafe
 from lmisafe._cvxpy import import_cvxpy
 from lmisafe.methods import get_method
+from lmisafe.methods.terms import terms_matrix
 from lmisafe.solving import ipm
-from lmisafe.solving.congruence import CongruenceSchur, check_terms, terms_matrix
+from lmisafe.solving.congruence import CongruenceSchur, check_terms
 from lmisafe.solving.settings import SolverSettings
 from lmisafe.solving.structure import lmi_terms
 from lmisafe.studies.generate import rand_problem
@@ -179,3 +180,53 @@ def test_design_same_with_and_without_structure(name: str) -> None:
     Pa = np.array(a.certificate["barrier"]["P"])
     Pb = np.array(b.certificate["barrier"]["P"])
     assert np.abs(Pa - Pb).max() <= 1e-6 * np.abs(Pb).max()
+
+
+@pytest.mark.parametrize(
+    ("name", "method"),
+    [
+        ("example1.yaml", "theorem4"),
+        ("example2.yaml", "theorem4"),
+        ("example2.yaml", "pd-dilated"),
+        ("example2.yaml", "hull-vertex"),
+        ("example2.yaml", "pd-sector"),
+        ("example1-dt.yaml", "dt-dilated"),
+        ("cartpole.yaml", "theorem4"),
+    ],
+)
+def test_affine_program_from_terms_equals_evaluation(name: str, method: str) -> None:
+    """The Farkas check's affine operator read from congruence terms equals the reference
+    reading (every expression evaluated at every coordinate): constants and coefficients to
+    1e-12 relative, for every block (the bounded variant's too)."""
+    from lmisafe.methods.operator import affine_program, constraint_names
+    from lmisafe.studies.pipeline import build_formulation
+
+    sets = [f"design.method={method}"]
+    if method not in ("theorem4", "dt-dilated"):
+        sets.append("design.formulation=exact")
+    prob = lmisafe.load_problem(PROBLEMS / name, overrides=sets)
+    form = build_formulation(prob)
+    cons = form.constraints + form.bounded_constraints
+    names = constraint_names(form, True)
+    from lmisafe.methods import operator
+
+    read: list[bool] = []
+    real = operator._from_terms
+
+    def spy(*args: Any) -> Any:
+        out = real(*args)
+        read.append(out is not None)
+        return out
+
+    operator._from_terms = spy  # type: ignore[assignment]
+    try:
+        fast = affine_program(cons, names)
+    finally:
+        operator._from_terms = real  # type: ignore[assignment]
+    slow = affine_program(cons, names, use_terms=False)
+    assert read and all(read)  # every LMI read from its terms
+    assert fast.coordinates == slow.coordinates
+    for a, b in zip(fast.blocks, slow.blocks, strict=True):
+        scale = max(1.0, float(np.abs(b.coefficients).max()))
+        assert np.abs(a.constant - b.constant).max() <= 1e-12 * scale
+        assert np.abs(a.coefficients - b.coefficients).max() <= 1e-12 * scale

@@ -10,6 +10,12 @@ entry of the data (or a sum of a few), so the evaluation reproduces the program 
 was given; :mod:`lmisafe.checking.infeasibility` decides a dual (Farkas) certificate against
 it.
 
+That is one evaluation of every expression per coordinate: at 64 states and 16 vertices
+(2,338 coordinates, 20 LMIs of order up to 66) 37 s.  So an LMI whose expression reads as
+congruence terms (:mod:`lmisafe.methods.terms`) gets its S_j from them instead, and keeps
+them only if they reproduce the expression's own value at two random points (relative
+1e-9); any other constraint is evaluated, at the coordinates of its own variables only.
+
 Imports cvxpy (through the formulation); the verify path needs it only for infeasibility
 certificates.
 """
@@ -94,11 +100,14 @@ def _coordinates(variables: Sequence[Any]) -> list[tuple[Any, np.ndarray, str]]:
     return out
 
 
-def affine_program(constraints: Sequence[Any], names: Sequence[str]) -> AffineProgram:
+def affine_program(
+    constraints: Sequence[Any], names: Sequence[str], *, use_terms: bool = True
+) -> AffineProgram:
     """The affine operator of ``constraints`` (cvxpy PSD and inequality constraints whose
     data Parameters hold their values), named ``names``.
 
     The variables' values are set during the evaluation and restored afterwards.
+    ``use_terms=False`` evaluates every constraint per coordinate (the reference reading).
     """
     exprs = [_slack(c) for c in constraints]
     variables: dict[int, Any] = {}
@@ -107,38 +116,115 @@ def affine_program(constraints: Sequence[Any], names: Sequence[str]) -> AffinePr
             variables.setdefault(v.id, v)
     order = sorted(variables.values(), key=lambda v: (v.name(), v.id))
     saved = {v.id: v.value for v in order}
+    coords = _coordinates(order)
+    maps = _coordinate_maps(order, coords)
     try:
         for v in order:
             v.value = np.zeros(v.shape)
 
-        def values() -> list[np.ndarray]:
-            out = []
-            for e, cone in exprs:
-                val = np.asarray(e.value, dtype=float)
-                out.append(val if cone == "psd" else np.atleast_1d(val).reshape(-1))
-            return out
+        def value(e: Any, cone: str) -> np.ndarray:
+            val = np.asarray(e.value, dtype=float)
+            return val if cone == "psd" else np.atleast_1d(val).reshape(-1)
 
-        base = values()
-        coords = _coordinates(order)
-        coefs: list[list[np.ndarray]] = [[] for _ in exprs]
-        for v, E, _label in coords:
-            v.value = E
-            for k, val in enumerate(values()):
-                coefs[k].append(val - base[k])
-            v.value = np.zeros(v.shape)
+        base = [value(e, cone) for e, cone in exprs]
+        stacks: list[np.ndarray | None] = [
+            _from_terms(e, base[k], maps, order, len(coords))
+            if cone == "psd" and use_terms
+            else None
+            for k, (e, cone) in enumerate(exprs)
+        ]
+        for k, (e, cone) in enumerate(exprs):
+            if stacks[k] is not None:
+                continue
+            mine = {v.id for v in e.variables()}
+            rows = np.zeros((len(coords), *base[k].shape))
+            for j, (v, E, _label) in enumerate(coords):
+                if v.id in mine:
+                    v.value = E
+                    rows[j] = value(e, cone) - base[k]
+                    v.value = np.zeros(v.shape)
+            stacks[k] = rows
     finally:
         for v in order:
             v.value = saved[v.id]
     blocks = []
     for k, ((_, cone), name) in enumerate(zip(exprs, names, strict=True)):
-        const = base[k]
+        const, stack = base[k], stacks[k]
+        assert stack is not None
         if cone == "psd":
             const = (const + const.T) / 2
-            stack = np.array([(c + c.T) / 2 for c in coefs[k]]).reshape(len(coords), *const.shape)
+            stack = (stack + stack.transpose(0, 2, 1)) / 2
         else:
-            stack = np.array(coefs[k]).reshape(len(coords), const.size)
+            stack = stack.reshape(len(coords), const.size)
         blocks.append(AffineBlock(name, cone, const, stack))
     return AffineProgram(tuple(label for _, _, label in coords), tuple(blocks))
+
+
+def _coordinate_maps(
+    order: Sequence[Any], coords: Sequence[tuple[Any, np.ndarray, str]]
+) -> dict[int, np.ndarray]:
+    """Variable id -> the coordinate of each of its entries (a symmetric variable's (a, b)
+    and (b, a) share one), as :func:`_coordinates` numbers them."""
+    maps: dict[int, np.ndarray] = {}
+    j = 0
+    for v in order:
+        shape = v.shape
+        if len(shape) == 2 and v.is_symmetric():
+            n = shape[0]
+            em = np.zeros(shape, dtype=np.intp)
+            for a in range(n):
+                for b in range(a, n):
+                    em[a, b] = em[b, a] = j
+                    j += 1
+        else:
+            size = int(np.prod(shape)) if shape else 1
+            em = np.arange(j, j + size, dtype=np.intp).reshape(shape)
+            j += size
+        maps[v.id] = em
+    assert j == len(coords)
+    return maps
+
+
+def _from_terms(
+    e: Any, base: np.ndarray, maps: dict[int, np.ndarray], order: Sequence[Any], m: int
+) -> np.ndarray | None:
+    """The coefficients S_j (m, k, k) of the LMI expression ``e`` from its congruence terms,
+    or None when it has none or they do not reproduce ``e`` at two random points.  The
+    variables hold zeros on entry and on return."""
+    from lmisafe.methods.terms import Unsupported, expression_terms, occurrences
+
+    try:
+        terms = expression_terms(e, maps)
+    except Unsupported:
+        return None
+    if not terms or base.ndim != 2:
+        return None
+    k = base.shape[0]
+    S = np.zeros((m, k, k))
+    for L, em, M in terms:
+        if L.shape[0] != k or M.shape[0] != k:
+            return None
+        u, I, J, w = occurrences(em)
+        for r in range(I.shape[1]):
+            part = L[:, I[:, r]].T[:, :, None] * M[:, J[:, r]].T[:, None, :]  # (u, k, k)
+            S[u] += part if w is None else part * w[:, r, None, None]
+    rng = np.random.default_rng(97)
+    mine = [v for v in order if v.id in {x.id for x in e.variables()}]
+    ok = True
+    try:
+        for _ in range(2):
+            x = rng.uniform(0.5, 1.5, m)  # positive: a nonneg variable accepts it too
+            for v in mine:
+                v.value = x[maps[v.id]]
+            want = np.asarray(e.value, dtype=float) - base
+            got = np.tensordot(x, S, axes=1)
+            scale = max(1.0, float(np.abs(want).max()))
+            ok = ok and float(np.abs(want - got).max()) <= 1e-9 * scale
+    except ValueError:  # a value the variable refuses (an attribute): no shortcut
+        ok = False
+    for v in mine:
+        v.value = np.zeros(v.shape)
+    return S if ok else None
 
 
 def constraint_names(form: Formulation, bounded: bool) -> list[str]:

@@ -45,27 +45,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CongruenceSchur", "Term", "check_terms", "terms_matrix"]
+from lmisafe.methods.terms import Term, occurrences, terms_matrix
 
-#: One congruence term (L, e, M): the matrix L X M' with X[i, j] = x[e[i, j]] (0 where e < 0);
-#: L is k x a, e is a x b (integers), M is k x b.
-Term = tuple[np.ndarray, np.ndarray, np.ndarray]
-
-
-def _x_of(e: np.ndarray, x: np.ndarray) -> np.ndarray:
-    X = np.zeros(e.shape)
-    on = e >= 0
-    X[on] = x[e[on]]
-    return X
-
-
-def terms_matrix(terms: Sequence[Term], x: np.ndarray) -> np.ndarray:
-    """sum_s L_s X_s(x) M_s' (the linear part of the LMI at x)."""
-    k = terms[0][0].shape[0]
-    out = np.zeros((k, k))
-    for L, e, M in terms:
-        out += L @ _x_of(e, x) @ M.T
-    return out
+__all__ = ["CongruenceSchur", "check_terms"]
 
 
 def check_terms(
@@ -96,24 +78,6 @@ def check_terms(
         else:
             return False
     return True
-
-
-def _occurrences(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
-    """For an index map: its distinct columns u and the entries holding each (see
-    :attr:`CongruenceSchur.occ`); weight None when every column has exactly r entries."""
-    i, j = np.nonzero(e >= 0)
-    x = e[i, j]
-    order = np.argsort(x, kind="stable")
-    i, j, x = i[order], j[order], x[order]
-    u, first, counts = np.unique(x, return_index=True, return_counts=True)
-    r = int(counts.max()) if counts.size else 1
-    rank = np.arange(x.size) - np.repeat(first, counts)
-    I = np.repeat(i[first][:, None], r, axis=1)
-    J = np.repeat(j[first][:, None], r, axis=1)
-    w = np.zeros((u.size, r))
-    row = np.repeat(np.arange(u.size), counts)
-    I[row, rank], J[row, rank], w[row, rank] = i, j, 1.0
-    return u, I, J, (None if np.all(w == 1.0) else w)
 
 
 def _weighted(parts: list[np.ndarray], w: np.ndarray | None, axis: int) -> np.ndarray:
@@ -154,7 +118,7 @@ class CongruenceSchur:
                 if key not in keys:
                     keys[key] = len(self.maps)
                     self.maps.append(e)
-                    self.occ.append(_occurrences(e))
+                    self.occ.append(occurrences(e))
                 row.append(keys[key])
             ids.append(row)
             k = terms[0][0].shape[0]

@@ -69,15 +69,15 @@ def rows_to_duals(cons: list[Any], rows: np.ndarray) -> list[np.ndarray] | None:
         k = int(np.prod(c.shape)) if c.shape else 1
         out[id(c)] = rows[off : off + k].reshape(c.shape or (), order="F")
         off += k
-    for c in psd:
-        n = c.shape[0]
+    for p in psd:
+        n = p.shape[0]
         iu = np.array([i for j in range(n) for i in range(j + 1)], dtype=np.intp)
         ju = np.array([j for j in range(n) for _ in range(j + 1)], dtype=np.intp)
         v = rows[off : off + iu.size] / np.where(iu == ju, 1.0, np.sqrt(2.0))
         Z = np.zeros((n, n))
         Z[iu, ju] = v
         Z[ju, iu] = v
-        out[id(c)] = Z
+        out[id(p)] = Z
         off += iu.size
     return [out[id(c)] for c in cons]
 
@@ -111,21 +111,27 @@ def dual_ray(
 
 
 def ray_proposals(
-    form: Formulation, bounded: bool, rows: np.ndarray | None = None
+    form: Formulation,
+    bounded: bool,
+    rows: np.ndarray | None = None,
+    solvers: bool = True,
+    program: Any = None,
 ) -> Iterator[tuple[str, dict[str, Any]]]:
     """(who, ray) for the rays :func:`dual_ray` would propose, in turn (the solver's own
-    first, then Clarabel's and SCS's), lazily: a caller stops at the first one that proves."""
+    first, then Clarabel's and SCS's unless ``solvers`` is false), lazily: a caller stops at
+    the first one that proves."""
     cp = import_cvxpy()
 
     cons = form.constraints + (form.bounded_constraints if bounded else [])
-    program = formulation_program(form, bounded)
+    if program is None:  # the caller's, if it has read it already
+        program = formulation_program(form, bounded)
     names = constraint_names(form, bounded)
     if rows is not None:
         raw = rows_to_duals(cons, np.asarray(rows, dtype=float))
         own = _normalized(raw, cons, program, names) if raw is not None else None
         if own is not None:
             yield "the solver's own dual iterate", own
-    for solver, opts in RAY_SOLVERS:
+    for solver, opts in RAY_SOLVERS if solvers else ():
         feas = cp.Problem(cp.Minimize(0), cons)
         try:
             with warnings.catch_warnings():

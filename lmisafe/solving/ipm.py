@@ -76,7 +76,8 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from lmisafe.solving.congruence import CongruenceSchur, Term, check_terms
+from lmisafe.methods.terms import Term
+from lmisafe.solving.congruence import CongruenceSchur, check_terms
 
 __all__ = ["SETTINGS", "IPMResult", "dense_bytes", "solve"]
 

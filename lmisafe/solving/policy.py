@@ -185,8 +185,10 @@ def _solve_once(
 
 #: ``solver.name: auto`` picks lmisafe's ipm from this many states on (measured crossover).
 IPM_FROM_NX = 12
-#: ... unless its dense data would exceed this (estimate: :func:`_ipm_bytes_estimate`).
-IPM_MAX_BYTES = 4 * 2**30
+#: ... unless its dense data would exceed this (estimate: :func:`_ipm_bytes_estimate`, the
+#: worst case with no LMI structured; with congruence terms ipm holds far less).  12 GiB:
+#: Clarabel is no refuge above it -- at 64 x 16 it held 24 GiB itself (issue 21).
+IPM_MAX_BYTES = 12 * 2**30
 
 
 def _ipm_bytes_estimate(problem: Problem) -> int:

@@ -299,7 +299,7 @@ def design_once(
         holder["problem"] = certified
         return True, cert
 
-    refute = refuter(form) if settings.prove_infeasibility else None
+    refute = refuter(form, problem.n_x) if settings.prove_infeasibility else None
     outcome = run_policy(form, problem, gate, settings=settings, refute=refute)
     res = DesignResult(
         Status(outcome.verdict),

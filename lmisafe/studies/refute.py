@@ -22,17 +22,28 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.solving.policy import Attempt
 
-__all__ = ["refuter"]
+__all__ = ["RAY_SOLVERS_BELOW_NX", "refuter"]
+
+#: Clarabel and SCS are asked for a ray only below this many states.  Their feasibility
+#: solve is a whole interior-point (or first-order) run on the sparse KKT system with the
+#: PSD cones' dense blocks: Clarabel took 238-305 s at 32 x 16 (docs/benchmarks.md) and, at
+#: 64 x 16, held 24 GiB after two minutes (issue 21); there only the solver's own ray is
+#: proposed, and without a proof the verdict is ``undecided``.
+RAY_SOLVERS_BELOW_NX = 32
 
 
-def refuter(form: Formulation) -> Callable[[Attempt], FarkasEvidence | None]:
-    """The ``refute`` strategy for ``form`` (module docstring)."""
+def refuter(
+    form: Formulation, n_x: int | None = None
+) -> Callable[[Attempt], FarkasEvidence | None]:
+    """The ``refute`` strategy for ``form`` (module docstring); ``n_x``, the problem's state
+    dimension, decides whether Clarabel and SCS are asked (:data:`RAY_SOLVERS_BELOW_NX`)."""
+    solvers = n_x is None or n_x < RAY_SOLVERS_BELOW_NX
 
     def refute(att: Attempt) -> FarkasEvidence | None:
         program = formulation_program(form, att.bounded)
         note = form.bounded_note if att.bounded else ""
         ev = None
-        for who, duals in ray_proposals(form, att.bounded, att.ray):
+        for who, duals in ray_proposals(form, att.bounded, att.ray, solvers, program):
             ev = prove(program, duals, att.bounded, note)
             att.message = (
                 att.message
@@ -41,6 +52,11 @@ def refuter(form: Formulation) -> Callable[[Attempt], FarkasEvidence | None]:
             ).strip()
             if ev.proved:
                 return ev
+        if not solvers:
+            att.message = (
+                att.message + f" (Clarabel and SCS are not asked for a ray at n_x >= "
+                f"{RAY_SOLVERS_BELOW_NX}: minutes and GiBs there)"
+            ).strip()
         return ev
 
     return refute

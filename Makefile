@@ -37,8 +37,8 @@ bench: $(STAMP)
 # certificate or to a verdict (a 300 s budget per design), ratios to `import cvxpy`; takes
 # about an hour on two cores.
 bench-large: $(STAMP)
-	$(BIN)/python bench/bench_large.py --sizes 16x16,32x16,48x16,64x16 --nu 2 --limit 300 --out bench/large-feasible.md
-	$(BIN)/python bench/bench_large.py --sizes 16x16,32x16,48x16,64x16 --nu 2 --limit 300 --infeasible --out bench/large-infeasible.md
+	$(BIN)/python bench/bench_large.py --sizes 16x16,32x16,48x16,64x16 --nu 2 --solvers default,ipm,qics,clarabel --limit 300 --out bench/large-feasible.md
+	$(BIN)/python bench/bench_large.py --sizes 16x16,32x16,48x16,64x16 --nu 2 --solvers default,ipm,qics,clarabel --limit 300 --infeasible --out bench/large-infeasible.md
 
 # Regenerate the README's `lmisafe compare` table for the bundled examples.
 compare-table: $(STAMP)

@@ -1,5 +1,6 @@
 """Large programs (issue 21): per size, the time to a verified certificate or to a verdict
-with ipm, QICS and Clarabel as the only solver, beside ``python -c "import cvxpy"``.
+with ipm, QICS and Clarabel as the only solver (or ``default``: the default policy,
+``solver.name: auto`` with its fallback), beside ``python -c "import cvxpy"``.
 
 Each cell is one fresh process, ``lmisafe design FILE --json`` on a random Theorem 4 problem
 (bench/_problems.py; n_x states, N vertices, n_u inputs) with ``solver.name`` set, no
@@ -12,7 +13,7 @@ the median ``import cvxpy`` of the same run (three of them, before, between and 
 Usage::
 
     .venv/bin/python bench/bench_large.py --sizes 16x16,32x16,48x16,64x16 --nu 2 \\
-        --solvers ipm,qics,clarabel --limit 300 [--infeasible] [--out bench/large.md]
+        --solvers default,ipm,qics,clarabel --limit 300 [--infeasible] [--out bench/large.md]
 """
 
 from __future__ import annotations
@@ -38,7 +39,10 @@ def _import_cvxpy() -> float:
 
 
 def _cell(data: dict, solver: str, limit: float, tmp: Path) -> tuple[str, float]:
-    data = dict(data, solver={"name": solver, "fallback": False, "time_limit": limit})
+    if solver == "default":  # the default policy: auto, its fallback and bounded variant
+        data = dict(data, solver={"time_limit": limit})
+    else:
+        data = dict(data, solver={"name": solver, "fallback": False, "time_limit": limit})
     f = tmp / f"{data['name']}-{solver}.json"
     f.write_text(json.dumps(data))
     cmd = [sys.executable, "-m", "lmisafe", "design", str(f), "--json", "-q"]
@@ -63,6 +67,12 @@ def main() -> None:
     ap.add_argument("--limit", type=float, default=300.0)
     ap.add_argument("--infeasible", action="store_true")
     ap.add_argument("--out", type=Path)
+    ap.add_argument(
+        "--clarabel-max-nx",
+        type=int,
+        default=32,
+        help="skip Clarabel above this n_x (at 64 x 16 it held 24 GiB; 32 x 16 took 305 s)",
+    )
     a = ap.parse_args()
     sizes = [tuple(int(v) for v in s.split("x")) for s in a.sizes.split(",")]
     solvers = a.solvers.split(",")
@@ -76,6 +86,9 @@ def main() -> None:
                 data["initial"]["h"] = 0.99
                 data["saturation"] = {"u_max": [1e-3] * a.nu}
             for solver in solvers:
+                if solver == "clarabel" and n > a.clarabel_max_nx:
+                    rows.append((f"{n} x {N} x {a.nu}", solver, "skipped (memory)", float("nan")))
+                    continue
                 status, wall = _cell(data, solver, a.limit, tmp)
                 rows.append((f"{n} x {N} x {a.nu}", solver, status, wall))
                 print(f"{n} x {N} x {a.nu}  {solver:9s} {status:12s} {wall:8.1f} s", flush=True)

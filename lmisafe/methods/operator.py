@@ -204,10 +204,9 @@ def _from_terms(
     for L, em, M in terms:
         if L.shape[0] != k or M.shape[0] != k:
             return None
-        u, I, J, w = occurrences(em)
-        for r in range(I.shape[1]):
-            part = L[:, I[:, r]].T[:, :, None] * M[:, J[:, r]].T[:, None, :]  # (u, k, k)
-            S[u] += part if w is None else part * w[:, r, None, None]
+        u, occ = occurrences(em)
+        for rows, I, J in occ:  # S_c += L[:, i] M[:, j]' for each entry (i, j) of c
+            S[u[rows]] += L[:, I].T[:, :, None] * M[:, J].T[:, None, :]
     rng = np.random.default_rng(97)
     mine = [v for v in order if v.id in {x.id for x in e.variables()}]
     ok = True

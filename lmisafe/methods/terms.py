@@ -25,7 +25,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Term", "Unsupported", "expression_terms", "occurrences", "terms_matrix"]
+__all__ = [
+    "Occurrences",
+    "Term",
+    "Unsupported",
+    "expression_terms",
+    "occurrences",
+    "terms_matrix",
+]
 
 #: One congruence term (L, e, M): the matrix L X M' with X[i, j] = x[e[i, j]] (0 where e < 0);
 #: L is k x a, e is a x b (integers), M is k x b.
@@ -52,23 +59,27 @@ def terms_matrix(terms: Sequence[Term], x: np.ndarray) -> np.ndarray:
     return out
 
 
-def occurrences(e: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
-    """For an index map e: its distinct coordinates u (sorted) and, per coordinate, the
-    entries (i, j) holding it, padded to the largest count r with weight 0: (u, I, J, w),
-    I, J and w of shape (len u, r); w is None when every coordinate has exactly r entries."""
+#: The entries of an index map holding each coordinate: (u, [(rows, I, J), ...]) -- u the
+#: distinct coordinates (sorted); the r-th triple lists, for the coordinates u[rows] that
+#: have an r-th entry, that entry (I, J) (rows = all for r = 0).
+Occurrences = tuple[np.ndarray, list[tuple[np.ndarray, np.ndarray, np.ndarray]]]
+
+
+def occurrences(e: np.ndarray) -> Occurrences:
+    """For an index map e: its distinct coordinates and the entries (i, j) holding each
+    (:data:`Occurrences`; a symmetric variable's off-diagonal coordinate has two)."""
     i, j = np.nonzero(e >= 0)
     x = e[i, j]
     order = np.argsort(x, kind="stable")
     i, j, x = i[order], j[order], x[order]
     u, first, counts = np.unique(x, return_index=True, return_counts=True)
-    r = int(counts.max()) if counts.size else 1
     rank = np.arange(x.size) - np.repeat(first, counts)
-    I = np.repeat(i[first][:, None], r, axis=1)
-    J = np.repeat(j[first][:, None], r, axis=1)
-    w = np.zeros((u.size, r))
     row = np.repeat(np.arange(u.size), counts)
-    I[row, rank], J[row, rank], w[row, rank] = i, j, 1.0
-    return u, I, J, (None if np.all(w == 1.0) else w)
+    out = []
+    for r in range(int(counts.max()) if counts.size else 0):
+        at = rank == r
+        out.append((row[at], i[at], j[at]))
+    return u, out
 
 
 def expression_terms(e: Any, maps: dict[int, np.ndarray]) -> list[Term]:

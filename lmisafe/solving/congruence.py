@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from lmisafe.methods.terms import Term, occurrences, terms_matrix
+from lmisafe.methods.terms import Occurrences, Term, occurrences, terms_matrix
 
 __all__ = ["CongruenceSchur", "check_terms"]
 
@@ -80,20 +80,6 @@ def check_terms(
     return True
 
 
-def _weighted(parts: list[np.ndarray], w: np.ndarray | None, axis: int) -> np.ndarray:
-    """sum_r w[:, r] * parts[r], the weights along ``axis`` (all 1 for None)."""
-    out = parts[0] if w is None else _scale(parts[0], w[:, 0], axis)
-    for r in range(1, len(parts)):
-        out = out + (parts[r] if w is None else _scale(parts[r], w[:, r], axis))
-    return out
-
-
-def _scale(a: np.ndarray, w: np.ndarray, axis: int) -> np.ndarray:
-    shape = [1] * a.ndim
-    shape[axis] = -1
-    return a * w.reshape(shape)
-
-
 class CongruenceSchur:
     """``sum_j [tr(F_p V_j F_q V_j)]_pq`` for cones whose linear parts are congruence terms
     (module docstring); :meth:`add` adds it to an m x m matrix for given V_j.
@@ -105,9 +91,8 @@ class CongruenceSchur:
         self.m = m
         keys: dict[tuple[tuple[int, ...], bytes], int] = {}
         self.maps: list[np.ndarray] = []  # index map per id
-        #: per index map: its columns u (sorted) and, per column, the entries (i, j) that hold
-        #: it (padded to the largest count r with weight 0): (u, I, J, weight), I, J: (len u, r)
-        self.occ: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = []
+        #: per index map: its columns and the entries holding each (terms.occurrences)
+        self.occ: list[Occurrences] = []
         batches: dict[tuple[Any, ...], list[int]] = {}
         ids: list[list[int]] = []
         for j, terms in enumerate(cones):
@@ -153,9 +138,15 @@ class CongruenceSchur:
             P = np.concatenate(Ps).reshape(-1, b_s * a_t)  # [c, (j, k)]
             Q = np.concatenate(Qs).transpose(0, 2, 1).reshape(-1, a_s * b_t)  # [c, (i, l)]
             K = (Q.T @ P).reshape(a_s, b_t, b_s, a_t)  # [i, l, j, k]
-            us, Is, Js, ws = self.occ[es]
-            ut, It, Jt, wt = self.occ[et]
+            us, occ_s = self.occ[es]
+            ut, occ_t = self.occ[et]
             # sum over the entries (i, j) of column p, then over the entries (k, l) of q
-            G = _weighted([K[Is[:, r], :, Js[:, r], :] for r in range(Is.shape[1])], ws, 0)
-            G2 = _weighted([G[:, Jt[:, r], It[:, r]] for r in range(It.shape[1])], wt, 1)
-            out[np.ix_(us, ut)] += G2  # G: [p, l, k], G2: [p, q]
+            _, I0, J0 = occ_s[0]
+            G = K[I0, :, J0, :]  # [p, l, k]
+            for rows, Ir, Jr in occ_s[1:]:
+                G[rows] += K[Ir, :, Jr, :]
+            _, K0, L0 = occ_t[0]
+            G2 = G[:, L0, K0]  # [p, q]
+            for rows, Kr, Lr in occ_t[1:]:
+                G2[:, rows] += G[:, Lr, Kr]
+            out[np.ix_(us, ut)] += G2

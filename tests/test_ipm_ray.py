@@ -71,3 +71,20 @@ def test_a_ray_that_proves_nothing_is_passed_over() -> None:
             break
     assert seen[-1] == ("clarabel", True)
     assert all(not ok for who, ok in seen[:-1])
+
+
+def test_no_solver_rays_at_large_sizes() -> None:
+    """At n_x >= RAY_SOLVERS_BELOW_NX only the solver's own ray is proposed: without one the
+    refuter proves nothing and says why (Clarabel's feasibility solve takes minutes and
+    GiBs there), so the verdict stays undecided instead of a machine out of memory."""
+    from lmisafe.solving.policy import Attempt
+    from lmisafe.studies.refute import RAY_SOLVERS_BELOW_NX, refuter
+
+    prob = lmisafe.load_problem(PROBLEMS / "example1.yaml", overrides=["initial.h=0.8"])
+    form = build_formulation(prob)
+    att = Attempt("ipm", False, "infeasible")
+    assert refuter(form, RAY_SOLVERS_BELOW_NX)(att) is None
+    assert "not asked for a ray" in att.message
+    small = Attempt("ipm", False, "infeasible")
+    ev = refuter(form, prob.n_x)(small)
+    assert ev is not None and ev.proved and "clarabel: proved" in small.message

@@ -13,9 +13,15 @@ SeDuMi, CVXOPT) instead reduces each Newton step to the m x m *Schur complement*
 
     M = sum_j  A_j' (W_j^-1 (x) W_j^-1) A_j   (+ A_l' diag(z/s) A_l for the orthant),
 
-dense and positive definite, formed here with BLAS-3 products (per PSD cone, two matrix
-products per chunk of columns and then one symmetric rank-k update for all cones; about
-3.7 GFlop per iteration at n_x = 32, N = 16, ~0.22 s on two cores) and factored by Cholesky.
+dense and positive definite, and factored by Cholesky.  For a cone whose LMI reads as
+congruence terms ``sum_s L_s X_s M_s'`` of the matrix variables (every LMI of Theorem 4 and
+of the other methods: :mod:`lmisafe.methods.terms`), its block is formed from those,
+``sum_st tr(X_s P_st Y_t Q_st)``, as one matrix product over the cones and term pairs
+(:mod:`lmisafe.solving.congruence`): about n_x^4 N flops instead of k^2 m^2 / 2 per cone
+(48 x 16 x 2: 0.12 s per iteration instead of 1.3 s).  The terms are hints, checked against
+the cone's own data at two random points; any other cone's block is the Gram matrix of its
+rows svec(T A_j(.) T'), with BLAS-3 products (two matrix products per chunk of columns, one
+symmetric rank-k update for all such cones).  A is kept sparse for A x and A'z.
 
 Algorithm
 ---------
@@ -48,7 +54,9 @@ primal point lies within that distance of the origin, since z's inner product wi
 s = b - A x would be b'z - (A'z)'x < 0; a floating-point test, like every solver's
 infeasibility verdict, not a proof), ``solver_error`` otherwise (also for equalities that
 the numerically reduced system cannot meet, and for diverging iterates).  As with every
-solver in lmisafe, ``optimal`` is a hint: the point goes through the independent check.
+solver in lmisafe, ``optimal`` is a hint: the point goes through the independent check;
+an ``infeasible`` comes with its dual iterate (:attr:`IPMResult.ray`), which the refuter
+proposes to the independent Farkas check before asking Clarabel or SCS for a ray.
 
 Tested (tests/test_ipm.py) against ``numpy.linalg.eigvalsh`` (lambda_min as an SDP),
 ``scipy``'s Lyapunov solver, Clarabel's optimum, the paper's Example 2; and by the

@@ -248,7 +248,8 @@ def _merge(terms: list[Term]) -> list[Term]:
             else:
                 L, M = L / scale, M * scale
             fixed = M if side == 2 else L
-            key = (em.tobytes(), em.shape, np.ascontiguousarray(fixed).tobytes())
+            # + 0.0: -0.0 and 0.0 are one key
+            key = (em.tobytes(), em.shape, np.ascontiguousarray(fixed + 0.0).tobytes())
             if key in merged:
                 if side == 2:
                     merged[key][0] = merged[key][0] + L

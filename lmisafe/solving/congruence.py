@@ -80,6 +80,57 @@ def check_terms(
     return True
 
 
+def _transposed(L: np.ndarray, M: np.ndarray, L2: np.ndarray, M2: np.ndarray) -> bool:
+    """Whether L X M' = (L2 X' M2')' on every cone of the batch (stacked (c, k, .)): L2 = a M
+    and M2 = L / a for some a per cone (the merge of terms rescales each side), to 1e-13."""
+    if L.shape != M2.shape or M.shape != L2.shape:
+        return False
+    flat_M, flat_L2 = M.reshape(M.shape[0], -1), L2.reshape(L2.shape[0], -1)
+    at = np.argmax(np.abs(flat_M), axis=1)
+    den = flat_M[np.arange(len(at)), at]
+    if np.any(den == 0):
+        return False
+    a = (flat_L2[np.arange(len(at)), at] / den)[:, None, None]
+    if np.any(a == 0):
+        return False
+    return bool(
+        np.allclose(L2, a * M, rtol=1e-13, atol=0.0)
+        and np.allclose(M2, L / a, rtol=1e-13, atol=0.0)
+    )
+
+
+def _pairs(
+    row: list[int], tmap: list[int | None], Ls: list[np.ndarray], Ms: list[np.ndarray]
+) -> list[tuple[int, int, float]]:
+    """The term pairs (s, t) of a batch worth forming, with their weights.
+
+    The transposed term s* = (M_s, e_s', L_s) of s gives the same Schur block:
+    tr(L_s X M_s' V L_t Y M_t' V) = tr(M_s X' L_s' V M_t Y' L_t' V) (transpose inside the
+    trace, then cycle).  A symmetric LMI E + E' holds every term with its transpose, so of
+    the pairs (s, t) and (s*, t*) one is formed, counted twice: half the products."""
+    star: list[int | None] = []
+    for s in range(len(row)):
+        found = [
+            t
+            for t, et in enumerate(row)
+            if tmap[s] == et and _transposed(Ls[s], Ms[s], Ls[t], Ms[t])
+        ]
+        star.append(found[0] if len(found) == 1 else None)
+    star = [t if t is not None and star[t] == s else None for s, t in enumerate(star)]
+    out = []
+    n = len(row)
+    for s in range(n):
+        for t in range(n):
+            ss, tt = star[s], star[t]
+            if ss is None or tt is None:
+                out.append((s, t, 1.0))
+            elif (s, t) < (ss, tt):
+                out.append((s, t, 2.0))
+            elif (s, t) == (ss, tt):
+                out.append((s, t, 1.0))
+    return out
+
+
 class CongruenceSchur:
     """``sum_j [tr(F_p V_j F_q V_j)]_pq`` for cones whose linear parts are congruence terms
     (module docstring); :meth:`add` adds it to an m x m matrix for given V_j.
@@ -108,8 +159,20 @@ class CongruenceSchur:
             ids.append(row)
             k = terms[0][0].shape[0]
             batches.setdefault((k, tuple(row)), []).append(j)
-        #: per batch: the cones' positions, the index-map ids, L and M stacked over the cones
-        self.batches: list[tuple[list[int], list[int], list[np.ndarray], list[np.ndarray]]] = []
+        #: per batch: the cones' positions, the index-map ids, L and M stacked over the cones,
+        #: and the term pairs (s, t, weight) to form (see :func:`_pairs`)
+        self.batches: list[
+            tuple[
+                list[int],
+                list[int],
+                list[np.ndarray],
+                list[np.ndarray],
+                list[tuple[int, int, float]],
+            ]
+        ] = []
+        transposed = {
+            (e.shape, e.tobytes()): keys.get((e.T.shape, e.T.copy().tobytes())) for e in self.maps
+        }
         for (_, row), members in batches.items():
             Ls = [
                 np.stack([np.asarray(cones[j][s][0], float) for j in members])
@@ -119,19 +182,20 @@ class CongruenceSchur:
                 np.stack([np.asarray(cones[j][s][2], float) for j in members])
                 for s in range(len(row))
             ]
-            self.batches.append((members, list(row), Ls, Ms))
+            tmap = [transposed[(self.maps[e].shape, self.maps[e].tobytes())] for e in row]
+            self.batches.append((members, list(row), Ls, Ms, _pairs(row, tmap, Ls, Ms)))
 
     def add(self, out: np.ndarray, Vs: Sequence[np.ndarray]) -> None:
         """out += sum over the cones of tr(F_p V F_q V) (V = ``Vs[j]``, symmetric)."""
         groups: dict[tuple[int, int], tuple[list[np.ndarray], list[np.ndarray]]] = {}
-        for members, row, Ls, Ms in self.batches:
+        for members, row, Ls, Ms, pairs in self.batches:
             V = np.stack([Vs[j] for j in members])
             MV = [np.matmul(M.transpose(0, 2, 1), V) for M in Ms]  # M_s' V, (c, b_s, k)
-            for s, es in enumerate(row):
-                for t, et in enumerate(row):
-                    Ps, Qs = groups.setdefault((es, et), ([], []))
-                    Ps.append(np.matmul(MV[s], Ls[t]))  # P_st = M_s' V L_t  (c, b_s, a_t)
-                    Qs.append(np.matmul(MV[t], Ls[s]))  # Q_st = M_t' V L_s  (c, b_t, a_s)
+            for s, t, weight in pairs:
+                Ps, Qs = groups.setdefault((row[s], row[t]), ([], []))
+                P = np.matmul(MV[s], Ls[t])  # P_st = M_s' V L_t  (c, b_s, a_t)
+                Ps.append(P * weight if weight != 1.0 else P)
+                Qs.append(np.matmul(MV[t], Ls[s]))  # Q_st = M_t' V L_s  (c, b_t, a_s)
         for (es, et), (Ps, Qs) in groups.items():
             a_s, b_s = self.maps[es].shape
             a_t, b_t = self.maps[et].shape

@@ -230,3 +230,30 @@ def test_affine_program_from_terms_equals_evaluation(name: str, method: str) -> 
         scale = max(1.0, float(np.abs(b.coefficients).max()))
         assert np.abs(a.constant - b.constant).max() <= 1e-12 * scale
         assert np.abs(a.coefficients - b.coefficients).max() <= 1e-12 * scale
+
+
+@pytest.mark.parametrize(
+    ("name", "method"),
+    [
+        ("example2.yaml", "pd-dilated"),
+        ("example2.yaml", "pd-sector"),
+        ("example2.yaml", "hull-vertex"),
+        ("example1.yaml", "hull"),
+        ("example1-dt.yaml", "dt-dilated-tv"),
+        ("example2-analysis.yaml", "theorem4-analysis"),
+    ],
+)
+def test_structured_schur_other_methods(name: str, method: str) -> None:
+    """Every method's LMIs are read as terms (all cones structured) and give the dense Schur
+    complement, relative 1e-12, at random scalings."""
+    sets = [f"design.method={method}"]
+    if method not in ("dt-dilated-tv", "theorem4-analysis"):
+        sets.append("design.formulation=exact")
+    prob = lmisafe.load_problem(PROBLEMS / name, overrides=sets)
+    _, prog, terms = compiled(prob)
+    P = scaled(prog, terms)
+    assert P.dense == []
+    Ts = random_scalings(prog["psd"], 7)
+    d_l = np.ones(prog["nonneg"])
+    M_dense = scaled(prog, None).schur(d_l, Ts)
+    assert np.abs(P.schur(d_l, Ts) - M_dense).max() <= 1e-12 * np.abs(M_dense).max()

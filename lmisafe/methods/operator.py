@@ -153,7 +153,8 @@ def affine_program(
         assert stack is not None
         if cone == "psd":
             const = (const + const.T) / 2
-            stack = (stack + stack.transpose(0, 2, 1)) / 2
+            stack += stack.transpose(0, 2, 1)  # in place: at 64 states these are GiBs
+            stack *= 0.5
         else:
             stack = stack.reshape(len(coords), const.size)
         blocks.append(AffineBlock(name, cone, const, stack))

@@ -542,7 +542,8 @@ def solve(
         )
 
     # initial point (CVXOPT's): least-squares x and z, shifted into the cone interior
-    L0 = _cholesky(P.lp_A.T @ P.lp_A + sum((k.A.T @ k.A).toarray() for k in P.cones))
+    # A'A is the Schur complement at the identity scaling (the structured blocks included)
+    L0 = _cholesky(P.schur(np.ones(P.lp_A.shape[0]), [np.eye(k.n) for k in P.cones]))
     x = _chol_solve(L0, P.lp_A.T @ P.lp_b + sum(k.A.T @ k.b for k in P.cones))
     axl, axs = P.Aop(x)
     s = _into_cone(_Vec(P.lp_b - axl, [B - a for B, a in zip(P.bmats, axs, strict=True)]))

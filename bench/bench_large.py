@@ -87,7 +87,7 @@ def main() -> None:
                 data["saturation"] = {"u_max": [1e-3] * a.nu}
             for solver in solvers:
                 if solver == "clarabel" and n > a.clarabel_max_nx:
-                    rows.append((f"{n} x {N} x {a.nu}", solver, "skipped (memory)", float("nan")))
+                    rows.append((f"{n} x {N} x {a.nu}", solver, "skipped (--clarabel-max-nx)", 0.0))
                     continue
                 status, wall = _cell(data, solver, a.limit, tmp)
                 rows.append((f"{n} x {N} x {a.nu}", solver, status, wall))
@@ -103,7 +103,12 @@ def main() -> None:
         "| n_x / N / n_u | solver | verdict | wall s | x import cvxpy |",
         "| --- | --- | --- | --- | --- |",
     ]
-    lines += [f"| {sz} | {sv} | {st} | {w:.1f} | {w / ref:.1f} |" for sz, sv, st, w in rows]
+    lines += [
+        f"| {sz} | {sv} | {st} | {w:.1f} | {w / ref:.1f} |"
+        if w > 0
+        else f"| {sz} | {sv} | {st} | - | - |"
+        for sz, sv, st, w in rows
+    ]
     text = "\n".join(lines) + "\n"
     print(text)
     if a.out is not None:

@@ -14,7 +14,9 @@ That is one evaluation of every expression per coordinate: at 64 states and 16 v
 (2,338 coordinates, 20 LMIs of order up to 66) 37 s.  So an LMI whose expression reads as
 congruence terms (:mod:`lmisafe.methods.terms`) gets its S_j from them instead, and keeps
 them only if they reproduce the expression's own value at two random points (relative
-1e-9); any other constraint is evaluated, at the coordinates of its own variables only.
+1e-12: two linear maps that differ agree at a random point with probability 0, and the
+terms differ from the evaluation by rounding only); any other constraint is evaluated, at
+the coordinates of its own variables only.
 
 Imports cvxpy (through the formulation); the verify path needs it only for infeasibility
 certificates.
@@ -219,7 +221,7 @@ def _from_terms(
             want = np.asarray(e.value, dtype=float) - base
             got = np.tensordot(x, S, axes=1)
             scale = max(1.0, float(np.abs(want).max()))
-            ok = ok and float(np.abs(want - got).max()) <= 1e-9 * scale
+            ok = ok and float(np.abs(want - got).max()) <= 1e-12 * scale
     except ValueError:  # a value the variable refuses (an attribute): no shortcut
         ok = False
     for v in mine:

@@ -54,7 +54,10 @@ def check_terms(
     terms: Sequence[Term], mat_of: Callable[[np.ndarray], np.ndarray], m: int, rtol: float = 1e-10
 ) -> bool:
     """Whether the terms reproduce a cone's linear part ``mat_of(x)`` (a k x k matrix, up to
-    its sign) at two random points; the terms are only a hint until this holds."""
+    its sign) at two random points; the terms are only a hint until this holds.  Two linear
+    maps that differ agree at a random point with probability 0; the tolerance covers the
+    rounding of the two readings (and a Schur block off by rounding only changes the Newton
+    direction, which the independent check of the result does not rely on)."""
     if not terms:
         return False
     k = terms[0][0].shape[0]

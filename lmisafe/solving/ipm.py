@@ -87,7 +87,7 @@ import scipy.sparse as sp
 from lmisafe.methods.terms import Term
 from lmisafe.solving.congruence import CongruenceSchur, check_terms
 
-__all__ = ["SETTINGS", "IPMResult", "dense_bytes", "solve"]
+__all__ = ["SETTINGS", "IPMResult", "dense_bytes", "memory_bytes", "solve"]
 
 #: Defaults of :func:`solve` (override per call with ``settings``).
 SETTINGS: dict[str, Any] = {
@@ -113,6 +113,17 @@ def dense_bytes(m: int, psd: list[int], nonneg: int = 0) -> int:
     every cone's columns as full matrices, in float64."""
     rows = nonneg + sum(k * (k + 1) // 2 for k in psd)
     return 8 * m * (3 * rows + sum(k * k for k in psd))
+
+
+def memory_bytes(m: int, psd: list[int], nonneg: int = 0) -> int:
+    """Memory :func:`solve` holds when every PSD cone has congruence terms (every LMI of
+    lmisafe's methods does; tests/test_congruence.py): the sparse rows (at most ~4 k
+    nonzeros each, 12 bytes per nonzero in CSR), four m x m matrices (M, its Cholesky factor
+    and two buffers) and, for the largest order k, three arrays of k^4 entries (the
+    products over term pairs and their gathers).  :func:`dense_bytes` is the other extreme."""
+    rows = nonneg + sum(k * (k + 1) // 2 for k in psd)
+    k = max(psd, default=1)
+    return 12 * rows * 4 * k + 8 * (4 * m * m + 3 * k**4)
 
 
 @dataclass

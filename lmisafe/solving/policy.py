@@ -185,22 +185,22 @@ def _solve_once(
 
 #: ``solver.name: auto`` picks lmisafe's ipm from this many states on (measured crossover).
 IPM_FROM_NX = 12
-#: ... unless its dense data would exceed this (estimate: :func:`_ipm_bytes_estimate`, the
-#: worst case with no LMI structured; with congruence terms ipm holds far less).  12 GiB:
+#: ... unless its data would exceed this (estimate: :func:`_ipm_bytes_estimate`).  12 GiB:
 #: Clarabel is no refuge above it -- at 64 x 16 it held 24 GiB itself (issue 21).
 IPM_MAX_BYTES = 12 * 2**30
 
 
 def _ipm_bytes_estimate(problem: Problem) -> int:
-    """An upper estimate of ipm's dense data for the problem's LMIs, from the method's
-    ``solver_size`` (its variable count and PSD cone orders; 0 if it declares none)."""
-    from lmisafe.solving.ipm import dense_bytes
+    """An estimate of ipm's data for the problem's LMIs, from the method's ``solver_size``
+    (its variable count and PSD cone orders; 0 if it declares none), with every LMI read as
+    congruence terms (:func:`lmisafe.solving.ipm.memory_bytes`)."""
+    from lmisafe.solving.ipm import memory_bytes
 
     size = get_method(problem.method).solver_size
     if size is None:
         return 0
     m, orders = size(problem)
-    return dense_bytes(m, orders)
+    return memory_bytes(m, orders)
 
 
 def choose_solver(problem: Problem) -> tuple[str, str]:
@@ -219,7 +219,7 @@ def choose_solver(problem: Problem) -> tuple[str, str]:
     need = _ipm_bytes_estimate(problem)
     if problem.n_x >= IPM_FROM_NX and need > IPM_MAX_BYTES:
         return "clarabel", (
-            f"{size}: lmisafe's ipm would hold ~{need / 2**30:.1f} GiB of dense data "
+            f"{size}: lmisafe's ipm would hold ~{need / 2**30:.1f} GiB of data "
             f"(> {IPM_MAX_BYTES / 2**30:g} GiB); Clarabel keeps it sparse"
         )
     if problem.design.objective == "max-logdet":

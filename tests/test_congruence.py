@@ -87,7 +87,9 @@ def test_structured_schur_equals_dense(seed: int) -> None:
     Ts = random_scalings(prog["psd"], seed)
     d_l = np.random.default_rng(seed).uniform(0.5, 2.0, prog["nonneg"])
     M_dense = scaled(prog, None).schur(d_l, Ts)
-    M_kron = scaled(prog, terms).schur(d_l, Ts)
+    structured = scaled(prog, terms)
+    assert structured.dense == []  # every cone through the terms
+    M_kron = structured.schur(d_l, Ts)
     assert np.abs(M_kron - M_dense).max() <= 1e-12 * np.abs(M_dense).max()
 
 
@@ -257,3 +259,50 @@ def test_structured_schur_other_methods(name: str, method: str) -> None:
     d_l = np.ones(prog["nonneg"])
     M_dense = scaled(prog, None).schur(d_l, Ts)
     assert np.abs(P.schur(d_l, Ts) - M_dense).max() <= 1e-12 * np.abs(M_dense).max()
+
+
+def test_walk_refuses_what_it_cannot_read() -> None:
+    """Reversed slices raise Unsupported (cvxpy normalizes W[::-1] to a stop of -1, which
+    numpy reads as "the last"); a scalar variable times a constant matrix of equal entries,
+    then sliced, is read right; an LMI the walk refuses is evaluated instead, so the Farkas
+    operator is the reference reading either way."""
+    cp = import_cvxpy()
+    from lmisafe.methods.operator import affine_program
+    from lmisafe.methods.terms import Unsupported, expression_terms
+
+    W = cp.Variable((3, 3), symmetric=True)
+    t = cp.Variable()
+    maps = {W.id: np.array([[0, 1, 2], [1, 3, 4], [2, 4, 5]]), t.id: np.array(6)}
+    with pytest.raises(Unsupported):
+        expression_terms(W[::-1, ::-1] + W, maps)
+    e = (t * np.full((2, 2), 3.0))[0:1, 0:2]
+    x = np.arange(1.0, 8.0)
+    t.value = x[6]
+    assert np.allclose(terms_matrix(expression_terms(e, maps), x), e.value)
+    con = (1e4 * W + 1e-9 * W[::-1, ::-1]) >> 0
+    fast = affine_program([con], ["a"])
+    slow = affine_program([con], ["a"], use_terms=False)
+    assert np.array_equal(fast.blocks[0].coefficients, slow.blocks[0].coefficients)
+
+
+def test_operator_refuses_a_small_wrong_coefficient(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Terms with one coefficient off by 1e-9 next to entries of 1e4 (the reviewer's case):
+    the entrywise check refuses them and the LMI is evaluated instead."""
+    cp = import_cvxpy()
+    from lmisafe.methods import operator, terms
+
+    W = cp.Variable((3, 3), symmetric=True)
+    con = (1e4 * W) >> 0
+    real = terms.expression_terms
+
+    def spoiled(e: Any, maps: Any) -> Any:
+        out = real(e, maps)
+        L, em, M = out[0]
+        L = L.copy()
+        L[2, 2] += 1e-9
+        return [(L, em, M), *out[1:]]
+
+    monkeypatch.setattr(terms, "expression_terms", spoiled)
+    fast = operator.affine_program([con], ["a"])
+    slow = operator.affine_program([con], ["a"], use_terms=False)
+    assert np.array_equal(fast.blocks[0].coefficients, slow.blocks[0].coefficients)

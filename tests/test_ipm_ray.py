@@ -8,6 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import lmisafe
 from lmisafe.solving.farkas import ray_proposals, rows_to_duals
@@ -25,52 +26,78 @@ def test_ipm_ray_proves_example1_beyond_its_boundary() -> None:
     )
     res = lmisafe.design(prob)
     assert res.status == "infeasible"
-    assert "Farkas ray from the solver's own dual iterate: proved" in res.attempts[0].message
+    assert "Farkas ray from ipm's own: proved" in res.attempts[0].message
     assert "clarabel" not in res.attempts[0].message
     assert res.infeasibility is not None
     assert lmisafe.verify_certificate(res.infeasibility).valid
 
 
-def test_rows_to_duals_shapes_and_mismatch() -> None:
-    """The rows map onto the constraints (orthant rows in order, PSD svec to a symmetric
-    matrix with off-diagonals / sqrt 2); a vector of the wrong length maps to None."""
+def test_rows_to_duals_positions_and_scaling() -> None:
+    """The rows map onto the constraints in cvxpy's stuffing order (orthant rows of the
+    inequalities in order, then each PSD cone's upper triangle column by column), a PSD
+    block to a symmetric matrix with the off-diagonal entries divided by sqrt 2; a vector of
+    the wrong length maps to None."""
     prob = lmisafe.load_problem(PROBLEMS / "example2.yaml")
     form = build_formulation(prob)
     cons = form.constraints
-    sizes = []
-    for c in cons:
-        n = c.shape[0] if c.shape else 1
-        sizes.append(n * (n + 1) // 2 if type(c).__name__ == "PSD" else int(np.prod(c.shape)))
-    rows = np.arange(1.0, sum(sizes) + 1)
+    lin = [c for c in cons if type(c).__name__ != "PSD"]
+    psd = [c for c in cons if type(c).__name__ == "PSD"]
+    n_lin = sum(int(np.prod(c.shape)) if c.shape else 1 for c in lin)
+    total = n_lin + sum(c.shape[0] * (c.shape[0] + 1) // 2 for c in psd)
+    rows = np.arange(1.0, total + 1)
     duals = rows_to_duals(cons, rows)
     assert duals is not None
-    for c, Z in zip(cons, duals, strict=True):
-        if type(c).__name__ == "PSD":
-            assert Z.shape == c.shape and np.array_equal(Z, Z.T)
+    by_id = {id(c): Z for c, Z in zip(cons, duals, strict=True)}
+    off = 0
+    for c in lin:
+        k = int(np.prod(c.shape)) if c.shape else 1
+        assert np.array_equal(np.ravel(by_id[id(c)], order="F"), rows[off : off + k])
+        off += k
+    for c in psd:
+        n = c.shape[0]
+        Z = by_id[id(c)]
+        assert np.array_equal(Z, Z.T)
+        for j in range(n):  # upper triangle, column by column
+            for i in range(j + 1):
+                want = rows[off] if i == j else rows[off] / np.sqrt(2.0)
+                assert Z[i, j] == pytest.approx(want, rel=1e-15)
+                off += 1
+    assert off == total
     assert rows_to_duals(cons, rows[:-1]) is None
 
 
 def test_a_ray_that_proves_nothing_is_passed_over() -> None:
-    """A proposed ray that is not a Farkas certificate (the all-ones vector) is not yielded
-    as the solver's own, or does not prove: the next proposal (Clarabel's) comes next."""
-    prob = lmisafe.load_problem(PROBLEMS / "example1.yaml", overrides=["initial.h=0.8"])
-    form = build_formulation(prob)
-    cons = form.constraints
-    total = 0
-    for c in cons:
-        n = c.shape[0] if c.shape else 1
-        total += n * (n + 1) // 2 if type(c).__name__ == "PSD" else int(np.prod(c.shape))
+    """ipm's own ray, spoiled (one LMI's dual scaled by 10: c_0 < 0 still, but A'z != 0),
+    is proposed, does not prove, and Clarabel's comes next and proves."""
     from lmisafe.checking.infeasibility import prove
     from lmisafe.methods.operator import formulation_program
 
+    prob = lmisafe.load_problem(
+        PROBLEMS / "example1.yaml",
+        overrides=["initial.h=0.8", "solver.name=ipm", "solver.fallback=false"],
+    )
+    res = lmisafe.design(prob)
+    ray = res.attempts[0].ray
+    assert res.status == "infeasible" and ray is not None
+    form = build_formulation(prob)
     program = formulation_program(form, False)
+    good = [(w, prove(program, d, False, "").proved) for w, d in ray_proposals(form, False, ray)]
+    assert good[0] == ("own", True)
+    bad = np.array(ray, dtype=float)
+    n_lin = sum(
+        int(np.prod(c.shape)) if c.shape else 1
+        for c in form.constraints
+        if type(c).__name__ != "PSD"
+    )
+    first = next(c for c in form.constraints if type(c).__name__ == "PSD")
+    k = first.shape[0] * (first.shape[0] + 1) // 2
+    bad[n_lin : n_lin + k] *= 10.0
     seen = []
-    for who, duals in ray_proposals(form, False, np.ones(total)):
+    for who, duals in ray_proposals(form, False, bad):
         seen.append((who, prove(program, duals, False, "").proved))
         if seen[-1][1]:
             break
-    assert seen[-1] == ("clarabel", True)
-    assert all(not ok for who, ok in seen[:-1])
+    assert seen == [("own", False), ("clarabel", True)]
 
 
 def test_no_solver_rays_at_large_sizes() -> None:

@@ -13,10 +13,11 @@ it.
 That is one evaluation of every expression per coordinate: at 64 states and 16 vertices
 (2,338 coordinates, 20 LMIs of order up to 66) 37 s.  So an LMI whose expression reads as
 congruence terms (:mod:`lmisafe.methods.terms`) gets its S_j from them instead, and keeps
-them only if they reproduce the expression's own value at two random points (relative
-1e-12: two linear maps that differ agree at a random point with probability 0, and the
-terms differ from the evaluation by rounding only); any other constraint is evaluated, at
-the coordinates of its own variables only.
+them only if they reproduce the expression's own value at two random points, each entry to
+2e-14 of its own magnitude sum_j x_j |S_j| + |S_0| (two linear maps that differ agree at a
+random point with probability 0, and the terms differ from the evaluation by rounding
+only, ~20 units in the last place); any other constraint is evaluated, at the coordinates
+of its own variables only.
 
 Imports cvxpy (through the formulation); the verify path needs it only for infeasibility
 certificates.
@@ -220,8 +221,10 @@ def _from_terms(
                 v.value = x[maps[v.id]]
             want = np.asarray(e.value, dtype=float) - base
             got = np.tensordot(x, S, axes=1)
-            scale = max(1.0, float(np.abs(want).max()))
-            ok = ok and float(np.abs(want - got).max()) <= 1e-12 * scale
+            # entry by entry, against that entry's own magnitude (the sum of |x_j S_j| and
+            # the constant): a wrong coefficient small next to the LMI's largest entry shows
+            scale = np.tensordot(x, np.abs(S), axes=1) + np.abs(base)
+            ok = ok and bool(np.all(np.abs(want - got) <= 2e-14 * scale + 1e-300))
     except ValueError:  # a value the variable refuses (an attribute): no shortcut
         ok = False
     for v in mine:

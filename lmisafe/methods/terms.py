@@ -52,8 +52,7 @@ def _x_of(e: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 def terms_matrix(terms: Sequence[Term], x: np.ndarray) -> np.ndarray:
     """sum_s L_s X_s(x) M_s' (the linear part of the LMI at x)."""
-    k = terms[0][0].shape[0]
-    out = np.zeros((k, k))
+    out = np.zeros((terms[0][0].shape[0], terms[0][2].shape[0]))
     for L, e, M in terms:
         out += L @ _x_of(e, x) @ M.T
     return out
@@ -85,8 +84,19 @@ def occurrences(e: np.ndarray) -> Occurrences:
 def expression_terms(e: Any, maps: dict[int, np.ndarray]) -> list[Term]:
     """The linear part of the 2-D (or scalar) cvxpy expression ``e`` as congruence terms
     (module docstring), terms with the same index map and M (or L) merged; raises
-    :class:`Unsupported`."""
-    return _merge(_terms(e, maps))
+    :class:`Unsupported` (also for any inconsistency the walk runs into, so that a caller
+    falls back to reading the data instead of failing)."""
+    try:
+        terms = _terms(e, maps)
+    except Unsupported:
+        raise
+    except Exception as exc:
+        raise Unsupported(f"{type(exc).__name__}: {exc}") from exc
+    p, q = _shape2(e.shape)
+    for L, em, M in terms:  # every term of the expression's shape, its map of L's and M's width
+        if L.shape[0] != p or M.shape[0] != q or em.shape != (L.shape[1], M.shape[1]):
+            raise Unsupported("a term of the wrong shape")
+    return _merge(terms)
 
 
 def _shape2(shape: tuple[int, ...]) -> tuple[int, int]:
@@ -175,7 +185,12 @@ def _terms(e: Any, maps: dict[int, np.ndarray]) -> list[Term]:
             var = var.args[0]  # a scalar variable promoted to C's shape
         inner = _terms(var, maps)
         if np.all(C.flat[0] == C) and (C.size == 1 or C.shape == (p, q)):
-            return [(float(C.flat[0]) * L, em, M) for L, em, M in inner]  # a (promoted) scalar
+            c = float(C.flat[0])  # a (promoted) scalar; a scalar variable is spread over (p, q)
+            if _shape2(var.shape) == (p, q):
+                return [(c * L, em, M) for L, em, M in inner]
+            if _shape2(var.shape) != (1, 1):
+                raise Unsupported("a broadcast product")
+            return [(c * np.ones((p, 1)) @ L, em, np.ones((q, 1)) @ M) for L, em, M in inner]
         if _shape2(var.shape) != (1, 1) or C.shape != (p, q) or (p, q) == (1, 1):
             raise Unsupported("an elementwise product")
         U, sv, Vt = np.linalg.svd(C)  # C = sum_r sv_r u_r v_r': one term per singular value
@@ -221,7 +236,11 @@ def _terms(e: Any, maps: dict[int, np.ndarray]) -> list[Term]:
         ap, aq = _shape2(a.shape)
         if len(a.shape) != 2 or len(key) != 2 or not all(isinstance(k, slice) for k in key):
             raise Unsupported("an index")
+        if any(k.step is not None and k.step < 0 for k in key):
+            raise Unsupported("a reversed slice")  # cvxpy's normalized stop -1 means "past 0"
         rows, cols = np.arange(ap)[key[0]], np.arange(aq)[key[1]]
+        if (rows.size, cols.size) != (p, q):
+            raise Unsupported("an index of another shape")
         return [(L[rows], em, M[cols]) for L, em, M in _terms(a, maps)]
     if isinstance(e, diag_vec):
         if getattr(e, "k", 0) != 0:

@@ -87,8 +87,9 @@ class DirectRun:
     compile_time: float
     wall_time: float
     note: str = ""
-    #: ipm's "infeasible": its dual iterate in the compiled program's rows (orthant, then the
-    #: PSD svec blocks), the proposal :func:`lmisafe.solving.farkas.dual_ray` checks first
+    #: an "infeasible" from ipm (its dual iterate) or Clarabel (its certificate z): the dual
+    #: over the compiled program's rows (orthant, then the PSD svec blocks), the proposal
+    #: :func:`lmisafe.solving.farkas.dual_ray` checks first
     ray: Any = None
 
 
@@ -248,6 +249,10 @@ def solve_direct(
             # check decides whether it is a certificate (it usually is not)
             status = s.OPTIMAL_INACCURATE
         x, n_it, t_solve = np.asarray(result.x, dtype=float), result.iterations, result.solve_time
+        if status in (s.INFEASIBLE, s.INFEASIBLE_INACCURATE) and not dims.zero:
+            # Clarabel's certificate of primal infeasibility: z in the dual cone with A'z = 0
+            # and b'z < 0, over the same rows as ipm's ray (no zero cone here)
+            ray = np.asarray(result.z, dtype=float)
         obj_val = result.obj_val
     attr = {s.SOLVE_TIME: t_solve, s.NUM_ITERS: n_it}
     if status in s.SOLUTION_PRESENT:
@@ -270,5 +275,5 @@ def solve_direct(
         t1 - t0,
         time.perf_counter() - t0,
         note,
-        ray if status == "infeasible" else None,
+        ray if status in ("infeasible", "infeasible_inaccurate") else None,
     )

@@ -101,7 +101,8 @@ def dual_ray(
     """Name -> dual (lists) for the formulation's program (plain or ``bounded``), normalized
     to c_0 = -1, or ``None`` when no solver returns an infeasibility ray for it.
 
-    ``rows``: a solver's own ray over the compiled rows (ipm's dual iterate); it is proposed
+    ``rows``: a solver's own ray over the compiled rows (ipm's dual iterate, Clarabel's
+    certificate); it is proposed
     first (:func:`rows_to_duals`), before Clarabel and SCS are asked, and at 48-64 states it
     is what saves their minutes (:func:`ray_proposals` gives them all, lazily).
     """
@@ -117,9 +118,9 @@ def ray_proposals(
     solvers: bool = True,
     program: Any = None,
 ) -> Iterator[tuple[str, dict[str, Any]]]:
-    """(who, ray) for the rays :func:`dual_ray` would propose, in turn (the solver's own
-    first, then Clarabel's and SCS's unless ``solvers`` is false), lazily: a caller stops at
-    the first one that proves."""
+    """(who, ray) for the rays :func:`dual_ray` would propose, in turn: ``own`` (``rows``,
+    the solver's own), then ``clarabel`` and ``scs`` unless ``solvers`` is false; lazily, so
+    a caller stops at the first one that proves."""
     cp = import_cvxpy()
 
     cons = form.constraints + (form.bounded_constraints if bounded else [])
@@ -130,7 +131,7 @@ def ray_proposals(
         raw = rows_to_duals(cons, np.asarray(rows, dtype=float))
         own = _normalized(raw, cons, program, names) if raw is not None else None
         if own is not None:
-            yield "the solver's own dual iterate", own
+            yield "own", own
     for solver, opts in RAY_SOLVERS if solvers else ():
         feas = cp.Problem(cp.Minimize(0), cons)
         try:

@@ -59,7 +59,7 @@ class Attempt:
     iterations: int | None = None
     message: str = ""
     verified: bool | None = None
-    #: the solver's own dual ray for an "infeasible" (ipm's), checked before asking others
+    #: the solver's own dual ray for an "infeasible" (ipm's or Clarabel's), checked first
     ray: Any = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:

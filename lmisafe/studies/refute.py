@@ -44,6 +44,7 @@ def refuter(
         note = form.bounded_note if att.bounded else ""
         ev = None
         for who, duals in ray_proposals(form, att.bounded, att.ray, solvers, program):
+            who = f"{att.solver}'s own" if who == "own" else who
             ev = prove(program, duals, att.bounded, note)
             att.message = (
                 att.message

@@ -306,3 +306,46 @@ def test_operator_refuses_a_small_wrong_coefficient(monkeypatch: pytest.MonkeyPa
     fast = operator.affine_program([con], ["a"])
     slow = operator.affine_program([con], ["a"], use_terms=False)
     assert np.array_equal(fast.blocks[0].coefficients, slow.blocks[0].coefficients)
+
+
+@pytest.mark.parametrize("method", ["theorem4", "theorem4-analysis", "dt-theorem4"])
+def test_lmis_imposed_unsymmetrized_are_symmetric(method: str) -> None:
+    """The LMIs a method imposes with ``symmetric=True`` (not symmetrized: half the
+    expression to compile) are symmetric at random values of the variables (to rounding),
+    and the compiled program is the one the symmetrized LMIs give (relative 1e-14)."""
+    cp = import_cvxpy()
+    import cvxpy.settings as s
+
+    from lmisafe.methods import formulation as fm
+
+    name = {"dt-theorem4": "example1-dt.yaml", "theorem4-analysis": "example2-analysis.yaml"}
+    prob = lmisafe.load_problem(PROBLEMS / name.get(method, "example2.yaml"))
+    if method == "theorem4":
+        prob = lmisafe.load_problem(
+            PROBLEMS / "example2.yaml", overrides=["design.formulation=exact"]
+        )
+    form = get_method(prob.method).formulate(prob)
+    rng = np.random.default_rng(3)
+    for v in form.variables.values():
+        val = rng.standard_normal(v.shape)
+        v.value = (val + val.T) / 2 if v.is_symmetric() and len(v.shape) == 2 else val
+    for lmi_name, e in form.lmis.items():
+        if len(e.shape) == 2 and e.shape[0] > 1:
+            M = np.asarray(e.value)
+            assert np.abs(M - M.T).max() <= 1e-14 * max(1.0, np.abs(M).max()), lmi_name
+    real = fm.Formulation.lmi
+
+    def always_sym(
+        self: Any, name: str, M: Any, *, strict: bool = True, symmetric: bool = False
+    ) -> None:
+        real(self, name, M, strict=strict, symmetric=False)
+
+    A1 = form.cvx_problem().get_problem_data(cp.CLARABEL)[0][s.A]
+    fm.Formulation.lmi = always_sym  # type: ignore[method-assign]
+    try:
+        ref = get_method(prob.method).formulate(prob)
+    finally:
+        fm.Formulation.lmi = real  # type: ignore[method-assign]
+    A2 = ref.cvx_problem().get_problem_data(cp.CLARABEL)[0][s.A]
+    assert A1.shape == A2.shape
+    assert abs(A1 - A2).max() <= 1e-14 * abs(A2).max()

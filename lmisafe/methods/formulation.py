@@ -111,9 +111,14 @@ class Formulation:
         self.variables[name] = v
         return v
 
-    def lmi(self, name: str, M: Any, *, strict: bool = True) -> None:
-        """Impose ``sym(M) >= margin I`` (strict) or ``sym(M) >= 0``."""
-        Ms = (M + M.T) / 2
+    def lmi(self, name: str, M: Any, *, strict: bool = True, symmetric: bool = False) -> None:
+        """Impose ``sym(M) >= margin I`` (strict) or ``sym(M) >= 0``.
+
+        ``symmetric=True``: M is symmetric by construction (the caller's promise, checked for
+        every such LMI by tests/test_congruence.py), so it is imposed as it is -- the
+        symmetrization would double the expression cvxpy compiles (48 x 16: 1.9 s -> 1.0 s).
+        """
+        Ms = M if symmetric else (M + M.T) / 2
         n = Ms.shape[0]
         self.lmis[name] = Ms
         rhs = self.margin * np.eye(n) if strict else np.zeros((n, n))

@@ -214,11 +214,13 @@ def common_w_formulate(
         f.scalar("p < 1", 1 - sets.p)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
         eq, M = sector(cp, A, B, W, R, Y, Z)
-        f.lmi(f"({eq}) vertex {i + 1}", M)
+        f.lmi(f"({eq}) vertex {i + 1}", M, symmetric=True)  # (26), (dt-26): by construction
     for j in range(nu):
         d = R[j : j + 1, :] - Z[j : j + 1, :]
         f.lmi(
-            f"(27) input {j + 1}", cp.bmat([[W, d.T], [d, cp.reshape(mu2[j], (1, 1), order="F")]])
+            f"(27) input {j + 1}",
+            cp.bmat([[W, d.T], [d, cp.reshape(mu2[j], (1, 1), order="F")]]),
+            symmetric=True,
         )
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)

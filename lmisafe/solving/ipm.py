@@ -537,7 +537,11 @@ def solve(
         raise ValueError("ipm: inconsistent problem dimensions")
     if nonneg + len(psd) == 0:
         raise ValueError("ipm: the program has no inequality (no orthant, no PSD cone)")
-    P = _Scaled(c, A, b, zero, nonneg, psd, structure if opts["structure"] else None)
+    # b scaled to max |b_i| <= 1, x with it (the cones are invariant under a positive
+    # scalar): a right-hand side of 1e3 (h H^-1 with h = 1e-3, balanced) cost 27 iterations
+    # at 32 x 16, scaled 19 (docs/benchmarks.md, session 5)
+    bscale = max(1.0, float(np.abs(b).max(initial=0.0)))
+    P = _Scaled(c, A, b / bscale, zero, nonneg, psd, structure if opts["structure"] else None)
     if not P.consistent or P.m == 0:
         # the equalities, as numerically reduced, have no solution or fix x: not a proof of
         # anything, so no verdict (the caller's fallback decides)
@@ -629,5 +633,5 @@ def solve(
     if xs is None:
         ray = P.ray_rows(z) if status == "infeasible" else None
         return IPMResult(status, None, it, time.perf_counter() - t0, info=info, ray=ray)
-    obj = info["pobj"] * P.cscale + P.c_const
-    return IPMResult(status, P.unscale(xs), it, time.perf_counter() - t0, obj, info)
+    obj = (info["pobj"] * P.cscale + P.c_const) * bscale
+    return IPMResult(status, P.unscale(xs) * bscale, it, time.perf_counter() - t0, obj, info)

@@ -85,9 +85,9 @@ def solve(
 
     A = sp.csr_array(A)
     b = np.asarray(b, dtype=float).ravel()
-    # b scaled to max |b_i| <= 1, x with it (as ipm does): 27 -> 21 iterations at 32 x 16
-    bscale = max(1.0, float(np.abs(b).max(initial=0.0)))
-    b = b / bscale
+    # b is NOT scaled down as ipm scales it: QICS's stopping test is relative to 1 + |h|,
+    # so with b scaled to max |b_i| = 1 its point (27 -> 21 iterations at 32 x 16) missed
+    # the LMI margin by 1e-8 and failed the independent check
     m = A.shape[1]
     blocks_G = [A[zero : zero + nonneg]]
     blocks_h = [b[zero : zero + nonneg]]
@@ -120,13 +120,13 @@ def solve(
     wall = time.perf_counter() - t0
     status = _STATUS.get(str(info["sol_status"]), "solver_error")
     has_point = status in ("optimal", "optimal_inaccurate")
-    x = np.asarray(info["x_opt"], dtype=float).ravel() * bscale if has_point else None
+    x = np.asarray(info["x_opt"], dtype=float).ravel() if has_point else None
     return IPMResult(
         status,
         x,
         int(info.get("num_iter", 0)),
         float(info.get("solve_time", wall)),
-        float(info.get("p_obj", float("nan"))) * bscale,
+        float(info.get("p_obj", float("nan"))),
         {
             "relgap": float(info.get("opt_gap", float("nan"))),
             "pres": float(info.get("p_feas", float("nan"))),

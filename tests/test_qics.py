@@ -120,3 +120,38 @@ def test_ipm_max_time_stops_without_a_verdict() -> None:
     cut = ipm.solve(np.array([-1.0]), A, b, 0, 0, [2], {"max_time": 0.0})
     assert cut.status == "solver_error" and cut.iterations == 1
     assert cut.info["time_limit"] == 0.0
+
+
+def test_structured_qics_takes_the_same_steps() -> None:
+    """QICS with the structured PSD cones (their NT Schur blocks from congruence terms,
+    rescaled as QICS rescales its model) takes the same iterations to the same optimum as
+    QICS's own cones, on a random 8-state, 4-vertex Theorem 4 program; a cone whose terms
+    are wrong keeps QICS's own block."""
+    from lmisafe._cvxpy import import_cvxpy
+    from lmisafe.solving.structure import lmi_terms
+    from lmisafe.studies.generate import rand_problem
+    from lmisafe.studies.pipeline import build_formulation
+
+    cp = import_cvxpy()
+    import cvxpy.settings as s
+    from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
+
+    prob = lmisafe.problem_from_dict(rand_problem(8, 4, 2, 3))
+    form = build_formulation(prob)
+    P = form.cvx_problem()
+    data, chain, inv = P.get_problem_data(cp.CLARABEL)
+    dims = data[ConicSolver.DIMS]
+    args = (data[s.C], data[s.A], data[s.B], dims.zero, dims.nonneg, list(dims.psd), {})
+    terms = lmi_terms(P, chain, inv, inv[-1][chain.solver.VAR_ID], data[s.C].size, len(dims.psd))
+    assert all(t is not None for t in terms)
+    plain = qics_backend.solve(*args)
+    fast = qics_backend.solve(*args, structure=terms)
+    assert plain.status == fast.status == "optimal"
+    assert fast.iterations == plain.iterations
+    assert fast.obj_val == pytest.approx(plain.obj_val, rel=1e-9)
+    spoiled = [list(t) for t in terms]
+    L, e, M = spoiled[2][0]
+    spoiled[2][0] = (L * 1.01, e, M)
+    mixed = qics_backend.solve(*args, structure=spoiled)
+    assert mixed.iterations == plain.iterations
+    assert mixed.obj_val == pytest.approx(plain.obj_val, rel=1e-9)

@@ -200,8 +200,21 @@ def solve_direct(
         if backend == "qics":
             from lmisafe.solving import qics_backend
 
+            terms = None
+            if opts.pop("structure", True):
+                from lmisafe.solving.structure import lmi_terms
+
+                terms = lmi_terms(prob, chain, inverse, var_id, q.size, len(dims.psd))
             res = qics_backend.solve(
-                q, A, np.atleast_1d(b), dims.zero, dims.nonneg, list(dims.psd), opts, verbose
+                q,
+                A,
+                np.atleast_1d(b),
+                dims.zero,
+                dims.nonneg,
+                list(dims.psd),
+                opts,
+                verbose,
+                structure=terms,
             )
         else:
             threads = opts.pop("threads", None) or ipm_threads()

@@ -55,6 +55,8 @@ def rows_to_duals(cons: list[Any], rows: np.ndarray) -> list[np.ndarray] | None:
     from cvxpy.constraints.nonpos import Inequality, NonNeg
     from cvxpy.constraints.psd import PSD
 
+    from lmisafe.solving.ipm import smat
+
     lin = [c for c in cons if isinstance(c, (Inequality, NonNeg))]
     psd = [c for c in cons if isinstance(c, PSD)]
     if len(lin) + len(psd) != len(cons):
@@ -71,14 +73,9 @@ def rows_to_duals(cons: list[Any], rows: np.ndarray) -> list[np.ndarray] | None:
         off += k
     for p in psd:
         n = p.shape[0]
-        iu = np.array([i for j in range(n) for i in range(j + 1)], dtype=np.intp)
-        ju = np.array([j for j in range(n) for _ in range(j + 1)], dtype=np.intp)
-        v = rows[off : off + iu.size] / np.where(iu == ju, 1.0, np.sqrt(2.0))
-        Z = np.zeros((n, n))
-        Z[iu, ju] = v
-        Z[ju, iu] = v
-        out[id(p)] = Z
-        off += iu.size
+        d = n * (n + 1) // 2
+        out[id(p)] = smat(rows[off : off + d], n)
+        off += d
     return [out[id(c)] for c in cons]
 
 

@@ -87,7 +87,7 @@ import scipy.sparse as sp
 from lmisafe.methods.terms import Term
 from lmisafe.solving.congruence import CongruenceSchur, check_terms
 
-__all__ = ["SETTINGS", "IPMResult", "dense_bytes", "memory_bytes", "solve"]
+__all__ = ["SETTINGS", "IPMResult", "dense_bytes", "memory_bytes", "smat", "solve"]
 
 #: Defaults of :func:`solve` (override per call with ``settings``).
 SETTINGS: dict[str, Any] = {
@@ -140,6 +140,18 @@ class IPMResult:
     #: (orthant entries, then each PSD cone's svec; None with equalities, whose multipliers
     #: the elimination does not keep) -- a proposal for the independent Farkas check.
     ray: np.ndarray | None = None
+
+
+def smat(v: np.ndarray, n: int) -> np.ndarray:
+    """The symmetric n x n matrix of an svec (Clarabel's and cvxpy's PSD triangle: the upper
+    triangle column by column, off-diagonal entries times sqrt 2)."""
+    iu = np.array([i for j in range(n) for i in range(j + 1)], dtype=np.intp)
+    ju = np.array([j for j in range(n) for _ in range(j + 1)], dtype=np.intp)
+    vals = np.asarray(v, dtype=float) / np.where(iu == ju, 1.0, SQRT2)
+    X = np.zeros((n, n))
+    X[iu, ju] = vals
+    X[ju, iu] = vals
+    return X
 
 
 class _Cone:

@@ -87,7 +87,7 @@ import scipy.sparse as sp
 from lmisafe.methods.terms import Term
 from lmisafe.solving.congruence import CongruenceSchur, check_terms
 
-__all__ = ["SETTINGS", "IPMResult", "dense_bytes", "memory_bytes", "smat", "solve"]
+__all__ = ["SETTINGS", "IPMResult", "memory_bytes", "smat", "solve"]
 
 #: Defaults of :func:`solve` (override per call with ``settings``).
 SETTINGS: dict[str, Any] = {
@@ -107,20 +107,13 @@ SQRT2 = float(np.sqrt(2.0))
 CHUNK = 64
 
 
-def dense_bytes(m: int, psd: list[int], nonneg: int = 0) -> int:
-    """Memory :func:`solve` holds for m variables and PSD cones of these orders: the dense
-    constraint rows three times (the input, the scaled copy, the Schur products' buffer) and
-    every cone's columns as full matrices, in float64."""
-    rows = nonneg + sum(k * (k + 1) // 2 for k in psd)
-    return 8 * m * (3 * rows + sum(k * k for k in psd))
-
-
 def memory_bytes(m: int, psd: list[int], nonneg: int = 0) -> int:
     """Memory :func:`solve` holds when every PSD cone has congruence terms (every LMI of
     lmisafe's methods does; tests/test_congruence.py): the sparse rows (at most ~4 k
     nonzeros each, 12 bytes per nonzero in CSR), four m x m matrices (M, its Cholesky factor
     and two buffers) and, for the largest order k, three arrays of k^4 entries (the
-    products over term pairs and their gathers).  :func:`dense_bytes` is the other extreme."""
+    products over term pairs and their gathers).  A cone without terms adds its rows as a
+    dense m-column block and its columns as full k x k matrices (8 m (k(k+1)/2 + k^2))."""
     rows = nonneg + sum(k * (k + 1) // 2 for k in psd)
     k = max(psd, default=1)
     return 12 * rows * 4 * k + 8 * (4 * m * m + 3 * k**4)
@@ -155,8 +148,9 @@ def smat(v: np.ndarray, n: int) -> np.ndarray:
 
 
 class _Cone:
-    """One PSD cone of order n: its svec rows of A (dense, n(n+1)/2 x m), the same columns as
-    full symmetric matrices in chunks (:meth:`chunks`) for the Schur products, svec indices.
+    """One PSD cone of order n: its svec rows of A (sparse, n(n+1)/2 x m), for a cone without
+    congruence terms the same columns as full symmetric matrices in chunks (:meth:`chunks`,
+    built on first use) for the Schur products, svec indices.
 
     svec is Clarabel's/cvxpy's ``PSDTriangleConeT`` order: the upper triangle column by
     column, off-diagonal entries times sqrt(2), so svec(X)'svec(Y) = trace(X Y).
@@ -253,9 +247,8 @@ class _Scaled:
         self.lp_b = b[:nonneg] / rs
         self.cones: list[_Cone] = []
         structured: list[list[Term]] = []
-        self.structured: list[int] = []  # cones with checked terms, and their scales
-        self.kscale: list[float] = []
-        self._sc: list[float] = []
+        self.structured: list[int] = []  # the cones with checked terms
+        self._sc: list[float] = []  # each cone's scale (its data divided by it)
         off = nonneg
         for j, k in enumerate(psd):
             r = k * (k + 1) // 2
@@ -267,7 +260,6 @@ class _Scaled:
             if terms is not None and check_terms(terms, self._unscaled(cone, sc), m):
                 structured.append(terms)
                 self.structured.append(j)
-                self.kscale.append(sc)
             self.cones.append(cone)
             off += r
         self.congruence = CongruenceSchur(m, structured) if structured else None
@@ -304,7 +296,7 @@ class _Scaled:
         M = (self.lp_A.T * d_l) @ self.lp_A
         if self.congruence is not None:
             Mx = np.zeros_like(M)
-            Vs = [Ts[j].T @ Ts[j] / sc for j, sc in zip(self.structured, self.kscale, strict=True)]
+            Vs = [Ts[j].T @ Ts[j] / self._sc[j] for j in self.structured]
             self.congruence.add(Mx, Vs)
             M += Mx / np.outer(self.colscale, self.colscale)
         off = 0

@@ -197,14 +197,14 @@ def solve_direct(
                 f"{backend} solves linear objectives over LMIs (zero, orthant and PSD cones) "
                 "only here; this program has other cones (e.g. max-logdet's exponential cones)"
             )
+        terms = None  # the LMIs' congruence terms, for both solvers' Schur complements
+        if opts.pop("structure", True):
+            from lmisafe.solving.structure import lmi_terms
+
+            terms = lmi_terms(prob, chain, inverse, var_id, q.size, len(dims.psd))
         if backend == "qics":
             from lmisafe.solving import qics_backend
 
-            terms = None
-            if opts.pop("structure", True):
-                from lmisafe.solving.structure import lmi_terms
-
-                terms = lmi_terms(prob, chain, inverse, var_id, q.size, len(dims.psd))
             res = qics_backend.solve(
                 q,
                 A,
@@ -218,11 +218,6 @@ def solve_direct(
             )
         else:
             threads = opts.pop("threads", None) or ipm_threads()
-            terms = None
-            if opts.get("structure", True):
-                from lmisafe.solving.structure import lmi_terms
-
-                terms = lmi_terms(prob, chain, inverse, var_id, q.size, len(dims.psd))
             with blas_threads(threads):
                 res = ipm.solve(
                     q,

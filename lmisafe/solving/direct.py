@@ -205,7 +205,13 @@ def solve_direct(
         if backend == "qics":
             from lmisafe.solving import qics_backend
 
-            res = qics_backend.solve(
+            run: Any = qics_backend.solve
+            threads = None  # QICS's numba threads are its own
+        else:
+            run = ipm.solve
+            threads = opts.pop("threads", None) or ipm_threads()
+        with blas_threads(threads):
+            res = run(
                 q,
                 A,
                 np.atleast_1d(b),
@@ -216,20 +222,6 @@ def solve_direct(
                 verbose,
                 structure=terms,
             )
-        else:
-            threads = opts.pop("threads", None) or ipm_threads()
-            with blas_threads(threads):
-                res = ipm.solve(
-                    q,
-                    A,
-                    np.atleast_1d(b),
-                    dims.zero,
-                    dims.nonneg,
-                    list(dims.psd),
-                    opts,
-                    verbose,
-                    structure=terms,
-                )
         status, x, n_it, t_solve = res.status, res.x, res.iterations, res.solve_time
         obj_val, ray = res.obj_val, getattr(res, "ray", None)
         if status == "infeasible" and backend == "ipm":

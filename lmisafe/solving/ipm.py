@@ -63,7 +63,8 @@ Tested (tests/test_ipm.py) against ``numpy.linalg.eigvalsh`` (lambda_min as an S
 reliability campaign (``bench/campaign.py --solver ipm``: 300 problems, the same verdicts as
 Clarabel on 298, no contradiction; docs/benchmarks.md).  Known weakness: badly scaled
 programs (e.g. a 2x2 LMI with entries 1e-4 and 1e4) can end in ``solver_error`` where
-Clarabel, with its Ruiz equilibration, succeeds -- the policy's fallback is Clarabel.
+Clarabel, with its Ruiz equilibration, succeeds -- the policy's fallback is QICS when
+installed, else Clarabel.
 
 References
 ----------

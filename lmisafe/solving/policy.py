@@ -230,7 +230,8 @@ def choose_solver(problem: Problem) -> tuple[str, str]:
         return "ipm", (
             f"{size}: from n_x = {IPM_FROM_NX} on lmisafe's dense interior-point method (ipm) "
             "reached a verified certificate faster than Clarabel (e.g. 16/64: 4.1 s vs 7.3 s, "
-            "32/16: 9 s vs 238 s; docs/benchmarks.md); Clarabel is the fallback"
+            "32/16: 9 s vs 238 s; docs/benchmarks.md); QICS (if installed) or Clarabel is the "
+            "fallback"
         )
     return "clarabel", (
         f"{size}: below n_x = {IPM_FROM_NX} Clarabel was as fast as lmisafe's ipm or faster "

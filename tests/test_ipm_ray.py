@@ -17,6 +17,14 @@ from lmisafe.studies.pipeline import build_formulation
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 
+def rows_of(c: object) -> int:
+    """How many compiled rows a constraint takes: its entries (orthant) or its svec (PSD)."""
+    shape = getattr(c, "shape", ())
+    if type(c).__name__ == "PSD":
+        return shape[0] * (shape[0] + 1) // 2
+    return int(np.prod(shape)) if shape else 1
+
+
 def test_ipm_ray_proves_example1_beyond_its_boundary() -> None:
     """Example 1 at h = 0.8 (past 0.6926) with ipm alone: infeasible, proved by ipm's own dual
     iterate, and the infeasibility certificate verifies."""
@@ -42,15 +50,14 @@ def test_rows_to_duals_positions_and_scaling() -> None:
     cons = form.constraints
     lin = [c for c in cons if type(c).__name__ != "PSD"]
     psd = [c for c in cons if type(c).__name__ == "PSD"]
-    n_lin = sum(int(np.prod(c.shape)) if c.shape else 1 for c in lin)
-    total = n_lin + sum(c.shape[0] * (c.shape[0] + 1) // 2 for c in psd)
+    total = sum(rows_of(c) for c in cons)
     rows = np.arange(1.0, total + 1)
     duals = rows_to_duals(cons, rows)
     assert duals is not None
     by_id = {id(c): Z for c, Z in zip(cons, duals, strict=True)}
     off = 0
     for c in lin:
-        k = int(np.prod(c.shape)) if c.shape else 1
+        k = rows_of(c)
         assert np.array_equal(np.ravel(by_id[id(c)], order="F"), rows[off : off + k])
         off += k
     for c in psd:
@@ -84,13 +91,9 @@ def test_a_ray_that_proves_nothing_is_passed_over() -> None:
     good = [(w, prove(program, d, False, "").proved) for w, d in ray_proposals(form, False, ray)]
     assert good[0] == ("own", True)
     bad = np.array(ray, dtype=float)
-    n_lin = sum(
-        int(np.prod(c.shape)) if c.shape else 1
-        for c in form.constraints
-        if type(c).__name__ != "PSD"
-    )
+    n_lin = sum(rows_of(c) for c in form.constraints if type(c).__name__ != "PSD")
     first = next(c for c in form.constraints if type(c).__name__ == "PSD")
-    k = first.shape[0] * (first.shape[0] + 1) // 2
+    k = rows_of(first)
     bad[n_lin : n_lin + k] *= 10.0
     seen = []
     for who, duals in ray_proposals(form, False, bad):

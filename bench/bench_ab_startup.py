@@ -5,7 +5,7 @@
 BEFORE_TREE is a checkout of another commit (e.g. ``git archive COMMIT | tar -x -C DIR``);
 its ``lmisafe`` is put first on PYTHONPATH for the "before" commands, this tree for the
 "after" ones, and both run with this venv's python against ``import numpy`` /
-``import cvxpy`` / lmisafe's ``import_cvxpy()``.  Prints a Markdown table.
+``import cvxpy``.  Prints a Markdown table.
 """
 
 from __future__ import annotations
@@ -38,13 +38,6 @@ def main() -> int:
         cmds = {
             'python -c "import numpy"': [py, "-c", "import numpy"],
             'python -c "import cvxpy"': [py, "-c", "import cvxpy"],
-            "import_cvxpy() (after)": [
-                "env",
-                f"PYTHONPATH={ROOT}",
-                py,
-                "-c",
-                "from lmisafe._cvxpy import import_cvxpy; import_cvxpy()",
-            ],
         }
         for tag, tree in (("before", args.before.resolve()), ("after", ROOT)):
             cmds[f"lmisafe --help ({tag})"] = cmd(tree, "--help")

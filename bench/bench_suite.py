@@ -8,8 +8,7 @@ the same run):
 
 * ``startup`` -- process wall time of ``lmisafe --help``, ``lmisafe verify`` (float and
   ``--exact``), ``lmisafe design`` of Examples 1 and 2, against ``python -c "import numpy"``
-  and ``python -c "import cvxpy"`` (and lmisafe's own ``import_cvxpy()``, which defers
-  scipy.stats), interleaved in the same rounds;
+  and ``python -c "import cvxpy"``, interleaved in the same rounds;
 * ``breakdown`` -- one solve, in process, taken apart: build (the method's formulation),
   the cvxpy compile (``compilation_time``), the solver's own time (``solver_stats``), the
   rest of the solve call (parameter application, unpacking), extraction of the certificate
@@ -91,11 +90,6 @@ def startup(rounds: int) -> str:
         cmds = {
             'python -c "import numpy"': [py, "-c", "import numpy"],
             'python -c "import cvxpy"': [py, "-c", "import cvxpy"],
-            "import_cvxpy() (scipy.stats deferred)": [
-                py,
-                "-c",
-                "from lmisafe._cvxpy import import_cvxpy; import_cvxpy()",
-            ],
             "lmisafe --help": [lmi, "--help"],
             "lmisafe verify (float)": [lmi, "verify", str(cert), "-q"],
             "lmisafe verify --exact": [lmi, "verify", str(cert), "--exact", "-q"],

@@ -12,12 +12,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import cvxpy as cp
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
 import lmisafe
-from lmisafe._cvxpy import import_cvxpy
 from lmisafe.methods import get_method
 from lmisafe.methods.terms import terms_matrix
 from lmisafe.solving import ipm
@@ -31,7 +31,6 @@ PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 def compiled(problem: Any) -> tuple[Any, dict[str, Any], list[Any]]:
     """The formulation's cvxpy Problem compiled for Clarabel, and its congruence terms."""
-    cp = import_cvxpy()
     import cvxpy.settings as s
     from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 
@@ -150,7 +149,6 @@ def test_congruence_schur_against_definition() -> None:
 def test_unsupported_lmi_has_no_terms() -> None:
     """An LMI the walk does not know (an elementwise product with a matrix) gets None, and
     the others keep their terms."""
-    cp = import_cvxpy()
     import cvxpy.settings as s
     from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 
@@ -266,7 +264,6 @@ def test_walk_refuses_what_it_cannot_read() -> None:
     numpy reads as "the last"); a scalar variable times a constant matrix of equal entries,
     then sliced, is read right; an LMI the walk refuses is evaluated instead, so the Farkas
     operator is the reference reading either way."""
-    cp = import_cvxpy()
     from lmisafe.methods.operator import affine_program
     from lmisafe.methods.terms import Unsupported, expression_terms
 
@@ -288,7 +285,6 @@ def test_walk_refuses_what_it_cannot_read() -> None:
 def test_operator_refuses_a_small_wrong_coefficient(monkeypatch: pytest.MonkeyPatch) -> None:
     """Terms with one coefficient off by 1e-9 next to entries of 1e4 (the reviewer's case):
     the entrywise check refuses them and the LMI is evaluated instead."""
-    cp = import_cvxpy()
     from lmisafe.methods import operator, terms
 
     W = cp.Variable((3, 3), symmetric=True)
@@ -313,7 +309,6 @@ def test_lmis_imposed_unsymmetrized_are_symmetric(method: str) -> None:
     """The LMIs a method imposes with ``symmetric=True`` (not symmetrized: half the
     expression to compile) are symmetric at random values of the variables (to rounding),
     and the compiled program is the one the symmetrized LMIs give (relative 1e-14)."""
-    cp = import_cvxpy()
     import cvxpy.settings as s
 
     from lmisafe.methods import formulation as fm

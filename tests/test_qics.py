@@ -127,14 +127,13 @@ def test_structured_qics_takes_the_same_steps() -> None:
     rescaled as QICS rescales its model) takes the same iterations to the same optimum as
     QICS's own cones, on a random 8-state, 4-vertex Theorem 4 program; a cone whose terms
     are wrong keeps QICS's own block."""
-    from lmisafe._cvxpy import import_cvxpy
+    import cvxpy as cp
+    import cvxpy.settings as s
+    from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
+
     from lmisafe.solving.structure import lmi_terms
     from lmisafe.studies.generate import rand_problem
     from lmisafe.studies.pipeline import build_formulation
-
-    cp = import_cvxpy()
-    import cvxpy.settings as s
-    from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 
     prob = lmisafe.problem_from_dict(rand_problem(8, 4, 2, 3))
     form = build_formulation(prob)

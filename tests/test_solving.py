@@ -1,7 +1,5 @@
 """The solving layer: the speed-ups of issue 9 leave the answers unchanged (no timing here).
 
-* :mod:`lmisafe._cvxpy`: cvxpy imported with scipy.stats deferred; the real scipy.stats and
-  cvxpy's ``entropy`` work afterwards; the guards fall back to the plain import.
 * the reduced form of (22)-(25) (``formulate(problem, reduced=True)``, the default, see
   :mod:`lmisafe.methods.containment`) against the full 2n_x-block form
   (``reduced=False``): the same P (the paper's, for Example 2), the same h limit of
@@ -12,11 +10,6 @@
 
 from __future__ import annotations
 
-import json
-import math
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,65 +21,6 @@ from lmisafe.solving.settings import SolverSettings
 from lmisafe.studies.pipeline import DesignResult
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
-
-DEFERRED = r"""
-import json, sys
-from lmisafe._cvxpy import import_cvxpy, stats_deferred
-cp = import_cvxpy()
-out = {"deferred": stats_deferred(), "stats_before": "scipy.stats" in sys.modules}
-import scipy.stats
-out["real_stats"] = hasattr(scipy.stats, "norm") and type(scipy.stats).__name__ == "module"
-out["cdf"] = float(scipy.stats.norm.cdf(0.0))
-ent = sys.modules["cvxpy.atoms.quantum_rel_entr"].entropy
-out["entropy"] = float(ent([0.5, 0.5]))
-x = cp.Variable()
-prob = cp.Problem(cp.Minimize(x), [x >= 2])
-prob.solve(solver=cp.CLARABEL)
-out["x"] = float(x.value)
-print(json.dumps(out))
-"""
-
-GUARDED = r"""
-import json, sys
-import scipy.stats
-from lmisafe._cvxpy import import_cvxpy, stats_deferred
-cp = import_cvxpy()
-print(json.dumps({"deferred": stats_deferred(), "same": sys.modules["scipy.stats"] is scipy.stats,
-                  "cvxpy": hasattr(cp, "Problem")}))
-"""
-
-
-def _run(code: str, **env: str) -> dict:
-    r = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        env={**os.environ, **env},
-        check=True,
-    )
-    return json.loads(r.stdout.strip().splitlines()[-1])
-
-
-def test_cvxpy_import_defers_scipy_stats_and_everything_still_works() -> None:
-    out = _run(DEFERRED)
-    assert out["deferred"] is True
-    assert out["stats_before"] is False
-    assert out["real_stats"] is True
-    assert out["cdf"] == 0.5
-    assert out["entropy"] == pytest.approx(math.log(2), rel=1e-12)
-    assert out["x"] == pytest.approx(2.0, abs=1e-6)
-
-
-def test_cvxpy_import_guard_when_scipy_stats_is_already_imported() -> None:
-    out = _run(GUARDED)
-    assert out == {"deferred": False, "same": True, "cvxpy": True}
-
-
-def test_cvxpy_import_guard_by_environment() -> None:
-    out = _run(DEFERRED, LMISAFE_PLAIN_CVXPY_IMPORT="1")
-    assert out["deferred"] is False
-    assert out["stats_before"] is True
-    assert out["entropy"] == pytest.approx(math.log(2), rel=1e-12)
 
 
 def _design(reduced: bool, path: str, *overrides: str) -> DesignResult:

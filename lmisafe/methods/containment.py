@@ -179,9 +179,7 @@ class Containment:
         level_below_one: bool = False,
         reduced: bool = True,
     ) -> None:
-        from lmisafe._cvxpy import import_cvxpy
-
-        cp = import_cvxpy()
+        import cvxpy as cp
 
         n = problem.n_x
         I = np.eye(n)

@@ -89,9 +89,7 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     ``reduced``: the containments in their n_x-block form (default) or the full 2n_x-block
     one (:mod:`lmisafe.methods.containment`).
     """
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     from lmisafe.methods.containment import add_containment
     from lmisafe.methods.formulation import Formulation, inv_sym, sym_value

@@ -207,9 +207,7 @@ def pairwise_formulate(problem: Problem) -> Formulation:
 
 
 def _formulate(problem: Problem, *, pairwise: bool) -> Formulation:
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     from lmisafe.methods.containment import VertexContainment
     from lmisafe.methods.formulation import Formulation, inv_sym, sym_value

@@ -105,9 +105,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
 
 def formulate(problem: Problem) -> Formulation:
     """(dt-L_i) and the containments in cvxpy, P_i and X the variables, K a Parameter."""
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     from lmisafe.methods.containment import round_down
     from lmisafe.methods.formulation import Formulation, scalar_value, sym_value

@@ -28,13 +28,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, Protocol
 
+import cvxpy as cp
 import numpy as np
 
-from lmisafe._cvxpy import import_cvxpy
 from lmisafe.model.problem import Problem
-
-import_cvxpy()  # the first import of cvxpy, without scipy.stats (see lmisafe._cvxpy)
-import cvxpy as cp  # noqa: E402
 
 __all__ = ["AuxSolve", "Coordinates", "Formulation", "best_on_grid", "lmis_hold"]
 

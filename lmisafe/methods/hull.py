@@ -283,9 +283,7 @@ def formulate_vertex(problem: Problem) -> Formulation:
 def _formulate(problem: Problem, vertex: bool) -> Formulation:
     """The hull LMIs in cvxpy at (xi, lambda) = (XI_START, LAMBDA_START) (Parameters),
     objective from ``design.objective``; max-h and max-logdet search (xi, lambda)."""
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     from lmisafe.methods.formulation import (
         Formulation,

@@ -41,9 +41,7 @@ def set_objective(f: Any, problem: Any, W: Any, h: Any = None) -> None:
 
     Paper max-h builds a feasibility problem at the given h (the search varies h).
     """
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     obj = problem.design.objective
     if obj == "max-trace":

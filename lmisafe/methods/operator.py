@@ -68,9 +68,7 @@ class AffineProgram:
 
 def _slack(con: Any) -> tuple[Any, str]:
     """(expression that must lie in the cone, cone) of a cvxpy constraint."""
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
     from cvxpy.constraints.psd import PSD
 
     if isinstance(con, PSD):  # ``A >> B`` is PSD(A - B)

@@ -239,9 +239,7 @@ def input_region_conditions(
 def formulate(problem: Problem) -> Formulation:
     """The dilated LMIs in cvxpy at xi = XI_START (a Parameter), objective from
     ``design.objective``; the max-h extraction searches xi over XI_GRID."""
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     from lmisafe.methods.containment import VertexContainment
     from lmisafe.methods.formulation import (

@@ -167,9 +167,7 @@ def op1(
     ----------
     Lacerda & Silva, Remark 1 and OP1 (21).
     """
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     n = P_vertices[0].shape[0]
     Vv = cp.Variable((n, n), symmetric=True, name="V")
@@ -193,9 +191,7 @@ def op1(
 
 def formulate(problem: Problem) -> Formulation:
     """Theorem 3's LMIs (14)-(18) in cvxpy, p = 1, objective feasibility or min sum tr P_i."""
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     from lmisafe.methods.formulation import Formulation, scalar_value, sym_value
 

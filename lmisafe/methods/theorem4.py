@@ -189,9 +189,7 @@ def common_w_formulate(
 ) -> Formulation:
     """:func:`formulate` with the per-vertex sector LMI ``sector(cp, A, B, W, R, Y, Z)`` ->
     (equation, matrix that must be > 0); K given (R = K W) when the method's gain is given."""
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     from lmisafe.methods import get_method
     from lmisafe.methods.containment import add_containment

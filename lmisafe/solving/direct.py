@@ -58,7 +58,6 @@ from typing import Any
 
 import numpy as np
 
-from lmisafe._cvxpy import import_cvxpy
 from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 
 __all__ = ["DirectRun", "blas_threads", "ipm_threads", "solve_direct"]
@@ -154,8 +153,8 @@ def solve_direct(
         ``solver_error``, ...).  For a status with a solution the problem's variables and
         ``prob.value`` are set.
     """
-    cp = import_cvxpy()
     import clarabel
+    import cvxpy as cp
     import cvxpy.settings as s
     import scipy.sparse as sp
     from cvxpy.reductions.eval_params import EvalParams

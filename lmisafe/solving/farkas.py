@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lmisafe._cvxpy import import_cvxpy
 from lmisafe.methods.operator import constraint_names, formulation_program
 
 if TYPE_CHECKING:
@@ -118,7 +117,7 @@ def ray_proposals(
     """(who, ray) for the rays :func:`dual_ray` would propose, in turn: ``own`` (``rows``,
     the solver's own), then ``clarabel`` and ``scs`` unless ``solvers`` is false; lazily, so
     a caller stops at the first one that proves."""
-    cp = import_cvxpy()
+    import cvxpy as cp
 
     cons = form.constraints + (form.bounded_constraints if bounded else [])
     if program is None:  # the caller's, if it has read it already

@@ -114,10 +114,10 @@ def _call(
 def _solve_once(
     form: Formulation, solver: str, bounded: bool, verbose: bool, settings: SolverSettings
 ) -> Attempt:
-    from lmisafe._cvxpy import import_cvxpy
+    import cvxpy as cp
+
     from lmisafe.solving.direct import solve_direct
 
-    cp = import_cvxpy()
     if solver not in ("clarabel", "ipm", "qics", "scs"):
         raise ValueError(f"no solver named {solver!r} (auto is resolved by run_policy)")
     prob = form.cvx_problem(bounded, solver)
@@ -263,9 +263,8 @@ def solve_auxiliary(
     status : str
         The solver's status (``solver_error`` after an error), for the record.
     """
-    from lmisafe._cvxpy import import_cvxpy
+    import cvxpy as cp
 
-    cp = import_cvxpy()
     name = "scs" if solver == "scs" else "clarabel"
     try:
         prob.solve(solver=cp.SCS if name == "scs" else cp.CLARABEL, **settings.options(name))

@@ -174,9 +174,7 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
     objective : str, optional
         Objective of the main runs (default: the problem's, ``max-trace`` in the examples).
     """
-    from lmisafe._cvxpy import import_cvxpy
-
-    import_cvxpy()  # (its import time stays out of the first row's timing)
+    import cvxpy  # noqa: F401  (its import time stays out of the first row's timing)
 
     from lmisafe.studies.design import design
 

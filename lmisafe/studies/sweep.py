@@ -205,9 +205,7 @@ def _equal_values(a: Any, b: Any) -> bool:
 def _same_tree(a: Any, b: Any, ids: dict[int, int]) -> str | None:
     """None when ``a`` and ``b`` are the same expression (or constraint) up to Parameter
     values, else a description of the first difference."""
-    from lmisafe._cvxpy import import_cvxpy
-
-    cp = import_cvxpy()
+    import cvxpy as cp
     from cvxpy.constraints.constraint import Constraint
     from cvxpy.expressions.constants.constant import Constant
 

@@ -237,3 +237,23 @@ def test_mixed_unit_spd_matrices_are_accepted(tmp_path):
     d["safe"]["S"] = [[1e-12, 0.0], [0.0, 1e12]]
     d["initial"]["H"] = [[1e-10, 0.0], [0.0, 1e14]]
     lmisafe.problem_from_dict(d, source="mixed")
+
+
+def test_a_named_solver_that_is_not_installed_is_bad_input(tmp_path, monkeypatch):
+    """Issue 26: ``solver.name: qics`` without QICS was a silent fall back to Clarabel (a
+    32 x 16 program then ran for minutes); now exit 2, naming the extra to install."""
+    from lmisafe.model import loading
+
+    monkeypatch.setitem(loading.OPTIONAL_SOLVERS, "qics", ("lmisafe_no_such_module", "large"))
+    f = write(tmp_path, {**GOOD, "solver": {"name": "qics"}})
+    out = tmp_path / "cert.json"
+    r = runner.invoke(app, ["design", str(f), "--out", str(out)])
+    assert r.exit_code == 2, r.output
+    assert "solver.name" in r.output and "lmisafe[large]" in r.output, r.output
+    assert "Traceback" not in r.output and not out.exists()
+    plain = write(tmp_path, GOOD, "plain.yaml")
+    r = runner.invoke(app, ["design", str(plain), "--set", "solver.name=qics"])
+    assert r.exit_code == 2 and "lmisafe[large]" in r.output, r.output
+    # installed (the test extra has it): accepted
+    monkeypatch.setitem(loading.OPTIONAL_SOLVERS, "qics", ("qics", "large"))
+    assert lmisafe.load_problem(f).solver.name == "qics"

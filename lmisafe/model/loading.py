@@ -271,6 +271,25 @@ class _Checker:
         return value
 
 
+#: Solvers that come with an extra rather than with lmisafe itself: (module, extra).
+OPTIONAL_SOLVERS = {"qics": ("qics", "large")}
+
+
+def _check_installed(c: _Checker, name: str) -> None:
+    """A solver asked for by name that is not installed is bad input (not a silent fallback
+    to another solver, which can take minutes where the named one takes seconds)."""
+    import importlib.util
+
+    if name in OPTIONAL_SOLVERS:
+        module, extra = OPTIONAL_SOLVERS[name]
+        if importlib.util.find_spec(module) is None:
+            raise c.fail(
+                "solver.name",
+                f"an installed solver ({name} needs pip install 'lmisafe[{extra}]')",
+                f"{name}, which is not installed",
+            )
+
+
 #: The longest name or unit of a state or input (they label tables and plot axes).
 SIGNAL_TEXT_MAX = 64
 
@@ -605,8 +624,10 @@ def build_problem(
         pieces=c.count(dd.get("pieces", defaults.pieces), "design.pieces"),
     )
     sd = c.mapping(top.get("solver") or {}, "solver", list(SCHEMA["solver"]))
+    solver_name = c.choice(sd.get("name", "auto"), "solver.name", SOLVERS)
+    _check_installed(c, solver_name)
     solver = SolverOptions(
-        name=c.choice(sd.get("name", "auto"), "solver.name", SOLVERS),
+        name=solver_name,
         fallback=c.boolean(sd.get("fallback", True), "solver.fallback"),
         verbose=c.boolean(sd.get("verbose", False), "solver.verbose"),
         time_limit=None

@@ -7,10 +7,11 @@ the published formats are unchanged.  :attr:`Status.exit_code` is the only place
 becomes an exit code (the same for every verb):
 
 * 0 success: ``feasible`` (a certificate that passed the independent check), ``valid``;
-* 1 the answer is no: ``infeasible``, ``rejected``, ``inconclusive``;
+* 1 the answer is no: ``infeasible``, ``rejected``;
 * 2 bad input or usage: ``bad-input``, ``malformed`` (a certificate that cannot be read);
 * 3 solver or numerical failure, nothing trusted: ``failed``; ``undecided`` (a solver said
-  "infeasible" but no Farkas certificate passed the independent check).
+  "infeasible" but no Farkas certificate passed the independent check); ``inconclusive``
+  (``verify --float-only``: float rounding decided neither way; not a rejection).
 
 Solver statuses (cvxpy's ``optimal``, ``infeasible``...) are not verdicts and are not in this
 vocabulary: only :mod:`lmisafe.solving.policy` reads them.
@@ -63,7 +64,7 @@ EXIT_CODES: dict[Status, int] = {
     Status.PROVED: 0,
     Status.INFEASIBLE: 1,
     Status.REJECTED: 1,
-    Status.INCONCLUSIVE: 1,
+    Status.INCONCLUSIVE: 3,
     Status.FAIL: 1,
     Status.VIOLATED: 1,
     Status.BAD_INPUT: 2,

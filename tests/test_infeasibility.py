@@ -221,3 +221,83 @@ def test_infeasible_in_other_units_is_proved_there():
     assert res.status == "infeasible" and res.infeasibility is not None, res.message
     assert "balanced" in lmisafe.verify_certificate(res.infeasibility, exact=True).certified
     assert lmisafe.verify_certificate(res.infeasibility, exact=True).valid
+
+
+# ------------------------------------------------------------- forged coordinates (issue 26)
+
+
+def _forged(T: np.ndarray, T_inv: np.ndarray, *, remove_section: bool = False) -> dict:
+    """An infeasibility certificate for Example 2 (exact, h = 0.16: feasible, which design
+    proves) whose Farkas duals are genuine for the program built in the forged coordinates
+    x = T x~: there the margin 1e-6 means ~1e-6 T T' in the user's units, which no point
+    meets, so the duals check out against that program."""
+    import types
+
+    from lmisafe.checking.infeasibility import prove
+    from lmisafe.methods.scaling import Scaling
+    from lmisafe.studies.pipeline import _infeasibility_certificate
+
+    prob = lmisafe.load_problem("problems/example2.yaml", ["design.formulation=exact"])
+    assert lmisafe.design(prob).status == "feasible"
+    scaling = Scaling(T, T_inv, np.ones(prob.n_u), "forged")
+    form = build_formulation(prob, scaling)
+    duals, bounded = None, False
+    for bounded in (False, True):
+        duals = dual_ray(form, bounded=bounded)
+        if duals is not None:
+            break
+    assert duals is not None
+    ev = prove(formulation_program(form, bounded), duals, bounded, form.bounded_note)
+    assert ev.proved  # a genuine proof ... about a program that is not the problem's
+    outcome = types.SimpleNamespace(evidence=ev, attempts=[])
+    doc = _infeasibility_certificate(prob, form, outcome).document
+    if remove_section:
+        doc.pop("scaling")
+    return doc
+
+
+@pytest.fixture(scope="module")
+def forged_large():
+    return _forged(1e4 * np.eye(2), 1e-4 * np.eye(2))
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_forged_scaling_never_proves_a_feasible_problem_infeasible(forged_large, exact):
+    """Before issue 26 verify rebuilt the program from the recorded ``scaling`` and said
+    "no point satisfies the LMIs" of a problem that design proves feasible."""
+    rep = lmisafe.verify_certificate(forged_large, exact=exact)
+    assert rep.status is Status.REJECTED, rep.message
+    assert "scaling" in rep.message and "balancing" in rep.message
+    # the same duals with the section removed (no scaling: the identity, which is also
+    # Example 2's own balancing) are checked against the problem's own program: not a proof
+    bare = copy.deepcopy(forged_large)
+    bare.pop("scaling")
+    assert not lmisafe.verify_certificate(bare, exact=exact).valid
+
+
+def test_every_kind_of_forged_scaling_section_is_refused(forged_large):
+    base = forged_large
+
+    def with_scaling(**changes) -> dict:
+        d = copy.deepcopy(base)
+        d["scaling"].update(changes)
+        return d
+
+    eye = np.eye(2).tolist()
+    cases = {
+        "T_inv not T^-1": with_scaling(T=eye, T_inv=(-np.eye(2)).tolist()),
+        "consistent but not the balancing": with_scaling(
+            T=(2 * np.eye(2)).tolist(), T_inv=(0.5 * np.eye(2)).tolist()
+        ),
+        "D forged": with_scaling(T=eye, T_inv=eye, D=(3 * np.eye(1)).tolist()),
+        "rotated T": with_scaling(T=[[0.0, 1.0], [-1.0, 0.0]], T_inv=[[0.0, -1.0], [1.0, 0.0]]),
+    }
+    for label, doc in cases.items():
+        rep = lmisafe.verify_certificate(doc)
+        assert rep.status is Status.REJECTED, (label, rep.message)
+        assert "scaling" in rep.message, (label, rep.message)
+    # the problem's own (identity) balancing recorded: the scaling is accepted and the duals
+    # are then checked against Example 2's real program, where they prove nothing
+    own = with_scaling(T=eye, T_inv=eye, D=np.eye(1).tolist())
+    rep = lmisafe.verify_certificate(own)
+    assert not rep.valid and "scaling" not in rep.message, rep.message

@@ -72,10 +72,15 @@ def test_float_overflow_is_inconclusive_not_a_crash(example1_cert):
     cert = copy.deepcopy(example1_cert)
     cert["barrier"]["P"] = [[1e308, 0.0], [0.0, 1e308]]  # was: LinAlgError from eigvalsh
     with np.errstate(all="ignore"):
-        rep = verify_certificate(cert)
+        rep = verify_certificate(cert, float_only=True)
+        decided = verify_certificate(cert)  # the open conditions decided exactly
     assert not rep.valid
     assert any(r.status == "inconclusive" for r in rep.results)
     json.dumps(rep.to_dict(), allow_nan=False)  # still valid JSON output
+    assert decided.status == "rejected" and not any(
+        r.status == "inconclusive" for r in decided.results
+    )
+    json.dumps(decided.to_dict(), allow_nan=False)
 
 
 def test_exact_pivot_beyond_float_range(example1_cert):
@@ -515,7 +520,7 @@ def test_mutated_certificate_text(certs, data):
 def _contradictions(cert: dict[str, Any]) -> list[tuple]:
     """Conditions on which float and exact disagree (float 'inconclusive' never does)."""
     with np.errstate(all="ignore"):
-        f = verify_certificate(cert)
+        f = verify_certificate(cert, float_only=True)
         e = verify_certificate(cert, exact=True)
     assert [r.name for r in f.results] == [r.name for r in e.results]
     return [

@@ -38,7 +38,7 @@ def minimal() -> dict:
 
 
 def both(cert: dict) -> tuple[lmisafe.checking.verify.Report, lmisafe.checking.verify.Report]:
-    return verify_certificate(cert), verify_certificate(cert, exact=True)
+    return verify_certificate(cert, float_only=True), verify_certificate(cert, exact=True)
 
 
 def json_round_trip(cert: dict) -> dict:
@@ -233,11 +233,30 @@ def test_float_never_contradicts_exact_on_a_tight_scalar():
 
 
 def test_inconclusive_overall_status_and_message():
+    """Float only: inconclusive is undecided (exit 3), not a rejection; the default decides
+    the open condition exactly (issue 26) and agrees with --exact."""
     c = _set(minimal(), "barrier.p", 0.5168)  # = 3.23 * 0.16 exactly: (22) on the boundary
-    fl, ex = both(c)
-    assert fl.status == "inconclusive" and fl.return_code == 1
-    assert "--exact" in fl.message and "(22)" in fl.message
+    fl = verify_certificate(c, float_only=True)
+    assert fl.status == "inconclusive" and fl.return_code == 3
+    assert "--exact" in fl.message and "(22)" in fl.message and "float only" in fl.message
+    ex = verify_certificate(c, exact=True)
     assert ex.status == "rejected"
+    decided = verify_certificate(c)
+    assert decided.status == "rejected" and decided.return_code == 1
+    assert decided.mode == "float+exact"
+    r22 = next(r for r in decided.results if r.name.startswith("(22)"))
+    assert r22.status == "violated" and r22.pivot == 0.0
+    # the conditions float decided keep their float verdicts
+    assert any(r.status == "pass" for r in decided.results)
+
+
+def test_default_verify_proves_what_float_leaves_open():
+    """p a hair above the boundary of (22): float cannot tell, the default proves it."""
+    c = _set(minimal(), "barrier.p", 0.5168000000000001)
+    assert verify_certificate(c, float_only=True).status == "inconclusive"
+    rep = verify_certificate(c)
+    assert rep.valid and rep.return_code == 0 and rep.mode == "float+exact", rep.message
+    assert verify_certificate(c, exact=True).valid
 
 
 def _random_decimal_matrix(rng: np.random.Generator, shape, digits: int) -> np.ndarray:

@@ -144,10 +144,10 @@ class ConditionResult:
 class Report:
     """Result of a verification: per-condition verdicts, the overall one and the slacks.
 
-    ``status`` is ``valid`` (every condition passed / was proved), ``rejected`` (some
-    condition failed / was violated) or ``inconclusive`` (float mode only: nothing failed, but
-    some condition is within rounding of its boundary; run the exact mode).  Only ``valid``
-    has return code 0; the other two have 1.
+    ``status`` is ``valid`` (every condition passed / was proved, exit 0), ``rejected`` (some
+    condition failed / was violated, exit 1) or ``inconclusive`` (``float_only`` mode only:
+    nothing failed, but some condition is within rounding of its boundary, exit 3:
+    undecided, not rejected).
     """
 
     method: str
@@ -200,7 +200,8 @@ class Report:
         if self.status is Status.INCONCLUSIVE:
             return (
                 f"certificate not confirmed ({self.mode}): " + "; ".join(parts) + more + "; "
-                "within float rounding of the boundary: run with --exact for a proof either way"
+                "within float rounding of the boundary (float only): verify without "
+                "--float-only, or with --exact, for a proof either way"
             )
         return f"certificate rejected ({self.mode}): " + "; ".join(parts) + more
 
@@ -425,9 +426,16 @@ def check_conditions(conds: list[Condition], exact: bool) -> list[ConditionResul
 
 # --------------------------------------------------------------------------- entry point
 
+#: Report.mode of a float check whose open conditions were decided exactly.
+FLOAT_THEN_EXACT = "float+exact"
+
 
 def verify_certificate(
-    cert: Mapping[str, Any] | Certificate, *, exact: bool = False, source: str = "<certificate>"
+    cert: Mapping[str, Any] | Certificate,
+    *,
+    exact: bool = False,
+    float_only: bool = False,
+    source: str = "<certificate>",
 ) -> Report:
     """Re-check a certificate (a parsed JSON mapping) without any solver.
 
@@ -438,6 +446,11 @@ def verify_certificate(
     exact : bool
         Decide every condition in exact rational arithmetic (a proof for the numbers as
         stored) instead of bounded float arithmetic.
+    float_only : bool
+        Float mode only: leave a condition that float rounding cannot decide
+        ``inconclusive`` (exit 3).  By default (issue 26) such a condition, and only such
+        a condition, is decided exactly, so the verdict is ``valid`` or ``rejected``
+        whenever the numbers allow one (mode ``float+exact`` when it was needed).
     source : str
         Name used in error messages (the file).
 
@@ -458,7 +471,11 @@ def verify_certificate(
     """
     c = cert if isinstance(cert, Certificate) else Certificate.of(cert, source)
     if c.kind == "infeasibility":
-        return verify_infeasibility(c, exact=exact)
+        report = verify_infeasibility(c, exact=exact)
+        if report.status is Status.INCONCLUSIVE and not float_only:
+            report = verify_infeasibility(c, exact=True)
+            report.mode = FLOAT_THEN_EXACT
+        return report
     method, problem, values = certificate_values(c, source)
     convert = to_fractions if exact else to_bounded
     claim = method.certified_for(c.formulation, problem.N)
@@ -472,6 +489,17 @@ def verify_certificate(
         report.results = [ConditionResult("p > 0", "12", "scalar", True, status, 0.0, 0.0)]
         return report
     report.results = check_conditions(conds, exact)
+    open_ = [i for i, r in enumerate(report.results) if r.status is Status.INCONCLUSIVE]
+    if open_ and not float_only:
+        # what float rounding leaves open, decided exactly (the same conditions, built from
+        # the same stored numbers read as rationals; only the open ones are eliminated)
+        exact_conds = method.conditions({k: to_fractions(x) for k, x in values.items()})
+        if [e.name for e in exact_conds] == [r.name for r in report.results]:
+            for i in open_:
+                report.results[i] = _decide_exact(exact_conds[i])
+        else:  # a method whose list depends on the numbers: every condition exactly
+            report.results = check_conditions(exact_conds, True)
+        report.mode = FLOAT_THEN_EXACT
     report.warnings = list(problem.warnings)
     c = cert if isinstance(cert, Certificate) else Certificate.of(cert, source)
     absent = [n for n in ("sigma1", "sigma2") if n in values and n not in c.section("multipliers")]
@@ -516,7 +544,7 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     """
     from lmisafe.checking.infeasibility import check_farkas
     from lmisafe.methods.operator import formulation_program
-    from lmisafe.methods.scaling import Scaling, scaling_from_dict
+    from lmisafe.methods.scaling import Scaling, balance, scaling_from_dict
 
     def fail(fld: str, expected: str, found: str) -> InputError:
         return InputError("", source=cert.source, field=fld, expected=expected, found=found)
@@ -533,17 +561,33 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     duals = farkas.get("duals")
     require_mapping(duals, cert.source, "farkas.duals")
     assert isinstance(duals, Mapping)
+    # The program's coordinates come from the embedded problem alone (issue 26): the margin
+    # of the claim means what balance() makes of this problem, never what the file says.
+    # A recorded scaling is read only to refuse one that differs.
+    try:
+        scaled, scaling = balance(problem)
+    except (ValueError, np.linalg.LinAlgError) as e:
+        found = f"{type(e).__name__}: {e}"[:80]
+        raise fail("problem", "a problem whose balanced coordinates exist", found) from None
     raw_scaling = cert.section("scaling")
     try:
-        scaling = (
+        recorded = (
             scaling_from_dict(raw_scaling)
             if raw_scaling
             else Scaling.identity(problem.n_x, problem.n_u)
         )
-        scaled = scaling.scale(problem)
     except (KeyError, ValueError, TypeError, np.linalg.LinAlgError) as e:
         found = f"{type(e).__name__}: {e}"[:80]
         raise fail("scaling", "T, T_inv and D of the problem", found) from None
+    differs = recorded.differs_from(scaling)
+    if differs:
+        report = Report(method.name, "exact" if exact else "float")
+        report.results = [
+            ConditionResult(
+                f"scaling: {differs}", "balance", "coordinates", False, Status.FAIL, 0.0, 0.0
+            )
+        ]
+        return report
     form = method.formulate(scaled)
     if bounded and not form.has_bounded_variant:
         raise fail("farkas.bounded", f"false ({method.name} has no bounded variant)", "true")
@@ -551,7 +595,10 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     chk = check_farkas(program, duals, radius, exact=exact, source=cert.source)
     bounds = f", {form.bounded_note}" if bounded and form.bounded_note else ""
     balanced = (
-        "" if scaling.is_identity else " (in the balanced coordinates of its scaling section)"
+        ""
+        if scaling.is_identity
+        else " (in the balanced coordinates that lmisafe.methods.scaling.balance derives "
+        "from the problem)"
     )
     claim = (
         f"the LMIs of {method.title} for this problem have no solution: no point satisfies "

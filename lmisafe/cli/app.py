@@ -270,19 +270,31 @@ def verify(
             "for the numbers as stored in the file.",
         ),
     ] = False,
+    float_only: Annotated[
+        bool,
+        typer.Option(
+            "--float-only",
+            help="Bounded float arithmetic only: a condition within float rounding of its "
+            "boundary stays inconclusive (exit 3) instead of being decided exactly.",
+        ),
+    ] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
     """Re-check a certificate without any solver (numpy; exact rationals with --exact).
 
-    Exit 0 valid, 1 rejected or inconclusive (the failing condition and its margin are
-    named), 2 malformed file (not JSON, truncated, missing keys, wrong shapes, non-finite
-    numbers, unknown method or version).
+    By default each condition is decided in bounded float arithmetic, and the ones float
+    rounding leaves open are decided exactly (python-flint / Fractions).  Exit 0 valid,
+    1 rejected (the failing condition and its margin are named), 2 malformed file (not
+    JSON, truncated, missing keys, wrong shapes, non-finite numbers, unknown method or
+    version), 3 inconclusive (only with --float-only).
     """
+    if exact and float_only:
+        raise typer.BadParameter("--exact and --float-only exclude each other")
     with guarded():
         from lmisafe.cli.verify_cmd import run_verify
 
-        code = run_verify(cert, exact=exact, json_out=json_out, quiet=quiet)
+        code = run_verify(cert, exact=exact, float_only=float_only, json_out=json_out, quiet=quiet)
     raise typer.Exit(code)
 
 

@@ -3,7 +3,7 @@
 ``lmisafe verify CERT`` must start fast and run where only numpy is installed: Typer (and
 the pydantic machinery recent Typer versions build for every option) costs more than numpy's
 own import.  So :func:`main` recognizes exactly the plain forms
-``verify CERT [--exact] [--json] [--quiet|-q]`` and runs :func:`run_verify` directly;
+``verify CERT [--exact] [--float-only] [--json] [--quiet|-q]`` and runs :func:`run_verify` directly;
 anything else (``--help``, an unknown option, a missing argument, every other verb) goes to
 the Typer app (:mod:`lmisafe.cli.app`); both call :func:`lmisafe.cli.verify_cmd.run_verify`.
 One implementation, two ways in; ``tests/test_verify_cli.py`` checks that both give the same
@@ -21,7 +21,13 @@ from lmisafe.status import INTERRUPTED, Status
 
 __all__ = ["main", "run_verify"]
 
-VERIFY_FLAGS = {"--exact": "exact", "--json": "json_out", "--quiet": "quiet", "-q": "quiet"}
+VERIFY_FLAGS = {
+    "--exact": "exact",
+    "--float-only": "float_only",
+    "--json": "json_out",
+    "--quiet": "quiet",
+    "-q": "quiet",
+}
 
 
 def _parse_verify(args: list[str]) -> tuple[Path, dict[str, bool]] | None:

@@ -13,9 +13,16 @@ __all__ = ["run_verify"]
 
 
 def run_verify(
-    cert: Path, *, exact: bool = False, json_out: bool = False, quiet: bool = False
+    cert: Path,
+    *,
+    exact: bool = False,
+    float_only: bool = False,
+    json_out: bool = False,
+    quiet: bool = False,
 ) -> int:
-    """The ``verify`` command: read, re-check, print; returns the exit code (0 valid, 1 not).
+    """The ``verify`` command: read, re-check, print; returns the exit code (0 valid,
+    1 rejected, 3 inconclusive: only with ``float_only``, where float rounding decided
+    neither way).
 
     A malformed certificate raises :class:`~lmisafe.errors.InputError` (exit 2) for the
     caller to report; with ``json_out`` a ``{"status": "malformed", ...}`` report is written
@@ -27,7 +34,7 @@ def run_verify(
 
     try:
         document = Certificate.read(cert)
-        report = verify_certificate(document, exact=exact)
+        report = verify_certificate(document, exact=exact, float_only=float_only)
     except InputError as e:
         if json_out:
             emit_json(

@@ -118,6 +118,7 @@ Boyd et al., *LMIs in System and Control Theory* (1994), sec. 2.1 (congruence) a
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -132,6 +133,10 @@ __all__ = ["BALANCED", "KINDS", "Scaling", "balance", "scaling_from_dict", "unit
 #: Index kinds of ``Field.units``: state (T), state covector (T^-T), input (D), input
 #: covector (D^-1).
 KINDS = ("x", "x*", "u", "u*")
+
+#: Two scalings are the same coordinates when T, T^-1 and D agree to this relative tolerance
+#: (:meth:`Scaling.differs_from`: rounding across machines, not a choice).
+SAME_RTOL = 1e-9
 
 #: Input scales within this factor of 1 are already balanced: D = I (see the module doc).
 BALANCED = 10.0
@@ -187,6 +192,29 @@ class Scaling:
         return self.T_is_identity and self.D_is_identity
 
     # -- one value ----------------------------------------------------------------------
+    def differs_from(self, other: Scaling, rtol: float = SAME_RTOL) -> str:
+        """How this scaling differs from ``other`` ('' when they are the same coordinates).
+
+        T, T^-1 and D are compared entry by entry to ``rtol`` of each matrix's largest
+        entry: recomputing :func:`balance` of the same problem on another machine moves them
+        by rounding (a few ulps of ``eigh``), a forged or stale section by far more.
+        """
+        for name, mine, theirs in (
+            ("T", self.T, other.T),
+            ("T_inv", self.T_inv, other.T_inv),
+            ("D", self.d, other.d),
+        ):
+            if mine.shape != theirs.shape:
+                return f"{name} has shape {mine.shape}, the problem's {theirs.shape}"
+            scale = float(np.max(np.abs(theirs), initial=0.0))
+            gap = float(np.max(np.abs(mine - theirs), initial=0.0))
+            if not gap <= rtol * scale:
+                return (
+                    f"the recorded {name} is not the problem's own balancing (largest "
+                    f"difference {gap:.3g}, relative {gap / scale if scale else math.inf:.3g})"
+                )
+        return ""
+
     def _factor(self, kind: str, to_user: bool) -> np.ndarray | None:
         """F_kind (to the user's coordinates) or F_kind^-1; None for an identity factor."""
         if kind in ("x", "x*"):

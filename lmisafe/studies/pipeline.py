@@ -283,12 +283,9 @@ def design_once(
             changes = parts.pop("problem_changes", None)  # exact max-h: the certified h
             certified = problem.with_changes(**changes) if changes else problem
             cert = _certificate(certified, parts, att, form, solver_margins)
+            # verify's own default (float, and exactly what float rounding leaves open):
+            # what design calls verified is what `lmisafe verify` passes (issue 26)
             report = verify_certificate(cert)
-            if report.status is Status.INCONCLUSIVE:
-                # within float rounding of a boundary in the user's coordinates (a problem in
-                # extreme units: the balanced solve's margin does not survive the rounding
-                # of the user's numbers): the exact check decides, for the numbers as stored
-                report = verify_certificate(cert, exact=True)
         except (ValueError, ArithmeticError, TypeError) as e:  # singular W, NaN, ...
             att.message = (att.message + f" candidate unusable: {e}").strip()
             return False, None
@@ -319,6 +316,11 @@ def design_once(
         res.report = report
         res.problem = holder["problem"]
     elif res.status is Status.INFEASIBLE and outcome.evidence is not None:
+        if formulation is not None and scaling_of(form, problem).differs_from(balance(problem)[1]):
+            # proved in the coordinates of a program built for another problem (a sweep's):
+            # a proof about this problem is stated in its own balanced coordinates (issue 26),
+            # which is what verify rebuilds, so it is proved again there
+            return design_once(problem, solver_margins=solver_margins, settings=settings)
         res.infeasibility = _infeasibility_certificate(problem, form, outcome).document
     return res
 

@@ -39,8 +39,16 @@ def _max_h(problem: lmisafe.Problem, *, reduced: bool = True, own: bool = False)
     pr = _with(problem, formulation="exact", objective="max-h", sigma1_auto=False)
     if reduced and not own:
         res = lmisafe.design(pr)
-    else:
+    elif own:
         form = get_method(pr.method).formulate(pr, reduced=reduced)  # type: ignore[call-arg]
+        res = lmisafe.design(pr, formulation=form)
+    else:  # the full form in the coordinates design balances at (the reduced answer's)
+        from lmisafe.methods.scaling import balance
+
+        red = _max_h(problem)
+        scaled, scaling = balance(pr, h=red)
+        form = get_method(pr.method).formulate(scaled, reduced=False)  # type: ignore[call-arg]
+        form.scaling = scaling
         res = lmisafe.design(pr, formulation=form)
     if res.status == "infeasible":
         return None
@@ -116,7 +124,15 @@ def test_max_h_equals_the_bisection_boundary_on_bundled_problems(problems_dir):
     problems = _bundled_with_max_h(problems_dir)
     names = {pr.source.rsplit("/", 1)[-1] for pr in problems}
     expected = {
-        f"{x}.yaml" for x in ("cartpole", "example1", "example2", "example2-analysis", "nominal")
+        f"{x}.yaml"
+        for x in (
+            "aircraft-pitch",
+            "cartpole",
+            "example1",
+            "example2",
+            "example2-analysis",
+            "nominal",
+        )
     }
     # all but Theorem 3's
     assert expected | {"example2-parametric.yaml", "example1-dt.yaml"} == names
@@ -230,6 +246,84 @@ def test_max_h_equals_the_bisection_boundary_on_random_problems():
     assert methods == set(_exact_methods())
 
 
+# ------------------------------------------------------------ the file's h (issue 26)
+
+#: The file's initial.h, as multiples of the answer: max-h must not depend on it.
+FILE_H = (1e-6, 1e-2, 1.0, 1e2)
+#: Answers that differ only by the coordinates they were solved in agree to this.
+SAME = 1e-4
+
+
+def _answers_at_file_h(problem: lmisafe.Problem, ref: float) -> list[float | None]:
+    return [_max_h(problem.with_changes(h=f * ref)) for f in FILE_H]
+
+
+def test_max_h_does_not_depend_on_the_files_h(problems_dir):
+    """Every bundled problem with max-h: the file's h at 10^-6 .. 10^2 times the answer gives
+    the same answer.  Before issue 26 the aircraft pitch model (S = I) with h = 10^-6 times
+    the answer was balanced at that h and answered 0.00116 for 0.0341 (29x low), status
+    optimal and nothing in the output hinting at it."""
+    for pr in _bundled_with_max_h(problems_dir):
+        ref = _max_h(pr)
+        assert ref is not None, pr.name
+        for f, h in zip(FILE_H, _answers_at_file_h(pr, ref), strict=True):
+            assert h == pytest.approx(ref, rel=SAME), (pr.name, f, h, ref)
+
+
+def _pitch(S_scale: float) -> lmisafe.Problem:
+    pr = lmisafe.load_problem("problems/aircraft-pitch.yaml")
+    return pr.with_changes(S=S_scale * pr.S)
+
+
+@pytest.mark.parametrize("S_scale", [1e-2, pytest.param(1e-4, marks=pytest.mark.slow)])
+def test_max_h_with_a_safe_set_far_larger_than_the_answer(S_scale):
+    """S enlarged 10^2 and 10^4 times (radius 10, 100 rad): the initial set is then far
+    inside S at the answer, where balance() uses H/h; at every file h the same answer,
+    and a relaxed S never lowers it."""
+    base = _max_h(_pitch(1.0))
+    pr = _pitch(S_scale)
+    ref = _max_h(pr)
+    assert ref is not None and base is not None and ref >= base
+    for f, h in zip(FILE_H, _answers_at_file_h(pr, ref), strict=True):
+        assert h == pytest.approx(ref, rel=SAME), (S_scale, f, h, ref)
+
+
+def test_max_h_records_its_rounds_and_what_the_answer_is():
+    res = lmisafe.design(_pitch(1.0).with_changes(h=1e-8))
+    assert res.feasible and res.certificate is not None
+    note = res.certificate["max_h"]
+    assert note["largest"] is True and "largest h" in note["meaning"]
+    rounds = note["rounds"]
+    assert rounds[0]["balanced_at"] == pytest.approx(1.0)  # h_S: H/h = S at h = 1 here
+    assert all(r["balanced_at"] != 1e-8 for r in rounds)  # never the file's h
+    assert res.problem.h == max(r["h"] for r in rounds if r["h"] is not None)
+    assert lmisafe.verify_certificate(res.certificate).valid
+
+
+@pytest.mark.slow
+def test_max_h_does_not_depend_on_the_files_h_on_random_problems():
+    """The campaign of issue 26: 20 generated problems, the file's h at 10^-6 .. 10^2 times
+    the answer and S scaled by 1, 10^-2, 10^-4 where it does not bind (the answer no
+    longer grows when S is relaxed further), against each other and the bisection."""
+    checked = 0
+    for seed in range(20):
+        pr = _random_problem(seed)
+        ref = _max_h(pr)
+        if ref is None:
+            continue
+        for f, h in zip(FILE_H, _answers_at_file_h(pr, ref), strict=True):
+            assert h == pytest.approx(ref, rel=SAME), (pr.name, seed, f, h, ref)
+        relaxed = [_max_h(pr.with_changes(S=sc * pr.S)) for sc in (1e-2, 1e-4)]
+        assert all(r is not None and r >= ref * (1 - SAME) for r in relaxed), (seed, relaxed)
+        if relaxed[0] == pytest.approx(relaxed[1], rel=SAME):  # S no longer binds
+            big = pr.with_changes(S=1e-4 * pr.S)
+            for f, h in zip(FILE_H, _answers_at_file_h(big, relaxed[1]), strict=True):
+                assert h == pytest.approx(relaxed[1], rel=SAME), (seed, f, h)
+        _compare_with_bisection(pr, ref)
+        checked += 1
+    assert checked >= 18
+
+
 # --------------------------------------------------------------------------- monotone
 
 
@@ -256,15 +350,20 @@ def _two_input_given_K(S_scale: float) -> lmisafe.Problem:
 
 
 def _relaxed(own: bool) -> list[float]:
+    """Through design the tolerance is SAME, not NOISE: design balances at the answer, and
+    between S = 10^-4 I and 10^-6 I the coordinates there switch from T'(S/s)T = I to
+    T'(H/h)T = I (T 100 I -> 24.4 I), which moves the margin's meaning and the answer by
+    6e-5 (595.639 -> 595.677, both verified)."""
+    tol = NOISE if own else SAME
     answers = [_max_h(_two_input_given_K(sc), own=own) for sc in SCALES]
     hs = [h for h in answers if h is not None]
     assert len(hs) == len(SCALES), answers
     for a, b in itertools.pairwise(hs):
-        assert b >= a * (1 - NOISE), hs
+        assert b >= a * (1 - tol), hs
     assert hs[0] == pytest.approx(100.0, rel=REL)  # binding: I = E(I, h) ⊆ E(I/100, 1)
     assert hs[0] < 0.5 * hs[1]
     for h in hs[2:]:  # not binding: the same level
-        assert h == pytest.approx(hs[1], rel=NOISE)
+        assert h == pytest.approx(hs[1], rel=tol)
     return hs
 
 

@@ -166,3 +166,29 @@ def test_help_and_other_verbs_fall_through_to_typer():
         timeout=60,
     )
     assert out.returncode == 0 and out.stdout == ""
+
+
+def test_float_rounding_is_not_a_rejection(tmp_path, capsys):
+    """Issue 26: a certificate that float rounding cannot decide was exit 1 ("rejected") from
+    `lmisafe verify` although design had called it verified and --exact proved it.  Now the
+    default decides the open condition exactly (exit 0, mode float+exact), and --float-only
+    keeps the old check but says undecided (exit 3), on both entry points."""
+    # p a hair above 3.23 * 0.16: (22) holds by 1e-16, within float rounding
+    f = write(
+        tmp_path, "tight.json", cert_text(barrier__p=0.5168000000000001, problem__initial__h=0.16)
+    )
+    c = json.loads(Path(f).read_text())
+    c["multipliers"]["sigma2"] = 3.23
+    Path(f).write_text(json.dumps(c))
+    for run in (lambda a: fast(a, capsys), typer_run):
+        code, out, _ = run(["verify", f, "--json"])
+        assert code == 0, out
+        rep = json.loads(out)
+        assert rep["mode"] == "float+exact" and rep["valid"] is True
+        code, out, _ = run(["verify", f, "--json", "--float-only"])
+        assert code == 3, out
+        assert json.loads(out)["status"] == "inconclusive"
+        code, _, _ = run(["verify", f, "-q", "--exact"])
+        assert code == 0
+    code, _, err = typer_run(["verify", f, "--exact", "--float-only"])
+    assert code == 2

@@ -82,6 +82,9 @@ SECTIONS: dict[str, str] = {
     "scaling": "the balanced coordinates x = T x~, u = D u~ the solver worked in and where "
     "design.margin applied (T, D, the rule), informational",
     "search": "the search that chose h or sigma1, informational",
+    "max_h": "max-h: the rounds, each balanced at the previous answer, and whether the h is "
+    "the largest the LMIs certify or a verified lower bound (the bounded retry), "
+    "informational",
     "solver_margins": "each LMI's smallest eigenvalue in the solver's coordinates",
     "solver": "the solver, its status, times and every attempt, informational",
     "margins": "the independent check's per-condition margins (P-coordinates)",

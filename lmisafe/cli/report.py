@@ -224,6 +224,13 @@ def print_report(console: Console, report: Report, source: str, ro: Readout | No
         console.print(f"[yellow]warning:[/] {w}")
 
 
+def _max_h_label(c: Certificate) -> str:
+    """What a max-h level is: the largest the LMIs certify, or a verified lower bound."""
+    if c.section("max_h").get("largest", True):
+        return " (the largest certified)"
+    return " (a verified lower bound: the optimum was reached under the bounded retry's bound)"
+
+
 def print_design(
     console: Console, cert: Mapping[str, Any] | Certificate, report: Report, title: str
 ) -> None:
@@ -239,7 +246,7 @@ def print_design(
         s1 = search.get("sigma1")
         console.print(
             f"initial level h = {c.number('problem.initial.h'):.6g}"
-            + (" (the largest certified)" if c.objective == "max-h" else "")
+            + (_max_h_label(c) if c.objective == "max-h" else "")
             + (f", sigma1 = {s1:.4g} (searched)" if s1 is not None else "")
         )
     console.print("K =\n" + format_matrix(c.lookup("controller.K")))

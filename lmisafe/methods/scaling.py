@@ -374,7 +374,7 @@ def _balancing(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return ((minus + minus.T) / 2.0) / e[:, None], ((plus + plus.T) / 2.0) * e[None, :]
 
 
-def balance(problem: Problem) -> tuple[Problem, Scaling]:
+def balance(problem: Problem, *, h: float | None = None) -> tuple[Problem, Scaling]:
     """The problem in balanced coordinates and the :class:`Scaling` that maps it back.
 
     T with T'(S/s)T = I (I when S/s = I), or T'(H/h)T = I when the initial set lies far
@@ -388,12 +388,18 @@ def balance(problem: Problem) -> tuple[Problem, Scaling]:
     ----------
     problem : Problem
         A resolved problem (its method named).
+    h : float, optional
+        The initial level to balance at (default ``problem.h``).  ``max-h`` replaces the
+        file's h by its optimum, so it balances at the scale of the answer instead
+        (:func:`lmisafe.studies.design.design`, issue 26); the returned problem keeps
+        ``problem.h``.
 
     Returns
     -------
     (Problem, Scaling)
         ``scaling.scale(problem)`` and the scaling.
     """
+    level = problem.h if h is None else float(h)
     n, nu = problem.n_x, problem.n_u
     M = problem.S / problem.s
     rules = []
@@ -409,12 +415,12 @@ def balance(problem: Problem) -> tuple[Problem, Scaling]:
     # barrier tiny next to the margin.  "Far": g, the geometric-mean eigenvalue of
     # T'(H/h)T (>= 1 when I ⊆ S), beyond BALANCED^2.  A non-binding S then does not enter T,
     # so relaxing it changes nothing but its own LMI.
-    G = T.T @ (problem.H / problem.h) @ T
+    G = T.T @ (problem.H / level) @ T
     lam = np.linalg.eigvalsh((G + G.T) / 2)
     if np.all(lam > 0):
         g = float(np.exp(np.mean(np.log(lam))))
         if g > BALANCED**2:
-            T, T_inv = _balancing(problem.H / problem.h)
+            T, T_inv = _balancing(problem.H / level)
             rules[-1] = (
                 f"T'(H/h)T = I (the initial set lies far inside the safe set: geometric-mean "
                 f"eigenvalue {g:.3g} of H/h relative to S/s)"

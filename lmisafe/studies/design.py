@@ -12,7 +12,9 @@ a search over programs when a scalar cannot be a variable of one SDP (paper form
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 from lmisafe.status import Status
@@ -23,7 +25,7 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["DesignResult", "design", "searched"]
+__all__ = ["DesignResult", "design", "design_max_h", "searched"]
 
 
 def searched(problem: Problem) -> bool:
@@ -64,4 +66,96 @@ def design(
         if pre is not None:
             return DesignResult(Status.INFEASIBLE, pre[0], problem, evidence=pre[1])
         return design_searched(problem, settings)
+    if formulation is None and problem.design.objective == "max-h":
+        return design_max_h(problem, solver_margins=solver_margins, settings=settings)
     return design_once(problem, formulation, solver_margins=solver_margins, settings=settings)
+
+
+#: At most this many max-h programs (the ladder to a first answer, then each balanced at
+#: the previous answer).
+MAX_H_ROUNDS = 7
+#: Two successive max-h answers within this (relative) have settled.
+MAX_H_SETTLED = 1e-5
+
+
+def _accepted_bounded(res: DesignResult) -> bool:
+    """Whether the accepted attempt solved under the auxiliary bound (the bounded retry)."""
+    cert = res.certificate or {}
+    return bool(cert.get("solver", {}).get("bounded"))
+
+
+def design_max_h(
+    problem: Problem,
+    *,
+    solver_margins: bool = True,
+    settings: SolverSettings = DEFAULT_SETTINGS,
+) -> DesignResult:
+    """``max-h`` in one SDP per round, balanced at the scale of the answer (issue 26).
+
+    The file's ``initial.h`` is replaced by the optimum, so it must not set the coordinates
+    the program is solved in (:func:`~lmisafe.methods.scaling.balance` reads H/h when the
+    initial set lies far inside S): the first round balances at the containment level
+    h_S = max {h : E(H, h) ⊆ S} (every answer is below it: I ⊆ B ⊆ S), each next round at
+    the previous answer, until the coordinates stop changing or two answers agree to
+    :data:`MAX_H_SETTLED` (at most :data:`MAX_H_ROUNDS` rounds).  When the round at h_S
+    gives no verified certificate, levels 10^-3, 10^-6, ... times h_S are tried until one
+    does.  The largest verified answer is
+    returned; one reached under the bounded retry's auxiliary bound is a verified lower
+    bound, and the certificate's ``max_h`` section says so (``largest: false``).
+    """
+    from lmisafe.methods.scaling import balance
+    from lmisafe.model.sets import containment_ratio
+    from lmisafe.studies.pipeline import build_formulation
+
+    try:
+        level = problem.h / containment_ratio(problem.H, problem.h, problem.S, problem.s)
+    except np.linalg.LinAlgError:
+        level = problem.h
+    # h_S first, then a decade ladder down from it until one round verifies (where the
+    # answer lies far below h_S, coordinates balanced at h_S can be too coarse for the
+    # margin); never the file's h, which the optimum replaces
+    levels = [level * 10.0**-k for k in range(0, 13, 3)]
+    tried: list[Any] = []
+    rounds: list[dict[str, Any]] = []
+    best: DesignResult | None = None
+    first: DesignResult | None = None
+    while levels and len(rounds) < MAX_H_ROUNDS:
+        level = levels.pop(0)
+        scaling = balance(problem, h=level)[1]
+        if any(not scaling.differs_from(t) for t in tried):
+            continue  # the same coordinates as a round already solved: nothing new
+        tried.append(scaling)
+        form = build_formulation(problem, scaling)
+        res = design_once(problem, form, solver_margins=solver_margins, settings=settings)
+        first = first or res
+        answer = res.problem.h if res.feasible else None
+        rounds.append({"balanced_at": level, "h": answer, "status": str(res.status)})
+        if not res.feasible:
+            if res.status is Status.INFEASIBLE:
+                return res  # proved: no h at all (re-proved in the problem's own coordinates)
+            if best is not None:
+                break  # a later round failed: keep the verified answer of an earlier one
+            continue
+        assert answer is not None
+        if best is None or answer > best.problem.h:
+            best = res
+        if abs(answer - level) <= MAX_H_SETTLED * answer:
+            break
+        levels = [answer]
+    if best is None:
+        assert first is not None
+        return first
+    largest = not _accepted_bounded(best)
+    note = {
+        "rounds": rounds,
+        "largest": largest,
+        "meaning": "the largest h the method's LMIs certify, balanced at the scale of the answer"
+        if largest
+        else "a verified lower bound on the largest h: the accepted solve ran under the "
+        "bounded retry's auxiliary bound, which may cap the answer",
+    }
+    assert best.certificate is not None
+    best.certificate = {**best.certificate, "max_h": note}
+    if not largest:
+        best.message = (best.message + " " + note["meaning"]).strip()
+    return best

@@ -190,5 +190,5 @@ def test_float_rounding_is_not_a_rejection(tmp_path, capsys):
         assert json.loads(out)["status"] == "inconclusive"
         code, _, _ = run(["verify", f, "-q", "--exact"])
         assert code == 0
-    code, _, err = typer_run(["verify", f, "--exact", "--float-only"])
+    code, _, _ = typer_run(["verify", f, "--exact", "--float-only"])
     assert code == 2

@@ -146,16 +146,17 @@ def design_max_h(
         assert first is not None
         return first
     largest = not _accepted_bounded(best)
-    note = {
-        "rounds": rounds,
-        "largest": largest,
-        "meaning": "the largest h the method's LMIs certify, balanced at the scale of the answer"
+    meaning = (
+        "the largest h the method's LMIs certify, balanced at the scale of the answer"
         if largest
         else "a verified lower bound on the largest h: the accepted solve ran under the "
-        "bounded retry's auxiliary bound, which may cap the answer",
-    }
+        "bounded retry's auxiliary bound, which may cap the answer"
+    )
     assert best.certificate is not None
-    best.certificate = {**best.certificate, "max_h": note}
+    best.certificate = {
+        **best.certificate,
+        "max_h": {"rounds": rounds, "largest": largest, "meaning": meaning},
+    }
     if not largest:
-        best.message = (best.message + " " + note["meaning"]).strip()
+        best.message = (best.message + " " + meaning).strip()
     return best

@@ -165,11 +165,12 @@ def test_problem_data_round_trip_and_congruence() -> None:
 def test_bundled_problems_are_already_balanced() -> None:
     """The paper's problems: S/s = I and limits within a decade of 1, the identity, so the
     paper's numbers stay.  The cart-pole, written in engineering units with I far inside S,
-    is solved in balanced coordinates."""
+    is solved in balanced coordinates, and so is the aircraft pitch model (its initial set is
+    narrow in q: far inside S at the file's h)."""
     for f in sorted(PROBLEMS.glob("*.yaml")):
         prob = lmisafe.load_problem(f)
         scaled, sc = balance(prob)
-        if f.name == "cartpole.yaml":
+        if f.name in ("cartpole.yaml", "aircraft-pitch.yaml"):
             assert not sc.is_identity and scaled is not prob
             continue
         assert sc.is_identity, (f.name, sc.rule)

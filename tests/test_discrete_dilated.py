@@ -134,3 +134,34 @@ def test_pairwise_simulation_includes_switching_attacks(tv_cert, tmp_path) -> No
     d = json.loads(r.stdout)
     assert {"switching random", "switching greedy"} <= {x["label"] for x in d["per_run"]}
     assert d["max_barrier_level"] <= 1 + 1e-9
+
+
+def test_simulate_reads_only_what_verify_checked(dd_cert, tmp_path) -> None:
+    """Issue 26: barrier.P_vertices (= W_i^-1) and multipliers.G (= Z X^-1) are copies that
+    verify never checks.  Scaled by 0.2, the certificate still verified --exact and simulate
+    (which read the copy) reported half its runs leaving the barrier; now simulate reads the
+    checked W_i, Z and X, so the spoiled copies change nothing."""
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    spoiled = copy.deepcopy(dd_cert)
+    spoiled["barrier"]["P_vertices"] = [
+        (0.2 * np.asarray(P)).tolist() for P in spoiled["barrier"]["P_vertices"]
+    ]
+    spoiled["multipliers"]["G"] = (5.0 * np.asarray(spoiled["multipliers"]["G"])).tolist()
+    assert lmisafe.verify_certificate(spoiled, exact=True).valid  # the copies are not checked
+    good, bad = closed_loop_from_certificate(dd_cert), closed_loop_from_certificate(spoiled)
+    assert good.P_vertices is not None and bad.P_vertices is not None
+    for Pg, Pb, W in zip(
+        good.P_vertices, bad.P_vertices, dd_cert["barrier"]["W_vertices"], strict=True
+    ):
+        np.testing.assert_allclose(Pb, Pg)
+        np.testing.assert_allclose(Pb @ np.asarray(W), np.eye(len(W)), atol=1e-9)
+    np.testing.assert_allclose(bad.G, good.G)
+    outs = []
+    for cert, name in ((dd_cert, "good.json"), (spoiled, "spoiled.json")):
+        f = tmp_path / name
+        Certificate.of(cert).write(f)
+        r = runner.invoke(app, ["simulate", str(f), "--samples", "4", "--steps", "200", "--json"])
+        assert r.exit_code == 0, r.output
+        outs.append(json.loads(r.stdout))
+    assert outs[0]["max_barrier_level"] == outs[1]["max_barrier_level"] <= 1 + 1e-9

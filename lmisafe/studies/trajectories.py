@@ -208,21 +208,26 @@ def closed_loop_from_certificate(
     P = Pv = V = Wp = None
     if "P" in bar:
         P = _spd(c.matrix("barrier.P", (n, n)), source, "barrier.P")
-    elif "P_vertices" in bar:
-        raw_pv = bar["P_vertices"]
+    elif "P_vertices" in bar or "W_vertices" in bar:
+        # the verifier checks W_vertices where a method has them (dt-dilated, pd-dilated:
+        # their P_vertices is an informational copy): P_i = W_i^-1 from the checked numbers
+        key = "W_vertices" if "W_vertices" in bar else "P_vertices"
+        raw_pv = bar[key]
         if not isinstance(raw_pv, list) or len(raw_pv) != prob.N:
             raise InputError(
                 "",
                 source=source,
-                field="barrier.P_vertices",
+                field=f"barrier.{key}",
                 expected=f"a list of {prob.N} matrices (one per vertex)",
                 found=type(raw_pv).__name__
                 + (f" of length {len(raw_pv)}" if isinstance(raw_pv, list) else ""),
             )
         Pv = tuple(
-            _spd(matrix(m, (n, n), source, f"barrier.P_vertices[{i}]"), source, "barrier.P")
+            _spd(matrix(m, (n, n), source, f"barrier.{key}[{i}]"), source, f"barrier.{key}")
             for i, m in enumerate(raw_pv)
         )
+        if key == "W_vertices":
+            Pv = tuple(np.linalg.inv((W + W.T) / 2) for W in Pv)
         if "V" in bar:
             V = _spd(c.matrix("barrier.V", (n, n)), source, "barrier.V")
     elif "W_pieces" in bar:
@@ -260,7 +265,12 @@ def closed_loop_from_certificate(
             found="neither",
         )
     G = None
-    if "G" in c.section("multipliers"):
+    mult, var = c.section("multipliers"), c.section("variables")
+    if "Z" in mult and "X_slack" in var and "W_vertices" in bar:
+        # dt-dilated: G = Z X^-1 from the checked Z and X (multipliers.G is a copy)
+        X = c.matrix("variables.X_slack", (n, n))
+        G = np.linalg.solve(X.T, c.matrix("multipliers.Z", (nu, n)).T).T
+    elif "G" in mult:
         G = c.matrix("multipliers.G", (nu, n))
     return ClosedLoop(
         problem=prob,

@@ -12,13 +12,17 @@ LOCKFLAGS := --generate-hashes --universal --python-version 3.11 --quiet
 .PHONY: run test lint format bench bench-large figures clean compare-table dt-table lock
 
 # uv itself, pinned with hashes and installed by pip (the only unlocked step is the venv).
+# Bytecode is compiled at install (--compile-bytecode, compileall): where the environment sets
+# PYTHONDONTWRITEBYTECODE, Python would otherwise compile every module on every start
+# (cvxpy's import: ~3 s of `compile` per process, measured with cProfile).
 $(UV): requirements/bootstrap.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --require-hashes --no-deps -r requirements/bootstrap.txt
 
 $(STAMP): $(LOCK) pyproject.toml $(UV)
-	$(UV) pip sync -q --python $(BIN)/python --require-hashes $(LOCK)
+	$(UV) pip sync -q --python $(BIN)/python --require-hashes --compile-bytecode $(LOCK)
 	$(UV) pip install -q --python $(BIN)/python --no-deps --no-build-isolation -e .
+	$(BIN)/python -m compileall -q lmisafe
 	touch $(STAMP)
 
 lock: $(UV)

@@ -384,3 +384,32 @@ def test_failed_point_exit_3(ex1, tmp_path, monkeypatch):
     )
     assert r.exit_code == 3
     assert [x["status"] for x in json.loads(r.stdout)["rows"]] == ["feasible", "failed"]
+
+
+def test_an_undecided_probe_inside_a_trusted_bracket_is_a_result(ex1, monkeypatch):
+    """Issue 26: a bisection whose probe near the boundary is undecided (a solver said
+    infeasible, nothing proved it) exited 3 although its bracket was verified on one side
+    and proved on the other.  A trusted bracket is a result: exit 0, its width and the
+    undecided probe said; 3 only when no trusted bracket exists."""
+    boundary, blind = 0.6926, (0.6905, 0.695)  # the scripted solver cannot decide here
+
+    def solve(self, value, problem=None):
+        if blind[0] < value < blind[1]:
+            status = "undecided"
+        else:
+            status = "feasible" if value <= boundary else "infeasible"
+        return SweepRow(value, status, path=self.path)
+
+    monkeypatch.setattr(Sweeper, "prepare", lambda self, a, b: _prep(self, a))
+    monkeypatch.setattr(Sweeper, "solve", solve)
+    b = bisect(ex1, "initial.h", 0.5, 0.9, 1e-5)
+    assert b.trusted and b.return_code == 0, b.message
+    assert b.lower <= blind[0] and b.upper >= blind[1]
+    statuses = [p.status for p in b.probes]
+    assert statuses[-1] == "undecided"
+    assert "trusted bracket" in b.message and "undecided" in b.message
+    assert f"{b.upper - b.lower:.3g}" in b.message
+    assert b.to_dict()["trusted"] is True
+    # the undecided probe at an end of the range: no trusted bracket, exit 3
+    b = bisect(ex1, "initial.h", 0.5, 0.694, 1e-5)
+    assert not b.trusted and b.return_code == 3, b.message

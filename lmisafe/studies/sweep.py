@@ -432,10 +432,28 @@ class BisectResult:
         return self.infeasible
 
     @property
+    def trusted(self) -> bool:
+        """Whether ``lower, upper`` is a trusted bracket: one end verified feasible, the other
+        proved infeasible (a checked Farkas or Hurwitz certificate), no contradiction."""
+        if self.contradiction or self.feasible is None or self.infeasible is None:
+            return False
+        status = {r.value: Status(r.status) for r in self.probes}
+        return (
+            status.get(self.feasible) is Status.FEASIBLE
+            and status.get(self.infeasible) is Status.INFEASIBLE
+        )
+
+    @property
     def return_code(self) -> int:
-        """0 when it ran, 3 if a probe failed numerically or contradicted a known
-        monotonicity."""
-        return 3 if self.contradiction or _return_code(self.probes) else 0
+        """0 when it ran and, if a probe failed numerically (undecided), the bracket is still
+        trusted (a result: its width and the undecided probe are in the message); 3 if a
+        probe failed and no trusted bracket exists, or a verdict contradicted a known
+        monotonicity (issue 26)."""
+        if self.contradiction:
+            return 3
+        if _return_code(self.probes) and not self.trusted:
+            return 3
+        return 0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -450,6 +468,7 @@ class BisectResult:
             "monotone": self.monotone,
             "contradiction": self.contradiction,
             "message": self.message,
+            "trusted": self.trusted,
             "path": self.path,
             "path_reason": self.path_reason,
             "probes": [r.to_dict() for r in self.probes],
@@ -784,10 +803,20 @@ def bisect(
         return out
     if found.stop is Stop.FAILED:
         at, status = found.probes[-1]
-        out.message = (
-            f"probe at {at!r} was {status} (nothing trusted either way); stopped with a wider "
-            "bracket"
-        )
+        if out.trusted:
+            assert out.feasible is not None and out.infeasible is not None
+            out.message = (
+                f"feasible (verified) at {out.feasible!r}, proved infeasible at "
+                f"{out.infeasible!r}: the boundary of {param} is within "
+                f"{abs(out.feasible - out.infeasible):.3g} (a trusted bracket, wider than the "
+                f"tolerance {tol:g}: the probe at {at!r} was {status}, nothing trusted either "
+                "way, and the bisection stopped there)"
+            )
+        else:
+            out.message = (
+                f"probe at {at!r} was {status} (nothing trusted either way); stopped with a "
+                "bracket that is not proved on both sides"
+            )
         return out
     feas, infeas = found.feasible, found.infeasible
     assert feas is not None and infeas is not None

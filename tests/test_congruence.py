@@ -331,9 +331,9 @@ def test_lmis_imposed_unsymmetrized_are_symmetric(method: str) -> None:
     real = fm.Formulation.lmi
 
     def always_sym(
-        self: Any, name: str, M: Any, *, strict: bool = True, symmetric: bool = False
+        self: Any, name: str, M: Any, *, strict: bool = True, symmetric: bool = False, **kw: Any
     ) -> None:
-        real(self, name, M, strict=strict, symmetric=False)
+        real(self, name, M, strict=strict, symmetric=False, **kw)
 
     A1 = form.cvx_problem().get_problem_data(cp.CLARABEL)[0][s.A]
     fm.Formulation.lmi = always_sym  # type: ignore[method-assign]

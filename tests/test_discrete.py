@@ -264,3 +264,30 @@ def test_scalar_closed_form(a: float) -> None:
     assert r < bound
     assert (bound - r) / bound < 1e-4
     assert lmisafe.verify_certificate(cert, exact=True).valid
+
+
+def _dt_max_h(T: float, margin: float) -> float:
+    d = zoh_problem("example1.yaml", T, formulation="exact", margin=margin)
+    res = lmisafe.design(lmisafe.problem_from_dict(d))
+    assert res.feasible and res.certificate is not None, res.message
+    assert lmisafe.verify_certificate(res.certificate).valid
+    return float(res.problem.h)
+
+
+def test_the_margin_scales_with_the_step_so_max_h_converges_to_continuous_time():
+    """Issue 26: the decrease LMIs of a ZOH at step T are O(T) of the continuous ones, so a
+    margin that ignores T meant 100x more at T = 0.01: Example 1 gave max-h 0.692461 with
+    the default margin and 0.69261 with 1e-8.  With the margin times the program's own
+    step scale (Formulation.decrease_margin) the two agree to 2e-5 at T = 0.01 and the
+    answer tends to the continuous one, 0.692599."""
+    cont = lmisafe.design(
+        lmisafe.load_problem(
+            PROBLEMS / "example1.yaml", ["design.formulation=exact", "design.objective=max-h"]
+        )
+    )
+    h_c = float(cont.problem.h)
+    assert h_c == pytest.approx(0.692599, rel=1e-5)
+    h6, h8 = _dt_max_h(0.01, 1e-6), _dt_max_h(0.01, 1e-8)
+    assert h6 == pytest.approx(h8, rel=2e-5)
+    assert h6 == pytest.approx(h_c, rel=2e-5)  # was 0.692461: 2.0e-4 low
+    assert _dt_max_h(0.001, 1e-6) == pytest.approx(h_c, rel=1e-5)

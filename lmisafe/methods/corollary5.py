@@ -102,7 +102,7 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     kap2 = f.param("input_bound2", nonneg=True)
     sets = add_containment(f, problem, W, reduced=reduced)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
-        f.lmi(f"(29) vertex {i + 1}", -(W @ A.T + R.T @ B.T + A @ W + B @ R))
+        f.lmi(f"(29) vertex {i + 1}", -(W @ A.T + R.T @ B.T + A @ W + B @ R), decrease=True)
     for j in range(nu):
         r = R[j : j + 1, :]
         f.lmi(

@@ -227,7 +227,7 @@ def _formulate(problem: Problem, *, pairwise: bool) -> Formulation:
         F = A @ X + B @ L
         BY = B @ Y
         M = cp.bmat([[X + X.T - Ws[i], Z.T, F.T], [Z, 2 * Y, BY.T], [F, BY, Ws[j]]])
-        f.lmi(f"(dt-D) {tag}", M)
+        f.lmi(f"(dt-D) {tag}", M, decrease=True)
     for i, W in enumerate(Ws):
         for j in range(nu):
             d = L[j : j + 1, :] - Z[j : j + 1, :]

@@ -122,7 +122,7 @@ def formulate(problem: Problem) -> Formulation:
     inv_h = f.param("inv_h", nonneg=True) if g is None else None
     for i, (A, B, P) in enumerate(zip(problem.A, problem.B, Ps, strict=True)):
         XA = X @ A + (X @ B) @ Ks
-        f.lmi(f"(dt-L) vertex {i + 1}", cp.bmat([[P, XA.T], [XA, X + X.T - P]]))
+        f.lmi(f"(dt-L) vertex {i + 1}", cp.bmat([[P, XA.T], [XA, X + X.T - P]]), decrease=True)
     for i, P in enumerate(Ps):
         f.lmi(f"I ⊆ B_i vertex {i + 1} (H/h - P_i)", (g if g is not None else inv_h) * H - P)
         f.lmi(f"B_i ⊆ S vertex {i + 1} (P_i - S/s)", P - S_s)

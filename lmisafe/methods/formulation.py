@@ -33,7 +33,14 @@ import numpy as np
 
 from lmisafe.model.problem import Problem
 
-__all__ = ["AuxSolve", "Coordinates", "Formulation", "best_on_grid", "lmis_hold"]
+__all__ = [
+    "AuxSolve",
+    "Coordinates",
+    "Formulation",
+    "best_on_grid",
+    "decrease_scale",
+    "lmis_hold",
+]
 
 #: Solves an auxiliary cvxpy Problem with the named solver (the problem's ``solver.name``;
 #: the callee picks the actual solver) and returns (usable, status): whether the variables
@@ -81,6 +88,12 @@ class Formulation:
     def __init__(self, method: str, problem: Problem) -> None:
         self.method = method
         self.margin = problem.design.margin
+        #: The margin of a *decrease* LMI (``lmi(..., decrease=True)``): ``margin`` times the
+        #: program's own time scale (:func:`decrease_scale`), so that a discrete model's
+        #: per-step conditions, which are O(step) of the continuous ones, ask the same.
+        self.decrease_margin = self.margin * decrease_scale(problem)
+        #: Name -> the margin each strict LMI was imposed with (0 for a non-strict one).
+        self.lmi_margins: dict[str, float] = {}
         self.constraints: list[Any] = []
         self.bounded_constraints: list[Any] = []
         #: What the bounded variant adds, in words, for a verdict's message ("Y <= 1000 I").
@@ -108,22 +121,34 @@ class Formulation:
         self.variables[name] = v
         return v
 
-    def lmi(self, name: str, M: Any, *, strict: bool = True, symmetric: bool = False) -> None:
+    def lmi(
+        self,
+        name: str,
+        M: Any,
+        *,
+        strict: bool = True,
+        symmetric: bool = False,
+        decrease: bool = False,
+    ) -> None:
         """Impose ``sym(M) >= margin I`` (strict) or ``sym(M) >= 0``.
 
         ``symmetric=True``: M is symmetric by construction (the caller's promise, checked for
         every such LMI by tests/test_congruence.py), so it is imposed as it is -- the
         symmetrization would double the expression cvxpy compiles (48 x 16: 1.9 s -> 1.0 s).
+        ``decrease=True``: the LMI is a decrease condition along the dynamics ((26),
+        (dt-26), (dt-D), (dt-L)...), imposed with :attr:`decrease_margin`.
         """
         Ms = M if symmetric else (M + M.T) / 2
         n = Ms.shape[0]
         self.lmis[name] = Ms
-        rhs = self.margin * np.eye(n) if strict else np.zeros((n, n))
-        self.constraints.append(Ms >> rhs)
+        m = (self.decrease_margin if decrease else self.margin) if strict else 0.0
+        self.lmi_margins[name] = m
+        self.constraints.append(Ms >> m * np.eye(n))
 
     def scalar(self, name: str, e: Any, *, strict: bool = True) -> None:
         """Impose ``e >= margin`` (strict) or ``e >= 0`` (elementwise for a vector)."""
         self.lmis[name] = e
+        self.lmi_margins[name] = self.margin if strict else 0.0
         self.constraints.append(e >= (self.margin if strict else 0.0))
 
     def on_extract(self, fn: Callable[[Problem, AuxSolve | None], dict[str, Any]]) -> None:
@@ -220,10 +245,32 @@ def scalar_value(v: Any) -> float:
     return float(np.asarray(v.value, dtype=float).reshape(()))
 
 
-def lmis_hold(f: Formulation, margin: float) -> bool:
-    """Whether every LMI of ``f`` holds at the variables' current values with ``margin``
-    (numpy, untrusted: a pre-check of a line search; the certificate is verified anyway)."""
-    for e in f.lmis.values():
+def decrease_scale(problem: Problem) -> float:
+    """The program's own time scale for its decrease LMIs: 1 in continuous time; for a
+    discrete model, tau = max_i ||A_i - I||_2 (clipped to [1e-3, 1]), the size of one step's
+    change of the state.  A ZOH at step T has A_d = I + A T + O(T^2): its decrease LMIs are
+    T times the continuous ones to first order, so an absolute margin would mean 1/T times
+    more per unit of time, and the largest h would not converge to the continuous one as
+    T -> 0 (issue 26: Example 1 at T = 0.01, 0.692461 with margin 1e-6 against 0.69261 with
+    1e-8).  The problem is the one the program is built on (balanced coordinates)."""
+    if not problem.discrete:
+        return 1.0
+    n = problem.n_x
+    tau = max(float(np.linalg.norm(np.asarray(A) - np.eye(n), 2)) for A in problem.A)
+    return min(1.0, max(tau, DECREASE_SCALE_FLOOR))
+
+
+#: The smallest decrease scale (a discrete model that barely moves per step keeps a margin
+#: of at least 1e-3 times design.margin).
+DECREASE_SCALE_FLOOR = 1e-3
+
+
+def lmis_hold(f: Formulation, fraction: float) -> bool:
+    """Whether every LMI of ``f`` holds at the variables' current values with ``fraction``
+    of the margin it was imposed with (numpy, untrusted: a pre-check of a line search; the
+    certificate is verified anyway)."""
+    for name, e in f.lmis.items():
+        margin = fraction * f.lmi_margins.get(name, f.margin)
         val = e.value
         if val is None:
             return False
@@ -251,7 +298,7 @@ def best_on_grid(
     The variables hold a solution at ``params`` = ``current``; ``score()`` is the objective
     at the variables' values (h for max-h).  The program is re-solved at every point of
     ``points`` (tuples of values, one per Parameter) by ``aux``; a point counts if its
-    solution holds with half the margin (:func:`lmis_hold`).  The variables and the
+    solution holds with half its margins (:func:`lmis_hold`).  The variables and the
     Parameters are left at the best score found (``current`` if no point beat it), which is
     returned."""
     import warnings
@@ -265,7 +312,7 @@ def best_on_grid(
         with warnings.catch_warnings():  # an inaccurate try is judged by lmis_hold()
             warnings.simplefilter("ignore", UserWarning)
             usable, _status = aux(prob, solver)
-        if usable and lmis_hold(f, f.margin / 2):
+        if usable and lmis_hold(f, 0.5):
             hv = score()
             if np.isfinite(hv) and hv > best[0]:
                 best = (hv, tuple(point), [np.array(v.value) for v in variables])

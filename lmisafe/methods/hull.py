@@ -333,7 +333,7 @@ def _formulate(problem: Problem, vertex: bool) -> Formulation:
                 Z = np.zeros((n, n + nu))
                 M = M - cp.bmat([[lam * D, Z], [Z.T, np.zeros((n + nu, n + nu))]])
             tag = f"piece {k + 1} vertex {i + 1}"
-            f.lmi(f"(D) {tag}", -M)
+            f.lmi(f"(D) {tag}", -M, decrease=True)
             for j in range(nu):
                 d = L[j : j + 1, :] - J[j : j + 1, :]
                 mu = cp.reshape(mu2[j], (1, 1), order="F")

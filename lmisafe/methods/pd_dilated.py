@@ -264,7 +264,7 @@ def formulate(problem: Problem) -> Formulation:
     xi_used = [XI_START]  # the xi of the point the variables hold
     mu2 = f.param("mu2", (nu,), nonneg=True)
     for i, (A, B, W, J) in enumerate(zip(problem.A, problem.B, Ws, Js, strict=True)):
-        f.lmi(f"(D) vertex {i + 1}", -dilated_cvx(cp, A, B, G, L, W, J, Y, xi))
+        f.lmi(f"(D) vertex {i + 1}", -dilated_cvx(cp, A, B, G, L, W, J, Y, xi), decrease=True)
     for i, (W, J) in enumerate(zip(Ws, Js, strict=True)):
         for j in range(nu):
             d = L[j : j + 1, :] - J[j : j + 1, :]

@@ -228,7 +228,7 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
         f.scalar("p < 1", 1 - sets.p)
     for i, (A, B, Z) in enumerate(zip(problem.A, problem.B, Zs, strict=True)):
         M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T], [Y @ B.T - Z, -2 * Y]])
-        f.lmi(f"(26) vertex {i + 1}", -M)
+        f.lmi(f"(26) vertex {i + 1}", -M, decrease=True)
     for i, Z in enumerate(Zs):
         for j in range(nu):
             d = R[j : j + 1, :] - Z[j : j + 1, :]

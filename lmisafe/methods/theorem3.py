@@ -220,7 +220,11 @@ def formulate(problem: Problem) -> Formulation:
         f.lmi(f"(14) {tag}", sigma2 * H - P)
         f.lmi(f"(16) {tag}", P - sigma1 * S)
         off = -P - X1 @ Acl + X2.T
-        f.lmi(f"(18) {tag}", cp.bmat([[X1 + X1.T, off], [off.T, -X2 @ Acl - Acl.T @ X2.T]]))
+        f.lmi(
+            f"(18) {tag}",
+            cp.bmat([[X1 + X1.T, off], [off.T, -X2 @ Acl - Acl.T @ X2.T]]),
+            decrease=True,
+        )
     if problem.design.objective == "max-trace":
         f.objective = cp.Minimize(sum(cp.trace(P) for P in Ps))
 

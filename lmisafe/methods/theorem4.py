@@ -212,7 +212,8 @@ def common_w_formulate(
         f.scalar("p < 1", 1 - sets.p)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
         eq, M = sector(cp, A, B, W, R, Y, Z)
-        f.lmi(f"({eq}) vertex {i + 1}", M, symmetric=True)  # (26), (dt-26): by construction
+        # (26), (dt-26): symmetric by construction; a decrease condition
+        f.lmi(f"({eq}) vertex {i + 1}", M, symmetric=True, decrease=True)
     for j in range(nu):
         d = R[j : j + 1, :] - Z[j : j + 1, :]
         f.lmi(

@@ -288,3 +288,60 @@ def test_full_disk_keeps_the_old_file(problems_dir, tmp_path, monkeypatch):
     assert doc["field"] == "--out" and "space" in doc["expected"]
     assert out.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["c.json"]  # no temporary file left
+
+
+def _fast(args, capsys):
+    from lmisafe.cli.entry import main
+
+    with pytest.raises(SystemExit) as ei:
+        main(args)
+    out = capsys.readouterr()
+    return int(ei.value.code or 0), out.out, out.err
+
+
+@pytest.mark.parametrize(
+    "extra,code",
+    [
+        (["--json"], 0),
+        (["--json", "--set", "initial.h=0.9"], 1),  # proved infeasible
+        (["--json", "--set", "initial.h=abc"], 2),
+        (["--json", "--objective", "max-h", "--method", "theorem4"], 0),
+        (["--json", "-q", "--set", "design.formulation=exact", "--set", "initial.h=0.2"], 0),
+    ],
+)
+def test_design_fast_path_gives_what_the_typer_command_gives(problems_dir, capsys, extra, code):
+    """Issue 26: ``design FILE`` with its usual options runs without Typer (start-up of a
+    shell loop over h); the same exit code and the same JSON as the Typer command."""
+    from lmisafe.cli.entry import _parse_design
+
+    args = ["design", str(problems_dir / "example2.yaml"), *extra]
+    assert _parse_design(args) is not None  # the fast path takes these
+    f_code, f_out, _ = _fast(args, capsys)
+    r = runner.invoke(app, args)
+    assert f_code == r.exit_code == code, (f_out, r.output)
+    a, b = json.loads(f_out), json.loads(r.stdout)
+    for d in (a, b):  # times differ run to run
+        d.pop("solver", None)
+        for att in d.get("attempts", []):
+            for key in ("wall_time", "solve_time", "compile_time"):
+                att.pop(key, None)
+    assert a == b
+
+
+def test_design_fast_path_leaves_everything_else_to_typer():
+    from lmisafe.cli.entry import _parse_design
+
+    for args in (
+        ["design", "--help"],
+        ["design", "p.yaml", "--out=x.json"],
+        ["design", "p.yaml", "--out"],
+        ["design", "p.yaml", "--unknown"],
+        ["design", "a.yaml", "b.yaml"],
+        ["design", "p.yaml", "--out", "a", "--out", "b"],
+        ["verify", "c.json"],
+    ):
+        assert _parse_design(args) is None, args
+    path, opts = _parse_design(
+        ["design", "p.yaml", "-o", "c.json", "--set", "a=1", "--set", "b=2", "-q"]
+    )
+    assert str(path) == "p.yaml" and opts["sets"] == ["a=1", "b=2"] and opts["quiet"]

@@ -8,7 +8,6 @@ commands that solve, so ``--help`` and ``verify`` start fast.
 
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -16,11 +15,16 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.console import Console
 from rich.markup import escape
 
+from lmisafe.cli.design_cmd import (
+    error_code,
+    out_console,
+    overrides_from,
+    stderr_console,
+)
 from lmisafe.cli.output import emit_json
-from lmisafe.errors import InputError, LmisafeError
+from lmisafe.errors import InputError
 from lmisafe.status import INTERRUPTED, Status
 
 app = typer.Typer(
@@ -34,59 +38,19 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-err = Console(stderr=True, highlight=False, soft_wrap=True)
-
-
-def out_console() -> Console:
-    return Console(highlight=False, soft_wrap=True)
+err = stderr_console()
 
 
 @contextmanager
 def guarded(json_out: bool = False) -> Iterator[None]:
-    """The one place that maps exceptions to exit codes and messages (never a traceback for
-    bad input; an unexpected error is reported as exit 3, traceback only with
-    LMISAFE_DEBUG=1)."""
+    """Errors to exit codes and messages through the one map
+    (:func:`lmisafe.cli.design_cmd.error_code`), as typer.Exit."""
     try:
         yield
-    except LmisafeError as e:
-        err.print(f"[red]error:[/] {escape(str(e))}", markup=True)
-        if json_out:  # --json: stdout still carries one JSON object, whatever happened
-            payload: dict[str, Any] = {
-                "status": Status.FAILED,
-                "exit_code": e.exit_code,
-                "message": str(e),
-            }
-            if isinstance(e, InputError):
-                payload.update(
-                    status=Status.BAD_INPUT,
-                    source=e.source,
-                    field=e.field,
-                    expected=e.expected,
-                    found=e.found,
-                )
-            emit_json(payload)
-        raise typer.Exit(e.exit_code) from None
     except typer.Exit:
         raise
-    except KeyboardInterrupt:
-        err.print("interrupted")
-        raise typer.Exit(INTERRUPTED) from None
-    except Exception as e:  # pragma: no cover - a bug, reported without a traceback
-        if os.environ.get("LMISAFE_DEBUG"):
-            raise
-        err.print(
-            f"[red]internal error:[/] {type(e).__name__}: {e} "
-            "(set LMISAFE_DEBUG=1 for the traceback)"
-        )
-        if json_out:  # one JSON object whatever happens
-            emit_json(
-                {
-                    "status": Status.FAILED,
-                    "exit_code": Status.FAILED.exit_code,
-                    "message": f"internal error: {type(e).__name__}: {e}",
-                }
-            )
-        raise typer.Exit(Status.FAILED.exit_code) from None
+    except (Exception, KeyboardInterrupt) as e:
+        raise typer.Exit(error_code(e, json_out)) from None
 
 
 SetOpt = Annotated[
@@ -107,26 +71,6 @@ StrictOpt = Annotated[
         "parameters, instead of warning that its vertices may not cover them.",
     ),
 ]
-
-
-def print_problem_diagnostics(problem: Any, quiet: bool = False) -> None:
-    """A loaded problem's warnings (always, even with --quiet: they qualify the result): its
-    coverage warnings and its method's (:meth:`lmisafe.methods.Method.warnings`, e.g. the
-    sigma1 trap); and its notes (unless quiet).  On stderr only (``--json`` keeps stdout to
-    its one JSON object)."""
-    from lmisafe.methods import get_method
-
-    warnings = list(problem.warnings) + get_method(problem.method).warnings(problem)
-    for w in warnings:
-        err.print(f"[yellow]warning:[/] {escape(problem.source)}: {escape(w)}", markup=True)
-    if not quiet:
-        for n in problem.notes:
-            err.print(f"note: {escape(problem.source)}: {escape(n)}", markup=True)
-
-
-def overrides_from(sets: list[str] | None, **named: str | None) -> list[str]:
-    extra = [f"{path}={value}" for path, value in named.items() if value is not None]
-    return list(sets or []) + extra
 
 
 @app.command()
@@ -171,92 +115,21 @@ def design(
     Exit 0 feasible and verified, 1 infeasible, 2 bad input, 3 solver failure.
     """
     with guarded(json_out):
-        from lmisafe.checking.certificate import Certificate, check_output_dir
-        from lmisafe.methods import IGNORES, USES, all_methods, get_method
-        from lmisafe.methods.loading import load_problem
-        from lmisafe.studies.design import design as run_design
+        from lmisafe.cli.design_cmd import run_design
 
-        ov = overrides_from(
-            sets, **{"design.method": method, "design.objective": objective, "solver.name": solver}
+        code = run_design(
+            file,
+            out=out,
+            json_out=json_out,
+            quiet=quiet,
+            sets=sets,
+            method=method,
+            objective=objective,
+            solver=solver,
+            strict=strict,
+            explain=explain,
         )
-        if out is not None:
-            check_output_dir(out)  # before any work: a bad --out is exit 2, not exit 3 later
-            if out.resolve() == file.resolve():
-                raise InputError(
-                    "",
-                    source=str(file),
-                    field="--out",
-                    expected="a certificate file other than the problem file",
-                    found=str(out),
-                )
-        problem = load_problem(file, ov, strict=strict)
-        print_problem_diagnostics(problem, quiet)
-        chosen = get_method(problem.method)
-        if problem.saturated and chosen.saturation == IGNORES:
-            users = " / ".join(m.name for m in all_methods() if m.saturation == USES)
-            err.print(
-                f"warning: {problem.method} is for the unsaturated loop u = Kx; the "
-                f"saturation limits are not used ({users} use them), and the certificate's "
-                "problem has no saturation section: it certifies u = Kx only"
-            )
-        result = run_design(problem)
-        proof = result.infeasibility  # a Farkas certificate: written like a certificate
-        if out is not None:  # before --explain's searches: the answer is kept whatever follows
-            if result.feasible and result.certificate is not None:
-                Certificate.of(result.certificate).write(out)
-            elif proof is not None:
-                Certificate.of(proof).write(out)
-        why = None
-        if explain:
-            from lmisafe.studies.explain import explain as run_explain
-
-            why = run_explain(problem, result.feasible)
-        if not result.feasible or result.certificate is None:
-            if json_out:
-                payload: dict[str, Any] = {
-                    "status": result.status,
-                    "message": result.message,
-                    "attempts": [a.to_dict() for a in result.attempts],
-                }
-                if proof is not None:
-                    payload["infeasibility"] = {
-                        k: proof["farkas"][k] for k in ("claim", "radius", "bounded")
-                    } | {"written_to": str(out) if out is not None else None}
-                if why is not None:
-                    payload["explain"] = why.to_dict()
-                emit_json(payload)
-            if not quiet or result.status.exit_code == Status.FAILED.exit_code:
-                err.print(f"{problem.name}: {result.message}")
-            if why is not None and not json_out:
-                from lmisafe.cli.report import print_explanation
-
-                print_explanation(out_console(), why)
-            elif not quiet and not json_out:
-                err.print("(--explain says how far I, S and u_max must move to certify)")
-            if proof is not None and out is not None and not quiet:
-                err.print(f"infeasibility certificate written to {out} (lmisafe verify checks it)")
-            raise typer.Exit(result.return_code)
-        cert = result.certificate
-        if json_out:  # the certificate, with the status key of every --json answer first
-            from lmisafe.checking.readout import try_readout
-
-            ro = try_readout(cert)
-            emit_json(
-                {"status": Status.FEASIBLE, **cert}
-                | ({"readout": ro.to_dict()} if ro is not None else {})
-                | ({"explain": why.to_dict()} if why is not None else {})
-            )
-        elif not quiet:
-            from lmisafe.cli.report import print_design
-
-            assert result.report is not None
-            print_design(out_console(), cert, result.report, get_method(cert["method"]).title)
-            if why is not None:
-                from lmisafe.cli.report import print_explanation
-
-                print_explanation(out_console(), why)
-            if out is not None:
-                err.print(f"certificate written to {out}")
+    raise typer.Exit(code)
 
 
 @app.command()

@@ -154,3 +154,27 @@ def test_cli_bad_out_directory_is_exit_2(tmp_path) -> None:
         app, ["discretize", str(PROBLEMS / "example1.yaml"), "--step", "0.1", "--out", str(out)]
     )
     assert r.exit_code == 2
+
+
+def test_a_discretized_certificate_says_it_covers_the_sampling_instants_only(tmp_path):
+    """Issue 26: the certificate of a discretized problem, its report and discretize's own
+    output say it covers t = kT only (the continuous state can leave S between samples)."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from lmisafe.cli.app import app
+
+    runner = CliRunner()
+    out = tmp_path / "dt.yaml"
+    r = runner.invoke(
+        app, ["discretize", "problems/example1.yaml", "--step", "0.1", "--out", str(out)]
+    )
+    assert r.exit_code == 0, r.output
+    assert "sampling instants t = kT only" in r.output
+    r = runner.invoke(app, ["design", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    cert = json.loads(r.stdout)
+    rep = lmisafe.verify_certificate(cert)
+    assert rep.valid and "sampling instants t = kT, T = 0.1, only" in rep.certified
+    assert "between them is not covered" in rep.certified

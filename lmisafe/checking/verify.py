@@ -62,6 +62,7 @@ from lmisafe.linalg import (
     to_fractions,
 )
 from lmisafe.methods import IGNORES, USES, Method, get_method
+from lmisafe.methods.claims import time_scope
 from lmisafe.methods.conditions import Condition
 from lmisafe.model.problem import Problem
 from lmisafe.status import Status
@@ -258,6 +259,8 @@ def certificate_values(
     }
     if problem.discrete:  # read by the slacks only (the conditions are the method's)
         v["discrete"] = True
+    if problem.time.sampled:  # the hold period and the cover's rule (sd-theorem4 recomputes it)
+        v["sampled"] = (problem.time.step, problem.time.degree, problem.time.grid)
     if problem.K is not None:
         v["K_given"] = problem.K
     formulation = c.formulation
@@ -479,6 +482,7 @@ def verify_certificate(
     method, problem, values = certificate_values(c, source)
     convert = to_fractions if exact else to_bounded
     claim = method.certified_for(c.formulation, problem.N)
+    claim += time_scope(problem.time.kind, problem.time.step)
     report = Report(method.name, "exact" if exact else "float", certified=claim)
     try:
         conds = method.conditions({k: convert(x) for k, x in values.items()})

@@ -9,7 +9,7 @@ function ``(formulation, vertices) -> sentence`` built from these clauses;
 
 from __future__ import annotations
 
-__all__ = ["CONVERGES", "over_alpha"]
+__all__ = ["CONVERGES", "over_alpha", "time_scope"]
 
 #: Theorem 4's proof: (26) is strict, so with the sector condition (9) on B the derivative
 #: of V = x'Px is negative on B minus the origin (compact): trajectories converge to 0.
@@ -31,4 +31,21 @@ def over_alpha(vertices: int, common: bool, time: str = "t") -> str:
     return (
         "and every CONSTANT alpha in the simplex (nothing is claimed for time-varying "
         f"alpha({time}))"
+    )
+
+
+def time_scope(kind: str, step: float | None) -> str:
+    """What instants a certificate covers, appended to every claim of a discrete model
+    (issue 26): the instants k only.  A model sampled from a continuous plant
+    (``lmisafe discretize``, ``time.step = T``) is certified at t = kT and not between: the
+    continuous state with the held input can leave S there (``time.kind: sampled`` certifies
+    the trajectory between the samples too).  Nothing for continuous or sampled time, whose
+    methods say it themselves."""
+    if kind != "discrete":
+        return ""
+    if step is None:
+        return " (at the instants k of the discrete model)"
+    return (
+        f" (at the sampling instants t = kT, T = {step:g}, only: the continuous trajectory "
+        "between them is not covered)"
     )

@@ -157,6 +157,11 @@ class DiscretizeReport:
             "the sampled plant at an alpha whose ZOH is outside it (distance above) is not "
             "covered (sampled, not a bound between samples)"
         )
+        out.append(
+            "a certificate of the output covers the sampling instants t = kT only, not the "
+            "continuous trajectory between them (the state can leave S there); for that, "
+            "design the continuous problem with time: {kind: sampled, step: T}"
+        )
         return out + self.notes
 
 

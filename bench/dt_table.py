@@ -87,9 +87,10 @@ def table() -> str:
         "Continuous row: Theorem 4 (exact formulation) and `pd-dilated`.  Hull gap: the "
         "largest sampled distance of the ZOH of A(alpha), B(alpha) from the hull of the "
         "ZOH'd vertices (Frobenius norm of [A_d B_d]; Example 1 has one vertex).  The "
-        "decrease of (dt-26) is O(T) while every strict LMI keeps the margin 1e-6, which "
-        f"costs O(margin / T) at small T: the last row repeats T = {STEPS[-1]:g} with "
-        f"design.margin {FINE_MARGIN:g}."
+        "decrease of (dt-26) is O(T), so its margin is design.margin times the program's "
+        "step scale max_i ||A_i - I|| (issue 26; before, an absolute 1e-6 cost O(margin / T): "
+        f"0.69246 at T = 0.01): the last row repeats T = {STEPS[-1]:g} with design.margin "
+        f"{FINE_MARGIN:g}, which now moves the answer by at most 3e-5."
     )
     return "\n".join(lines) + "\n"
 

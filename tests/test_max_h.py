@@ -438,3 +438,37 @@ def test_sigma1_warning_goes_to_stderr_even_with_json(problems_dir):
     assert r.exit_code == 0, r.output
     assert json.loads(r.stdout)["formulation"] == "paper"  # stdout: the one JSON object
     assert "warning:" in r.stderr and "sigma1 s = 10000, not 1" in r.stderr
+
+
+def test_an_answer_under_the_bounded_retrys_bound_is_called_a_lower_bound(monkeypatch):
+    """Issue 26: an optimum reached under the bounded retry's auxiliary bound (Y <= y_max I)
+    is a verified lower bound, not "the largest": the certificate's max_h section, the
+    message and the report say so."""
+    from rich.console import Console
+
+    from lmisafe.cli.report import print_design
+    from lmisafe.studies import design as design_mod
+
+    real = design_mod.design_once
+
+    def bounded_once(problem, formulation=None, **kw):
+        res = real(problem, formulation, **kw)
+        if res.certificate is not None:  # as if the accepted attempt was the bounded retry
+            res.certificate = {
+                **res.certificate,
+                "solver": {**res.certificate["solver"], "bounded": True},
+            }
+        return res
+
+    monkeypatch.setattr(design_mod, "design_once", bounded_once)
+    res = lmisafe.design(_pitch(1.0))
+    assert res.feasible and res.certificate is not None
+    note = res.certificate["max_h"]
+    assert note["largest"] is False and "lower bound" in note["meaning"]
+    assert "lower bound" in res.message
+    assert lmisafe.verify_certificate(res.certificate).valid
+    console = Console(record=True, width=200)
+    assert res.report is not None
+    print_design(console, res.certificate, res.report, "t")
+    text = console.export_text()
+    assert "a verified lower bound" in text and "the largest certified" not in text

@@ -34,22 +34,43 @@ VERIFY_FLAGS = {
 }
 
 
-def _parse_verify(args: list[str]) -> tuple[Path, dict[str, bool]] | None:
-    """``verify CERT [flags]`` -> (CERT, flags), or None for anything else."""
-    if not args or args[0] != "verify":
+def _parse_command(
+    args: list[str], verb: str, flags: dict[str, str], options: dict[str, str]
+) -> tuple[Path, dict[str, Any]] | None:
+    """``VERB FILE [flags] [options]`` -> (FILE, keyword arguments), or None for anything
+    else (``--help``, ``--opt=value`` forms, an unknown option, a missing value, an option
+    given twice except the repeatable ``--set``: the Typer app decides)."""
+    if not args or args[0] != verb:
         return None
-    flags: dict[str, bool] = {}
-    paths = []
-    for a in args[1:]:
-        if a in VERIFY_FLAGS:
-            flags[VERIFY_FLAGS[a]] = True
+    opts: dict[str, Any] = {}
+    paths: list[str] = []
+    rest = iter(args[1:])
+    for a in rest:
+        if a in flags:
+            opts[flags[a]] = True
+        elif a in options:
+            value = next(rest, None)
+            if value is None or value.startswith("-"):
+                return None
+            key = options[a]
+            if key == "sets":
+                opts.setdefault("sets", []).append(value)
+            elif key in opts:
+                return None  # given twice: Typer's rule applies
+            else:
+                opts[key] = Path(value) if key == "out" else value
         elif a.startswith("-"):
             return None
         else:
             paths.append(a)
     if len(paths) != 1:
         return None
-    return Path(paths[0]), flags
+    return Path(paths[0]), opts
+
+
+def _parse_verify(args: list[str]) -> tuple[Path, dict[str, Any]] | None:
+    """``verify CERT [flags]`` -> (CERT, flags), or None for anything else."""
+    return _parse_command(args, "verify", VERIFY_FLAGS, {})
 
 
 #: ``design FILE`` options the fast path knows: flags (no value) and options (one value;
@@ -73,34 +94,8 @@ DESIGN_OPTIONS = {
 
 
 def _parse_design(args: list[str]) -> tuple[Path, dict[str, Any]] | None:
-    """``design FILE [options]`` -> (FILE, options), or None for anything else (``--help``,
-    ``--opt=value`` forms, an unknown option, a missing value: the Typer app decides)."""
-    if not args or args[0] != "design":
-        return None
-    opts: dict[str, Any] = {}
-    paths: list[str] = []
-    rest = iter(args[1:])
-    for a in rest:
-        if a in DESIGN_FLAGS:
-            opts[DESIGN_FLAGS[a]] = True
-        elif a in DESIGN_OPTIONS:
-            value = next(rest, None)
-            if value is None or value.startswith("-"):
-                return None
-            key = DESIGN_OPTIONS[a]
-            if key == "sets":
-                opts.setdefault("sets", []).append(value)
-            elif key in opts:
-                return None  # given twice: Typer's rule applies
-            else:
-                opts[key] = Path(value) if key == "out" else value
-        elif a.startswith("-"):
-            return None
-        else:
-            paths.append(a)
-    if len(paths) != 1:
-        return None
-    return Path(paths[0]), opts
+    """``design FILE [options]`` -> (FILE, options), or None for anything else."""
+    return _parse_command(args, "design", DESIGN_FLAGS, DESIGN_OPTIONS)
 
 
 def _run_fast(cert: Path, flags: dict[str, bool]) -> int:

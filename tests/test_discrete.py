@@ -121,14 +121,14 @@ def test_discrete_method_on_a_continuous_problem_is_exit_2() -> None:
 
 
 def test_every_discrete_method_is_refused_on_continuous_problems_and_back() -> None:
-    from lmisafe.methods import CONTINUOUS, DISCRETE, all_methods
+    from lmisafe.methods import CONTINUOUS, DISCRETE, SAMPLED, all_methods
 
     cont = lmisafe.load_problem(PROBLEMS / "example1.yaml")
     disc = lmisafe.load_problem(PROBLEMS / "example1-dt.yaml")
     kinds = {m.time for m in all_methods()}
-    assert kinds == {CONTINUOUS, DISCRETE}
+    assert kinds == {CONTINUOUS, DISCRETE, SAMPLED}
     for m in all_methods():
-        wrong = cont if m.time == DISCRETE else disc
+        wrong = cont if m.time != CONTINUOUS else disc
         assert not m.fits(wrong)
         with pytest.raises(lmisafe.InputError, match=r"time\.kind"):
             m.validate(wrong)

@@ -259,6 +259,8 @@ def certificate_values(
     }
     if problem.discrete:  # read by the slacks only (the conditions are the method's)
         v["discrete"] = True
+    if problem.time.sampled:  # the hold period and the cover's rule (sd-theorem4 recomputes it)
+        v["sampled"] = (problem.time.step, problem.time.degree, problem.time.grid)
     if problem.K is not None:
         v["K_given"] = problem.K
     formulation = c.formulation

@@ -19,6 +19,9 @@ dt-theorem4            discrete time (``time.kind: discrete``): common W, the di
 dt-dilated             discrete time: vertex W_i, common slack X (constant alpha)
 dt-dilated-tv          discrete time: the same at every pair of vertices (time-varying alpha)
 dt-theorem3            discrete time, K given, no saturation: vertex P_i, common slack X
+sd-theorem4            sampled data (``time.kind: sampled``): the continuous plant with the
+                       input held, certified at the samples and between them (cover of the
+                       sampled plant, :mod:`lmisafe.model.sampled`)
 =====================  =====================================================================
 """
 
@@ -42,6 +45,7 @@ __all__ = [
     "GIVEN",
     "IGNORES",
     "REGISTRY",
+    "SAMPLED",
     "USES",
     "Field",
     "Method",
@@ -57,8 +61,9 @@ __all__ = [
 DESIGNS, GIVEN = "designs", "given"
 #: ``Method.saturation``: the method's model uses the limits mu_0 (model (7)) or not (3).
 USES, IGNORES = "uses", "ignores"
-#: ``Method.time``: the time kind of the model the method's theorem is about (``time.kind``).
-CONTINUOUS, DISCRETE = "continuous", "discrete"
+#: ``Method.time``: the time kind of the model the method's theorem is about (``time.kind``):
+#: ``sampled`` is the continuous plant under a sampled-and-held controller (issue 26).
+CONTINUOUS, DISCRETE, SAMPLED = "continuous", "discrete", "sampled"
 
 #: Monotone fields of feasibility (for sweeps): dotted-field regex -> (direction, reason).
 #: ``decreasing``: feasible at v implies feasible at every smaller value.

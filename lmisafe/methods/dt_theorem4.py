@@ -70,7 +70,8 @@ Lacerda & Silva, Theorem 4, eqs. (5)-(9), (22)-(28), Lemma 1.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import operator
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -94,7 +95,7 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["conditions", "discrete_sector", "discrete_sector_lmi", "formulate"]
+__all__ = ["conditions", "discrete_sector", "discrete_sector_lmi", "dt26_blocks", "formulate"]
 
 FIELDS = {"K": GAIN_FIELD, **BARRIER_FIELDS, "G": THEOREM4_FIELDS["G"], "T": SECTOR_T_FIELD}
 
@@ -110,11 +111,33 @@ def discrete_sector_lmi(
     return sym(Phi - mm(M.T, mm(P, M)))
 
 
+def dt26_blocks(
+    A: Any,
+    B: Any,
+    W: Any,
+    R: Any,
+    Y: Any,
+    Z: Any,
+    mul: Callable[[Any, Any], Any],
+    *,
+    left: Any = None,
+    last: Any = None,
+) -> list[list[Any]]:
+    """The blocks of (dt-26), [[W, Z', F'], [Z, 2Y, (B Y)'], [F, B Y, W]], F = A W + B R,
+    for cvxpy (``mul`` = ``@``) or numpy / Fraction / Bounded arrays (``mul`` =
+    :func:`lmisafe.linalg.matmul`).  ``left`` multiplies the third block row (and column)
+    and ``last`` replaces its diagonal block: ``sd-theorem4``'s condition between samples
+    is the same form with left = S, last = s S (:mod:`lmisafe.methods.sd_theorem4`)."""
+    F = mul(A, W) + mul(B, R)
+    BY = mul(B, Y)
+    if left is not None:
+        F, BY = mul(left, F), mul(left, BY)
+    return [[W, Z.T, F.T], [Z, 2 * Y, BY.T], [F, BY, W if last is None else last]]
+
+
 def discrete_sector(cp: Any, A: Any, B: Any, W: Any, R: Any, Y: Any, Z: Any) -> tuple[str, Any]:
     """(dt-26) in cvxpy: [[W, Z', (A W + B R)'], [Z, 2Y, (B Y)'], [A W + B R, B Y, W]] > 0."""
-    AWBR = A @ W + B @ R
-    BY = B @ Y
-    return "dt-26", cp.bmat([[W, Z.T, AWBR.T], [Z, 2 * Y, BY.T], [AWBR, BY, W]])
+    return "dt-26", cp.bmat(dt26_blocks(A, B, W, R, Y, Z, operator.matmul))
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:

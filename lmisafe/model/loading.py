@@ -271,6 +271,9 @@ class _Checker:
         return value
 
 
+#: The largest Taylor degree and number of sub-intervals a sampled model's cover may ask for.
+MAX_SAMPLED_DEGREE, MAX_SAMPLED_GRID = 60, 1024
+
 #: Solvers that come with an extra rather than with lmisafe itself: (module, extra).
 OPTIONAL_SOLVERS = {"qics": ("qics", "large")}
 
@@ -652,27 +655,50 @@ def build_problem(
         source=source,
         state_signals=state_signals,
         input_signals=input_signals,
-        time=_time(c, top.get("time")),
+        time=_time(c, top.get("time"), Ak=As, Bk=Bs),
     )
     return prob
 
 
-def _time(c: _Checker, raw: Any) -> TimeModel:
-    """The ``time`` section: ``kind`` continuous (default) or discrete; ``step`` T > 0,
-    optional and informational for a discrete model, refused for a continuous one (a
-    continuous model has no step; ``lmisafe discretize --step T`` makes a discrete one)."""
+def _time(
+    c: _Checker, raw: Any, *, Ak: Sequence[np.ndarray] = (), Bk: Sequence[np.ndarray] = ()
+) -> TimeModel:
+    """The ``time`` section: ``kind`` continuous (default), discrete or sampled; ``step``
+    T > 0, optional and informational for a discrete model, required for a sampled one (the
+    hold period), refused for a continuous one (a continuous model has no step; ``lmisafe
+    discretize --step T`` makes a discrete one)."""
     if raw is None:
         return TimeModel()
     t = c.mapping(raw, "time", list(SCHEMA["time"]))
     kind = c.choice(t.get("kind", "continuous"), "time.kind", TIME_KINDS)
     step = None
     if t.get("step") is not None:
-        if kind != "discrete":
+        if kind == "continuous":
             raise c.fail(
                 "time.step",
-                "no step for time.kind continuous (a step belongs to a discrete model; "
-                "lmisafe discretize --step T converts one)",
+                "no step for time.kind continuous (a step belongs to a discrete or sampled "
+                "model; lmisafe discretize --step T converts one)",
                 repr(t["step"]),
             )
         step = c.number(t["step"], "time.step", positive=True)
-    return TimeModel(kind=kind, step=step)
+    elif kind == "sampled":
+        raise c.fail(
+            "time.step",
+            "the hold period T > 0 of a sampled model (time: {kind: sampled, step: T})",
+            "nothing (missing)",
+        )
+    cover: dict[str, int | None] = {"degree": None, "grid": None}
+    for key, limit in (("degree", MAX_SAMPLED_DEGREE), ("grid", MAX_SAMPLED_GRID)):
+        if t.get(key) is None:
+            continue
+        if kind != "sampled":
+            raise c.fail(f"time.{key}", f"no {key} for time.kind {kind} (a sampled model's)", "")
+        cover[key] = c.count(t[key], f"time.{key}", limit=limit)
+    if kind == "sampled" and (cover["degree"] is None or cover["grid"] is None) and Ak:
+        from lmisafe.model.sampled import default_rule
+
+        assert step is not None
+        deg, grid = default_rule(Ak, Bk, step)
+        cover["degree"] = cover["degree"] or deg
+        cover["grid"] = cover["grid"] or grid
+    return TimeModel(kind=kind, step=step, degree=cover["degree"], grid=cover["grid"])

@@ -73,7 +73,7 @@ SCHEMA: dict[str, Any] = {
         "pieces": None,
     },
     "solver": {"name": None, "fallback": None, "verbose": None, "time_limit": None},
-    "time": {"kind": None, "step": None},
+    "time": {"kind": None, "step": None, "degree": None, "grid": None},
 }
 VERTEX_KEYS = ("A", "B", "params")
 
@@ -163,8 +163,9 @@ class SolverOptions:
     time_limit: float | None = None
 
 
-#: ``time.kind``: x' = A x + B u (the paper's model) or x+ = A x + B u (issue 18).
-TIME_KINDS = ("continuous", "discrete")
+#: ``time.kind``: x' = A x + B u (the paper's model), x+ = A x + B u (issue 18), or the
+#: continuous plant under a sampled-and-held controller u(t) = sat(K x(kT)) (issue 26).
+TIME_KINDS = ("continuous", "discrete", "sampled")
 
 
 @dataclass(frozen=True)
@@ -175,20 +176,33 @@ class TimeModel:
     ----------
     kind : str
         ``continuous`` (default: x' = A(alpha) x + B(alpha) u, the paper's (1)/(7)) or
-        ``discrete`` (x(k+1) = A(alpha) x(k) + B(alpha) u(k)); a method applies to one kind
+        ``discrete`` (x(k+1) = A(alpha) x(k) + B(alpha) u(k)) or ``sampled`` (the continuous
+        plant x' = A(alpha) x + B(alpha) u with u(t) = sat(K x(kT)) held over
+        [kT, (k+1)T), :mod:`lmisafe.model.sampled`); a method applies to one kind
         (:attr:`lmisafe.methods.Method.time`).
     step : float or None
-        The sampling period T > 0 of a discrete model: informational (what ``lmisafe
-        discretize`` used; no condition reads it).  Optional for a discrete model, refused
-        for a continuous one.
+        The sampling period T > 0: informational for a discrete model (what ``lmisafe
+        discretize`` used; no condition reads it, optional), the hold period of a sampled
+        one (required), refused for a continuous one.
+    degree, grid : int or None
+        A sampled model's cover of the sampled plant (:mod:`lmisafe.model.sampled`): the
+        Taylor degree at the full period and the number of sub-intervals of [0, T] between
+        samples; filled by the loader's rule when the file gives none (the certificate
+        embeds them; any values give a valid proof, the bounds are recomputed by verify).
     """
 
     kind: str = "continuous"
     step: float | None = None
+    degree: int | None = None
+    grid: int | None = None
 
     @property
     def discrete(self) -> bool:
         return self.kind == "discrete"
+
+    @property
+    def sampled(self) -> bool:
+        return self.kind == "sampled"
 
 
 @dataclass(frozen=True, eq=False)
@@ -334,6 +348,9 @@ class Problem:
             out["time"] = {"kind": self.time.kind} | (
                 {"step": self.time.step} if self.time.step is not None else {}
             )
+            for key in ("degree", "grid"):
+                if getattr(self.time, key) is not None:
+                    out["time"][key] = getattr(self.time, key)
         if self.u_max is not None:
             out["saturation"] = {"u_max": self.u_max.tolist()}
         out["initial"] = {"H": self.H.tolist(), "h": self.h}

@@ -1,0 +1,363 @@
+"""``sd-theorem4``: sampled-data Theorem 4, certified at the samples AND between them.
+
+The continuous plant x' = A(alpha) x + B(alpha) u (alpha constant in the simplex) under the
+sampled-and-held controller u(t) = sat(K x(kT)) on [kT, (k+1)T) (``time: {kind: sampled,
+step: T}``).  With X(tau, alpha) = [Phi, Gamma](tau, alpha) the top rows of
+exp([[A, B], [0, 0]] tau) (:mod:`lmisafe.model.sampled`),
+
+    x(kT + tau) = Phi(tau) x_k + Gamma(tau) sat(K x_k),  tau in [0, T],
+
+and x_(k+1) = x(kT + T).  Writing psi = sat(K x) - K x (the sign of ``dt-theorem4``), both are
+L [x; psi] with L = [Phi + Gamma K, Gamma] = X J, J = [[I, 0], [K, I]].
+
+Variables: W = W' > 0, Y > 0 diagonal, Z, R (n_u x n_x) as in ``dt-theorem4`` (K = R W^-1,
+G = Z W^-1, T = Y^-1, B = E(W^-1, 1)), and nu >= ||[[W, 0], [R, Y]]||_2 (an LMI).  LMIs:
+
+* (sd-26) at every cover matrix C_beta = [Phi_beta, Gamma_beta] of X(T, alpha):
+  Q(C_beta) = (dt-26)(Phi_beta, Gamma_beta) ⪰ (r_T nu + margin) I;
+* (sd-S) at every cover matrix of X(tau_j, alpha), j = 0..G:
+  Q_S(C_beta) = [[W, Z', F'S], [Z, 2Y, (Gamma Y)'S], [S F, S Gamma Y, s S]]
+  ⪰ (r_j ||S||_F nu + margin) I, F = Phi W + Gamma R;
+* (27) [[W, (R - Z)_(j)'], [*, mu_0(j)^2]] > 0 and the exact containments h H^-1 ⪯ W ⪯ s S^-1.
+
+Derivation
+----------
+*Sector.*  (27) gives B ⊆ D_u(G), where Lemma 1 gives psi'T(psi + G x) <= 0 (9).
+
+*Samples.*  (dt-26) at (Phi, Gamma) is, by congruence with diag(P, T, I) and a Schur complement
+on W, V(x+) - V(x) - 2 psi'T(psi + G x) < 0 with x+ = Phi x + Gamma sat(K x), V = x'Px
+(``dt-theorem4``'s (a)).  It is affine in (Phi, Gamma): its third block row is
+[F, Gamma Y] = [Phi, Gamma] [[W, 0], [R, Y]] = X J_W.  So (i) holding at every C_beta it holds
+on conv{C_beta} (lambda_min is concave), and (ii) a perturbation X -> X + E with
+||E||_2 <= r changes the matrix by [[0, (E J_W)'], [E J_W, 0]] (in the third block row and
+column), of 2-norm ||E J_W|| <= r ||J_W||_2 <= r nu; by Weyl's inequality
+lambda_min(Q(C + E)) >= lambda_min(Q(C)) - r nu > 0.  The cover of the module
+:mod:`lmisafe.model.sampled` puts X(T, alpha) in conv{C_beta} + {||E|| <= r_T} for every
+alpha: (a) holds for the true sampled plant at every alpha, and B = E(P, 1) is invariant at
+the samples.
+
+*Between samples.*  For x in B and tau in [0, T], z = x(kT + tau) = L(tau)[x; psi].  The
+S-procedure with the sector multiplier: if Psi - L'(S/s)L ⪰ 0 with Psi = [[P, G'T], [T G, 2T]],
+then z'(S/s)z <= x'Px + 2 psi'T(psi + G x) <= x'Px <= 1.  By congruence with diag(W, Y) and a
+Schur complement on s S^-1 (then congruence with diag(I, I, S): no inverse), that is
+Q_S(X) ⪰ 0, affine in X with third block row S X J_W: as above, at every C_beta(tau_j) with
+the margin r_j ||S||_F nu (||S E J_W|| <= ||S||_F r_j nu), and the cover puts X(tau, alpha),
+tau in [0, T], in the hull of the C_beta of a grid point next to tau plus a ball of radius
+r_j.  Hence the trajectory stays in S between samples (at tau = 0 too).
+
+*What is certified.*  For every x(0) in I = E(H, h) and every constant alpha in the simplex
+(also alpha piecewise constant over the hold periods: the conditions share W, G, T), the
+continuous plant with u held stays in S at every t >= 0 and x(kT) stays in B = E(P, 1), along
+which x(kT)'P x(kT) decreases strictly.  Nothing is claimed for alpha varying within a period.
+
+Verification (W-coordinates, no inverse; no solver number trusted): p = 1, W > 0, Y diagonal
+> 0, R := K W from the stored K and W (exactly in exact mode), the cover and its radii
+recomputed from the embedded problem (A_i, B_i, T, time.degree, time.grid) in the check's own
+arithmetic, nu := a little above the float 2-norm of J_W = [[W, 0], [R, Y]] (a choice of
+verify's, proved by [[nu I, J_W'], [J_W, nu I]] ⪰ 0), and (sd-26), (sd-S), (27), I ⊆ B
+(W ⪰ h H^-1), B ⊆ S (W ⪯ s S^-1).  The certificate's barrier.P (what simulate and plot read)
+is checked against W: E(P, 1) ⊆ B ([[P, I], [I, W]] ⪰ 0) and P ⪯ (1 + 1e-6) W^-1
+((1 + 1e-6) W - W P W ⪰ 0).
+
+References
+----------
+Lacerda & Silva, Theorem 4, Lemma 1; J. M. Gomes da Silva Jr. and S. Tarbouriech, IEEE TAC
+50(1), 2005 (the sector condition); T. Chen and B. Francis, *Optimal Sampled-Data Control
+Systems*, Springer 1995 (the held input); H. Fujioka, "Stability analysis of systems with
+aperiodic sample-and-hold devices", Automatica 45(3), 2009 (polytopic covers of sampled
+plants, norm-bounded remainders).
+"""
+
+from __future__ import annotations
+
+import operator
+from collections.abc import Mapping
+from fractions import Fraction
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from lmisafe.linalg import matmul as mm
+from lmisafe.methods import DESIGNS, SAMPLED, USES, Field, Method, register
+from lmisafe.methods.claims import over_alpha
+from lmisafe.methods.conditions import (
+    Condition,
+    inner_condition,
+    is_exact,
+    outer_condition,
+    scalar,
+    sym,
+)
+from lmisafe.methods.containment import BARRIER_FIELDS, GAIN_FIELD, SET_MONOTONE
+from lmisafe.methods.dt_theorem4 import dt26_blocks
+from lmisafe.methods.pd_dilated import _is_one
+from lmisafe.methods.theorem4 import diagonal_condition
+from lmisafe.model.sampled import (
+    SampledCover,
+    cover_size,
+    default_rule,
+    point_degrees,
+    sampled_cover,
+)
+
+if TYPE_CHECKING:
+    from lmisafe.methods.formulation import AuxSolve, Formulation
+    from lmisafe.model.problem import Problem
+
+__all__ = ["conditions", "formulate", "solver_size"]
+#: P may exceed W^-1 by this relative amount (barrier.P is what simulate and plot read).
+P_TOL = Fraction(1, 10**6)
+#: The design's radii are inflated by this factor (float64 cover; verify recomputes them).
+DESIGN_PAD = 1.05
+
+FIELDS = {
+    "K": GAIN_FIELD,
+    "W": Field("barrier.W", ("nx", "nx"), symmetric=True, units=("x", "x")),
+    **BARRIER_FIELDS,
+    "Z": Field("multipliers.Z", ("nu", "nx"), units=("u", "x")),
+    "Y": Field("multipliers.Y", ("nu", "nu"), units=("u", "u")),
+}
+#: Information (not read by the verifier).
+VARIABLES = {
+    "R": Field("variables.R", ("nu", "nx"), units=("u", "x")),
+    "nu": Field("variables.nu", (), units=None),
+}
+
+
+def _sumsq(M: np.ndarray) -> Any:
+    vals = list(np.asarray(M).ravel())
+    out = vals[0] * vals[0]
+    for x in vals[1:]:
+        out = out + x * x
+    return out
+
+
+def _nu_of(J: np.ndarray, one: Any) -> Any:
+    """A number a little above the float spectral norm of J (a choice, proved by an LMI)."""
+    Jf = np.vectorize(float)(J).astype(float)
+    nu = float(np.linalg.norm(Jf, 2)) * (1 + 1e-9) + 1e-300
+    return Fraction(nu) * one if isinstance(one, Fraction) else one * Fraction(nu)
+
+
+def _cover_of(v: Mapping[str, Any]) -> SampledCover:
+    step, degree, grid = v["sampled"]
+    return sampled_cover(v["A"], v["B"], step, int(float(degree)), int(float(grid)))
+
+
+def conditions(v: Mapping[str, Any]) -> list[Condition]:
+    """The conditions of ``sd-theorem4`` (module docstring, "Verification")."""
+    from lmisafe.model.sampled import upper_sqrt
+
+    K, W, P, p, Z, Y = v["K"], v["W"], v["P"], v["p"], v["Z"], v["Y"]
+    H, h, S, s, u = v["H"], v["h"], v["S"], v["s"], v["u_max"]
+    n, nu = W.shape[0], K.shape[0]
+    one = 1 + 0 * p
+    exact = is_exact(W)
+    I = np.eye(n, dtype=object) * one
+    R = mm(K, W)
+    out = [
+        Condition("p = 1", "12", "scalar", scalar(one if _is_one(p) else -one)),
+        Condition("W > 0", "12", "lmi", sym(W)),
+        diagonal_condition(Y),
+        Condition("Y > 0", "9", "lmi", sym(Y)),
+    ]
+    try:
+        cover = _cover_of(v)
+    except ValueError as exc:  # the file's time.degree is too low for its plant
+        bad = scalar(-one)
+        return [*out, Condition(f"cover ({exc})", "sd-cover", "scalar", bad)]
+    # nu >= ||J_W||_2, J_W = [[W, 0], [R, Y]], the factor of every perturbation of the
+    # cover: verify's own choice (the float spectral norm, rounded up), proved by an LMI
+    J = np.block([[W, np.zeros((n, nu), dtype=object) * one], [R, Y]])
+    nu_b = _nu_of(J, one)
+    eye_j = np.eye(n + nu, dtype=object) * one
+    out.append(
+        Condition(
+            "nu >= ||[[W, 0], [R, Y]]||_2",
+            "sd-nu",
+            "semantic",
+            sym(np.block([[eye_j * nu_b, J.T], [J, eye_j * nu_b]])),
+            strict=False,
+        )
+    )
+    s_norm = upper_sqrt(_sumsq(S))
+    eye = np.eye(2 * n + nu, dtype=object) * one
+    for b, C in enumerate(cover.sample):
+        M = np.block(dt26_blocks(C[:, :n], C[:, n:], W, R, Y, Z, mm))
+        c = cover.sample_radius * nu_b
+        out.append(Condition(f"(sd-26) vertex {b + 1}", "sd-26", "lmi", sym(M - eye * c)))
+    for j, (pts, r) in enumerate(zip(cover.points, cover.between_radius, strict=True)):
+        c = r * s_norm * nu_b
+        for b, C in enumerate(pts):
+            M = np.block(dt26_blocks(C[:, :n], C[:, n:], W, R, Y, Z, mm, left=S, last=s * S))
+            out.append(
+                Condition(
+                    f"(sd-S) tau {j}/{len(cover.taus) - 1} vertex {b + 1}",
+                    "sd-S",
+                    "lmi",
+                    sym(M - eye * c),
+                )
+            )
+    for j in range(nu):
+        d = (R - Z)[j : j + 1, :]
+        M = np.block([[W, d.T], [d, scalar(u[j] * u[j])]])
+        if exact:
+            M = M.astype(object)
+        out.append(Condition(f"(27) input {j + 1}", "27", "lmi", sym(M)))
+    out.append(inner_condition(W, h, H, I, "I ⊆ B"))
+    out.append(outer_condition(W, s, S, "B ⊆ S"))
+    # barrier.P, what simulate and plot read: E(P, 1) ⊆ B and P ⪯ (1 + tol) W^-1
+    out.append(
+        Condition("E(P, 1) ⊆ B", "P", "semantic", sym(np.block([[P, I], [I, W]])), strict=False)
+    )
+    close = W * (one + P_TOL) - mm(W, mm(P, W))
+    out.append(Condition("P ⪯ (1 + 1e-6) W^-1", "P", "semantic", sym(close), strict=False))
+    return out
+
+
+def formulate(problem: Problem) -> Formulation:
+    """(sd-26), (sd-S), (27) and the exact containments in cvxpy (module docstring);
+    objective from ``design.objective``."""
+    import cvxpy as cp
+
+    from lmisafe.methods.containment import add_containment
+    from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
+    from lmisafe.methods.objectives import set_objective
+
+    n, nu = problem.n_x, problem.n_u
+    t = problem.time
+    assert t.step is not None and t.degree is not None and t.grid is not None
+    # the file's cover rule is for the user's coordinates; balanced ones may need a higher
+    # degree (the design's cover is its own: verify recomputes the file's)
+    degree = max(t.degree, default_rule(problem.A, problem.B, t.step)[0])
+    cover = sampled_cover(list(problem.A), list(problem.B), t.step, degree, t.grid)
+    f = Formulation(problem.method, problem)
+    W = f.var("W", (n, n), symmetric=True)
+    y = f.var("y", (nu,))
+    Y = cp.diag(y)
+    Z = f.var("Z", (nu, n))
+    R = f.var("R", (nu, n))
+    nu_v = f.var("nu")
+    mu2 = f.param("mu2", (nu,), nonneg=True)
+    S_p = f.param("S_left", (n, n))
+    sS_p = f.param("s_S", (n, n), symmetric=True)
+    s_norm = f.param("S_fro", nonneg=True)
+    sets = add_containment(f, problem, W, level_below_one=True, reduced=True)
+    J = cp.bmat([[W, np.zeros((n, nu))], [R, Y]])
+    k = 2 * n + nu
+    eye = np.eye(k)
+    ej = np.eye(n + nu)
+    nu_lmi = cp.bmat([[nu_v * ej, J.T], [J, nu_v * ej]])
+    f.lmi("nu >= ||[[W, 0], [R, Y]]||_2", nu_lmi, strict=False, symmetric=True)
+    for b, C in enumerate(cover.sample):
+        M = cp.bmat(dt26_blocks(C[:, :n], C[:, n:], W, R, Y, Z, operator.matmul))
+        shift = (DESIGN_PAD * float(cover.sample_radius)) * nu_v
+        f.lmi(f"(sd-26) vertex {b + 1}", M - shift * eye, symmetric=True)
+    for j, (pts, r) in enumerate(zip(cover.points, cover.between_radius, strict=True)):
+        for b, C in enumerate(pts):
+            blocks = dt26_blocks(
+                C[:, :n], C[:, n:], W, R, Y, Z, operator.matmul, left=S_p, last=sS_p
+            )
+            shift = (DESIGN_PAD * float(r)) * (s_norm * nu_v)
+            f.lmi(f"(sd-S) tau {j} vertex {b + 1}", cp.bmat(blocks) - shift * eye, symmetric=True)
+    for j in range(nu):
+        d = R[j : j + 1, :] - Z[j : j + 1, :]
+        f.lmi(
+            f"(27) input {j + 1}",
+            cp.bmat([[W, d.T], [d, cp.reshape(mu2[j], (1, 1), order="F")]]),
+            symmetric=True,
+        )
+    f.scalar("Y > 0", y)
+    f.bounded_constraints.append(y <= problem.design.y_max)
+    ym = problem.design.y_max
+    f.bounded_note = f"Y <= {ym:g} I (no certificate with T >= I/{ym:g})"
+    set_objective(f, problem, W, sets.g)
+
+    def set_data(pr: Problem) -> None:
+        assert pr.u_max is not None
+        sets.set_data(pr)
+        mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
+        S_p.value = np.asarray(pr.S, dtype=float)
+        sS_p.value = pr.s * np.asarray(pr.S, dtype=float)
+        s_norm.value = float(np.linalg.norm(pr.S, "fro"))
+
+    def extract(pr: Problem, _aux: AuxSolve | None) -> dict[str, Any]:
+        Wv = sym_value(W.value)
+        yv = np.asarray(y.value, dtype=float).reshape(-1)
+        Zv = np.asarray(Z.value, dtype=float).reshape(nu, n)
+        Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
+        K = np.linalg.solve(Wv, Rv.T).T
+        out: dict[str, Any] = {
+            "controller": {"K": K},
+            # P a hair above W^-1 (the float inverse need not be >= W^-1): E(P, 1) ⊆ B
+            "barrier": {"W": Wv, "P": inv_sym(Wv) * (1 + 1e-9), "p": 1.0},
+            "multipliers": {"Z": Zv, "Y": np.diag(yv)},
+            "variables": {"R": Rv, "nu": float(np.asarray(nu_v.value).reshape(()))},
+        }
+        changes = sets.problem_changes()
+        if changes:
+            out["problem_changes"] = changes
+        return out
+
+    f.on_set_data(set_data)
+    f.on_extract(extract)
+    f.set_data(problem)
+    return f
+
+
+def solver_size(problem: Problem) -> tuple[int, list[int]]:
+    """(m, PSD cone orders): W, Y, Z, R, nu, h; one cone of order 2 n_x + n_u per cover
+    matrix (the samples' and every grid point's), n_u of order n_x + 1 ((27)), two of order
+    n_x (the containments)."""
+    n, nu, N = problem.n_x, problem.n_u, problem.N
+    t = problem.time
+    assert t.step is not None and t.degree is not None and t.grid is not None
+    degrees = point_degrees(list(problem.A), list(problem.B), t.step, t.degree, t.grid)
+    count = cover_size(N, degrees) + cover_size(N, degrees[-1:])
+    m = n * (n + 1) // 2 + 2 * n * nu + nu + 2
+    return m, [2 * n + nu] * count + [n + 1] * nu + [n, n]
+
+
+def certified(formulation: str, vertices: int) -> str:
+    """The claim (module docstring, "What is certified")."""
+    alpha = (
+        over_alpha(vertices, True)
+        if vertices <= 1
+        else "and every alpha in the simplex constant over each hold period (constant alpha "
+        "in particular; nothing is claimed for alpha varying within a period)"
+    )
+    return (
+        f"For every initial state in I = E(H, h) {alpha}, the continuous plant x' = A(alpha) x + "
+        "B(alpha) u with u(t) = sat(K x(kT)) held over each period T (sampled and held) "
+        "stays in S at every time: at the sampling instants x(kT) stays in B = E(P, 1), "
+        "along which x'Px decreases strictly, and between them x(kT + tau)'S x(kT + tau) <= s "
+        "for every tau in [0, T]; I ⊆ B ⊆ S and B ⊆ D_u(G), where the sector condition (9) "
+        "holds.  The sampled plant is covered rigorously (Taylor polynomial in Bernstein form "
+        "plus a remainder bound, recomputed by verify)."
+    )
+
+
+register(
+    Method(
+        "sd-theorem4",
+        "Sampled-data Theorem 4: (dt-26) at a rigorous cover of the sampled plant and the "
+        "S-procedure between samples (held input, constant alpha)",
+        FIELDS,
+        conditions,
+        formulate,
+        certified,
+        objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
+        formulations=("exact",),
+        problem_requires=("saturation", "time"),
+        label="SD Theorem 4 (samples and between)",
+        gain=DESIGNS,
+        saturation=USES,
+        default_rank=0,
+        monotone={**SET_MONOTONE},
+        monotone_formulations=("exact",),
+        solver_size=solver_size,
+        variables=VARIABLES,
+        time=SAMPLED,
+        alpha_varying=False,
+    )
+)

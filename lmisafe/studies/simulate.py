@@ -52,6 +52,7 @@ from lmisafe.studies.trajectories import (
     RTOL,
     ClosedLoop,
     Trajectory,
+    hold,
     integrate,
     iterate,
 )
@@ -118,6 +119,8 @@ class SimulationReport:
     runs: list[Run] = field(default_factory=list)
     #: Discrete time: the number of steps of each run (``t_final`` is then the same number).
     steps: int | None = None
+    #: Sampled data: the continuous plant with the input held (levels between samples).
+    sampled: bool = False
 
     @property
     def violations(self) -> list[Run]:
@@ -199,6 +202,12 @@ class SimulationReport:
         if self.steps is not None:
             d["time"] = "discrete"
             d["steps"] = self.steps
+        elif self.sampled:
+            d["time"] = (
+                "sampled: the continuous plant with u held over each period, x'Sx/s over "
+                "the continuous time between samples (exact flow, 200 points per period), "
+                "the barrier level at the sampling instants"
+            )
         if runs:
             d["per_run"] = [r.to_dict() for r in self.runs]
         return d
@@ -255,10 +264,15 @@ def run_one(
         tr = iterate(
             schedule if schedule is not None else [(A, B)], loop.K, prob.u_max, x0, steps, Sn
         )
+    elif prob.time.sampled:  # the continuous plant, u held over each period (issue 26)
+        assert prob.time.step is not None
+        periods = max(1, math.ceil(t_final / prob.time.step))
+        tr = hold(A, B, loop.K, prob.u_max, x0, prob.time.step, periods, Sn)
     else:
         tr = integrate(A, B, loop.K, prob.u_max, x0, t_final, Sn)
     safe_lv = np.einsum("ij,jk,ik->i", tr.x, Sn, tr.x)
-    bar_lv = loop.levels(alpha, tr.x)
+    # a sampled-data barrier is claimed at the sampling instants (S between them)
+    bar_lv = loop.levels(alpha, tr.x if tr.samples is None else tr.x[tr.samples])
     t_end = float(tr.t[-1])
     exit_time = tr.exit_time
     if exit_time is None and safe_lv.max() > 1.0:  # a crossing inside one step, seen on the grid
@@ -337,6 +351,7 @@ def simulate(
         t_final=float(steps if discrete else t_final),
         seed=seed,
         steps=steps if discrete else None,
+        sampled=loop.problem.time.sampled,
     )
     for label, a in alphas(loop, alpha, rng):
         for start, x0 in initial_points(loop, a, samples, seed):

@@ -60,6 +60,7 @@ __all__ = [
     "ClosedLoop",
     "Trajectory",
     "closed_loop_from_certificate",
+    "hold",
     "integrate",
     "iterate",
 ]
@@ -300,6 +301,8 @@ class Trajectory:
     escaped: bool
     segments: int
     tangent_steps: int
+    #: Indices (into ``t``, ``x``) of the sampling instants of a sampled-data run (``hold``).
+    samples: np.ndarray | None = None
 
 
 def _mode_of(z: np.ndarray, mu: np.ndarray) -> np.ndarray:
@@ -599,4 +602,90 @@ def iterate(
         escaped=escaped,
         segments=len(X) - 1,
         tangent_steps=0,
+    )
+
+
+#: Sub-steps per hold period of :func:`hold` (the grid on which x'Sx/s is sampled).
+HOLD_SUBSTEPS = 200
+
+
+_HOLD_CACHE: dict[tuple[bytes, bytes, tuple[int, ...], float, int], list[np.ndarray]] = {}
+
+
+def _hold_steps(A: np.ndarray, B: np.ndarray, step: float, substeps: int) -> list[np.ndarray]:
+    """[Phi, Gamma](i T / substeps), i = 1..substeps (cached per system: one campaign runs
+    many initial points at each alpha)."""
+    key = (A.tobytes(), B.tobytes(), B.shape, float(step), int(substeps))
+    if key not in _HOLD_CACHE:
+        from scipy.linalg import expm
+
+        n, nu = B.shape
+        Maug = np.zeros((n + nu, n + nu))
+        Maug[:n, :n], Maug[:n, n:] = A, B
+        if len(_HOLD_CACHE) > 64:
+            _HOLD_CACHE.clear()
+        _HOLD_CACHE[key] = [expm(Maug * (step * i / substeps))[:n] for i in range(1, substeps + 1)]
+    return _HOLD_CACHE[key]
+
+
+def hold(
+    A: np.ndarray,
+    B: np.ndarray,
+    K: np.ndarray,
+    u_max: np.ndarray | None,
+    x0: np.ndarray,
+    step: float,
+    periods: int,
+    Sn: np.ndarray,
+    *,
+    substeps: int = HOLD_SUBSTEPS,
+    escape_level: float = 100.0,
+) -> Trajectory:
+    """The continuous plant x' = A x + B u with u = sat(K x(kT)) held over each period T
+    (a sampled-and-held controller, ``time.kind: sampled``), at ``substeps`` equally spaced
+    times per period.
+
+    Between samples the input is constant, so the flow is linear and is integrated exactly
+    (to float64 rounding) by the augmented exponential: x(kT + tau) = Phi(tau) x_k +
+    Gamma(tau) u_k, [[Phi, Gamma], [0, I]] = expm([[A, B], [0, 0]] tau) (scipy), tau =
+    i T / substeps; no step-size control is needed and nothing between grid points is
+    interpolated (x'Sx/s between two grid points differs from the grid's by at most
+    O((T/substeps)^2) relative).  ``samples`` are the indices of the instants kT.
+    """
+    nu = B.shape[1]
+    mu = np.full(nu, np.inf) if u_max is None else np.asarray(u_max, dtype=float)
+    steps = _hold_steps(np.asarray(A, dtype=float), np.asarray(B, dtype=float), step, substeps)
+    x = np.asarray(x0, dtype=float).copy()
+    xs, ts, idx = [x], [0.0], [0]
+    saturated = 0
+    exit_time: float | None = 0.0 if x @ Sn @ x > 1.0 else None
+    escaped = False
+    for k in range(periods):
+        u = K @ x
+        v = np.clip(u, -mu, mu)
+        saturated += bool(np.any(v != u))
+        z = np.concatenate([x, v])
+        for i, X in enumerate(steps, start=1):
+            y = X @ z
+            xs.append(y)
+            ts.append(k * step + step * i / substeps)
+            level = float(y @ Sn @ y)
+            if exit_time is None and level > 1.0:
+                exit_time = ts[-1]
+            if not np.isfinite(level) or level >= escape_level:
+                escaped = True
+                break
+        if escaped:
+            break
+        x = xs[-1]
+        idx.append(len(xs) - 1)
+    return Trajectory(
+        t=np.array(ts),
+        x=np.array(xs),
+        saturated_time=float(saturated) * step,
+        exit_time=exit_time,
+        escaped=escaped,
+        segments=len(idx) - 1,
+        tangent_steps=0,
+        samples=np.array(idx),
     )

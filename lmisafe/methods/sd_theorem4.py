@@ -82,9 +82,9 @@ from lmisafe.methods import DESIGNS, SAMPLED, USES, Field, Method, register
 from lmisafe.methods.claims import over_alpha
 from lmisafe.methods.conditions import (
     Condition,
-    inner_condition,
+    initial_conditions_W,
     is_exact,
-    outer_condition,
+    safe_conditions_W,
     scalar,
     sym,
 )
@@ -149,7 +149,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     from lmisafe.model.sampled import upper_sqrt
 
     K, W, P, p, Z, Y = v["K"], v["W"], v["P"], v["p"], v["Z"], v["Y"]
-    H, h, S, s, u = v["H"], v["h"], v["S"], v["s"], v["u_max"]
+    S, s, u = v["S"], v["s"], v["u_max"]
     n, nu = W.shape[0], K.shape[0]
     one = 1 + 0 * p
     exact = is_exact(W)
@@ -204,8 +204,8 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
         if exact:
             M = M.astype(object)
         out.append(Condition(f"(27) input {j + 1}", "27", "lmi", sym(M)))
-    out.append(inner_condition(W, h, H, I, "I ⊆ B"))
-    out.append(outer_condition(W, s, S, "B ⊆ S"))
+    out += initial_conditions_W(v, W, "I ⊆ B")
+    out += safe_conditions_W(v, W, "B ⊆ S")
     # barrier.P, what simulate and plot read: E(P, 1) ⊆ B and P ⪯ (1 + tol) W^-1
     out.append(
         Condition("E(P, 1) ⊆ B", "P", "semantic", sym(np.block([[P, I], [I, W]])), strict=False)
@@ -239,7 +239,9 @@ def formulate(problem: Problem) -> Formulation:
     R = f.var("R", (nu, n))
     nu_v = f.var("nu")
     mu2 = f.param("mu2", (nu,), nonneg=True)
-    S_p = f.param("S_left", (n, n))
+    # S as a constant where it multiplies the variables (a parameter there makes cvxpy's
+    # compile several times slower); set_data refuses another S
+    S_p = np.asarray(problem.S, dtype=float)
     sS_p = f.param("s_S", (n, n), symmetric=True)
     s_norm = f.param("S_fro", nonneg=True)
     sets = add_containment(f, problem, W, level_below_one=True, reduced=True)
@@ -277,7 +279,8 @@ def formulate(problem: Problem) -> Formulation:
         assert pr.u_max is not None
         sets.set_data(pr)
         mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
-        S_p.value = np.asarray(pr.S, dtype=float)
+        if not np.array_equal(np.asarray(pr.S, dtype=float), S_p):
+            raise ValueError("sd-theorem4: the program was built for another S; rebuild it")
         sS_p.value = pr.s * np.asarray(pr.S, dtype=float)
         s_norm.value = float(np.linalg.norm(pr.S, "fro"))
 
@@ -313,7 +316,7 @@ def solver_size(problem: Problem) -> tuple[int, list[int]]:
     t = problem.time
     assert t.step is not None and t.degree is not None and t.grid is not None
     degrees = point_degrees(list(problem.A), list(problem.B), t.step, t.degree, t.grid)
-    count = cover_size(N, degrees) + cover_size(N, degrees[-1:])
+    count = cover_size(N, degrees) + cover_size(N, [t.degree])
     m = n * (n + 1) // 2 + 2 * n * nu + nu + 2
     return m, [2 * n + nu] * count + [n + 1] * nu + [n, n]
 

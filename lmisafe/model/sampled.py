@@ -89,6 +89,8 @@ REMAINDER_TOL = 1e-10
 #: Chord error the default grid aims for (relative to the plant's scale ||X||).
 CHORD_TOL = 2e-3
 MIN_GRID, MAX_GRID = 4, 256
+#: Between samples the Taylor remainder is kept below this fraction of the chord bound.
+BETWEEN_FRACTION = 0.02
 MAX_DEGREE = 60
 
 
@@ -212,14 +214,17 @@ def default_rule(A: Sequence[np.ndarray], B: Sequence[np.ndarray], step: float) 
 def point_degrees(
     A: Sequence[Any], B: Sequence[Any], step: float, degree: int, grid: int
 ) -> list[int]:
-    """The Taylor degree at each grid point tau_j = j T / grid: the smallest whose float
-    remainder bound is at most the one of ``degree`` at T (0 at tau = 0, where X = [I, 0])."""
+    """The Taylor degree at each grid point tau_j = j T / grid: ``degree`` at T (the
+    samples' cover); between samples the smallest whose float remainder bound is at most
+    :data:`BETWEEN_FRACTION` of the chord bound (h^2/8) mu^2 (which dominates there: a higher
+    degree would only add cover matrices), and never below the remainder of ``degree`` at T
+    (0 at tau = 0, where X = [I, 0])."""
     mu = _float_mu(A, B)
-    target = max(_float_tail(mu * step, degree), 1e-300)
+    chord = (step / grid) ** 2 / 8 * mu * mu
+    target = max(_float_tail(mu * step, degree), BETWEEN_FRACTION * chord, 1e-300)
     out = [0]
     for j in range(1, grid + 1):
         out.append(min(degree, max(1, _degree_for(mu * step * j / grid, target))))
-    out[-1] = degree
     return out
 
 
@@ -289,7 +294,7 @@ class SampledCover:
     taus : list
         tau_j = j T / G, j = 0..G.
     degrees : list of int
-        The Taylor degree at each tau_j.
+        The Taylor degree at each tau_j (between samples, :func:`point_degrees`).
     points : list of list of ndarray
         The C_beta(tau_j) (n_x x (n_x + n_u)), per grid point.
     remainders : list
@@ -306,15 +311,10 @@ class SampledCover:
     remainders: list[Any]
     between_radius: list[Any]
     mu: Any
-
-    @property
-    def sample(self) -> list[np.ndarray]:
-        """The C_beta(T): the cover of the sampled plant [Phi(T), Gamma(T)]."""
-        return self.points[-1]
-
-    @property
-    def sample_radius(self) -> Any:
-        return self.remainders[-1]
+    #: The C_beta(T) at the full degree: the cover of the sampled plant [Phi(T), Gamma(T)].
+    sample: list[np.ndarray]
+    #: eps_R(T) at the full degree.
+    sample_radius: Any
 
 
 def sampled_cover(
@@ -352,4 +352,9 @@ def sampled_cover(
     for j in range(grid + 1):
         adj = [intervals[g] for g in (j - 1, j) if 0 <= g < grid]
         radius.append(adj[0] if len(adj) == 1 else adj[0] + adj[1])
-    return SampledCover(taus, degrees, points, rems, radius, mu)
+    if degree == degrees[-1]:
+        sample, sample_rem = points[-1], rems[-1]
+    else:
+        sample = [C for _, C in bernstein_taylor(A, B, step, degree)]
+        sample_rem = tail_bound(mu * step, degree)
+    return SampledCover(taus, degrees, points, rems, radius, mu, sample, sample_rem)

@@ -128,6 +128,7 @@ def test_max_h_equals_the_bisection_boundary_on_bundled_problems(problems_dir):
         for x in (
             "aircraft-pitch",
             "cartpole",
+            "cartpole-box",
             "example1",
             "example2",
             "example2-analysis",

@@ -170,7 +170,7 @@ def test_bundled_problems_are_already_balanced() -> None:
     for f in sorted(PROBLEMS.glob("*.yaml")):
         prob = lmisafe.load_problem(f)
         scaled, sc = balance(prob)
-        if f.name in ("cartpole.yaml", "aircraft-pitch.yaml"):
+        if f.name in ("cartpole.yaml", "cartpole-box.yaml", "aircraft-pitch.yaml"):
             assert not sc.is_identity and scaled is not prob
             continue
         assert sc.is_identity, (f.name, sc.rule)

@@ -159,24 +159,42 @@ def readout(cert: Mapping[str, Any]) -> Readout:
                 for k, a in enumerate(lengths)
             ]
         )
-    H = np.asarray(prob["initial"]["H"], dtype=float)
-    S = np.asarray(prob["safe"]["S"], dtype=float)
-    h, s = float(prob["initial"]["h"]), float(prob["safe"]["s"])
+    from lmisafe.methods.loading import problem_from_dict
+
+    pr = problem_from_dict(prob)  # the set kinds (lmisafe.model.polyhedra) as objects
+    h = pr.h
+    poly = pr.initial_polytope
+    binding = ""
+
+    def in_ratio(P: np.ndarray, p: float) -> float:
+        nonlocal binding
+        if poly is None:
+            return containment_ratio(pr.H, h, P, p)
+        vals = [h * float(v @ P @ v) / p for v in poly.points]
+        j = int(np.argmax(vals))
+        binding = f" (vertex {j + 1} of I: {[round(float(x), 6) for x in poly.points[j]]})"
+        return vals[j]
+
     # I inside a hull: inside one piece is enough (a sufficient ratio); inside every B(alpha):
     # inside every vertex's; for vertex-dependent pieces, inside the first piece W_1(alpha) at
     # every vertex (h H^-1 <= W_1(alpha) is linear in alpha: then at every alpha)
     if kind == "hull-vertex":
-        inner = max(containment_ratio(H, h, *group[0]) for group in groups)
+        inner = max(in_ratio(*group[0]) for group in groups)
     else:
-        inner = max(min(containment_ratio(H, h, P, p) for P, p in group) for group in groups)
-    contain = []
-    for name, quantity, ratio in (
-        ("I ⊆ B", "max over I of x'Px/p", inner),
-        ("B ⊆ S", "max over B of x'Sx/s", max(containment_ratio(P, p, S, s) for P, p in ells)),
-    ):
-        contain.append(
-            {"check": name, "quantity": quantity, "ratio": ratio, "active": ratio >= 1 - ACTIVE}
-        )
+        inner = max(min(in_ratio(P, p) for P, p in group) for group in groups)
+    rows = [("I ⊆ B", "max over I of x'Px/p" + binding, inner)]
+    if pr.S_given:
+        ratio = max(containment_ratio(P, p, pr.S, pr.s) for P, p in ells)
+        rows.append(("B ⊆ S", "max over B of x'Sx/s", ratio))
+    if pr.safe_faces is not None:
+        faces = pr.safe_faces
+        for k, lab in enumerate(faces.labels()):
+            ratio = max(max_linear(faces.F[k], P, p) for P, p in ells) / float(faces.g[k])
+            rows.append((f"B ⊆ S ({lab})", "max over B of f'x / g", ratio))
+    contain = [
+        {"check": name, "quantity": quantity, "ratio": ratio, "active": ratio >= 1 - ACTIVE}
+        for name, quantity, ratio in rows
+    ]
     rate, note = _decay(cert, kind, ells, inputs)
     return Readout(kind, states, inputs, axes, contain, rate, note)
 

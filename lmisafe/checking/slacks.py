@@ -71,24 +71,35 @@ def semantic_slacks(v: Mapping[str, Any]) -> list[dict[str, Any]]:
         except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
             return None
 
-    out.append(
-        _slack(
-            "I ⊆ B",
-            "max over I of x'Px/p",
-            attempt(lambda: containment_ratio(H, h, P, p)),
-            "<=",
-            1.0,
+    points = v.get("I_points")
+    if points is None:
+        inner = attempt(lambda: containment_ratio(H, h, P, p))
+    else:  # a polytope: its vertices (sqrt(h) v_j), the maximum of a convex function
+        inner = attempt(lambda: max(h * float(x @ P @ x) for x in points) / p)
+    out.append(_slack("I ⊆ B", "max over I of x'Px/p", inner, "<=", 1.0))
+    if v.get("S_given", True):
+        out.append(
+            _slack(
+                "B ⊆ S",
+                "max over B of x'Sx/s",
+                attempt(lambda: containment_ratio(P, p, S, s)),
+                "<=",
+                1.0,
+            )
         )
-    )
-    out.append(
-        _slack(
-            "B ⊆ S",
-            "max over B of x'Sx/s",
-            attempt(lambda: containment_ratio(P, p, S, s)),
-            "<=",
-            1.0,
-        )
-    )
+    F, g = v.get("S_faces_F"), v.get("S_faces_g")
+    if F is not None and g is not None:
+        labels = v.get("S_faces_labels") or [f"face {k + 1}" for k in range(len(g))]
+        for k, lab in enumerate(labels):
+            out.append(
+                _slack(
+                    f"B ⊆ S ({lab})",
+                    "max over B of f'x / g",
+                    attempt(lambda k=k: max_linear(F[k], P, p) / g[k]),
+                    "<=",
+                    1.0,
+                )
+            )
     K, G, u = v.get("K"), v.get("G"), v.get("u_max")
     if isinstance(K, np.ndarray) and isinstance(G, np.ndarray) and u is not None:
         for j in range(K.shape[0]):

@@ -62,7 +62,7 @@ from lmisafe.linalg import (
     to_fractions,
 )
 from lmisafe.methods import IGNORES, USES, Method, get_method
-from lmisafe.methods.claims import time_scope
+from lmisafe.methods.claims import set_scope, time_scope
 from lmisafe.methods.conditions import Condition
 from lmisafe.model.problem import Problem
 from lmisafe.status import Status
@@ -259,6 +259,14 @@ def certificate_values(
     }
     if problem.discrete:  # read by the slacks only (the conditions are the method's)
         v["discrete"] = True
+    # the set kinds (lmisafe.model.polyhedra): the containment builders of
+    # lmisafe.methods.conditions ask these, so that no method branches on a kind
+    if problem.initial_polytope is not None:
+        v["I_points"] = problem.initial_polytope.points
+    v["S_given"] = problem.S_given
+    if problem.safe_faces is not None:
+        v["S_faces_F"], v["S_faces_g"] = problem.safe_faces.F, problem.safe_faces.g
+        v["S_faces_labels"] = problem.safe_faces.labels()
     if problem.time.sampled:  # the hold period and the cover's rule (sd-theorem4 recomputes it)
         v["sampled"] = (problem.time.step, problem.time.degree, problem.time.grid)
     if problem.K is not None:
@@ -427,6 +435,24 @@ def check_conditions(conds: list[Condition], exact: bool) -> list[ConditionResul
     return [decide(c) for c in conds]
 
 
+def _sets_in_words(problem: Problem) -> str:
+    """The claim's I and S in words when they are not the ellipsoids it names."""
+    poly, faces = problem.initial_polytope, problem.safe_faces
+    initial = None
+    if poly is not None:
+        if poly.box is not None:
+            initial = f"sqrt(h) times the box |x_k| <= b_k, b = {poly.box.tolist()}"
+        else:
+            initial = f"sqrt(h) times the convex hull of the {len(poly.points)} listed vertices"
+    safe = []
+    if faces is not None:
+        if faces.box is not None:
+            safe.append(f"the box |x_k| <= b_k, b = {faces.box.tolist()}")
+        if faces.halfspaces is not None:
+            safe.append(f"the {len(faces.halfspaces[1])} half-spaces F x <= g")
+    return set_scope(initial, safe, problem.S_given)
+
+
 # --------------------------------------------------------------------------- entry point
 
 #: Report.mode of a float check whose open conditions were decided exactly.
@@ -483,6 +509,7 @@ def verify_certificate(
     convert = to_fractions if exact else to_bounded
     claim = method.certified_for(c.formulation, problem.N)
     claim += time_scope(problem.time.kind, problem.time.step)
+    claim += _sets_in_words(problem)
     report = Report(method.name, "exact" if exact else "float", certified=claim)
     try:
         conds = method.conditions({k: convert(x) for k, x in values.items()})

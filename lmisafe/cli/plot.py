@@ -33,6 +33,7 @@ import numpy as np
 
 from lmisafe.errors import InputError
 from lmisafe.methods import REGISTRY
+from lmisafe.model.polyhedra import faces_outline, initial_outline
 from lmisafe.model.sets import ellipse_2d, projection
 from lmisafe.studies.simulate import sample_trajectories
 from lmisafe.studies.trajectories import ClosedLoop
@@ -245,26 +246,47 @@ def plot_certificates(
     # I and S: one of each distinct set among the certificates.
     seen_i: list[tuple[bytes, float]] = []
     seen_s: list[tuple[bytes, float]] = []
+
+    def outline(pts: np.ndarray, *, safe: bool = False, **kw: object) -> None:
+        (safe_extent if safe else extent).append(pts)
+        ax.plot(pts[:, 0], pts[:, 1], **kw)  # type: ignore[arg-type]
+
     for lp in loops:
         pr = lp.problem
         key_i = (pr.H.tobytes(), pr.h)
         if key_i not in seen_i:
             seen_i.append(key_i)
-            lab = rf"{pre}$\mathcal{{I}}$ = E(H, h)"
+            poly = pr.initial_polytope
+            what = "E(H, h)" if poly is None else f"√h {poly.kind}"
+            lab = rf"{pre}$\mathcal{{I}}$ = {what}"
             if len({lq.problem.h for lq in loops}) > 1:
                 lab += f", h = {pr.h:g}"
-            ellipse(pr.H, pr.h, color="tab:green", lw=2.0, label=lab)
+            if poly is None:
+                ellipse(pr.H, pr.h, color="tab:green", lw=2.0, label=lab)
+            else:
+                outline(initial_outline(poly, pr.h, dims), color="tab:green", lw=2.0, label=lab)
         key_s = (pr.S.tobytes(), pr.s)
         if key_s not in seen_s:
             seen_s.append(key_s)
-            ellipse(
-                pr.S,
-                pr.s,
-                safe=True,
-                color="black",
-                lw=2.0,
-                label=rf"{pre}$\mathcal{{S}}$ = E(S, s)",
-            )
+            if pr.S_given:
+                ellipse(
+                    pr.S,
+                    pr.s,
+                    safe=True,
+                    color="black",
+                    lw=2.0,
+                    label=rf"{pre}$\mathcal{{S}}$ = E(S, s)",
+                )
+            if pr.safe_faces is not None:
+                word = "∩ faces" if pr.S_given else "= faces"
+                outline(
+                    faces_outline(pr.safe_faces, dims),
+                    safe=True,
+                    color="black",
+                    lw=2.0,
+                    ls="--" if pr.S_given else "-",
+                    label=rf"{pre}$\mathcal{{S}}$ {word}",
+                )
 
     multi = len(loops) > 1
     traj_pts: list[np.ndarray] = []

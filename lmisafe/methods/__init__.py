@@ -193,6 +193,12 @@ class Method:
     report_notes: Callable[[Mapping[str, Any]], list[str]] | None = None
     variables: Mapping[str, Field] = field(default_factory=dict)
     time: str = CONTINUOUS
+    #: Whether the method's containments ask the set kinds (:mod:`lmisafe.model.polyhedra`:
+    #: box and vertex initial sets, box and half-space safe sets) in the exact formulation,
+    #: through :class:`lmisafe.methods.containment.SetContainment` and the builders of
+    #: :mod:`lmisafe.methods.conditions`; a method that states its own containments on
+    #: ellipsoids only (Theorem 3's P_i, the sampled-data inter-sample condition) does not.
+    polyhedral_sets: bool = False
     #: Whether the method reads ``design.pieces`` (else a value other than 1 is an error).
     pieces: bool = False
     #: Whether what is certified holds for time-varying alpha(t) (a barrier common to every
@@ -279,6 +285,22 @@ class Method:
                 "design.formulation",
                 f"one of {', '.join(self.formulations)} for {m}",
                 repr(d.formulation),
+            )
+        poly = [
+            fld
+            for fld, there in (
+                ("initial", problem.initial_polytope is not None),
+                ("safe", problem.safe_faces is not None),
+            )
+            if there
+        ]
+        if poly and (not self.polyhedral_sets or d.formulation != "exact"):
+            takes = " / ".join(x.name for x in all_methods() if x.polyhedral_sets)
+            raise fail(
+                poly[0],
+                f"ellipsoids for {m} with formulation {d.formulation} (boxes, vertices and "
+                f"half-spaces need the exact formulation of {takes})",
+                "a box, vertices or half-spaces",
             )
         if d.sigma1_auto and d.formulation != "paper":
             raise fail(

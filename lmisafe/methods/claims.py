@@ -9,7 +9,7 @@ function ``(formulation, vertices) -> sentence`` built from these clauses;
 
 from __future__ import annotations
 
-__all__ = ["CONVERGES", "over_alpha", "time_scope"]
+__all__ = ["CONVERGES", "over_alpha", "set_scope", "time_scope"]
 
 #: Theorem 4's proof: (26) is strict, so with the sector condition (9) on B the derivative
 #: of V = x'Px is negative on B minus the origin (compact): trajectories converge to 0.
@@ -49,3 +49,18 @@ def time_scope(kind: str, step: float | None) -> str:
         f" (at the sampling instants t = kT, T = {step:g}, only: the continuous trajectory "
         "between them is not covered)"
     )
+
+
+def set_scope(initial: str | None, safe: list[str], safe_ellipsoid: bool) -> str:
+    """What I and S are when the file writes boxes, vertices or half-spaces (issue 27),
+    appended to a claim stated with E(H, h) and E(S, s): ``initial`` describes a polytope
+    initial set (None: the ellipsoid), ``safe`` the safe set's polyhedral parts,
+    ``safe_ellipsoid`` whether E(S, s) is part of it.  Empty when every set is an
+    ellipsoid."""
+    parts = []
+    if initial is not None:
+        parts.append(f"I = {initial} (not E(H, h))")
+    if safe:
+        pieces = (["E(S, s)"] if safe_ellipsoid else []) + safe
+        parts.append("S = " + " ∩ ".join(pieces))
+    return f" Here {'; '.join(parts)}." if parts else ""

@@ -25,8 +25,11 @@ from lmisafe.linalg import matmul as mm
 __all__ = [
     "Condition",
     "containment_conditions",
+    "face_conditions_P",
     "given_gain_condition",
+    "initial_conditions_W",
     "lyapunov_block",
+    "safe_conditions_W",
     "scalar",
     "sector_lmi",
     "slab_conditions",
@@ -113,10 +116,90 @@ def containment_conditions(v: Values, P: np.ndarray, p: Any, tag: str = "") -> l
     """
     H, h, S, s = v["H"], v["h"], v["S"], v["s"]
     suffix = f" {tag}" if tag else ""
-    return [
-        Condition(f"I ⊆ B{suffix}", "I ⊆ B", "semantic", sym(p * H - h * P), strict=False),
-        Condition(f"B ⊆ S{suffix}", "B ⊆ S", "semantic", sym(s * P - p * S), strict=False),
-    ]
+    out = []
+    points = v.get("I_points")
+    if points is None:
+        out.append(
+            Condition(f"I ⊆ B{suffix}", "I ⊆ B", "semantic", sym(p * H - h * P), strict=False)
+        )
+    else:  # a polytope: sqrt(h) v_j in E(P, p) iff p - h v_j'P v_j >= 0 (every vertex)
+        for j in range(points.shape[0]):
+            x = points[j : j + 1, :]
+            quad = mm(mm(x, P), x.T)[0, 0]
+            name = f"I ⊆ B{suffix} (vertex {j + 1} of I)"
+            out.append(Condition(name, "I ⊆ B", "semantic", scalar(p - h * quad), strict=False))
+    if v.get("S_given", True):
+        out.append(
+            Condition(f"B ⊆ S{suffix}", "B ⊆ S", "semantic", sym(s * P - p * S), strict=False)
+        )
+    out += face_conditions_P(v, P, p, suffix)
+    return out
+
+
+def face_conditions_P(v: Values, P: np.ndarray, p: Any, suffix: str = "") -> list[Condition]:
+    """B = E(P, p) inside each face f'x <= g of the safe set (:mod:`lmisafe.model.polyhedra`):
+    max over B of f'x = sqrt(p f'P^-1 f) <= g, i.e. (Schur complement on P > 0, congruence
+    with diag(I, p)) [[P, p f'], [p f, p g^2]] >= 0, as :func:`slab_conditions` states
+    B ⊆ D_u."""
+    F, g = v.get("S_faces_F"), v.get("S_faces_g")
+    if F is None or g is None:
+        return []
+    labels = v.get("S_faces_labels") or [f"face {k + 1}" for k in range(len(g))]
+    out = []
+    exact = is_exact(P)
+    for k in range(F.shape[0]):
+        c = F[k : k + 1, :] * p
+        M = np.block([[P, c.T], [c, scalar(p * (g[k] * g[k]))]])
+        if exact:
+            M = M.astype(object)
+        name = f"B ⊆ S{suffix} ({labels[k]})"
+        out.append(Condition(name, "B ⊆ S", "semantic", sym(M), strict=False))
+    return out
+
+
+def initial_conditions_W(v: Values, W: np.ndarray, name: str) -> list[Condition]:
+    """I ⊆ E(W^-1, 1) for the problem's initial set: the ellipsoid's :func:`inner_condition`,
+    or for a polytope W - h v_j v_j' >= 0 at every vertex (Schur complement of
+    [[W, v_j], [v_j', 1/h]]; no inverse formed)."""
+    h = v["h"]
+    points = v.get("I_points")
+    if points is None:
+        n = W.shape[0]
+        I = np.eye(n, dtype=object) * Fraction(1) if is_exact(W) else np.eye(n)
+        return [inner_condition(W, h, v["H"], I, name)]
+    out = []
+    for j in range(points.shape[0]):
+        x = points[j : j + 1, :]
+        M = W - h * mm(x.T, x)
+        out.append(
+            Condition(f"{name} (vertex {j + 1} of I)", "I ⊆ B", "semantic", sym(M), strict=False)
+        )
+    return out
+
+
+def safe_conditions_W(v: Values, W: np.ndarray, name: str) -> list[Condition]:
+    """E(W^-1, 1) inside the problem's safe set: the ellipsoid's :func:`outer_condition`
+    (when the file gives S) and g^2 - f'Wf >= 0 for each face (the support function of
+    E(W^-1, 1) in the direction f is sqrt(f'Wf))."""
+    out = []
+    if v.get("S_given", True):
+        out.append(outer_condition(W, v["s"], v["S"], name))
+    F, g = v.get("S_faces_F"), v.get("S_faces_g")
+    if F is not None and g is not None:
+        labels = v.get("S_faces_labels") or [f"face {k + 1}" for k in range(len(g))]
+        for k in range(F.shape[0]):
+            f = F[k : k + 1, :]
+            quad = mm(mm(f, W), f.T)[0, 0]
+            out.append(
+                Condition(
+                    f"{name} ({labels[k]})",
+                    "B ⊆ S",
+                    "semantic",
+                    scalar(g[k] * g[k] - quad),
+                    strict=False,
+                )
+            )
+    return out
 
 
 def slab_conditions(
@@ -179,12 +262,9 @@ def vertex_containment_conditions(v: Values, Ws: list[np.ndarray], one: Any) -> 
     """I ⊆ E(W_i^-1, 1) ⊆ S per vertex for vertex barriers W_i (h H^-1 ⪯ W_i ⪯ s S^-1):
     :func:`inner_condition` and :func:`outer_condition` at each vertex.  ``one`` is 1 in the
     values' number type."""
-    H, h, S, s = v["H"], v["h"], v["S"], v["s"]
-    n = H.shape[0]
-    I = np.eye(n, dtype=object) * one if is_exact(Ws[0]) else np.eye(n)
     out = []
     for i, W in enumerate(Ws):
         tag = f"vertex {i + 1}"
-        out.append(inner_condition(W, h, H, I, f"I ⊆ B_i {tag}"))
-        out.append(outer_condition(W, s, S, f"B_i ⊆ S {tag}"))
+        out += initial_conditions_W(v, W, f"I ⊆ B_i {tag}")
+        out += safe_conditions_W(v, W, f"B_i ⊆ S {tag}")
     return out

@@ -194,19 +194,12 @@ class Containment:
         self.problem_data = problem
         self.p: Any = 1.0  # a variable in the full paper form; a number otherwise
         self._data: dict[str, Any] = {}
-        if self.exact and self.reduced:
-            sSinv = f.param("s_S_inv", (n, n), symmetric=True)
-            if self.max_h:
-                self.h_var = f.var("h")  # the level itself: W - h H^-1 is linear in (W, h)
-                f.scalar("h > 0", self.h_var)
-                Hinv = f.param("H_inv", (n, n), symmetric=True)
-                f.lmi("I ⊆ B (24 reduced: W - h H^-1, h a variable)", W - self.h_var * Hinv)
-                self._data = {"H_inv": Hinv, "s_S_inv": sSinv}
-            else:
-                hHinv = f.param("h_H_inv", (n, n), symmetric=True)
-                f.lmi("I ⊆ B (24 reduced: W - h H^-1)", W - hHinv)
-                self._data = {"h_H_inv": hHinv, "s_S_inv": sSinv}
-            f.lmi("B ⊆ S (25 reduced: s S^-1 - W)", sSinv - W)
+        self.sets: SetContainment | None = None
+        if self.exact and (self.reduced or problem.initial_polytope or problem.safe_faces):
+            # the exact formulation asks the set kinds (a polytope initial set, safe faces:
+            # lmisafe.model.polyhedra), in the reduced n_x-block form whatever ``reduced``
+            self.sets = SetContainment(f, problem, [W])
+            self.h_var = self.sets.h_var
         elif self.reduced:
             self.tau = f.var("tau")  # tau = 1/sigma2
             h_m = f.param("h_over_m", nonneg=True)
@@ -256,12 +249,8 @@ class Containment:
 
         d = self._data
         self.problem_data = pr
-        if self.reduced and self.exact:
-            d["s_S_inv"].value = pr.s * inv_sym(pr.S)
-            if self.max_h:
-                d["H_inv"].value = inv_sym(pr.H)
-            else:
-                d["h_H_inv"].value = pr.h * inv_sym(pr.H)
+        if self.sets is not None:
+            self.sets.set_data(pr)
         elif self.reduced:
             d["h_over_m"].value = pr.h / self._m(pr)
             d["H_inv"].value = inv_sym(pr.H)
@@ -423,37 +412,84 @@ def exact_fields(fields: dict[str, Field]) -> dict[str, Field]:
     return {k: v for k, v in fields.items() if k not in SIGMA_FIELDS}
 
 
-class VertexContainment:
-    """I ⊆ E(W_i^-1, 1) ⊆ S for vertex barriers W_i (exact formulation, p = 1):
-    ``W_i - h H^-1 ⪰ margin I`` and ``s S^-1 - W_i ⪰ margin I``, i = 1..N, with h a variable
-    (:attr:`h_var`) for ``max-h``.  Shared by the dilated methods (``pd-dilated``, the
-    discrete ``dt-dilated``); their certificates are checked by
-    :func:`lmisafe.methods.conditions.vertex_containment_conditions`."""
+class SetContainment:
+    """I ⊆ E(W_k^-1, 1) ⊆ S for barrier matrices W_k in the exact formulation (p = 1), as
+    the problem's set kinds ask (:mod:`lmisafe.model.polyhedra`), with h a variable
+    (:attr:`h_var`) for ``max-h``:
 
-    def __init__(self, f: Formulation, problem: Problem, Ws: list[Any]) -> None:
+    * I = E(H, h): ``W_k - h H^-1 ⪰ margin I``; I = sqrt(h) conv{v_j} (box or vertices):
+      ``W_k - h v_j v_j' ⪰ margin I`` for every vertex (linear in (W, h) either way);
+    * S = E(S, s) (when the file gives it): ``s S^-1 - W_k ⪰ margin I``; each face f'x <= g:
+      ``g^2 - f'W_k f >= margin`` (the support function of E(W_k^-1, 1) is sqrt(f'W_k f)).
+
+    One mechanism for every method that states its containments on W: the common-W methods
+    (through :class:`Containment`), the vertex barriers of the dilated methods
+    (:class:`VertexContainment`), the pieces of ``hull``.  ``names`` gives, per W, the
+    labels (inner set, its matrix, outer set, its matrix) the LMIs are named with; ``inner``
+    says which W must contain I (default all).  A single W keeps the names of (24) and (25)
+    in their reduced forms."""
+
+    def __init__(
+        self,
+        f: Formulation,
+        problem: Problem,
+        Ws: list[Any],
+        names: list[tuple[str, str, str, str]] | None = None,
+        *,
+        inner: list[bool] | None = None,
+    ) -> None:
         n = problem.n_x
-        self.sSinv = f.param("s_S_inv", (n, n), symmetric=True)
+        single = names is None
+        specs = names if names is not None else [("I ⊆ B", "W", "B ⊆ S", "W")]
+        has_inner = inner if inner is not None else [True] * len(Ws)
         self.h_var: Any = None
-        if problem.design.objective == "max-h":
+        self.max_h = problem.design.objective == "max-h"
+        poly = problem.initial_polytope
+        count = 1 if poly is None else len(poly.points)
+        self.lows: list[Any] = []  # the parameters that h (or the variable h) multiplies
+        if self.max_h:
             self.h_var = f.var("h")
             f.scalar("h > 0", self.h_var)
-            self.Hinv = f.param("H_inv", (n, n), symmetric=True)
-            low = self.h_var * self.Hinv
-        else:
-            self.hHinv = f.param("h_H_inv", (n, n), symmetric=True)
-            low = self.hHinv
-        for i, W in enumerate(Ws):
-            f.lmi(f"I ⊆ B_i vertex {i + 1} (W_i - h H^-1)", W - low)
-            f.lmi(f"B_i ⊆ S vertex {i + 1} (s S^-1 - W_i)", self.sSinv - W)
+        for j in range(count):
+            name = "H_inv" if poly is None else f"vv_{j + 1}"
+            self.lows.append(f.param(name if self.max_h else "h_" + name, (n, n), symmetric=True))
+        self.sSinv = f.param("s_S_inv", (n, n), symmetric=True) if problem.S_given else None
+        faces = problem.safe_faces
+        self.g2 = f.param("g2", (len(faces.g),), nonneg=True) if faces is not None else None
+        for W, (i_set, i_w, o_set, o_w), contains in zip(Ws, specs, has_inner, strict=True):
+            if contains:
+                for j, low in enumerate(self.lows):
+                    term = self.h_var * low if self.max_h else low
+                    if poly is not None:
+                        name = f"{i_set} ({i_w} - h v v', vertex {j + 1} of I)"
+                    elif single:
+                        var = ", h a variable" if self.max_h else ""
+                        name = f"I ⊆ B (24 reduced: W - h H^-1{var})"
+                    else:
+                        name = f"{i_set} ({i_w} - h H^-1)"
+                    f.lmi(name, W - term)
+            if self.sSinv is not None:
+                name = "B ⊆ S (25 reduced: s S^-1 - W)" if single else f"{o_set} (s S^-1 - {o_w})"
+                f.lmi(name, self.sSinv - W)
+            if faces is not None and self.g2 is not None:
+                for k, lab in enumerate(faces.labels()):
+                    fk = faces.F[k]
+                    f.scalar(f"{o_set} ({lab}: g^2 - f'{o_w} f)", self.g2[k] - fk @ W @ fk)
 
     def set_data(self, pr: Problem) -> None:
         from lmisafe.methods.formulation import inv_sym
 
-        self.sSinv.value = pr.s * inv_sym(pr.S)
-        if self.h_var is not None:
-            self.Hinv.value = inv_sym(pr.H)
+        scale = 1.0 if self.max_h else pr.h
+        poly = pr.initial_polytope
+        if poly is None:
+            self.lows[0].value = scale * inv_sym(pr.H)
         else:
-            self.hHinv.value = pr.h * inv_sym(pr.H)
+            for low, v in zip(self.lows, poly.points, strict=True):
+                low.value = scale * np.outer(v, v)
+        if self.sSinv is not None:
+            self.sSinv.value = pr.s * inv_sym(pr.S)
+        if self.g2 is not None and pr.safe_faces is not None:
+            self.g2.value = pr.safe_faces.g**2
 
     def problem_changes(self) -> dict[str, float]:
         """For max-h: the certified level (the solver's h rounded down), else nothing."""
@@ -465,3 +501,17 @@ class VertexContainment:
         if not (hv > 0 and np.isfinite(hv)):
             raise ValueError(f"the solver's largest level h = {hv!r} is not positive")
         return {"h": round_down(hv)}
+
+
+class VertexContainment(SetContainment):
+    """I ⊆ E(W_i^-1, 1) ⊆ S for vertex barriers W_i (exact formulation, p = 1), i = 1..N:
+    :class:`SetContainment` with one W per vertex.  Shared by the dilated methods
+    (``pd-dilated``, the discrete ``dt-dilated``); their certificates are checked by
+    :func:`lmisafe.methods.conditions.vertex_containment_conditions`."""
+
+    def __init__(self, f: Formulation, problem: Problem, Ws: list[Any]) -> None:
+        names = [
+            (f"I ⊆ B_i vertex {i + 1}", "W_i", f"B_i ⊆ S vertex {i + 1}", "W_i")
+            for i in range(len(Ws))
+        ]
+        super().__init__(f, problem, Ws, names)

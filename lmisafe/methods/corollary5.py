@@ -161,6 +161,7 @@ register(
         certified,
         objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
         formulations=("paper", "exact"),
+        polyhedral_sets=True,
         fields_by_formulation={"exact": EXACT_FIELDS},
         label="Corollary 5",
         gain=DESIGNS,

@@ -346,6 +346,7 @@ for _name, _title, _conds, _form, _certified, _label, _size, _varying in (
             _certified,
             objectives=("max-h", "max-trace", "max-logdet", "feasibility"),
             formulations=("exact",),
+            polyhedral_sets=True,
             problem_requires=("saturation", "time"),
             label=_label,
             gain=DESIGNS,

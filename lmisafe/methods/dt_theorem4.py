@@ -198,6 +198,7 @@ for _name, _title, _requires, _label, _gain, _rank in (
             certified,
             objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
             formulations=("exact",),
+            polyhedral_sets=True,
             problem_requires=_requires,
             label=_label,
             gain=_gain,

@@ -117,13 +117,12 @@ from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DESIGNS, USES, Field, Method, register
 from lmisafe.methods.conditions import (
     Condition,
-    inner_condition,
-    is_exact,
-    outer_condition,
+    initial_conditions_W,
+    safe_conditions_W,
     scalar,
     sym,
 )
-from lmisafe.methods.containment import GAIN_FIELD
+from lmisafe.methods.containment import GAIN_FIELD, SetContainment
 from lmisafe.methods.pd_dilated import (
     XI_GRID,
     _is_one,
@@ -223,13 +222,11 @@ def _conditions(v: Mapping[str, Any], vertex: bool) -> list[Condition]:
     "Verification"."""
     K, p, G = v["K"], v["p"], v["G_slack"]
     Jss, Y, xi, lam = v["J_pieces"], v["Y"], v["xi"], v["lam"]
-    H, h, S, s, u = v["H"], v["h"], v["S"], v["s"], v["u_max"]
+    u = v["u_max"]
     N = len(v["A"])
     Wss = _pieces_at_vertices(v["W_pieces"], N, vertex)
     one = 1 + 0 * xi
     L = mm(K, G)  # the applied gain's L; the solver's L is never read
-    n = G.shape[0]
-    I = np.eye(n, dtype=object) * one if is_exact(G) else np.eye(n)
     out = [
         Condition("xi > 0", "D", "scalar", scalar(xi)),
         Condition("lambda >= 0", "H", "scalar", scalar(lam), strict=False),
@@ -254,9 +251,9 @@ def _conditions(v: Mapping[str, Any], vertex: bool) -> list[Condition]:
             out += input_region_conditions(G, L, Wss[k][i], J, u, tag)
     for tag, k, i in own:
         if k == 0:
-            out.append(inner_condition(Wss[0][i], h, H, I, f"I ⊆ B_1 {tag}"))
+            out += initial_conditions_W(v, Wss[0][i], f"I ⊆ B_1 {tag}")
     for tag, k, i in own:
-        out.append(outer_condition(Wss[k][i], s, S, f"B_k ⊆ S {tag}"))
+        out += safe_conditions_W(v, Wss[k][i], f"B_k ⊆ S {tag}")
     return out
 
 
@@ -316,14 +313,6 @@ def _formulate(problem: Problem, vertex: bool) -> Formulation:
         (XI_START, LAMBDA_START)
     ]  # the (xi, lambda) of the point the variables hold
     mu2 = f.param("mu2", (nu,), nonneg=True)
-    sSinv = f.param("s_S_inv", (n, n), symmetric=True)
-    h_var = None
-    if obj == "max-h":
-        h_var = f.var("h")
-        f.scalar("h > 0", h_var)
-        Hinv = f.param("H_inv", (n, n), symmetric=True)
-    else:
-        hHinv = f.param("h_H_inv", (n, n), symmetric=True)
     for k, Js in enumerate(Jss):
         for i, (A, B, J) in enumerate(zip(problem.A, problem.B, Js, strict=True)):
             Wk = Wss[k][i]
@@ -338,14 +327,18 @@ def _formulate(problem: Problem, vertex: bool) -> Formulation:
                 d = L[j : j + 1, :] - J[j : j + 1, :]
                 mu = cp.reshape(mu2[j], (1, 1), order="F")
                 f.lmi(f"(U) {tag} input {j + 1}", cp.bmat([[G + G.T - Wk, d.T], [d, mu]]))
-    low = h_var * Hinv if h_var is not None else hHinv
-    for k, i in own:
-        tag = f"piece {k + 1}" + (f" vertex {i + 1}" if vertex else "")
-        if k == 0:
-            f.lmi(f"I ⊆ B_1 {tag} (W_1 - h H^-1)", Wss[0][i] - low)
-        else:  # nothing else bounds the other pieces below
+    tags = [f"piece {k + 1}" + (f" vertex {i + 1}" if vertex else "") for k, i in own]
+    for (k, i), tag in zip(own, tags, strict=True):
+        if k > 0:  # nothing else bounds the other pieces below
             f.lmi(f"W_k > 0 {tag}", Wss[k][i])
-        f.lmi(f"B_k ⊆ S {tag} (s S^-1 - W_k)", sSinv - Wss[k][i])
+    sets = SetContainment(
+        f,
+        problem,
+        [Wss[k][i] for k, i in own],
+        [(f"I ⊆ B_1 {tag}", "W_1", f"B_k ⊆ S {tag}", "W_k") for tag in tags],
+        inner=[k == 0 for k, _ in own],
+    )
+    h_var = sets.h_var
     f.scalar("Y > 0", y)
     f.bounded_constraints.append(y <= problem.design.y_max)
     ym = problem.design.y_max
@@ -360,11 +353,7 @@ def _formulate(problem: Problem, vertex: bool) -> Formulation:
     def set_data(pr: Problem) -> None:
         assert pr.u_max is not None
         mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
-        sSinv.value = pr.s * inv_sym(pr.S)
-        if h_var is not None:
-            Hinv.value = inv_sym(pr.H)
-        else:
-            hHinv.value = pr.h * inv_sym(pr.H)
+        sets.set_data(pr)
 
     def score() -> float:
         return scalar_value(h_var) if h_var is not None else float(f.objective.value)
@@ -487,6 +476,7 @@ register(
         CERTIFIED,
         objectives=("max-h", "max-logdet", "max-trace", "feasibility"),
         formulations=("exact",),
+        polyhedral_sets=True,
         problem_requires=("saturation",),
         label="hull of J ellipsoids",
         gain=DESIGNS,
@@ -519,6 +509,7 @@ register(
         CERTIFIED_VERTEX,
         objectives=("max-h", "max-logdet", "max-trace", "feasibility"),
         formulations=("exact",),
+        polyhedral_sets=True,
         problem_requires=("saturation",),
         label="hull, vertex pieces",
         gain=DESIGNS,

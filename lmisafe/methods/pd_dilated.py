@@ -352,6 +352,7 @@ register(
         certified,
         objectives=("max-h", "max-trace", "feasibility"),
         formulations=("exact",),
+        polyhedral_sets=True,
         problem_requires=("saturation",),
         label="dilated, vertex W_i",
         gain=DESIGNS,

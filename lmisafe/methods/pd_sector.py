@@ -324,6 +324,7 @@ register(
         certified,
         objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
         formulations=("paper", "exact"),
+        polyhedral_sets=True,
         fields_by_formulation={"exact": EXACT_FIELDS},
         problem_requires=("saturation",),
         label="Theorem 4, vertex G_i",

@@ -268,16 +268,26 @@ class Scaling:
         design = problem.design
         if not self.D_is_identity and np.all(self.d == self.d[0]):
             design = replace(design, input_bound=design.input_bound / float(self.d[0]))
+        H = b(problem.H, ("x*", "x*"))
+        poly, faces = problem.initial_polytope, problem.safe_faces
+        if poly is not None:  # vertices like the state (v~ = T^-1 v): no longer a box
+            points = np.array([b(v, ("x",)) for v in poly.points])
+            poly = replace(poly, points=points, box=None, outer=H)
+        if faces is not None:  # f'x = (f'T) x~: rows like a covector, g unchanged
+            F = np.array([b(row, ("x*",)) for row in faces.F])
+            faces = replace(faces, F=F, halfspaces=None)
         return problem.with_changes(
             A=A,
             B=B,
-            H=b(problem.H, ("x*", "x*")),
+            H=H,
             S=b(problem.S, ("x*", "x*")),
             u_max=u_max,
             K=K,
             design=design,
             parameters=None,
             vertex_params=None,
+            initial_polytope=poly,
+            safe_faces=faces,
         )
 
     def to_user_sections(

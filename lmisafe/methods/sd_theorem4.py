@@ -33,7 +33,7 @@ on conv{C_beta} (lambda_min is concave), and (ii) a perturbation X -> X + E with
 column), of 2-norm ||E J_W|| <= r ||J_W||_2 <= r nu; by Weyl's inequality
 lambda_min(Q(C + E)) >= lambda_min(Q(C)) - r nu > 0.  The cover of the module
 :mod:`lmisafe.model.sampled` puts X(T, alpha) in conv{C_beta} + {||E|| <= r_T} for every
-alpha: (a) holds for the true sampled plant at every alpha, and B = E(P, 1) is invariant at
+alpha: (a) holds for the true sampled plant at every alpha, and B = E(W^-1, 1) is invariant at
 the samples.
 
 *Between samples.*  For x in B and tau in [0, T], z = x(kT + tau) = L(tau)[x; psi].  The
@@ -47,7 +47,7 @@ r_j.  Hence the trajectory stays in S between samples (at tau = 0 too).
 
 *What is certified.*  For every x(0) in I = E(H, h) and every constant alpha in the simplex
 (also alpha piecewise constant over the hold periods: the conditions share W, G, T), the
-continuous plant with u held stays in S at every t >= 0 and x(kT) stays in B = E(P, 1), along
+continuous plant with u held stays in S at every t >= 0 and x(kT) stays in B = E(W^-1, 1), along
 which x(kT)'P x(kT) decreases strictly.  Nothing is claimed for alpha varying within a period.
 
 Verification (W-coordinates, no inverse; no solver number trusted): p = 1, W > 0, Y diagonal
@@ -332,11 +332,12 @@ def certified(formulation: str, vertices: int) -> str:
     return (
         f"For every initial state in I = E(H, h) {alpha}, the continuous plant x' = A(alpha) x + "
         "B(alpha) u with u(t) = sat(K x(kT)) held over each period T (sampled and held) "
-        "stays in S at every time: at the sampling instants x(kT) stays in B = E(P, 1), "
-        "along which x'Px decreases strictly, and between them x(kT + tau)'S x(kT + tau) <= s "
-        "for every tau in [0, T]; I ⊆ B ⊆ S and B ⊆ D_u(G), where the sector condition (9) "
-        "holds.  The sampled plant is covered rigorously (Taylor polynomial in Bernstein form "
-        "plus a remainder bound, recomputed by verify)."
+        "stays in S at every time: at the sampling instants x(kT) stays in B = E(W^-1, 1), "
+        "along which x'W^-1 x decreases strictly, and between them x(kT + tau)'S x(kT + tau) "
+        "<= s for every tau in [0, T]; I ⊆ B ⊆ S and B ⊆ D_u(G), G = Z W^-1, where the sector "
+        "condition (9) holds; E(P, 1) ⊆ B with P within 1e-6 of W^-1.  The sampled plant is "
+        "covered rigorously (Taylor polynomial in Bernstein form plus a remainder bound, "
+        "recomputed by verify)."
     )
 
 

@@ -312,6 +312,7 @@ for _name, _title, _requires, _label, _gain, _unsat in (
             certified,
             objectives=OBJECTIVES,
             formulations=FORMULATIONS,
+            polyhedral_sets=True,
             fields_by_formulation={"exact": EXACT_FIELDS},
             problem_requires=_requires,
             label=_label,

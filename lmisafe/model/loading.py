@@ -274,6 +274,115 @@ class _Checker:
 #: The largest Taylor degree and number of sub-intervals a sampled model's cover may ask for.
 MAX_SAMPLED_DEGREE, MAX_SAMPLED_GRID = 60, 1024
 
+
+def _positive_vector(c: _Checker, value: Any, fld: str, n: int) -> np.ndarray:
+    """n numbers > 0 (a box's half-widths)."""
+    if not isinstance(value, list) or len(value) != n:
+        found = f"{len(value)} entries" if isinstance(value, list) else describe(value)
+        raise c.fail(fld, f"a list of {n} half-widths b_k > 0 (one per state)", found)
+    return np.array([c.number(x, f"{fld}[{k}]", positive=True) for k, x in enumerate(value)])
+
+
+def _initial_set(c: _Checker, d: dict[str, Any], n: int) -> tuple[np.ndarray, float, Any]:
+    """``initial``: one of ``H`` (the ellipsoid E(H, h)), ``box`` (|x_k| <= b_k) or
+    ``vertices`` (their convex hull), each scaled by ``h`` (I(h) = sqrt(h) I(1)).  Returns
+    (H, h, polytope): for a polytope, H is its enclosing ellipsoid
+    (:mod:`lmisafe.model.polyhedra`)."""
+    from lmisafe.model import polyhedra
+
+    kinds = [k for k in ("H", "box", "vertices") if k in d]
+    if len(kinds) != 1:
+        raise c.fail(
+            "initial",
+            "exactly one of H (an ellipsoid), box or vertices",
+            ", ".join(kinds) if kinds else "none of them",
+        )
+    if "h" not in d:
+        raise c.fail("initial.h", "a value", "nothing (missing)")
+    h = c.number(d["h"], "initial.h", positive=True)
+    if kinds[0] == "H":
+        return c.spd(d["H"], "initial.H", n), h, None
+    if kinds[0] == "box":
+        if n > polyhedra.MAX_BOX_STATES:
+            raise c.fail(
+                "initial.box",
+                f"at most {polyhedra.MAX_BOX_STATES} states for a box initial set (2^(n-1) "
+                "conditions): write the ellipsoid H, or the vertices that matter",
+                f"{n} states",
+            )
+        poly = polyhedra.initial_from_box(_positive_vector(c, d["box"], "initial.box", n))
+        return poly.outer, h, poly
+    V = c.matrix(d["vertices"], "initial.vertices", (None, n))
+    if len(V) > MAX_INITIAL_VERTICES:
+        raise c.fail(
+            "initial.vertices", f"at most {MAX_INITIAL_VERTICES} points", f"{len(V)} points"
+        )
+    if np.linalg.matrix_rank(V) < n:
+        raise c.fail(
+            "initial.vertices",
+            f"points that span the state space (rank {n}: at least {n} points, not all in "
+            "one hyperplane through 0)",
+            f"rank {np.linalg.matrix_rank(V)}",
+        )
+    poly = polyhedra.initial_from_vertices(V)
+    return poly.outer, h, poly
+
+
+#: The most points an initial polytope may list (one condition each).
+MAX_INITIAL_VERTICES = 4096
+
+
+def _safe_set(c: _Checker, d: dict[str, Any], n: int) -> tuple[np.ndarray, float, Any, bool]:
+    """``safe``: any of ``S`` (with ``s``, default 1: the ellipsoid E(S, s)), ``box`` and
+    ``halfspaces`` ({F, g}: F x <= g, g > 0), intersected.  Returns (S, s, faces, S_given):
+    without S, S is an enclosing ellipsoid of the faces (:mod:`lmisafe.model.polyhedra`)."""
+    from lmisafe.model import polyhedra
+
+    if not any(k in d for k in ("S", "box", "halfspaces")):
+        raise c.fail("safe", "at least one of S (an ellipsoid), box or halfspaces", "none")
+    if "s" in d and "S" not in d:
+        raise c.fail("safe.s", "no level without the ellipsoid S", repr(d["s"]))
+    box = _positive_vector(c, d["box"], "safe.box", n) if "box" in d else None
+    half = None
+    if "halfspaces" in d:
+        hs = c.mapping(d["halfspaces"], "safe.halfspaces", ["F", "g"])
+        for key in ("F", "g"):
+            if key not in hs:
+                raise c.fail(f"safe.halfspaces.{key}", "a value", "nothing (missing)")
+        F = c.matrix(hs["F"], "safe.halfspaces.F", (None, n))
+        g_raw = hs["g"]
+        if not isinstance(g_raw, list) or len(g_raw) != len(F):
+            found = f"{len(g_raw)} entries" if isinstance(g_raw, list) else describe(g_raw)
+            raise c.fail("safe.halfspaces.g", f"{len(F)} numbers (one per row of F)", found)
+        g = np.zeros(len(F))
+        for k, x in enumerate(g_raw):
+            v = c.number(x, f"safe.halfspaces.g[{k}]")
+            if not v > 0:
+                raise c.fail(
+                    f"safe.halfspaces.g[{k}]",
+                    "g > 0 (the origin strictly inside: a centred barrier needs it)",
+                    repr(x),
+                )
+            g[k] = v
+        for k, row in enumerate(F):
+            if not np.any(row != 0):
+                raise c.fail(f"safe.halfspaces.F[{k}]", "a non-zero row", "a zero row")
+        half = (F, g)
+    faces = polyhedra.safe_faces(box, half)
+    if "S" in d:
+        S = c.spd(d["S"], "safe.S", n)
+        s = c.number(d.get("s", 1.0), "safe.s", positive=True)
+        return S, s, faces, True
+    assert faces is not None
+    if not np.all(np.isfinite(faces.bound)):
+        raise c.fail(
+            "safe.halfspaces",
+            "a bounded safe set (add a box or an ellipsoid S, or faces on every side)",
+            "half-spaces that leave a state unbounded",
+        )
+    return faces.outer(), 1.0, faces, False
+
+
 #: Solvers that come with an extra rather than with lmisafe itself: (module, extra).
 OPTIONAL_SOLVERS = {"qics": ("qics", "large")}
 
@@ -568,14 +677,8 @@ def build_problem(
 
     init = c.mapping(top["initial"], "initial", list(SCHEMA["initial"]))
     safe = c.mapping(top["safe"], "safe", list(SCHEMA["safe"]))
-    for sec, d, keys in (("initial", init, ("H", "h")), ("safe", safe, ("S", "s"))):
-        for key in keys:
-            if key not in d:
-                raise c.fail(f"{sec}.{key}", "a value", "nothing (missing)")
-    H = c.spd(init["H"], "initial.H", n)
-    h = c.number(init["h"], "initial.h", positive=True)
-    S = c.spd(safe["S"], "safe.S", n)
-    s = c.number(safe["s"], "safe.s", positive=True)
+    H, h, polytope = _initial_set(c, init, n)
+    S, s, faces, S_given = _safe_set(c, safe, n)
 
     u_max = None
     if top.get("saturation") is not None:
@@ -656,6 +759,9 @@ def build_problem(
         state_signals=state_signals,
         input_signals=input_signals,
         time=_time(c, top.get("time"), Ak=As, Bk=Bs),
+        initial_polytope=polytope,
+        safe_faces=faces,
+        S_given=S_given,
     )
     return prob
 

@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from lmisafe.model.polyhedra import InitialPolytope, SafeFaces
+
 __all__ = [
     "FORMULATIONS",
     "LIMITS",
@@ -59,8 +61,8 @@ SCHEMA: dict[str, Any] = {
     "inputs": None,
     "system": {"vertices": None, "A": None, "B": None, "parameters": None},
     "saturation": {"u_max": None},
-    "initial": {"H": None, "h": None},
-    "safe": {"S": None, "s": None},
+    "initial": {"H": None, "h": None, "box": None, "vertices": None},
+    "safe": {"S": None, "s": None, "box": None, "halfspaces": None},
     "controller": {"K": None},
     "design": {
         "method": None,
@@ -215,9 +217,11 @@ class Problem:
     A, B : tuple of ndarray
         The vertices A_i (n_x x n_x) and B_i (n_x x n_u), i = 1..N, of the polytope (1).
     H, h : ndarray, float
-        Initial set I = E(H, h) = {x : x'Hx <= h}, eq. (10).
+        Initial set I = E(H, h) = {x : x'Hx <= h}, eq. (10); with ``initial_polytope``,
+        I(h) = sqrt(h) conv{v_j} and H an enclosing ellipsoid (not a condition).
     S, s : ndarray, float
-        Safe set S = E(S, s), eq. (11).
+        Safe set S = E(S, s), eq. (11), intersected with ``safe_faces``; when ``S_given`` is
+        false the safe set is the faces alone and S an enclosing ellipsoid (not a condition).
     u_max : ndarray or None
         mu_0(j), j = 1..n_u; ``None`` when there is no saturation.
     K : ndarray or None
@@ -249,6 +253,13 @@ class Problem:
     source: str = "<problem>"
     state_signals: tuple[Signal, ...] = ()
     input_signals: tuple[Signal, ...] = ()
+    #: A polytope initial set (box or vertices, :mod:`lmisafe.model.polyhedra`): I(h) =
+    #: sqrt(h) conv{v_j}; H is then an enclosing ellipsoid, for balancing and display only.
+    initial_polytope: InitialPolytope | None = None
+    #: Polyhedral faces of the safe set (box and/or half-spaces), intersected with E(S, s)
+    #: when ``S_given``; otherwise S is an enclosing ellipsoid, for balancing and display only.
+    safe_faces: SafeFaces | None = None
+    S_given: bool = True
 
     @property
     def states(self) -> tuple[Signal, ...]:
@@ -353,8 +364,13 @@ class Problem:
                     out["time"][key] = getattr(self.time, key)
         if self.u_max is not None:
             out["saturation"] = {"u_max": self.u_max.tolist()}
-        out["initial"] = {"H": self.H.tolist(), "h": self.h}
-        out["safe"] = {"S": self.S.tolist(), "s": self.s}
+        if self.initial_polytope is not None:
+            out["initial"] = self.initial_polytope.to_dict() | {"h": self.h}
+        else:
+            out["initial"] = {"H": self.H.tolist(), "h": self.h}
+        out["safe"] = {"S": self.S.tolist(), "s": self.s} if self.S_given else {}
+        if self.safe_faces is not None:
+            out["safe"].update(self.safe_faces.to_dict())
         if self.K is not None:
             out["controller"] = {"K": self.K.tolist()}
         d = self.design
@@ -375,6 +391,23 @@ class Problem:
             "verbose": self.solver.verbose,
         } | ({"time_limit": self.solver.time_limit} if self.solver.time_limit else {})
         return out
+
+    def with_safe_scaled(self, c: float) -> Problem:
+        """The safe set grown by the level factor c: E(S, c s), and every face f'x <= g to
+        f'x <= sqrt(c) g (the same sqrt(c) on lengths as the ellipsoid's)."""
+        faces = self.safe_faces
+        if faces is not None:
+            r = float(np.sqrt(c))
+            faces = replace(
+                faces,
+                g=faces.g * r,
+                box=None if faces.box is None else faces.box * r,
+                halfspaces=None
+                if faces.halfspaces is None
+                else (faces.halfspaces[0], faces.halfspaces[1] * r),
+                bound=faces.bound * r,
+            )
+        return self.with_changes(s=self.s * c, safe_faces=faces)
 
     def with_changes(self, **changes: Any) -> Problem:
         """A copy with some fields replaced (no re-validation: use for derived problems)."""

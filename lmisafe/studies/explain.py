@@ -242,7 +242,7 @@ def explain(
             lambda: _smallest_scale(
                 "safe set S",
                 "safe.s",
-                lambda c: problem.with_changes(s=problem.s * c),
+                lambda c: problem.with_safe_scaled(c),
                 feasible,
                 s_reason if s_dir == "increasing" else None,
                 settings,

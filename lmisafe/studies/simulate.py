@@ -239,8 +239,50 @@ def initial_points(
     prob = loop.problem
     pts = [("B", x) for x in loop.boundary(alpha, samples, np.random.default_rng([seed, 0]))]
     rng = np.random.default_rng([seed, 1])
-    pts += [("I", x) for x in boundary_points(prob.H, prob.h, samples, rng)]
+    if prob.initial_polytope is not None:  # its vertices first, then its boundary
+        pts += [("I", x) for x in polytope_points(prob.initial_polytope, prob.h, samples, rng)]
+    else:
+        pts += [("I", x) for x in boundary_points(prob.H, prob.h, samples, rng)]
     return pts
+
+
+def polytope_points(poly: Any, h: float, count: int, rng: np.random.Generator) -> list[np.ndarray]:
+    """``count`` points of a polytope initial set I(h) = sqrt(h) conv{v_j}
+    (:mod:`lmisafe.model.polyhedra`): its vertices (a box's with both signs), then points on
+    its boundary (a box: one coordinate at +-b_k, the others uniform; listed vertices: a
+    random convex combination of two vertices, on an edge or inside)."""
+    r = math.sqrt(h)
+    corners = [r * v for v in poly.points]
+    if poly.box is not None:
+        corners += [-c for c in corners]
+    out = corners[:count]
+    while len(out) < count:
+        if poly.box is not None:
+            b = r * poly.box
+            x = rng.uniform(-b, b)
+            k = int(rng.integers(len(b)))
+            x[k] = b[k] * (1.0 if rng.random() < 0.5 else -1.0)
+        else:
+            i, j = rng.integers(len(corners), size=2)
+            t = rng.random()
+            x = t * corners[i] + (1 - t) * corners[j]
+        out.append(x)
+    return out
+
+
+def safety_levels(prob: Any, x: np.ndarray) -> np.ndarray:
+    """Per row of x, how far into the safe set it is: <= 1 inside, > 1 outside.  The
+    ellipsoid's x'Sx/s (when the file gives S) and, for each face f'x <= g, max(0, f'x/g)^2
+    (the square keeps the scale of x'Sx/s; the sign keeps a half-space a half-space)."""
+    levels = []
+    if prob.S_given:
+        levels.append(np.einsum("ij,jk,ik->i", x, prob.S / prob.s, x))
+    faces = prob.safe_faces
+    if faces is not None:
+        F, g = faces.inequalities()  # a box's rows both ways, a half-space one way
+        ratio = (x @ F.T) / g
+        levels.append((np.maximum(ratio, 0.0) ** 2).max(axis=1))
+    return np.max(np.vstack(levels), axis=0)
 
 
 def run_one(
@@ -270,7 +312,7 @@ def run_one(
         tr = hold(A, B, loop.K, prob.u_max, x0, prob.time.step, periods, Sn)
     else:
         tr = integrate(A, B, loop.K, prob.u_max, x0, t_final, Sn)
-    safe_lv = np.einsum("ij,jk,ik->i", tr.x, Sn, tr.x)
+    safe_lv = safety_levels(prob, tr.x)
     # a sampled-data barrier is claimed at the sampling instants (S between them)
     bar_lv = loop.levels(alpha, tr.x if tr.samples is None else tr.x[tr.samples])
     t_end = float(tr.t[-1])

@@ -125,15 +125,9 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
             "multipliers": sets.multipliers(pr),
             "variables": {"W": Wv, "R": Rv},
         }
-        changes = sets.problem_changes()
-        if changes:
-            out["problem_changes"] = changes
         return out
 
-    f.on_set_data(set_data)
-    f.on_extract(extract)
-    f.set_data(problem)
-    return f
+    return f.complete(problem, set_data, extract, sets.problem_changes)
 
 
 def report_notes(cert: Mapping[str, Any]) -> list[str]:

@@ -266,15 +266,9 @@ def _formulate(problem: Problem, *, pairwise: bool) -> Formulation:
             },
             "variables": {"X_slack": Xv, "L": Lv},
         }
-        changes = sets.problem_changes()
-        if changes:
-            out["problem_changes"] = changes
         return out
 
-    f.on_set_data(set_data)
-    f.on_extract(extract)
-    f.set_data(problem)
-    return f
+    return f.complete(problem, set_data, extract, sets.problem_changes)
 
 
 def solver_size(problem: Problem) -> tuple[int, list[int]]:

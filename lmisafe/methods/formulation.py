@@ -159,6 +159,29 @@ class Formulation:
     def on_set_data(self, fn: Callable[[Problem], None]) -> None:
         self._set_data = fn
 
+    def complete(
+        self,
+        problem: Problem,
+        set_data: Callable[[Problem], None],
+        extract: Callable[[Problem, AuxSolve | None], dict[str, Any]],
+        changes: Callable[[], dict[str, float]] | None = None,
+    ) -> Formulation:
+        """The tail every method's ``formulate`` shares: register ``set_data`` and
+        ``extract`` (whose sections get ``problem_changes``, e.g. the certified level of
+        max-h, when ``changes()`` has any), load ``problem``'s data, return the formulation."""
+
+        def sections(pr: Problem, aux: AuxSolve | None) -> dict[str, Any]:
+            out = extract(pr, aux)
+            found = changes() if changes is not None else {}
+            if found:
+                out["problem_changes"] = found
+            return out
+
+        self.on_set_data(set_data)
+        self.on_extract(sections)
+        self.set_data(problem)
+        return self
+
     # -- using ----------------------------------------------------------------------
     def set_data(self, problem: Problem) -> None:
         """Load a problem's data into the Parameters (same structure as built for).

@@ -396,19 +396,9 @@ def _formulate(problem: Problem, vertex: bool) -> Formulation:
             },
             "variables": {"G_slack": Gv, "L": Lv},
         }
-        if h_var is not None:
-            from lmisafe.methods.containment import round_down
-
-            hv = scalar_value(h_var)
-            if not (hv > 0 and np.isfinite(hv)):
-                raise ValueError(f"the solver's largest level h = {hv!r} is not positive")
-            out["problem_changes"] = {"h": round_down(hv)}
         return out
 
-    f.on_set_data(set_data)
-    f.on_extract(extract)
-    f.set_data(problem)
-    return f
+    return f.complete(problem, set_data, extract, sets.problem_changes)
 
 
 def solver_size(problem: Problem) -> tuple[int, list[int]]:

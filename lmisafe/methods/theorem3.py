@@ -256,10 +256,7 @@ def formulate(problem: Problem) -> Formulation:
             "op1": info,
         }
 
-    f.on_set_data(set_data)
-    f.on_extract(extract)
-    f.set_data(problem)
-    return f
+    return f.complete(problem, set_data, extract)
 
 
 def solver_size(problem: Problem) -> tuple[int, list[int]]:

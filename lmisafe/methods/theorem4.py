@@ -254,15 +254,9 @@ def common_w_formulate(
             "multipliers": {"G": G, "T": np.diag(1.0 / yv), **sets.multipliers(pr)},
             "variables": {"W": Wv, "Y": np.diag(yv), "Z": Zv, "R": Rv},
         }
-        changes = sets.problem_changes()
-        if changes:
-            out["problem_changes"] = changes
         return out
 
-    f.on_set_data(set_data)
-    f.on_extract(extract)
-    f.set_data(problem)
-    return f
+    return f.complete(problem, set_data, extract, sets.problem_changes)
 
 
 OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")

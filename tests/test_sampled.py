@@ -379,3 +379,64 @@ def test_the_default_method_of_a_sampled_problem_is_sd_theorem4(tmp_path: Path) 
     from lmisafe.methods import default_method
 
     assert default_method(prob).name == "sd-theorem4"
+
+
+# --------------------------------------------------------------------------- many vertices
+
+CHAIN = Path(__file__).parent / "data" / "chain4-sampled.yaml"
+
+
+def _chain() -> tuple[list[np.ndarray], list[np.ndarray]]:
+    prob = lmisafe.load_problem(CHAIN)
+    return list(prob.A), list(prob.B)
+
+
+def test_many_vertices_reduce_to_the_vertex_matrices_with_a_rigorous_gap() -> None:
+    """4 vertices, degree 13: 560 Bernstein matrices at T; the cover keeps the 4 vertex
+    Taylor polynomials and adds rho, and the Taylor polynomial at random alpha (evaluated
+    from all 560) is within rho of the vertices' affine interpolant; the true X(T, alpha)
+    (scipy) is within the cover's radius of it."""
+    from lmisafe.model.sampled import MAX_FULL, _reduce
+
+    A, B = _chain()
+    items = bernstein_taylor(A, B, 0.3, 13)
+    assert len(items) == 560 > MAX_FULL
+    verts, rho = _reduce(items, "float")
+    assert len(verts) == 4 and 0 < rho < 5e-3
+    cov = sampled_cover(A, B, 0.3, 13, 16)
+    assert len(cov.sample) == 4 and cov.sample_radius >= rho
+    rng = np.random.default_rng(3)
+    for a in rng.dirichlet(np.ones(4), 20):
+        Fp = sum(
+            math.factorial(13)
+            / math.prod(math.factorial(b) for b in beta)
+            * np.prod(a ** np.array(beta))
+            * C
+            for beta, C in items
+        )
+        lin = sum(ai * V for ai, V in zip(a, verts, strict=True))
+        assert np.linalg.norm(Fp - lin, 2) <= rho
+        M = np.zeros((5, 5))
+        M[:4, :4] = sum(ai * Ai for ai, Ai in zip(a, A, strict=True))
+        M[:4, 4:] = sum(ai * Bi for ai, Bi in zip(a, B, strict=True))
+        X = scipy.linalg.expm(M * 0.3)[:4]
+        assert np.linalg.norm(X - lin, 2) <= cov.sample_radius
+
+
+@pytest.mark.slow
+def test_a_four_state_four_vertex_plant(tmp_path: Path) -> None:
+    """A two-mass chain (k1 in [1, 1.5], k2 in [0.5, 1], 4 vertices, T = 0.3): max-h
+    certifies h = 0.2531 (157 conditions; ~8 s), verify --exact passes, and the continuous
+    plant with the input held stays in S from the boundary of B at the vertices and random
+    alpha."""
+    out = tmp_path / "chain.json"
+    r = runner.invoke(app, ["design", str(CHAIN), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    cert = json.loads(out.read_text())
+    assert cert["problem"]["initial"]["h"] == pytest.approx(0.2531, abs=2e-3)
+    r = runner.invoke(app, ["verify", "--exact", str(out)])
+    assert r.exit_code == 0, r.output
+    args = ["simulate", str(out), "--samples", "4", "--t-final", "9", "--json"]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["max_safe_level"] <= 1 + SIM_TOL

@@ -120,7 +120,6 @@ FIELDS = {
 #: Information (not read by the verifier).
 VARIABLES = {
     "R": Field("variables.R", ("nu", "nx"), units=("u", "x")),
-    "nu": Field("variables.nu", (), units=None),
 }
 
 
@@ -295,7 +294,7 @@ def formulate(problem: Problem) -> Formulation:
             # P a hair above W^-1 (the float inverse need not be >= W^-1): E(P, 1) ⊆ B
             "barrier": {"W": Wv, "P": inv_sym(Wv) * (1 + 1e-9), "p": 1.0},
             "multipliers": {"Z": Zv, "Y": np.diag(yv)},
-            "variables": {"R": Rv, "nu": float(np.asarray(nu_v.value).reshape(()))},
+            "variables": {"R": Rv},
         }
         changes = sets.problem_changes()
         if changes:

@@ -37,6 +37,15 @@ norm is convex), so ||exp(tau M) - F_p||_2 <= sum_(k>p) (mu tau)^k / k!
 <= (mu tau)^(p+1) / (p+1)! * (p+2) / (p+2 - mu tau) (a geometric tail, mu tau < p + 2), and
 the top rows are a submatrix: ||X(tau, alpha) - F_p^top(alpha)||_2 <= eps_R(tau).
 
+*Many vertices.*  The count C(p + N - 1, N - 1) explodes with N and p (560 at N = 4,
+p = 13).  Where it exceeds :data:`MAX_FULL`, the cover keeps only the N vertex matrices
+C_(p e_i) (the Taylor polynomials of the vertices) and adds to the radius
+rho = max_beta ||C_beta - sum_i (beta_i / p) C_(p e_i)||_F, a rigorous bound of the
+nonlinearity of the sampled plant in alpha (the degree-p Bernstein coefficients of the
+affine interpolant are sum_i (beta_i / p) C_(p e_i)): the LMIs stay N per grid point, at
+the price of that margin (small when ||A_i - A_j|| T is; 2e-3 on a 4-state chain at T = 0.3,
+5.5e-2 on the oscillator at T = 0.8, which keeps its 29 matrices).
+
 *Between grid points.*  On [tau_g, tau_(g+1)] (h = T/G) X(tau) is within the chord
 (1 - lam) X(tau_g) + lam X(tau_(g+1)) by at most (h^2/8) sup ||X''||, and
 X'' = X(tau) M(alpha)^2 (X(tau) is the top rows of exp(M tau)), with
@@ -92,6 +101,9 @@ MIN_GRID, MAX_GRID = 4, 256
 #: Between samples the Taylor remainder is kept below this fraction of the chord bound.
 BETWEEN_FRACTION = 0.02
 MAX_DEGREE = 60
+#: At most this many Bernstein matrices per grid point; beyond (many vertices, a large
+#: ||M|| T), the N vertex matrices C_(p e_i) and a radius for the rest (:func:`_reduce`).
+MAX_FULL = 40
 
 
 # --------------------------------------------------------------------------- arithmetic
@@ -229,8 +241,10 @@ def point_degrees(
 
 
 def cover_size(n_vertices: int, degrees: Sequence[int]) -> int:
-    """The number of cover matrices C_beta over the grid (C(p + N - 1, N - 1) per point)."""
-    return sum(math.comb(p + n_vertices - 1, n_vertices - 1) for p in degrees)
+    """The number of cover matrices over the grid (C(p + N - 1, N - 1) per point, N where
+    that exceeds :data:`MAX_FULL`)."""
+    counts = (math.comb(p + n_vertices - 1, n_vertices - 1) for p in degrees)
+    return sum(c if c <= MAX_FULL else n_vertices for c in counts)
 
 
 # --------------------------------------------------------------------------- the cover
@@ -317,6 +331,28 @@ class SampledCover:
     sample_radius: Any
 
 
+def _reduce(
+    items: list[tuple[tuple[int, ...], np.ndarray]], kind: str
+) -> tuple[list[np.ndarray], Any]:
+    """The N vertex matrices C_(p e_i) and rho >= max_beta ||C_beta - sum_i (beta_i/p)
+    C_(p e_i)||_F: the degree-p Bernstein coefficients of the affine map alpha ->
+    sum_i alpha_i C_(p e_i) are sum_i (beta_i/p) C_(p e_i) (degree elevation), so
+    F_p(alpha) - sum_i alpha_i C_(p e_i) = sum_beta b_beta(alpha) (C_beta - lin_beta) has norm
+    at most rho: conv{C_beta} lies in conv{C_(p e_i)} plus a ball of radius rho."""
+    coef = dict(items)
+    beta0 = items[0][0]
+    N, p = len(beta0), sum(beta0)
+    verts = [coef[tuple(p if k == i else 0 for k in range(N))] for i in range(N)]
+    gaps = []
+    for beta, C in items:
+        lin = C * _const(kind, 0)
+        for i in range(N):
+            if beta[i]:
+                lin = lin + verts[i] * _const(kind, beta[i], p)
+        gaps.append(upper_sqrt(_sumsq(C - lin)))
+    return verts, _upper_max(gaps)
+
+
 def sampled_cover(
     A: Sequence[np.ndarray], B: Sequence[np.ndarray], step: Any, degree: int, grid: int
 ) -> SampledCover:
@@ -335,10 +371,15 @@ def sampled_cover(
     for tau, p in zip(taus, degrees, strict=True):
         if p > 0 and float(mu) * float(tau) >= p + 2:
             raise ValueError(f"Taylor degree {p} too low for ||M|| tau = {float(mu * tau):.3g}")
-        pts = [C for _, C in bernstein_taylor(A, B, tau, p)]
-        points.append(pts)
-        rems.append(tail_bound(mu * tau, p) if p > 0 else tau * 0)
+        items = bernstein_taylor(A, B, tau, p)
+        pts = [C for _, C in items]
+        rem = tail_bound(mu * tau, p) if p > 0 else tau * 0
         sizes.append(_upper_max([upper_sqrt(_sumsq(C)) for C in pts]))
+        if len(pts) > MAX_FULL:  # the vertices' Taylor polynomials and the gap to them
+            pts, rho = _reduce(items, kind)
+            rem = rem + rho
+        points.append(pts)
+        rems.append(rem)
     h = step * _const(kind, 1, grid)
     grow = exp_upper(mu * h)
     chord_scale = h * h * mu * mu * _const(kind, 1, 8) * grow
@@ -355,6 +396,10 @@ def sampled_cover(
     if degree == degrees[-1]:
         sample, sample_rem = points[-1], rems[-1]
     else:
-        sample = [C for _, C in bernstein_taylor(A, B, step, degree)]
+        items = bernstein_taylor(A, B, step, degree)
+        sample = [C for _, C in items]
         sample_rem = tail_bound(mu * step, degree)
+        if len(sample) > MAX_FULL:
+            sample, rho = _reduce(items, kind)
+            sample_rem = sample_rem + rho
     return SampledCover(taus, degrees, points, rems, radius, mu, sample, sample_rem)

@@ -267,3 +267,18 @@ def test_plot_draws_boxes_and_half_spaces(tmp_path):
     # the outline of |x1| <= 1, |x2| <= 2 is the rectangle, both sides of each box row
     ring = faces_outline(safe_faces(np.array([1.0, 2.0]), None), (0, 1))
     assert np.allclose(ring.min(axis=0), [-1, -2]) and np.allclose(ring.max(axis=0), [1, 2])
+
+
+def test_explain_gives_the_factor_on_each_box_limit():
+    from lmisafe.studies.explain import explain
+
+    prob = lmisafe.load_problem("problems/cartpole-box.yaml", ["design.objective=feasibility"])
+    why = explain(prob, True)
+    fields = {m.field: m for m in why.moves}
+    for k in range(4):
+        m = fields[f"safe.box[{k}]"]
+        assert m.factor is not None and 0 < m.factor < 1  # room left on every limit
+        assert m.certificate is not None
+        assert lmisafe.verify_certificate(m.certificate).valid
+    # the pole angle's limit can shrink to about 0.18 of 0.35 rad at h = 1
+    assert fields["safe.box[2]"].factor == pytest.approx(0.178, rel=0.02)

@@ -409,6 +409,22 @@ class Problem:
             )
         return self.with_changes(s=self.s * c, safe_faces=faces)
 
+    def with_face_scaled(self, k: int, c: float) -> Problem:
+        """Face k of the safe set f_k'x <= g_k moved to f_k'x <= c g_k (a box limit b_k to
+        c b_k), everything else as it is."""
+        faces = self.safe_faces
+        if faces is None:
+            raise ValueError("the safe set has no faces")
+        g = faces.g.copy()
+        g[k] *= c
+        nb = 0 if faces.box is None else len(faces.box)
+        box = None if faces.box is None else g[:nb].copy()
+        half = None if faces.halfspaces is None else (faces.halfspaces[0], g[nb:].copy())
+        bound = faces.bound if c <= 1 else faces.bound * c  # still holds every centred B
+        return self.with_changes(
+            safe_faces=replace(faces, g=g, box=box, halfspaces=half, bound=bound)
+        )
+
     def with_changes(self, **changes: Any) -> Problem:
         """A copy with some fields replaced (no re-validation: use for derived problems)."""
         return replace(self, **changes)

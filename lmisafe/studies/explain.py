@@ -249,6 +249,18 @@ def explain(
             ),
         )
     )
+    faces = problem.safe_faces
+    if faces is not None:  # each box limit and half-space alone: the factor on its g
+        nb = 0 if faces.box is None else len(faces.box)
+        for k, label in enumerate(faces.labels()):
+            fld = f"safe.box[{k}]" if k < nb else f"safe.halfspaces.g[{k - nb}]"
+            moves.append(
+                _guarded(
+                    f"safe set S: {label}",
+                    fld,
+                    _face_move(problem, k, label, fld, feasible, settings),
+                )
+            )
     if problem.u_max is not None and method.saturation == USES:
         u_dir, u_reason = method.monotone_in("saturation.u_max", problem.formulation)
         u_max = problem.u_max
@@ -267,6 +279,24 @@ def explain(
             )
         )
     return Explanation(problem.name, feasible, moves)
+
+
+def _face_move(
+    problem: Problem, k: int, label: str, fld: str, feasible: bool, settings: SolverSettings
+) -> Callable[[], Move]:
+    """The search for the smallest factor on face k's g alone (a box limit, a half-space)."""
+
+    def run() -> Move:
+        return _smallest_scale(
+            f"safe set S: {label}",
+            fld,
+            lambda c: problem.with_face_scaled(k, c),
+            feasible,
+            f"a larger g_k only relaxes g_k^2 - f_k'W f_k >= 0 ({label})",
+            settings,
+        )
+
+    return run
 
 
 def _guarded(ingredient: str, fld: str, run: Callable[[], Move]) -> Move:

@@ -301,3 +301,43 @@ def test_every_kind_of_forged_scaling_section_is_refused(forged_large):
     own = with_scaling(T=eye, T_inv=eye, D=np.eye(1).tolist())
     rep = lmisafe.verify_certificate(own)
     assert not rep.valid and "scaling" not in rep.message, rep.message
+
+
+@pytest.mark.parametrize("exact", [False, True])
+def test_a_proof_about_numbers_the_writer_chose_is_refused(infeasibility_file, exact):
+    """Issue 26 review: a genuine Farkas certificate relabelled so that its verdict means
+    nothing -- a problem design answers by a search (sigma1: auto, the paper formulation's
+    max-h), a box radius below design's MIN_RADIUS, a bounded program whose y_max the writer
+    lowered -- is rejected, each naming why."""
+    import json
+
+    doc = json.loads(infeasibility_file.read_text())
+    assert doc["farkas"]["bounded"] is True
+    assert lmisafe.verify_certificate(doc, exact=exact).valid
+    cases = {}
+    auto = copy.deepcopy(doc)
+    auto["problem"]["design"]["sigma1"] = "auto"
+    cases["search"] = auto
+    maxh = copy.deepcopy(doc)
+    maxh["problem"]["design"]["objective"] = "max-h"
+    maxh["objective"] = "max-h"
+    cases["search "] = maxh
+    small = copy.deepcopy(doc)
+    small["farkas"]["radius"] = 1e-7
+    cases["radius"] = small
+    ymax = copy.deepcopy(doc)
+    ymax["problem"]["design"]["y_max"] = 1e-9
+    cases["y_max"] = ymax
+    for why, d in cases.items():
+        rep = lmisafe.verify_certificate(d, exact=exact)
+        assert rep.status is Status.REJECTED, (why, rep.message)
+        assert why.strip() in rep.message, (why, rep.message)
+
+
+def test_design_does_not_call_infeasible_what_verify_would_refuse():
+    """y_max below the default: the bounded retry's bound is the writer's; design says
+    undecided (exit 3) rather than writing a proof that verify rejects."""
+    prob = lmisafe.load_problem("problems/example1.yaml", ["initial.h=0.75", "design.y_max=1e-3"])
+    res = lmisafe.design(prob)
+    assert res.status == "undecided" and res.infeasibility is None, res.message
+    assert "y_max" in res.message and res.return_code == 3

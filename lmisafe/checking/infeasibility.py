@@ -53,6 +53,7 @@ from lmisafe.status import Status
 
 if TYPE_CHECKING:
     from lmisafe.methods.operator import AffineProgram
+    from lmisafe.model.problem import Problem
 
 __all__ = [
     "INEQUALITY",
@@ -63,6 +64,7 @@ __all__ = [
     "FarkasEvidence",
     "HurwitzEvidence",
     "check_farkas",
+    "proof_scope",
     "prove",
     "radius_of",
 ]
@@ -403,3 +405,28 @@ class HurwitzEvidence:
     def to_dict(self) -> dict[str, Any]:
         out = {"kind": "routh-hurwitz", "vertices": self.vertices, "proved": self.proved}
         return out | ({"time": "discrete"} if self.discrete else {})
+
+
+def proof_scope(problem: Problem, bounded: bool, radius: float) -> str:
+    """Why a Farkas certificate, however valid its arithmetic, proves nothing about this
+    problem ('' when it may): the verdict "infeasible" must not rest on numbers the writer
+    chose (issue 26).  A problem that design answers by a search over programs (the paper
+    formulation's max-h, sigma1: auto) is not one program; a box radius below the one design
+    requires (``MIN_RADIUS``) says nothing about the LMIs; the bounded program's Y <= y_max I
+    with y_max below the default is the writer's bound, not the problem's."""
+    from lmisafe.model.problem import DesignOptions
+
+    d = problem.design
+    if d.formulation == "paper" and (d.sigma1_auto or d.objective == "max-h"):
+        return (
+            "the problem is answered by a search over programs (paper formulation with "
+            "max-h or sigma1: auto), not by one program: no Farkas certificate is about it"
+        )
+    if radius < MIN_RADIUS:
+        return f"farkas.radius {radius:g} is below {MIN_RADIUS:g}: no proof about the LMIs"
+    if bounded and d.y_max < DesignOptions().y_max:
+        return (
+            f"design.y_max {d.y_max:g} is below the default {DesignOptions().y_max:g}: the "
+            "bounded program's Y <= y_max I would be a bound the writer chose"
+        )
+    return ""

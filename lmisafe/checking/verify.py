@@ -573,7 +573,7 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     valid report certifies that no point satisfies the method's LMIs for this problem with
     the stated margin, bounds and box radius.
     """
-    from lmisafe.checking.infeasibility import check_farkas
+    from lmisafe.checking.infeasibility import check_farkas, proof_scope
     from lmisafe.methods.operator import formulation_program
     from lmisafe.methods.scaling import Scaling, balance, scaling_from_dict
 
@@ -589,6 +589,7 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     radius = cert.number("farkas.radius")
     if not radius > 0:
         raise fail("farkas.radius", "a radius > 0", repr(radius))
+    refused = proof_scope(problem, bounded, radius)
     duals = farkas.get("duals")
     require_mapping(duals, cert.source, "farkas.duals")
     assert isinstance(duals, Mapping)
@@ -611,6 +612,12 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
         found = f"{type(e).__name__}: {e}"[:80]
         raise fail("scaling", "T, T_inv and D of the problem", found) from None
     differs = recorded.differs_from(scaling)
+    if refused:
+        report = Report(method.name, "exact" if exact else "float")
+        report.results = [
+            ConditionResult(refused, "scope", "scalar", False, Status.FAIL, 0.0, 0.0)
+        ]
+        return report
     if differs:
         report = Report(method.name, "exact" if exact else "float")
         report.results = [

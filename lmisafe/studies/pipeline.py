@@ -316,6 +316,14 @@ def design_once(
         res.report = report
         res.problem = holder["problem"]
     elif res.status is Status.INFEASIBLE and outcome.evidence is not None:
+        from lmisafe.checking.infeasibility import FarkasEvidence, proof_scope
+
+        ev = outcome.evidence
+        why = proof_scope(problem, ev.bounded, ev.radius) if isinstance(ev, FarkasEvidence) else ""
+        if why:  # what verify would refuse is no proof here either: the two agree
+            res.status, res.evidence = Status.UNDECIDED, None
+            res.message = f"undecided: a solver said infeasible, but {why}"
+            return res
         if formulation is not None and scaling_of(form, problem).differs_from(balance(problem)[1]):
             # proved in the coordinates of a program built for another problem (a sweep's):
             # a proof about this problem is stated in its own balanced coordinates (issue 26),

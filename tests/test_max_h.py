@@ -473,3 +473,21 @@ def test_an_answer_under_the_bounded_retrys_bound_is_called_a_lower_bound(monkey
     print_design(console, res.certificate, res.report, "t")
     text = console.export_text()
     assert "a verified lower bound" in text and "the largest certified" not in text
+
+
+@pytest.mark.parametrize("name", ["example1.yaml", "example2.yaml"])
+def test_paper_max_h_does_not_depend_on_the_files_h(problems_dir, name):
+    """Review of issue 26: the paper formulation's max-h (a bisection on h) built its one
+    program in coordinates balanced at the file's h: Example 1 with h = 1e-15 answered
+    0.2737 for 0.6924.  It is now balanced at the top of the bracket."""
+    from lmisafe.studies.search import H_REL_TOL
+
+    answers = []
+    for h in (0.16, 1e-9, 1e-15):
+        pr = lmisafe.load_problem(problems_dir / name, [f"initial.h={h}", "design.objective=max-h"])
+        assert pr.formulation == "paper"
+        res = lmisafe.design(pr)
+        assert res.feasible and res.certificate is not None, res.message
+        assert lmisafe.verify_certificate(res.certificate).valid
+        answers.append(res.problem.h)
+    assert max(answers) <= min(answers) * (1 + 2 * H_REL_TOL), answers

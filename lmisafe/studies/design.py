@@ -73,7 +73,9 @@ def design(
 
 #: At most this many max-h programs (the ladder to a first answer, then each balanced at
 #: the previous answer).
-MAX_H_ROUNDS = 7
+MAX_H_ROUNDS = 12
+#: The ladder's levels: h_S, 10^-3 h_S, ..., 10^-(3 MAX_H_LADDER) h_S.
+MAX_H_LADDER = 8
 #: Two successive max-h answers within this (relative) have settled.
 MAX_H_SETTLED = 1e-5
 
@@ -98,10 +100,13 @@ def design_max_h(
     h_S = max {h : E(H, h) ⊆ S} (every answer is below it: I ⊆ B ⊆ S), each next round at
     the previous answer, until the coordinates stop changing or two answers agree to
     :data:`MAX_H_SETTLED` (at most :data:`MAX_H_ROUNDS` rounds).  When the round at h_S
-    gives no verified certificate, levels 10^-3, 10^-6, ... times h_S are tried until one
-    does.  The largest verified answer is
-    returned; one reached under the bounded retry's auxiliary bound is a verified lower
-    bound, and the certificate's ``max_h`` section says so (``largest: false``).
+    gives no verified certificate (a failure, or a proof of infeasibility in coordinates
+    balanced at a level far from the answer), levels 10^-3, 10^-6, ... times h_S are tried
+    until one does; "infeasible" only when no level certifies any h.  The answer of the
+    last verified round (balanced at the answer before it) is returned, so that where the
+    rounds start does not matter; one reached under the bounded retry's auxiliary bound is
+    a verified lower bound, and the certificate's ``max_h`` section says so
+    (``largest: false``).
     """
     from lmisafe.methods.scaling import balance
     from lmisafe.model.sets import containment_ratio
@@ -114,11 +119,13 @@ def design_max_h(
     # h_S first, then a decade ladder down from it until one round verifies (where the
     # answer lies far below h_S, coordinates balanced at h_S can be too coarse for the
     # margin); never the file's h, which the optimum replaces
-    levels = [level * 10.0**-k for k in range(0, 13, 3)]
+    ladder = [level * 10.0**-k for k in range(0, MAX_H_LADDER * 3 + 1, 3)]
+    levels = list(ladder)
     tried: list[Any] = []
     rounds: list[dict[str, Any]] = []
-    best: DesignResult | None = None
+    best: DesignResult | None = None  # the last verified round: balanced at the answer
     first: DesignResult | None = None
+    proved: DesignResult | None = None
     while levels and len(rounds) < MAX_H_ROUNDS:
         level = levels.pop(0)
         scaling = balance(problem, h=level)[1]
@@ -131,20 +138,21 @@ def design_max_h(
         answer = res.problem.h if res.feasible else None
         rounds.append({"balanced_at": level, "h": answer, "status": str(res.status)})
         if not res.feasible:
-            if res.status is Status.INFEASIBLE:
-                return res  # proved: no h at all (re-proved in the problem's own coordinates)
             if best is not None:
                 break  # a later round failed: keep the verified answer of an earlier one
+            if res.status is Status.INFEASIBLE:
+                # proved in the coordinates of this level (re-proved in the problem's own):
+                # the next level of the ladder may still certify some h
+                proved = proved or res
             continue
         assert answer is not None
-        if best is None or answer > best.problem.h:
-            best = res
+        best = res
         if abs(answer - level) <= MAX_H_SETTLED * answer:
             break
         levels = [answer]
     if best is None:
         assert first is not None
-        return first
+        return proved or first
     largest = not _accepted_bounded(best)
     meaning = (
         "the largest h the method's LMIs certify, balanced at the scale of the answer"

@@ -157,6 +157,12 @@ def largest_h(
     count = count if count is not None else _Counter()
     problem = step_problem(problem)
     h_geo = h_upper(problem)
+    if form is None:
+        # one program for every step, balanced at the top of the bracket, not at the file's
+        # h (which the search replaces, issue 26): its coordinates depend on the problem only
+        from lmisafe.methods.scaling import balance
+
+        form = build_formulation(problem, balance(problem, h=h_geo)[1])
     solved: dict[float, DesignResult] = {}
     last: DesignResult | None = None
 

@@ -206,6 +206,7 @@ def _tampered(cert: dict[str, Any], edit: Any) -> dict[str, Any]:
         "grid",  # a coarser grid: the recomputed chord radius is too large for the margins
         "degree",  # a degree too low for ||M|| T: no remainder bound (a failing condition)
         "barrier",  # barrier.P (what simulate reads) not the inverse of W
+        "huge",  # a cover too large to build: refused at once, not computed
     ],
 )
 def test_a_tampered_certificate_is_rejected(designed, what: str) -> None:
@@ -220,6 +221,8 @@ def test_a_tampered_certificate_is_rejected(designed, what: str) -> None:
             c["problem"]["time"]["grid"] = 4
         elif what == "degree":
             c["problem"]["time"]["degree"] = 2
+        elif what == "huge":
+            c["problem"]["time"].update(degree=60, grid=1024)
         else:
             c["barrier"]["P"] = (0.5 * np.array(c["barrier"]["P"])).tolist()
 
@@ -234,6 +237,21 @@ def test_verify_needs_no_cover_numbers_from_the_file(designed) -> None:
     text = json.dumps(cert)
     assert "C_beta" not in text and "radius" not in text
     assert set(cert["barrier"]) == {"W", "P", "p"}
+
+
+def test_an_infeasible_level_is_proved_and_the_proof_verifies(tmp_path: Path) -> None:
+    """h = 0.6 with the fast cover: no point satisfies the LMIs (a Farkas certificate of
+    exactly the program, rebuilt by verify from the embedded problem)."""
+    doc = copy.deepcopy(OSCILLATOR)
+    doc["design"]["objective"] = "max-trace"
+    doc["initial"]["h"] = 0.6
+    doc["time"]["grid"] = FAST_GRID
+    out = tmp_path / "inf.json"
+    r = runner.invoke(app, ["design", str(_write(tmp_path, doc)), "--out", str(out)])
+    assert r.exit_code == 1, r.output
+    r = runner.invoke(app, ["verify", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "have no solution" in r.output
 
 
 # --------------------------------------------------------------------------- independent checks
@@ -354,6 +372,7 @@ def test_the_discretized_problem_certificate_leaves_S_between_samples(tmp_path: 
         ({"kind": "discrete", "step": 0.8, "degree": 10}, "time.degree", "discrete"),
         ({"kind": "continuous", "grid": 8}, "time.grid", "continuous"),
         ({"kind": "sampled", "step": 0.8, "hold": "foh"}, "time.hold", "hold"),
+        ({"kind": "sampled", "step": 0.8, "degree": 60, "grid": 1024}, "time", "too large"),
     ],
 )
 def test_bad_time_section_exits_2_naming_the_field(

@@ -77,6 +77,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lmisafe.errors import InputError
 from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DESIGNS, SAMPLED, USES, Field, Method, register
 from lmisafe.methods.claims import over_alpha
@@ -162,7 +163,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     ]
     try:
         cover = _cover_of(v)
-    except ValueError as exc:  # the file's time.degree is too low for its plant
+    except ValueError as exc:  # time.degree too low for the plant, or a cover too large
         bad = scalar(-one)
         return [*out, Condition(f"cover ({exc})", "sd-cover", "scalar", bad)]
     # nu >= ||J_W||_2, J_W = [[W, 0], [R, Y]], the factor of every perturbation of the
@@ -229,7 +230,16 @@ def formulate(problem: Problem) -> Formulation:
     # the file's cover rule is for the user's coordinates; balanced ones may need a higher
     # degree (the design's cover is its own: verify recomputes the file's)
     degree = max(t.degree, default_rule(problem.A, problem.B, t.step)[0])
-    cover = sampled_cover(list(problem.A), list(problem.B), t.step, degree, t.grid)
+    try:
+        cover = sampled_cover(list(problem.A), list(problem.B), t.step, degree, t.grid)
+    except ValueError as exc:  # a degree too low, or a cover too large to build
+        raise InputError(
+            "",
+            source=problem.source,
+            field="time",
+            expected="a cover lmisafe can build",
+            found=str(exc),
+        ) from None
     f = Formulation(problem.method, problem)
     W = f.var("W", (n, n), symmetric=True)
     y = f.var("y", (nu,))

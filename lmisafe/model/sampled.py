@@ -87,6 +87,7 @@ from lmisafe.linalg import matmul as mm
 __all__ = [
     "SampledCover",
     "cover_size",
+    "cover_work",
     "default_rule",
     "point_degrees",
     "sampled_cover",
@@ -104,6 +105,8 @@ MAX_DEGREE = 60
 #: At most this many Bernstein matrices per grid point; beyond (many vertices, a large
 #: ||M|| T), the N vertex matrices C_(p e_i) and a radius for the rest (:func:`_reduce`).
 MAX_FULL = 40
+#: At most this many matrix products to build a cover (:func:`cover_work`).
+MAX_WORK = 300_000
 
 
 # --------------------------------------------------------------------------- arithmetic
@@ -240,6 +243,13 @@ def point_degrees(
     return out
 
 
+def cover_work(n_vertices: int, degrees: Sequence[int], degree: int) -> int:
+    """Matrix products the cover's Horner recursions take: N (C(p + N, N) - 1) per grid point
+    and for the samples' degree (what bounds verify's time on a file's time.degree/grid)."""
+    N = n_vertices
+    return sum(N * (math.comb(p + N, N) - 1) for p in [*degrees, degree])
+
+
 def cover_size(n_vertices: int, degrees: Sequence[int]) -> int:
     """The number of cover matrices over the grid (C(p + N - 1, N - 1) per point, N where
     that exceeds :data:`MAX_FULL`)."""
@@ -363,6 +373,12 @@ def sampled_cover(
     floatA = [np.asarray(np.vectorize(float)(a), dtype=float) for a in A]
     floatB = [np.asarray(np.vectorize(float)(b), dtype=float) for b in B]
     degrees = point_degrees(floatA, floatB, float(step), degree, grid)
+    work = cover_work(len(A), degrees, degree)
+    if work > MAX_WORK:
+        raise ValueError(
+            f"cover too large: {work} matrix products for {len(A)} vertices, degree {degree}, "
+            f"grid {grid} (at most {MAX_WORK}; a smaller time.step or time.grid)"
+        )
     mu = _upper_max(
         [upper_sqrt(_sumsq(a) + _sumsq(b)) for a, b in zip(A, B, strict=True)]  # ||M_i||_F
     )

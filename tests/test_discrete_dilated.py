@@ -165,3 +165,23 @@ def test_simulate_reads_only_what_verify_checked(dd_cert, tmp_path) -> None:
         assert r.exit_code == 0, r.output
         outs.append(json.loads(r.stdout))
     assert outs[0]["max_barrier_level"] == outs[1]["max_barrier_level"] <= 1 + 1e-9
+
+
+def test_export_and_simulate_ignore_unchecked_copies(dd_cert, tmp_path) -> None:
+    """Review of issue 26: a stray barrier.P beside W_vertices (verify does not read it) was
+    what simulate used; export --latex printed the P_vertices and G copies."""
+    from lmisafe.checking.export import to_latex
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    forged = copy.deepcopy(dd_cert)
+    forged["barrier"]["P"] = (100.0 * np.eye(2)).tolist()
+    forged["barrier"]["P_vertices"] = [
+        (0.2 * np.asarray(P)).tolist() for P in forged["barrier"]["P_vertices"]
+    ]
+    assert lmisafe.verify_certificate(forged, exact=True).valid  # the extra keys are not read
+    loop = closed_loop_from_certificate(forged)
+    assert loop.P is None and loop.P_vertices is not None
+    for P, W in zip(loop.P_vertices, dd_cert["barrier"]["W_vertices"], strict=True):
+        np.testing.assert_allclose(P @ np.asarray(W), np.eye(2), atol=1e-9)
+    tex = to_latex(forged)
+    assert "W_{1}" in tex and "P_{1}" not in tex and "P =" not in tex and "G =" not in tex

@@ -192,3 +192,5 @@ def test_float_rounding_is_not_a_rejection(tmp_path, capsys):
         assert code == 0
     code, _, _ = typer_run(["verify", f, "--exact", "--float-only"])
     assert code == 2
+    code, _, err = fast(["verify", f, "--exact", "--float-only"], capsys)
+    assert code == 2 and "--float-only" in err

@@ -119,14 +119,23 @@ def to_latex(cert: Mapping[str, Any], digits: int = 4) -> str:
     mult = cert.get("multipliers") or {}
     if "K" in ctl:
         eq("K", ctl["K"])
-    if "P" in bar:
+    # only numbers verify checks: where a method's barrier is W_vertices (dt-dilated,
+    # pd-dilated), its P_vertices and G are informational copies, and are not printed
+    dilated = "W_vertices" in bar
+    if "P" in bar and not dilated:
         eq("P", bar["P"])
-    for i, Pi in enumerate(bar.get("P_vertices") or []):
-        eq(f"P_{{{i + 1}}}", Pi)
+    if dilated:
+        for i, Wi in enumerate(bar["W_vertices"]):
+            eq(f"W_{{{i + 1}}}", Wi)
+    else:
+        for i, Pi in enumerate(bar.get("P_vertices") or []):
+            eq(f"P_{{{i + 1}}}", Pi)
     if "p" in bar:
         eq("p", bar["p"])
-    if "G" in mult:
+    if "G" in mult and not dilated:
         eq("G", mult["G"])
+    if dilated and "Z" in mult:
+        eq("Z", mult["Z"])
     for k, Wk in enumerate(bar.get("W_pieces") or []):
         if np.asarray(Wk).ndim == 2:  # a hull's pieces (per vertex: in the .mat file only)
             eq(f"W_{{{k + 1}}}", Wk)

@@ -32,6 +32,13 @@ def run_verify(
     from lmisafe.checking.verify import verify_certificate
     from lmisafe.errors import InputError
 
+    if exact and float_only:  # on both entry points (the Typer app says so too)
+        raise InputError(
+            "",
+            field="--float-only",
+            expected="one of --exact and --float-only",
+            found="both",
+        )
     try:
         document = Certificate.read(cert)
         report = verify_certificate(document, exact=exact, float_only=float_only)

@@ -207,7 +207,9 @@ def closed_loop_from_certificate(
     if p <= 0:
         raise InputError("", source=source, field="barrier.p", expected="p > 0", found=f"{p:g}")
     P = Pv = V = Wp = None
-    if "P" in bar:
+    # the barrier the verifier checks: W_vertices where the method has them (dt-dilated,
+    # pd-dilated), whatever other keys the file carries (a stray barrier.P is not checked)
+    if "P" in bar and "W_vertices" not in bar:
         P = _spd(c.matrix("barrier.P", (n, n)), source, "barrier.P")
     elif "P_vertices" in bar or "W_vertices" in bar:
         # the verifier checks W_vertices where a method has them (dt-dilated, pd-dilated:

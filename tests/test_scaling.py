@@ -371,3 +371,25 @@ def test_set_data_hands_the_method_the_scaled_problem() -> None:
     form.set_data(other)
     np.testing.assert_allclose(form.problem_data.H, np.eye(2), rtol=1e-12)
     assert form.problem_data.h == other.h
+
+
+def test_the_balancing_does_not_sit_on_rounding_ties() -> None:
+    """Review of issue 26: verify recomputes balance() and refuses a proof whose recorded
+    coordinates differ, so balance() must not depend on the last ulp of exp or log2.
+    H = S = I with h = 0.01 puts the rule test at g = 100 (the threshold) within rounding,
+    and S_11 = 2 puts log2(sqrt(2)) on the rounding tie of the power-of-two equilibration:
+    both now decide by exact arithmetic or with a band, so nearby inputs agree."""
+    from lmisafe.methods.scaling import _balancing
+
+    base = lmisafe.load_problem(PROBLEMS / "example1.yaml", ["design.formulation=exact"])
+    rules = {
+        balance(base.with_changes(h=h))[1].rule
+        for h in (0.01, 0.01 * (1 + 1e-15), 0.0099999999999999)
+    }
+    assert len(rules) == 1, rules
+    M = np.array([[2.0, 0.3], [0.3, 1.0]])
+    T, Tinv = _balancing(M)
+    T2, _ = _balancing(M * (1 + 2**-52))
+    assert np.allclose(T, T2, rtol=1e-12, atol=0)  # no flip of E between neighbours
+    np.testing.assert_allclose(T.T @ M @ T, np.eye(2), atol=1e-12)
+    np.testing.assert_allclose(T @ Tinv, np.eye(2), atol=1e-12)

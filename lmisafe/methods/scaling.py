@@ -138,6 +138,11 @@ KINDS = ("x", "x*", "u", "u*")
 #: (:meth:`Scaling.differs_from`: rounding across machines, not a choice).
 SAME_RTOL = 1e-9
 
+#: The rule "I far inside S" needs g beyond BALANCED^2 by this much: natural inputs land
+#: on the threshold itself (H = S = I, h = 0.01 gives g = 100 within rounding), where the
+#: last ulp of exp/log would decide -- and differ between machines.
+RULE_BAND = 1e-9
+
 #: Input scales within this factor of 1 are already balanced: D = I (see the module doc).
 BALANCED = 10.0
 
@@ -374,7 +379,9 @@ def _balancing(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if np.array_equal(M, np.diag(diag)):
         r = np.sqrt(diag)
         return np.diag(1.0 / r), np.diag(r)
-    e = np.exp2(np.round(np.log2(np.sqrt(diag))))
+    # E = 2^k, k = floor(e / 2) of diag = m 2^e (m in [0.5, 1)): exact integer arithmetic, so
+    # the same problem gets the same E on every machine (a rounded log2 ties at diag = 2)
+    e = np.ldexp(1.0, np.frexp(diag)[1] // 2)
     Mh = M / np.outer(e, e)
     lam, V = np.linalg.eigh((Mh + Mh.T) / 2.0)
     if not lam.min() > 0:
@@ -429,7 +436,7 @@ def balance(problem: Problem, *, h: float | None = None) -> tuple[Problem, Scali
     lam = np.linalg.eigvalsh((G + G.T) / 2)
     if np.all(lam > 0):
         g = float(np.exp(np.mean(np.log(lam))))
-        if g > BALANCED**2:
+        if g > BALANCED**2 * (1.0 + RULE_BAND):  # clear of the tie at g = 100 (h = 0.01)
             T, T_inv = _balancing(problem.H / level)
             rules[-1] = (
                 f"T'(H/h)T = I (the initial set lies far inside the safe set: geometric-mean "

@@ -19,14 +19,16 @@ $(UV): requirements/bootstrap.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --require-hashes --no-deps -r requirements/bootstrap.txt
 
-$(STAMP): $(LOCK) pyproject.toml $(UV)
-	$(UV) pip sync -q --python $(BIN)/python --require-hashes --compile-bytecode $(LOCK)
+$(STAMP): $(LOCK) requirements/build.txt pyproject.toml $(UV)
+	$(UV) pip install -q --python $(BIN)/python --require-hashes --no-deps -r requirements/build.txt
+	$(UV) pip sync -q --python $(BIN)/python --require-hashes --no-build-isolation --compile-bytecode $(LOCK)
 	$(UV) pip install -q --python $(BIN)/python --no-deps --no-build-isolation -e .
 	$(BIN)/python -m compileall -q lmisafe
 	touch $(STAMP)
 
 lock: $(UV)
-	$(UV) pip compile pyproject.toml requirements/build.in --extra test $(LOCKFLAGS) -o $(LOCK)
+	$(UV) pip compile requirements/build.in $(LOCKFLAGS) -o requirements/build.txt
+	$(UV) pip compile pyproject.toml requirements/build.in --extra test -c requirements/build.txt $(LOCKFLAGS) -o $(LOCK)
 	$(UV) pip compile requirements/bootstrap.in $(LOCKFLAGS) -o requirements/bootstrap.txt
 
 run: $(STAMP)

@@ -575,7 +575,7 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     """
     from lmisafe.checking.infeasibility import check_farkas, proof_scope
     from lmisafe.methods.operator import formulation_program
-    from lmisafe.methods.scaling import Scaling, balance, scaling_from_dict
+    from lmisafe.methods.scaling import Scaling, canonical_scaling, scaling_from_dict
 
     def fail(fld: str, expected: str, found: str) -> InputError:
         return InputError("", source=cert.source, field=fld, expected=expected, found=found)
@@ -597,7 +597,8 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     # of the claim means what balance() makes of this problem, never what the file says.
     # A recorded scaling is read only to refuse one that differs.
     try:
-        scaled, scaling = balance(problem)
+        scaling = canonical_scaling(problem)
+        scaled = scaling.scale(problem)
     except (ValueError, np.linalg.LinAlgError) as e:
         found = f"{type(e).__name__}: {e}"[:80]
         raise fail("problem", "a problem whose balanced coordinates exist", found) from None
@@ -614,9 +615,7 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     differs = recorded.differs_from(scaling)
     if refused:
         report = Report(method.name, "exact" if exact else "float")
-        report.results = [
-            ConditionResult(refused, "scope", "scalar", False, Status.FAIL, 0.0, 0.0)
-        ]
+        report.results = [ConditionResult(refused, "scope", "scalar", False, Status.FAIL, 0.0, 0.0)]
         return report
     if differs:
         report = Report(method.name, "exact" if exact else "float")
@@ -635,8 +634,8 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
     balanced = (
         ""
         if scaling.is_identity
-        else " (in the balanced coordinates that lmisafe.methods.scaling.balance derives "
-        "from the problem)"
+        else " (in the balanced coordinates that lmisafe.methods.scaling.canonical_scaling "
+        "derives from the problem)"
     )
     claim = (
         f"the LMIs of {method.title} for this problem have no solution: no point satisfies "

@@ -128,7 +128,16 @@ import numpy as np
 from lmisafe.methods import USES, Field, Method, get_method
 from lmisafe.model.problem import Problem
 
-__all__ = ["BALANCED", "KINDS", "Scaling", "balance", "scaling_from_dict", "unit_rules"]
+__all__ = [
+    "BALANCED",
+    "KINDS",
+    "Scaling",
+    "balance",
+    "canonical_scaling",
+    "containment_level",
+    "scaling_from_dict",
+    "unit_rules",
+]
 
 #: Index kinds of ``Field.units``: state (T), state covector (T^-T), input (D), input
 #: covector (D^-1).
@@ -457,3 +466,24 @@ def balance(problem: Problem, *, h: float | None = None) -> tuple[Problem, Scali
         rules[-1] = f"D = I ({rules[-1][4:]} within a factor {BALANCED:g} of 1)"
     scaling = Scaling(T, T_inv, d, "; ".join(rules))
     return scaling.scale(problem), scaling
+
+
+def containment_level(problem: Problem) -> float:
+    """h_S = max {h : E(H, h) ⊆ E(S, s)}: no certified h exceeds it (I ⊆ B ⊆ S).  It does
+    not depend on the file's h."""
+    from lmisafe.model.sets import containment_ratio
+
+    return problem.h / containment_ratio(problem.H, problem.h, problem.S, problem.s)
+
+
+def canonical_scaling(problem: Problem) -> Scaling:
+    """The coordinates a proof about ``problem`` is stated in, from the problem alone:
+    :func:`balance` of the problem, for max-h at the containment level h_S instead of the
+    file's h (which max-h replaces; issue 26).  Design proves infeasibility there and verify
+    rebuilds the program there."""
+    if problem.design.objective == "max-h":
+        try:
+            return balance(problem, h=containment_level(problem))[1]
+        except np.linalg.LinAlgError:
+            pass
+    return balance(problem)[1]

@@ -108,12 +108,11 @@ def design_max_h(
     a verified lower bound, and the certificate's ``max_h`` section says so
     (``largest: false``).
     """
-    from lmisafe.methods.scaling import balance
-    from lmisafe.model.sets import containment_ratio
+    from lmisafe.methods.scaling import balance, containment_level
     from lmisafe.studies.pipeline import build_formulation
 
     try:
-        level = problem.h / containment_ratio(problem.H, problem.h, problem.S, problem.s)
+        level = containment_level(problem)
     except np.linalg.LinAlgError:
         level = problem.h
     # h_S first, then a decade ladder down from it until one round verifies (where the

@@ -45,6 +45,10 @@ the margin r_j ||S||_F nu (||S E J_W|| <= ||S||_F r_j nu), and the cover puts X(
 tau in [0, T], in the hull of the C_beta of a grid point next to tau plus a ball of radius
 r_j.  Hence the trajectory stays in S between samples (at tau = 0 too).
 
+*Units of the input.*  The cover's radii bound perturbations E_c of [Phi, Gamma c], c the
+power of two of :func:`lmisafe.model.sampled.input_scale`; the third block row is then
+E_c J_c with J_c = [[W, 0], [R/c, Y/c]], and nu >= ||J_c||_2 (J_W above for c = 1).
+
 *What is certified.*  For every x(0) in I = E(H, h) and every constant alpha in the simplex
 (also alpha piecewise constant over the hold periods: the conditions share W, G, T), the
 continuous plant with u held stays in S at every t >= 0 and x(kT) stays in B = E(W^-1, 1), along
@@ -168,12 +172,15 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
         return [*out, Condition(f"cover ({exc})", "sd-cover", "scalar", bad)]
     # nu >= ||J_W||_2, J_W = [[W, 0], [R, Y]], the factor of every perturbation of the
     # cover: verify's own choice (the float spectral norm, rounded up), proved by an LMI
-    J = np.block([[W, np.zeros((n, nu), dtype=object) * one], [R, Y]])
+    # (with the cover's input scale c: a perturbation E_c diag(I, 1/c) of [Phi, Gamma] moves
+    # the LMIs by E_c J_c, J_c = [[W, 0], [R/c, Y/c]])
+    ic = Fraction(1) / Fraction(cover.input_scale)
+    J = np.block([[W, np.zeros((n, nu), dtype=object) * one], [R * ic, Y * ic]])
     nu_b = _nu_of(J, one)
     eye_j = np.eye(n + nu, dtype=object) * one
     out.append(
         Condition(
-            "nu >= ||[[W, 0], [R, Y]]||_2",
+            "nu >= ||[[W, 0], [R/c, Y/c]]||_2",
             "sd-nu",
             "semantic",
             sym(np.block([[eye_j * nu_b, J.T], [J, eye_j * nu_b]])),
@@ -254,12 +261,13 @@ def formulate(problem: Problem) -> Formulation:
     sS_p = f.param("s_S", (n, n), symmetric=True)
     s_norm = f.param("S_fro", nonneg=True)
     sets = add_containment(f, problem, W, level_below_one=True, reduced=True)
-    J = cp.bmat([[W, np.zeros((n, nu))], [R, Y]])
+    ic = 1.0 / float(cover.input_scale)  # J_c = [[W, 0], [R/c, Y/c]] (conditions)
+    J = cp.bmat([[W, np.zeros((n, nu))], [R * ic, Y * ic]])
     k = 2 * n + nu
     eye = np.eye(k)
     ej = np.eye(n + nu)
     nu_lmi = cp.bmat([[nu_v * ej, J.T], [J, nu_v * ej]])
-    f.lmi("nu >= ||[[W, 0], [R, Y]]||_2", nu_lmi, strict=False, symmetric=True)
+    f.lmi("nu >= ||[[W, 0], [R/c, Y/c]]||_2", nu_lmi, strict=False, symmetric=True)
     for b, C in enumerate(cover.sample):
         M = cp.bmat(dt26_blocks(C[:, :n], C[:, n:], W, R, Y, Z, operator.matmul))
         shift = (DESIGN_PAD * float(cover.sample_radius)) * nu_v

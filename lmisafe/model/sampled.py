@@ -46,6 +46,13 @@ affine interpolant are sum_i (beta_i / p) C_(p e_i)): the LMIs stay N per grid p
 the price of that margin (small when ||A_i - A_j|| T is; 2e-3 on a 4-state chain at T = 0.3,
 5.5e-2 on the oscillator at T = 0.8, which keeps its 29 matrices).
 
+*Units of the input.*  The input column is scaled by a power of two c <= 1 (||B c|| <= ||A||,
+:func:`input_scale`) before any bound is taken: exp([[A, B c], [0, 0]] tau) has top rows
+[Phi, Gamma c], the cover is the same one mapped back exactly, and the radii bound
+perturbations E_c of [Phi, Gamma c] (a perturbation of [Phi, Gamma] is E_c diag(I, 1/c)),
+so an input in other units (B 1000 times larger) does not inflate mu.  (The design's
+balanced coordinates, x = T x~, u = D u~ with D = diag(u_max), are such a case.)
+
 *Between grid points.*  On [tau_g, tau_(g+1)] (h = T/G) X(tau) is within the chord
 (1 - lam) X(tau_g) + lam X(tau_(g+1)) by at most (h^2/8) sup ||X''||, and
 X'' = X(tau) M(alpha)^2 (X(tau) is the top rows of exp(M tau)), with
@@ -89,6 +96,7 @@ __all__ = [
     "cover_size",
     "cover_work",
     "default_rule",
+    "input_scale",
     "point_degrees",
     "sampled_cover",
     "upper_sqrt",
@@ -191,6 +199,28 @@ def exp_upper(x: Any) -> Any:
 # --------------------------------------------------------------------------- the rule
 
 
+def input_scale(A: Sequence[Any], B: Sequence[Any]) -> int | Fraction:
+    """The power of two c <= 1 by which the cover scales the input column, [A, B] -> [A, B c],
+    so that ||B c|| <= ||A|| (exp([[A, B c], [0, 0]] tau) = X diag(I, c) stacked on [0, I]:
+    the same cover, mapped back exactly; the remainder and chord bounds, which grow with
+    ||M||, no longer grow with an input whose units make B large; c = 1 when ||B|| <= ||A||,
+    since a smaller c would shrink ||M|| little and inflate ||[[W, 0], [R/c, Y/c]]||)."""
+    a = max(float(np.sqrt(np.sum(np.asarray(np.vectorize(float)(x), dtype=float) ** 2))) for x in A)
+    b = max(float(np.sqrt(np.sum(np.asarray(np.vectorize(float)(x), dtype=float) ** 2))) for x in B)
+    if not (a > 0 and b > 0 and math.isfinite(a / b)):
+        return 1
+    if b <= a:
+        return 1
+    return Fraction(1, 2 ** min(200, math.ceil(math.log2(b / a))))
+
+
+def _scaled(B: Sequence[Any], c: int | Fraction, kind: str) -> list[Any]:
+    if c == 1:
+        return list(B)
+    cc = float(c) if kind == "float" else c  # a power of two: exact in every arithmetic
+    return [np.asarray(b) * cc for b in B]
+
+
 def _float_mu(A: Sequence[Any], B: Sequence[Any]) -> float:
     return max(
         math.sqrt(
@@ -203,7 +233,10 @@ def _float_mu(A: Sequence[Any], B: Sequence[Any]) -> float:
 def _float_tail(t: float, p: int) -> float:
     if t >= p + 2:
         return math.inf
-    return math.exp((p + 1) * math.log(t) - math.lgamma(p + 2)) * (p + 2) / (p + 2 - t) if t else 0
+    if not t:
+        return 0.0
+    log_term = (p + 1) * math.log(t) - math.lgamma(p + 2)
+    return math.exp(min(log_term, 700.0)) * (p + 2) / (p + 2 - t)
 
 
 def _degree_for(t: float, target: float) -> int:
@@ -217,8 +250,9 @@ def default_rule(A: Sequence[np.ndarray], B: Sequence[np.ndarray], step: float) 
     """(Taylor degree at T, number of grid sub-intervals) for a sampled model: the smallest
     degree whose remainder bound is below :data:`REMAINDER_TOL`, the smallest power-of-two
     grid whose chord bound (h^2/8) mu^2 ||X|| is below :data:`CHORD_TOL` ||X|| (float64; a
-    choice of cover, not a bound: verify recomputes every bound)."""
-    mu = _float_mu(A, B)
+    choice of cover, not a bound: verify recomputes every bound); mu of [A, B c]
+    (:func:`input_scale`)."""
+    mu = _float_mu(A, _scaled(B, input_scale(A, B), "float"))
     degree = max(1, _degree_for(mu * step, REMAINDER_TOL))
     grid = MIN_GRID
     while grid < MAX_GRID and (step / grid) ** 2 / 8 * mu * mu > CHORD_TOL:
@@ -233,8 +267,8 @@ def point_degrees(
     samples' cover); between samples the smallest whose float remainder bound is at most
     :data:`BETWEEN_FRACTION` of the chord bound (h^2/8) mu^2 (which dominates there: a higher
     degree would only add cover matrices), and never below the remainder of ``degree`` at T
-    (0 at tau = 0, where X = [I, 0])."""
-    mu = _float_mu(A, B)
+    (0 at tau = 0, where X = [I, 0]); mu of [A, B c] (:func:`input_scale`)."""
+    mu = _float_mu(A, _scaled([np.asarray(b, dtype=float) for b in B], input_scale(A, B), "float"))
     chord = (step / grid) ** 2 / 8 * mu * mu
     target = max(_float_tail(mu * step, degree), BETWEEN_FRACTION * chord, 1e-300)
     out = [0]
@@ -339,6 +373,9 @@ class SampledCover:
     sample: list[np.ndarray]
     #: eps_R(T) at the full degree.
     sample_radius: Any
+    #: The power of two c of :func:`input_scale`: the radii bound perturbations E_c of
+    #: [Phi, Gamma c]; a perturbation of [Phi, Gamma] is E_c diag(I, 1/c).
+    input_scale: int | Fraction = 1
 
 
 def _reduce(
@@ -373,6 +410,8 @@ def sampled_cover(
     floatA = [np.asarray(np.vectorize(float)(a), dtype=float) for a in A]
     floatB = [np.asarray(np.vectorize(float)(b), dtype=float) for b in B]
     degrees = point_degrees(floatA, floatB, float(step), degree, grid)
+    c = input_scale(floatA, floatB)
+    B = _scaled(B, c, kind)  # the cover of [Phi, Gamma c]; mapped back at the end
     work = cover_work(len(A), degrees, degree)
     if work > MAX_WORK:
         raise ValueError(
@@ -418,4 +457,14 @@ def sampled_cover(
         if len(sample) > MAX_FULL:
             sample, rho = _reduce(items, kind)
             sample_rem = sample_rem + rho
-    return SampledCover(taus, degrees, points, rems, radius, mu, sample, sample_rem)
+    n = A[0].shape[0]
+    inv = 1 / float(c) if kind == "float" else 1 / Fraction(c)
+
+    def back(C: np.ndarray) -> np.ndarray:  # [Phi, Gamma c] -> [Phi, Gamma], exactly
+        out = C.copy()
+        out[:, n:] = C[:, n:] * inv
+        return out
+
+    points = [[back(C) for C in pts] for pts in points]
+    sample = [back(C) for C in sample]
+    return SampledCover(taus, degrees, points, rems, radius, mu, sample, sample_rem, c)

@@ -46,7 +46,7 @@ OSCILLATOR: dict[str, Any] = {
     "time": {"kind": "sampled", "step": T},
 }
 #: The fast tests' cover: 16 sub-intervals between samples (the default rule's 64 certifies
-#: h = 0.3085 in ~20 s, :func:`test_default_cover_design`; 16 gives h = 0.2325 in ~6 s).
+#: h = 0.3095 in ~12 s, :func:`test_default_cover_design`; 16 gives h = 0.2522 in ~5 s).
 FAST_GRID = 16
 #: Tolerance on x'Sx/s of a simulated run (the exact flow on 200 points per period: the
 #: level between two points differs from theirs by O((T/200)^2 ||A||^2) ~ 1e-3 relative at
@@ -82,7 +82,7 @@ def designed(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, 
 
 @pytest.mark.slow
 def test_default_cover_design(tmp_path: Path) -> None:
-    """The default rule (Taylor degree 28 at T, 64 sub-intervals): h = 0.3085, verified
+    """The default rule (Taylor degree 28 at T, 64 sub-intervals): h = 0.3095, verified
     exactly; below the discretized problem's dt-theorem4 answer, which leaves S between
     samples (:func:`test_the_discretized_problem_certificate_leaves_S_between_samples`)."""
     out = tmp_path / "cert.json"
@@ -90,7 +90,7 @@ def test_default_cover_design(tmp_path: Path) -> None:
     assert r.exit_code == 0, r.output
     cert = json.loads(out.read_text())
     assert cert["problem"]["time"] == {"kind": "sampled", "step": T, "degree": 28, "grid": 64}
-    assert cert["problem"]["initial"]["h"] == pytest.approx(0.3085, abs=2e-3)
+    assert cert["problem"]["initial"]["h"] == pytest.approx(0.3095, abs=2e-3)
     r = runner.invoke(app, ["verify", "--exact", str(out)])
     assert r.exit_code == 0, r.output
 
@@ -174,7 +174,7 @@ def test_design_gives_a_verified_certificate_that_says_what_it_covers(designed) 
     assert cert["problem"]["time"]["step"] == T
     h = cert["problem"]["initial"]["h"]
     # below the discretized problem's answer (which is unsafe between samples), not tiny
-    assert 0.2 < h < 0.3555
+    assert 0.24 < h < 0.3555
     r = runner.invoke(app, ["verify", str(path)])
     assert r.exit_code == 0, r.output
     rep = verify_certificate(cert)
@@ -184,6 +184,27 @@ def test_design_gives_a_verified_certificate_that_says_what_it_covers(designed) 
     names = [c.name for c in rep.results]
     assert any(n.startswith("(sd-26)") for n in names)
     assert sum(n.startswith("(sd-S)") for n in names) > 100  # 17 grid points x C_beta
+
+
+@pytest.mark.parametrize(("u_max", "h_min"), [(4.0, 0.9), (0.05, 0.005)])
+def test_other_units_agree_between_design_and_verify(
+    tmp_path: Path, u_max: float, h_min: float
+) -> None:
+    """S = diag(1, 1/4) (balanced: T'(S/s)T = I) and u_max = 4 (D = I) or 0.05 (D =
+    diag(u_max)): the design works in balanced coordinates and verify in the user's; the
+    cover's power-of-two scales and the margin matrices diag(E^2, D^2, ...) make them the
+    same condition, so max-h is certified in its first round (before: the first round failed
+    the check and max-h fell to h = 0.002 at u_max = 1)."""
+    doc = copy.deepcopy(OSCILLATOR)
+    doc["safe"]["S"] = [[1, 0], [0, 0.25]]
+    doc["saturation"]["u_max"] = [u_max]
+    doc["time"]["grid"] = FAST_GRID
+    out = tmp_path / "c.json"
+    r = runner.invoke(app, ["design", str(_write(tmp_path, doc)), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    cert = json.loads(out.read_text())
+    assert cert["max_h"]["rounds"][0]["status"] == "feasible"
+    assert cert["problem"]["initial"]["h"] > h_min
 
 
 def test_verify_exact_passes(designed) -> None:
@@ -445,14 +466,14 @@ def test_many_vertices_reduce_to_the_vertex_matrices_with_a_rigorous_gap() -> No
 @pytest.mark.slow
 def test_a_four_state_four_vertex_plant(tmp_path: Path) -> None:
     """A two-mass chain (k1 in [1, 1.5], k2 in [0.5, 1], 4 vertices, T = 0.3): max-h
-    certifies h = 0.2531 (157 conditions; ~8 s), verify --exact passes, and the continuous
+    certifies h = 0.2556 (157 conditions; ~8 s), verify --exact passes, and the continuous
     plant with the input held stays in S from the boundary of B at the vertices and random
     alpha."""
     out = tmp_path / "chain.json"
     r = runner.invoke(app, ["design", str(CHAIN), "--out", str(out)])
     assert r.exit_code == 0, r.output
     cert = json.loads(out.read_text())
-    assert cert["problem"]["initial"]["h"] == pytest.approx(0.2531, abs=2e-3)
+    assert cert["problem"]["initial"]["h"] == pytest.approx(0.2556, abs=2e-3)
     r = runner.invoke(app, ["verify", "--exact", str(out)])
     assert r.exit_code == 0, r.output
     args = ["simulate", str(out), "--samples", "4", "--t-final", "9", "--json"]

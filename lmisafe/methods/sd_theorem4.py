@@ -101,8 +101,10 @@ from lmisafe.model.sampled import (
     SampledCover,
     cover_size,
     default_rule,
+    input_weights,
     point_degrees,
     sampled_cover,
+    state_scale,
 )
 
 if TYPE_CHECKING:
@@ -128,14 +130,6 @@ VARIABLES = {
 }
 
 
-def _sumsq(M: np.ndarray) -> Any:
-    vals = list(np.asarray(M).ravel())
-    out = vals[0] * vals[0]
-    for x in vals[1:]:
-        out = out + x * x
-    return out
-
-
 def _nu_of(J: np.ndarray, one: Any) -> Any:
     """A number a little above the float spectral norm of J (a choice, proved by an LMI)."""
     Jf = np.vectorize(float)(J).astype(float)
@@ -145,12 +139,12 @@ def _nu_of(J: np.ndarray, one: Any) -> Any:
 
 def _cover_of(v: Mapping[str, Any]) -> SampledCover:
     step, degree, grid = v["sampled"]
-    return sampled_cover(v["A"], v["B"], step, int(float(degree)), int(float(grid)))
+    e = state_scale(v["S"], v["s"])
+    return sampled_cover(v["A"], v["B"], step, int(float(degree)), int(float(grid)), state_scale=e)
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:
     """The conditions of ``sd-theorem4`` (module docstring, "Verification")."""
-    from lmisafe.model.sampled import upper_sqrt
 
     K, W, P, p, Z, Y = v["K"], v["W"], v["P"], v["p"], v["Z"], v["Y"]
     S, s, u = v["S"], v["s"], v["u_max"]
@@ -170,31 +164,52 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     except ValueError as exc:  # time.degree too low for the plant, or a cover too large
         bad = scalar(-one)
         return [*out, Condition(f"cover ({exc})", "sd-cover", "scalar", bad)]
-    # nu >= ||J_W||_2, J_W = [[W, 0], [R, Y]], the factor of every perturbation of the
-    # cover: verify's own choice (the float spectral norm, rounded up), proved by an LMI
-    # (with the cover's input scale c: a perturbation E_c diag(I, 1/c) of [Phi, Gamma] moves
-    # the LMIs by E_c J_c, J_c = [[W, 0], [R/c, Y/c]])
+    # The cover's radii r bound perturbations E_E with [Phi, Gamma] + E E_E diag(E^-1, 1/c)
+    # (E = diag(e), c: the cover's state and input scales).  The third block row of (sd-26)
+    # moves by E E_E J_E, of (sd-S) by S E E_E J_E, J_E = [[E^-1 W, 0], [R/c, Y/c]]; with
+    # L = diag(E, D) (D = diag(d), the input weights) and nu >= ||J_E L^-1||_2,
+    # 2 w'(S) E E_E J_E u >= -r nu (|L u|^2 + |E (S) w|^2): each LMI is checked with the
+    # margin matrix r nu diag(E^2, D^2, E^2), resp. r nu diag(E^2, D^2, S E^2 S).
+    # nu: verify's own choice (the float spectral norm, rounded up), proved by an LMI.
     ic = Fraction(1) / Fraction(cover.input_scale)
-    J = np.block([[W, np.zeros((n, nu), dtype=object) * one], [R * ic, Y * ic]])
+    e = [Fraction(x) for x in cover.state_scale]
+    Einv = np.diag(np.array([1 / x for x in e], dtype=object)) * one
+    E2 = np.diag(np.array([x * x for x in e], dtype=object)) * one
+    dl = [Fraction(x) for x in input_weights(u)]
+    Dinv = np.diag(np.array([1 / x for x in dl], dtype=object)) * one
+    D2 = np.diag(np.array([x * x for x in dl], dtype=object)) * one
+    J = np.block(
+        [
+            [mm(Einv, mm(W, Einv)), np.zeros((n, nu), dtype=object) * one],
+            [mm(R, Einv) * ic, mm(Y, Dinv) * ic],
+        ]
+    )
     nu_b = _nu_of(J, one)
     eye_j = np.eye(n + nu, dtype=object) * one
     out.append(
         Condition(
-            "nu >= ||[[W, 0], [R/c, Y/c]]||_2",
+            "nu >= ||[[E^-1 W E^-1, 0], [R E^-1/c, Y/c]]||_2",
             "sd-nu",
             "semantic",
             sym(np.block([[eye_j * nu_b, J.T], [J, eye_j * nu_b]])),
             strict=False,
         )
     )
-    s_norm = upper_sqrt(_sumsq(S))
-    eye = np.eye(2 * n + nu, dtype=object) * one
+    zn = np.zeros((n, nu), dtype=object) * one
+    zu = D2
+    zz = np.zeros((n, n), dtype=object) * one
+
+    def margin_matrix(last: np.ndarray) -> np.ndarray:
+        return np.block([[E2, zn, zz], [zn.T, zu, zn.T], [zz, zn, last]])
+
+    m_sample = margin_matrix(E2)
+    m_between = margin_matrix(mm(S, mm(E2, S)))
     for b, C in enumerate(cover.sample):
         M = np.block(dt26_blocks(C[:, :n], C[:, n:], W, R, Y, Z, mm))
         c = cover.sample_radius * nu_b
-        out.append(Condition(f"(sd-26) vertex {b + 1}", "sd-26", "lmi", sym(M - eye * c)))
+        out.append(Condition(f"(sd-26) vertex {b + 1}", "sd-26", "lmi", sym(M - m_sample * c)))
     for j, (pts, r) in enumerate(zip(cover.points, cover.between_radius, strict=True)):
-        c = r * s_norm * nu_b
+        c = r * nu_b
         for b, C in enumerate(pts):
             M = np.block(dt26_blocks(C[:, :n], C[:, n:], W, R, Y, Z, mm, left=S, last=s * S))
             out.append(
@@ -202,7 +217,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
                     f"(sd-S) tau {j}/{len(cover.taus) - 1} vertex {b + 1}",
                     "sd-S",
                     "lmi",
-                    sym(M - eye * c),
+                    sym(M - m_between * c),
                 )
             )
     for j in range(nu):
@@ -226,6 +241,7 @@ def formulate(problem: Problem) -> Formulation:
     """(sd-26), (sd-S), (27) and the exact containments in cvxpy (module docstring);
     objective from ``design.objective``."""
     import cvxpy as cp
+    from scipy.linalg import block_diag as scipy_block_diag
 
     from lmisafe.methods.containment import add_containment
     from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
@@ -238,7 +254,14 @@ def formulate(problem: Problem) -> Formulation:
     # degree (the design's cover is its own: verify recomputes the file's)
     degree = max(t.degree, default_rule(problem.A, problem.B, t.step)[0])
     try:
-        cover = sampled_cover(list(problem.A), list(problem.B), t.step, degree, t.grid)
+        cover = sampled_cover(
+            list(problem.A),
+            list(problem.B),
+            t.step,
+            degree,
+            t.grid,
+            state_scale=state_scale(problem.S, problem.s),
+        )
     except ValueError as exc:  # a degree too low, or a cover too large to build
         raise InputError(
             "",
@@ -259,26 +282,34 @@ def formulate(problem: Problem) -> Formulation:
     # compile several times slower); set_data refuses another S
     S_p = np.asarray(problem.S, dtype=float)
     sS_p = f.param("s_S", (n, n), symmetric=True)
-    s_norm = f.param("S_fro", nonneg=True)
     sets = add_containment(f, problem, W, level_below_one=True, reduced=True)
-    ic = 1.0 / float(cover.input_scale)  # J_c = [[W, 0], [R/c, Y/c]] (conditions)
-    J = cp.bmat([[W, np.zeros((n, nu))], [R * ic, Y * ic]])
-    k = 2 * n + nu
-    eye = np.eye(k)
+    ic = 1.0 / float(cover.input_scale)  # as in the conditions: J_E L^-1, margin matrices
+    ev = np.array([float(x) for x in cover.state_scale])
+    Ei = np.diag(1 / ev)
+    dv = np.array([float(x) for x in input_weights(problem.u_max)])
+    J = cp.bmat([[Ei @ W @ Ei, np.zeros((n, nu))], [(R @ Ei) * ic, (Y @ np.diag(1 / dv)) * ic]])
+    E2 = np.diag(ev**2)
     ej = np.eye(n + nu)
     nu_lmi = cp.bmat([[nu_v * ej, J.T], [J, nu_v * ej]])
-    f.lmi("nu >= ||[[W, 0], [R/c, Y/c]]||_2", nu_lmi, strict=False, symmetric=True)
+    f.lmi("nu >= ||J_E L^-1||_2", nu_lmi, strict=False, symmetric=True)
+
+    def margin_matrix(last: np.ndarray) -> np.ndarray:
+        return np.asarray(scipy_block_diag(E2, np.diag(dv**2), last))
+
+    m_sample = margin_matrix(E2)
+    m_between = margin_matrix(S_p @ E2 @ S_p)
     for b, C in enumerate(cover.sample):
         M = cp.bmat(dt26_blocks(C[:, :n], C[:, n:], W, R, Y, Z, operator.matmul))
         shift = (DESIGN_PAD * float(cover.sample_radius)) * nu_v
-        f.lmi(f"(sd-26) vertex {b + 1}", M - shift * eye, symmetric=True)
+        f.lmi(f"(sd-26) vertex {b + 1}", M - shift * m_sample, symmetric=True)
     for j, (pts, r) in enumerate(zip(cover.points, cover.between_radius, strict=True)):
         for b, C in enumerate(pts):
             blocks = dt26_blocks(
                 C[:, :n], C[:, n:], W, R, Y, Z, operator.matmul, left=S_p, last=sS_p
             )
-            shift = (DESIGN_PAD * float(r)) * (s_norm * nu_v)
-            f.lmi(f"(sd-S) tau {j} vertex {b + 1}", cp.bmat(blocks) - shift * eye, symmetric=True)
+            shift = (DESIGN_PAD * float(r)) * nu_v
+            name = f"(sd-S) tau {j} vertex {b + 1}"
+            f.lmi(name, cp.bmat(blocks) - shift * m_between, symmetric=True)
     for j in range(nu):
         d = R[j : j + 1, :] - Z[j : j + 1, :]
         f.lmi(
@@ -299,7 +330,6 @@ def formulate(problem: Problem) -> Formulation:
         if not np.array_equal(np.asarray(pr.S, dtype=float), S_p):
             raise ValueError("sd-theorem4: the program was built for another S; rebuild it")
         sS_p.value = pr.s * np.asarray(pr.S, dtype=float)
-        s_norm.value = float(np.linalg.norm(pr.S, "fro"))
 
     def extract(pr: Problem, _aux: AuxSolve | None) -> dict[str, Any]:
         Wv = sym_value(W.value)

@@ -97,8 +97,10 @@ __all__ = [
     "cover_work",
     "default_rule",
     "input_scale",
+    "input_weights",
     "point_degrees",
     "sampled_cover",
+    "state_scale",
     "upper_sqrt",
 ]
 
@@ -212,6 +214,34 @@ def input_scale(A: Sequence[Any], B: Sequence[Any]) -> int | Fraction:
     if b <= a:
         return 1
     return Fraction(1, 2 ** min(200, math.ceil(math.log2(b / a))))
+
+
+def state_scale(S: Any, s: Any) -> list[int | Fraction]:
+    """Powers of two e_i ~ 1/sqrt(S_ii / s): the state scaling E = diag(e) in which the cover
+    is computed, close to the design's balanced coordinates (T'(S/s)T = I), so that design
+    and verify bound the same cover in about the same units (float64 rule; a choice, not a
+    bound)."""
+    out: list[int | Fraction] = []
+    for i in range(len(S)):
+        d = float(S[i][i]) / float(s)
+        k = 0 if not (d > 0 and math.isfinite(d)) else round(-0.5 * math.log2(d))
+        k = max(-200, min(200, k))
+        out.append(2**k if k >= 0 else Fraction(1, 2**-k))
+    return out
+
+
+def input_weights(u_max: Any) -> list[int | Fraction]:
+    """Powers of two d_j ~ mu_0(j): the weights of the inputs in the margin of the
+    perturbed LMIs (:mod:`lmisafe.methods.sd_theorem4`), close to the design's balanced
+    input units (u = D u~, D = diag(u_max)), so that design and verify ask the same margin
+    (float64 rule; a choice, not a bound)."""
+    out: list[int | Fraction] = []
+    for u in u_max:
+        d = float(u)
+        k = 0 if not (d > 0 and math.isfinite(d)) else round(math.log2(d))
+        k = max(-200, min(200, k))
+        out.append(2**k if k >= 0 else Fraction(1, 2**-k))
+    return out
 
 
 def _scaled(B: Sequence[Any], c: int | Fraction, kind: str) -> list[Any]:
@@ -376,6 +406,8 @@ class SampledCover:
     #: The power of two c of :func:`input_scale`: the radii bound perturbations E_c of
     #: [Phi, Gamma c]; a perturbation of [Phi, Gamma] is E_c diag(I, 1/c).
     input_scale: int | Fraction = 1
+    #: The powers of two e_i of the state scaling E = diag(e) the cover was computed in.
+    state_scale: Sequence[int | Fraction] = ()
 
 
 def _reduce(
@@ -401,12 +433,38 @@ def _reduce(
 
 
 def sampled_cover(
-    A: Sequence[np.ndarray], B: Sequence[np.ndarray], step: Any, degree: int, grid: int
+    A: Sequence[np.ndarray],
+    B: Sequence[np.ndarray],
+    step: Any,
+    degree: int,
+    grid: int,
+    *,
+    state_scale: Sequence[int | Fraction] | None = None,
 ) -> SampledCover:
     """The cover of the module docstring, in the arithmetic of A, B and ``step`` (float64,
     Bounded or Fraction).  ValueError when ``degree`` is too low for ||M|| T (the remainder
-    bound needs mu T < degree + 2)."""
+    bound needs mu T < degree + 2).
+
+    ``state_scale``: powers of two e_i (:func:`state_scale`); the cover is computed for
+    E^-1 A E, E^-1 B c (E = diag(e)) and mapped back exactly, and its radii bound
+    perturbations E_E with [Phi, Gamma] perturbed by E E_E diag(E^-1, 1/c)."""
     kind = _kind(np.asarray(A[0]).ravel()[0])
+    n = A[0].shape[0]
+    e = [1] * n if state_scale is None else list(state_scale)
+    ef = [float(x) for x in e] if kind == "float" else [Fraction(x) for x in e]
+    if any(x != 1 for x in e):  # E^-1 A E, E^-1 B: entries times powers of two (exact)
+        A = [
+            np.array(
+                [[a[i, j] * (ef[j] / ef[i]) for j in range(n)] for i in range(n)], dtype=a.dtype
+            )
+            for a in (np.asarray(x) for x in A)
+        ]
+        B = [
+            np.array(
+                [[b[i, j] / ef[i] for j in range(b.shape[1])] for i in range(n)], dtype=b.dtype
+            )
+            for b in (np.asarray(x) for x in B)
+        ]
     floatA = [np.asarray(np.vectorize(float)(a), dtype=float) for a in A]
     floatB = [np.asarray(np.vectorize(float)(b), dtype=float) for b in B]
     degrees = point_degrees(floatA, floatB, float(step), degree, grid)
@@ -457,14 +515,17 @@ def sampled_cover(
         if len(sample) > MAX_FULL:
             sample, rho = _reduce(items, kind)
             sample_rem = sample_rem + rho
-    n = A[0].shape[0]
     inv = 1 / float(c) if kind == "float" else 1 / Fraction(c)
 
-    def back(C: np.ndarray) -> np.ndarray:  # [Phi, Gamma c] -> [Phi, Gamma], exactly
+    def back(C: np.ndarray) -> np.ndarray:  # E [Phi_E, Gamma_E c] diag(E^-1, 1/c), exactly
         out = C.copy()
-        out[:, n:] = C[:, n:] * inv
+        for i in range(n):
+            for j in range(C.shape[1]):
+                f = ef[i] * (inv if j >= n else 1 / ef[j])
+                if f != 1:
+                    out[i, j] = C[i, j] * f
         return out
 
     points = [[back(C) for C in pts] for pts in points]
     sample = [back(C) for C in sample]
-    return SampledCover(taus, degrees, points, rems, radius, mu, sample, sample_rem, c)
+    return SampledCover(taus, degrees, points, rems, radius, mu, sample, sample_rem, c, e)

@@ -11,13 +11,14 @@ and x_(k+1) = x(kT + T).  Writing psi = sat(K x) - K x (the sign of ``dt-theorem
 L [x; psi] with L = [Phi + Gamma K, Gamma] = X J, J = [[I, 0], [K, I]].
 
 Variables: W = W' > 0, Y > 0 diagonal, Z, R (n_u x n_x) as in ``dt-theorem4`` (K = R W^-1,
-G = Z W^-1, T = Y^-1, B = E(W^-1, 1)), and nu >= ||[[W, 0], [R, Y]]||_2 (an LMI).  LMIs:
+G = Z W^-1, T = Y^-1, B = E(W^-1, 1)), and nu >= ||J_E L^-1||_2 (an LMI; see "Units" below,
+J_E L^-1 = [[W, 0], [R, Y]] when E = D = I, c = 1).  LMIs:
 
 * (sd-26) at every cover matrix C_beta = [Phi_beta, Gamma_beta] of X(T, alpha):
-  Q(C_beta) = (dt-26)(Phi_beta, Gamma_beta) ⪰ (r_T nu + margin) I;
+  Q(C_beta) ⪰ r_T nu diag(E^2, D^2, E^2) + margin I, Q = (dt-26)(Phi_beta, Gamma_beta);
 * (sd-S) at every cover matrix of X(tau_j, alpha), j = 0..G:
   Q_S(C_beta) = [[W, Z', F'S], [Z, 2Y, (Gamma Y)'S], [S F, S Gamma Y, s S]]
-  ⪰ (r_j ||S||_F nu + margin) I, F = Phi W + Gamma R;
+  ⪰ r_j nu diag(E^2, D^2, S E^2 S) + margin I, F = Phi W + Gamma R;
 * (27) [[W, (R - Z)_(j)'], [*, mu_0(j)^2]] > 0 and the exact containments h H^-1 ⪯ W ⪯ s S^-1.
 
 Derivation
@@ -45,9 +46,17 @@ the margin r_j ||S||_F nu (||S E J_W|| <= ||S||_F r_j nu), and the cover puts X(
 tau in [0, T], in the hull of the C_beta of a grid point next to tau plus a ball of radius
 r_j.  Hence the trajectory stays in S between samples (at tau = 0 too).
 
-*Units of the input.*  The cover's radii bound perturbations E_c of [Phi, Gamma c], c the
-power of two of :func:`lmisafe.model.sampled.input_scale`; the third block row is then
-E_c J_c with J_c = [[W, 0], [R/c, Y/c]], and nu >= ||J_c||_2 (J_W above for c = 1).
+*Units.*  The scalar margin r nu above is for E = D = I, c = 1.  In general the cover is
+computed in power-of-two units (:func:`lmisafe.model.sampled.state_scale` E ~ (S/s)^-1/2,
+:func:`~lmisafe.model.sampled.input_scale` c <= 1) and its radii r bound perturbations E_E
+with [Phi, Gamma] + E E_E diag(E^-1, 1/c); the third block row then moves by E E_E J_E
+((sd-S): S E E_E J_E), J_E = [[E^-1 W, 0], [R/c, Y/c]].  With L = diag(E, D), D = diag of
+powers of two ~ mu_0 (:func:`~lmisafe.model.sampled.input_weights`), and
+nu >= ||J_E L^-1||_2: 2 w'(S) E E_E J_E u >= -r nu (|L u|^2 + |E (S) w|^2), i.e. the
+perturbation is at least -r nu diag(E^2, D^2, E^2) (resp. diag(E^2, D^2, S E^2 S)) in the
+order of the quadratic forms: the margin matrices above.  They are the congruence images of
+r nu I in coordinates x = E x~, u = D u~, which are (up to powers of two) the design's
+balanced ones: design (balanced) and verify (the user's units) ask the same condition.
 
 *What is certified.*  For every x(0) in I = E(H, h) and every constant alpha in the simplex
 (also alpha piecewise constant over the hold periods: the conditions share W, G, T), the

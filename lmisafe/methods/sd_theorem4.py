@@ -353,15 +353,9 @@ def formulate(problem: Problem) -> Formulation:
             "multipliers": {"Z": Zv, "Y": np.diag(yv)},
             "variables": {"R": Rv},
         }
-        changes = sets.problem_changes()
-        if changes:
-            out["problem_changes"] = changes
         return out
 
-    f.on_set_data(set_data)
-    f.on_extract(extract)
-    f.set_data(problem)
-    return f
+    return f.complete(problem, set_data, extract, sets.problem_changes)
 
 
 def solver_size(problem: Problem) -> tuple[int, list[int]]:

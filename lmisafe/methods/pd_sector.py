@@ -140,7 +140,7 @@ from lmisafe.methods.containment import (
     Y_VARIABLE,
     exact_fields,
 )
-from lmisafe.methods.theorem4 import diagonal_condition
+from lmisafe.methods.theorem4 import add_input_region, add_sector_multiplier, diagonal_condition
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import AuxSolve, Formulation
@@ -230,14 +230,8 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
         M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T], [Y @ B.T - Z, -2 * Y]])
         f.lmi(f"(26) vertex {i + 1}", -M, decrease=True)
     for i, Z in enumerate(Zs):
-        for j in range(nu):
-            d = R[j : j + 1, :] - Z[j : j + 1, :]
-            mu = cp.reshape(mu2[j], (1, 1), order="F")
-            f.lmi(f"(27) vertex {i + 1} input {j + 1}", cp.bmat([[W, d.T], [d, mu]]))
-    f.scalar("Y > 0", y)
-    f.bounded_constraints.append(y <= problem.design.y_max)
-    ym = problem.design.y_max
-    f.bounded_note = f"Y <= {ym:g} I (no certificate with T >= I/{ym:g})"
+        add_input_region(f, W, R, Z, mu2, f"vertex {i + 1}", symmetric=False)
+    add_sector_multiplier(f, y, problem)
     set_objective(f, problem, W, sets.g)
 
     def set_data(pr: Problem) -> None:

@@ -105,7 +105,7 @@ from lmisafe.methods.conditions import (
 from lmisafe.methods.containment import BARRIER_FIELDS, GAIN_FIELD, SET_MONOTONE
 from lmisafe.methods.dt_theorem4 import dt26_blocks
 from lmisafe.methods.pd_dilated import _is_one
-from lmisafe.methods.theorem4 import diagonal_condition
+from lmisafe.methods.theorem4 import add_input_region, add_sector_multiplier, diagonal_condition
 from lmisafe.model.sampled import (
     SampledCover,
     cover_size,
@@ -319,17 +319,8 @@ def formulate(problem: Problem) -> Formulation:
             shift = (DESIGN_PAD * float(r)) * nu_v
             name = f"(sd-S) tau {j} vertex {b + 1}"
             f.lmi(name, cp.bmat(blocks) - shift * m_between, symmetric=True)
-    for j in range(nu):
-        d = R[j : j + 1, :] - Z[j : j + 1, :]
-        f.lmi(
-            f"(27) input {j + 1}",
-            cp.bmat([[W, d.T], [d, cp.reshape(mu2[j], (1, 1), order="F")]]),
-            symmetric=True,
-        )
-    f.scalar("Y > 0", y)
-    f.bounded_constraints.append(y <= problem.design.y_max)
-    ym = problem.design.y_max
-    f.bounded_note = f"Y <= {ym:g} I (no certificate with T >= I/{ym:g})"
+    add_input_region(f, W, R, Z, mu2)
+    add_sector_multiplier(f, y, problem)
     set_objective(f, problem, W, sets.g)
 
     def set_data(pr: Problem) -> None:

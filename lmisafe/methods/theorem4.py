@@ -181,6 +181,30 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     return common_w_formulate(problem, continuous_sector, reduced=reduced)
 
 
+def add_input_region(
+    f: Formulation, W: Any, R: Any, Z: Any, mu2: Any, tag: str = "", symmetric: bool = True
+) -> None:
+    """(27): [[W, (R - Z)_(j)'], [(R - Z)_(j), mu_0(j)^2]] > 0 for every input j (B inside
+    the region (8) where the sector condition holds); ``tag`` names the vertex of a
+    vertex-dependent Z.  Shared by every method with Lemma 1's sector condition on W."""
+    import cvxpy as cp
+
+    where = f"{tag} " if tag else ""
+    for j in range(R.shape[0]):
+        d = R[j : j + 1, :] - Z[j : j + 1, :]
+        mu = cp.reshape(mu2[j], (1, 1), order="F")
+        f.lmi(f"(27) {where}input {j + 1}", cp.bmat([[W, d.T], [d, mu]]), symmetric=symmetric)
+
+
+def add_sector_multiplier(f: Formulation, y: Any, problem: Problem) -> None:
+    """Y = diag(y) > 0, Lemma 1's multiplier (T = Y^-1), and the bounded retry's
+    Y <= y_max I that proves infeasibility (named in the verdict)."""
+    f.scalar("Y > 0", y)
+    f.bounded_constraints.append(y <= problem.design.y_max)
+    ym = problem.design.y_max
+    f.bounded_note = f"Y <= {ym:g} I (no certificate with T >= I/{ym:g})"
+
+
 def common_w_formulate(
     problem: Problem,
     sector: Callable[..., tuple[str, Any]],
@@ -214,17 +238,8 @@ def common_w_formulate(
         eq, M = sector(cp, A, B, W, R, Y, Z)
         # (26), (dt-26): symmetric by construction; a decrease condition
         f.lmi(f"({eq}) vertex {i + 1}", M, symmetric=True, decrease=True)
-    for j in range(nu):
-        d = R[j : j + 1, :] - Z[j : j + 1, :]
-        f.lmi(
-            f"(27) input {j + 1}",
-            cp.bmat([[W, d.T], [d, cp.reshape(mu2[j], (1, 1), order="F")]]),
-            symmetric=True,
-        )
-    f.scalar("Y > 0", y)
-    f.bounded_constraints.append(y <= problem.design.y_max)
-    ym = problem.design.y_max
-    f.bounded_note = f"Y <= {ym:g} I (no certificate with T >= I/{ym:g})"
+    add_input_region(f, W, R, Z, mu2)
+    add_sector_multiplier(f, y, problem)
     set_objective(f, problem, W, sets.g)
 
     def set_data(pr: Problem) -> None:

@@ -387,14 +387,22 @@ def _safe_set(c: _Checker, d: dict[str, Any], n: int) -> tuple[np.ndarray, float
 OPTIONAL_SOLVERS = {"qics": ("qics", "large")}
 
 
+def solver_installed(name: str) -> bool:
+    """Whether a solver is importable (without importing it: QICS compiles with numba);
+    the ones lmisafe depends on always are."""
+    import importlib.util
+
+    if name not in OPTIONAL_SOLVERS:
+        return True
+    return importlib.util.find_spec(OPTIONAL_SOLVERS[name][0]) is not None
+
+
 def _check_installed(c: _Checker, name: str) -> None:
     """A solver asked for by name that is not installed is bad input (not a silent fallback
     to another solver, which can take minutes where the named one takes seconds)."""
-    import importlib.util
-
     if name in OPTIONAL_SOLVERS:
-        module, extra = OPTIONAL_SOLVERS[name]
-        if importlib.util.find_spec(module) is None:
+        _module, extra = OPTIONAL_SOLVERS[name]
+        if not solver_installed(name):
             raise c.fail(
                 "solver.name",
                 f"an installed solver ({name} needs pip install 'lmisafe[{extra}]')",

@@ -43,7 +43,7 @@ scaling beta of X_0).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from itertools import product
 from typing import Any
 
@@ -158,6 +158,20 @@ class SafeFaces:
         if self.halfspaces is not None:
             out["halfspaces"] = {"F": self.halfspaces[0].tolist(), "g": self.halfspaces[1].tolist()}
         return out
+
+    def with_g(self, g: np.ndarray) -> SafeFaces:
+        """The same faces with right-hand sides ``g`` (the file's box and half-spaces
+        follow); the bound grows with the largest ratio, so it still holds every centred B."""
+        g = np.asarray(g, dtype=float)
+        nb = 0 if self.box is None else len(self.box)
+        grow = max(1.0, float(np.max(g / self.g)))
+        return replace(
+            self,
+            g=g,
+            box=None if self.box is None else g[:nb].copy(),
+            halfspaces=None if self.halfspaces is None else (self.halfspaces[0], g[nb:].copy()),
+            bound=self.bound * grow,
+        )
 
     def inequalities(self) -> tuple[np.ndarray, np.ndarray]:
         """The safe polytope as F_all x <= g_all: a box row stands for both of its sides

@@ -397,16 +397,7 @@ class Problem:
         f'x <= sqrt(c) g (the same sqrt(c) on lengths as the ellipsoid's)."""
         faces = self.safe_faces
         if faces is not None:
-            r = float(np.sqrt(c))
-            faces = replace(
-                faces,
-                g=faces.g * r,
-                box=None if faces.box is None else faces.box * r,
-                halfspaces=None
-                if faces.halfspaces is None
-                else (faces.halfspaces[0], faces.halfspaces[1] * r),
-                bound=faces.bound * r,
-            )
+            faces = faces.with_g(faces.g * float(np.sqrt(c)))
         return self.with_changes(s=self.s * c, safe_faces=faces)
 
     def with_face_scaled(self, k: int, c: float) -> Problem:
@@ -417,13 +408,7 @@ class Problem:
             raise ValueError("the safe set has no faces")
         g = faces.g.copy()
         g[k] *= c
-        nb = 0 if faces.box is None else len(faces.box)
-        box = None if faces.box is None else g[:nb].copy()
-        half = None if faces.halfspaces is None else (faces.halfspaces[0], g[nb:].copy())
-        bound = faces.bound if c <= 1 else faces.bound * c  # still holds every centred B
-        return self.with_changes(
-            safe_faces=replace(faces, g=g, box=box, halfspaces=half, bound=bound)
-        )
+        return self.with_changes(safe_faces=faces.with_g(g))
 
     def with_changes(self, **changes: Any) -> Problem:
         """A copy with some fields replaced (no re-validation: use for derived problems)."""

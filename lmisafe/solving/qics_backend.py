@@ -52,9 +52,9 @@ _STATUS = {
 
 def available() -> bool:
     """Whether QICS is installed (without importing it: importing compiles with numba)."""
-    import importlib.util
+    from lmisafe.model.loading import solver_installed
 
-    return importlib.util.find_spec("qics") is not None
+    return solver_installed("qics")
 
 
 def svec_to_full(n: int) -> Any:

@@ -209,12 +209,21 @@ class Method:
     #: hull's lambda) and keeps the best: its answer can then exceed the feasibility boundary
     #: in h of the one program that a fixed-h design (or a sweep, a bisection) solves.
     scalar_search: bool = False
+    #: The controller structures the method takes (:attr:`Problem.structure`, from
+    #: :mod:`lmisafe.model.loop`): ``state`` (full-state u = sat(Kx)), ``output-given``
+    #: (a given u = sat(K y), analysed as K C), ``output`` (a static output gain designed),
+    #: ``dynamic`` (a given dynamic controller, with or without a given anti-windup gain),
+    #: ``anti-windup`` (the anti-windup gain designed).
+    structures: tuple[str, ...] = ("state",)
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""
         gain_ok = (problem.K is not None) == (self.gain == GIVEN)
         time_ok = problem.time.kind == self.time
-        return gain_ok and time_ok and problem.saturated == (self.saturation == USES)
+        structure_ok = problem.structure in self.structures
+        return (
+            gain_ok and time_ok and structure_ok and problem.saturated == (self.saturation == USES)
+        )
 
     def certified_for(self, formulation: str, vertices: int) -> str:
         """The sentence a valid certificate of this formulation, for a system with this many
@@ -264,6 +273,21 @@ class Method:
                 "design.method",
                 f"a method for time.kind {problem.time.kind} ({', '.join(same) or 'none'})",
                 f"{m}, a method for time.kind {self.time}",
+            )
+        if problem.structure not in self.structures:
+            fitting = [x.name for x in all_methods() if problem.structure in x.structures]
+            raise fail(
+                "design.method",
+                f"a method for a {STRUCTURE_WORDS[problem.structure]} "
+                f"({', '.join(fitting) or 'none'})",
+                f"{m}, a method for {' or '.join(STRUCTURE_WORDS[k] for k in self.structures)}",
+            )
+        if problem.n_set < problem.n_x and d.formulation != "exact":
+            raise fail(
+                "design.formulation",
+                "exact with a dynamic controller (the sets constrain the plant's states only, "
+                "which the exact containments state on the barrier's section and projection)",
+                repr(d.formulation),
             )
         if self.saturation == USES and not problem.saturated:
             alt = [x for x in all_methods() if x.saturation != USES]
@@ -336,6 +360,15 @@ class Method:
             return self.fields_by_formulation[formulation]
         return self.fields
 
+
+#: The controller structures in words (:attr:`Method.structures`).
+STRUCTURE_WORDS = {
+    "state": "full-state feedback",
+    "output-given": "given static output feedback",
+    "output": "static output feedback design",
+    "dynamic": "given dynamic controller",
+    "anti-windup": "anti-windup design",
+}
 
 REGISTRY: dict[str, Method] = {}
 

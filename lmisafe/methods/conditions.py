@@ -118,21 +118,50 @@ def containment_conditions(v: Values, P: np.ndarray, p: Any, tag: str = "") -> l
     suffix = f" {tag}" if tag else ""
     out = []
     points = v.get("I_points")
+    n = H.shape[0]
+    Pi = P[:n, :n]  # I x {0} ⊆ E(P, p) iff I ⊆ E(P_11, p) (lmisafe.model.loop)
     if points is None:
         out.append(
-            Condition(f"I ⊆ B{suffix}", "I ⊆ B", "semantic", sym(p * H - h * P), strict=False)
+            Condition(f"I ⊆ B{suffix}", "I ⊆ B", "semantic", sym(p * H - h * Pi), strict=False)
         )
     else:  # a polytope: sqrt(h) v_j in E(P, p) iff p - h v_j'P v_j >= 0 (every vertex)
         for j in range(points.shape[0]):
             x = points[j : j + 1, :]
-            quad = mm(mm(x, P), x.T)[0, 0]
+            quad = mm(mm(x, Pi), x.T)[0, 0]
             name = f"I ⊆ B{suffix} (vertex {j + 1} of I)"
             out.append(Condition(name, "I ⊆ B", "semantic", scalar(p - h * quad), strict=False))
     if v.get("S_given", True):
         out.append(
-            Condition(f"B ⊆ S{suffix}", "B ⊆ S", "semantic", sym(s * P - p * S), strict=False)
+            Condition(
+                f"B ⊆ S{suffix}", "B ⊆ S", "semantic", sym(s * P - p * lifted(S, P)), strict=False
+            )
         )
     out += face_conditions_P(v, P, p, suffix)
+    return out
+
+
+def lifted(M: np.ndarray, like: np.ndarray) -> np.ndarray:
+    """A set's n x n matrix as the N x N one of the closed loop's coordinates, zero on the
+    controller's states (E'M E, E = [I 0]; :mod:`lmisafe.model.loop`); M itself when n = N."""
+    n, N = M.shape[0], like.shape[0]
+    if n == N:
+        return M
+    out = np.zeros((N, N), dtype=M.dtype) if M.dtype == object else np.zeros((N, N))
+    if M.dtype == object:
+        out[:, :] = 0 * M[0, 0]
+    out[:n, :n] = M
+    return out
+
+
+def lifted_row(f: np.ndarray, like: np.ndarray) -> np.ndarray:
+    """A face's row f (1 x n) as (f, 0) (1 x N)."""
+    n, N = f.shape[1], like.shape[0]
+    if n == N:
+        return f
+    out = np.zeros((1, N), dtype=f.dtype) if f.dtype == object else np.zeros((1, N))
+    if f.dtype == object:
+        out[:, :] = 0 * f[0, 0]
+    out[:, :n] = f
     return out
 
 
@@ -148,7 +177,7 @@ def face_conditions_P(v: Values, P: np.ndarray, p: Any, suffix: str = "") -> lis
     out = []
     exact = is_exact(P)
     for k in range(F.shape[0]):
-        c = F[k : k + 1, :] * p
+        c = lifted_row(F[k : k + 1, :], P) * p
         M = np.block([[P, c.T], [c, scalar(p * (g[k] * g[k]))]])
         if exact:
             M = M.astype(object)
@@ -164,12 +193,13 @@ def initial_conditions_W(v: Values, W: np.ndarray, name: str) -> list[Condition]
     h = v["h"]
     points = v.get("I_points")
     if points is None:
-        n = W.shape[0]
-        I = np.eye(n, dtype=object) * Fraction(1) if is_exact(W) else np.eye(n)
+        n, N = v["H"].shape[0], W.shape[0]
+        # I x {0} ⊆ E(W^-1, 1) iff W - h E'H^-1 E ⪰ 0, E = [I 0] (n x N)
+        I = np.eye(n, N, dtype=object) * Fraction(1) if is_exact(W) else np.eye(n, N)
         return [inner_condition(W, h, v["H"], I, name)]
     out = []
     for j in range(points.shape[0]):
-        x = points[j : j + 1, :]
+        x = lifted_row(points[j : j + 1, :], W)
         M = W - h * mm(x.T, x)
         out.append(
             Condition(f"{name} (vertex {j + 1} of I)", "I ⊆ B", "semantic", sym(M), strict=False)
@@ -182,6 +212,8 @@ def safe_conditions_W(v: Values, W: np.ndarray, name: str) -> list[Condition]:
     (when the file gives S) and g^2 - f'Wf >= 0 for each face (the support function of
     E(W^-1, 1) in the direction f is sqrt(f'Wf))."""
     out = []
+    n = v["S"].shape[0]
+    W = W[:n, :n]  # the projection of E(W^-1, 1) on the sets' coordinates (model.loop)
     if v.get("S_given", True):
         out.append(outer_condition(W, v["s"], v["S"], name))
     F, g = v.get("S_faces_F"), v.get("S_faces_g")
@@ -247,7 +279,7 @@ def given_gain_condition(K: np.ndarray, K_given: np.ndarray, one: Any) -> Condit
 def inner_condition(W: np.ndarray, h: Any, H: np.ndarray, I: np.ndarray, name: str) -> Condition:
     """I ⊆ E(W^-1, 1), i.e. h H^-1 ⪯ W, as [[W, h I], [h I, h H]] ⪰ 0 (Schur complement on
     h H > 0; no inverse formed)."""
-    inner = np.block([[W, h * I], [h * I, h * H]])
+    inner = np.block([[W, h * I.T], [h * I, h * H]])
     return Condition(name, "I ⊆ B", "semantic", sym(inner), strict=False)
 
 

@@ -195,7 +195,9 @@ class Containment:
         self.p: Any = 1.0  # a variable in the full paper form; a number otherwise
         self._data: dict[str, Any] = {}
         self.sets: SetContainment | None = None
-        if self.exact and (self.reduced or problem.initial_polytope or problem.safe_faces):
+        if self.exact and (
+            self.reduced or problem.initial_polytope or problem.safe_faces or problem.loop
+        ):
             # the exact formulation asks the set kinds (a polytope initial set, safe faces:
             # lmisafe.model.polyhedra), in the reduced n_x-block form whatever ``reduced``
             self.sets = SetContainment(f, problem, [W])
@@ -438,7 +440,11 @@ class SetContainment:
         *,
         inner: list[bool] | None = None,
     ) -> None:
-        n = problem.n_x
+        n, N = problem.n_set, problem.n_x
+        # the sets live on the first n coordinates (the plant's, with a dynamic controller:
+        # lmisafe.model.loop): I x {0} ⊆ E(W^-1, 1) iff W - E'(h H^-1)E ⪰ 0 (E = [I 0]), and
+        # E(W^-1, 1) ⊆ S x R^(N-n) iff the projection E(W_11^-1, 1) ⊆ S
+        lift = np.eye(n, N)
         single = names is None
         specs = names if names is not None else [("I ⊆ B", "W", "B ⊆ S", "W")]
         has_inner = inner if inner is not None else [True] * len(Ws)
@@ -460,6 +466,8 @@ class SetContainment:
             if contains:
                 for j, low in enumerate(self.lows):
                     term = self.h_var * low if self.max_h else low
+                    if n < N:
+                        term = lift.T @ term @ lift
                     if poly is not None:
                         name = f"{i_set} ({i_w} - h v v', vertex {j + 1} of I)"
                     elif single:
@@ -468,13 +476,14 @@ class SetContainment:
                     else:
                         name = f"{i_set} ({i_w} - h H^-1)"
                     f.lmi(name, W - term)
+            Wx = W if n == N else W[:n, :n]
             if self.sSinv is not None:
                 name = "B ⊆ S (25 reduced: s S^-1 - W)" if single else f"{o_set} (s S^-1 - {o_w})"
-                f.lmi(name, self.sSinv - W)
+                f.lmi(name, self.sSinv - Wx)
             if faces is not None and self.g2 is not None:
                 for k, lab in enumerate(faces.labels()):
                     fk = faces.F[k]
-                    f.scalar(f"{o_set} ({lab}: g^2 - f'{o_w} f)", self.g2[k] - fk @ W @ fk)
+                    f.scalar(f"{o_set} ({lab}: g^2 - f'{o_w} f)", self.g2[k] - fk @ Wx @ fk)
 
     def set_data(self, pr: Problem) -> None:
         from lmisafe.methods.formulation import inv_sym

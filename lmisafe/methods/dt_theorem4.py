@@ -122,22 +122,28 @@ def dt26_blocks(
     *,
     left: Any = None,
     last: Any = None,
+    BY: Any = None,
 ) -> list[list[Any]]:
     """The blocks of (dt-26), [[W, Z', F'], [Z, 2Y, (B Y)'], [F, B Y, W]], F = A W + B R,
     for cvxpy (``mul`` = ``@``) or numpy / Fraction / Bounded arrays (``mul`` =
     :func:`lmisafe.linalg.matmul`).  ``left`` multiplies the third block row (and column)
     and ``last`` replaces its diagonal block: ``sd-theorem4``'s condition between samples
-    is the same form with left = S, last = s S (:mod:`lmisafe.methods.sd_theorem4`)."""
+    is the same form with left = S, last = s S (:mod:`lmisafe.methods.sd_theorem4`).
+    ``BY`` replaces B Y (a designed anti-windup gain: B~ Y = B Y + R_aw X,
+    :mod:`lmisafe.model.loop`)."""
     F = mul(A, W) + mul(B, R)
-    BY = mul(B, Y)
+    BY = mul(B, Y) if BY is None else BY
     if left is not None:
         F, BY = mul(left, F), mul(left, BY)
     return [[W, Z.T, F.T], [Z, 2 * Y, BY.T], [F, BY, W if last is None else last]]
 
 
-def discrete_sector(cp: Any, A: Any, B: Any, W: Any, R: Any, Y: Any, Z: Any) -> tuple[str, Any]:
-    """(dt-26) in cvxpy: [[W, Z', (A W + B R)'], [Z, 2Y, (B Y)'], [A W + B R, B Y, W]] > 0."""
-    return "dt-26", cp.bmat(dt26_blocks(A, B, W, R, Y, Z, operator.matmul))
+def discrete_sector(
+    cp: Any, A: Any, B: Any, W: Any, R: Any, Y: Any, Z: Any, BY: Any = None
+) -> tuple[str, Any]:
+    """(dt-26) in cvxpy: [[W, Z', (A W + B R)'], [Z, 2Y, (B Y)'], [A W + B R, B Y, W]] > 0
+    (``BY`` in place of B Y: :func:`dt26_blocks`)."""
+    return "dt-26", cp.bmat(dt26_blocks(A, B, W, R, Y, Z, operator.matmul, BY=BY))
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:

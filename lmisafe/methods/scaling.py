@@ -267,6 +267,14 @@ class Scaling:
         """A user value of the given index kinds in the balanced coordinates."""
         return self._map(value, units, False)
 
+    def leading(self, n: int) -> Scaling:
+        """The scaling of the first n states (the plant's, whose sets the problem states:
+        :mod:`lmisafe.model.loop`); T is block diagonal there by construction
+        (:func:`balance`), so T_11^-1 = (T^-1)_11."""
+        if n == self.T.shape[0]:
+            return self
+        return Scaling(self.T[:n, :n], self.T_inv[:n, :n], self.d, self.rule)
+
     # -- the problem ----------------------------------------------------------------------
     def scale(self, problem: Problem) -> Problem:
         """The problem's data in the balanced coordinates (the program's data; the
@@ -282,6 +290,7 @@ class Scaling:
         design = problem.design
         if not self.D_is_identity and np.all(self.d == self.d[0]):
             design = replace(design, input_bound=design.input_bound / float(self.d[0]))
+        b = self.leading(problem.n_set).to_balanced  # the sets: the plant's block of T
         H = b(problem.H, ("x*", "x*"))
         poly, faces = problem.initial_polytope, problem.safe_faces
         if poly is not None:  # vertices like the state (v~ = T^-1 v): no longer a box
@@ -302,6 +311,7 @@ class Scaling:
             vertex_params=None,
             initial_polytope=poly,
             safe_faces=faces,
+            aw_input=None if problem.aw_input is None else self.T_inv @ problem.aw_input,
         )
 
     def to_user_sections(
@@ -426,7 +436,7 @@ def balance(problem: Problem, *, h: float | None = None) -> tuple[Problem, Scali
         ``scaling.scale(problem)`` and the scaling.
     """
     level = problem.h if h is None else float(h)
-    n, nu = problem.n_x, problem.n_u
+    n, nu = problem.n_set, problem.n_u
     M = problem.S / problem.s
     rules = []
     if _is_identity(M):
@@ -451,6 +461,9 @@ def balance(problem: Problem, *, h: float | None = None) -> tuple[Problem, Scali
                 f"T'(H/h)T = I (the initial set lies far inside the safe set: geometric-mean "
                 f"eigenvalue {g:.3g} of H/h relative to S/s)"
             )
+    if problem.n_x > n:  # a dynamic controller's states (lmisafe.model.loop)
+        T, T_inv, why = _controller_block(problem, T, T_inv)
+        rules.append(why)
     method = get_method(problem.method, problem.source)
     if method.saturation == USES and problem.u_max is not None:
         d = np.asarray(problem.u_max, dtype=float).copy()
@@ -466,6 +479,48 @@ def balance(problem: Problem, *, h: float | None = None) -> tuple[Problem, Scali
         rules[-1] = f"D = I ({rules[-1][4:]} within a factor {BALANCED:g} of 1)"
     scaling = Scaling(T, T_inv, d, "; ".join(rules))
     return scaling.scale(problem), scaling
+
+
+def _controller_block(
+    problem: Problem, T: np.ndarray, T_inv: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """T = diag(T_x, T_c): the plant's block T_x as chosen from its sets, and for the
+    controller's states T_c = diag(sqrt(diag(X_cc))) from the controllability Gramian X of
+    the unsaturated closed loop A_cl = mean_i(A_i + B_i K) driven through the plant's
+    balanced states (A_cl X + X A_cl' + E T_x T_x' E' = 0, E = [I; 0]; the discrete Stein
+    equation in discrete time): the size the controller's states take when the plant's move
+    at the scale of its sets.  A controller with poles at -600 beside a plant at +0.1 has
+    states of a size unrelated to the plant's units (issue 28), and the balanced program
+    needs every state of unit size.  T_c = I when the loop is not stable (the pre-check
+    then proves the problem infeasible) or the Gramian is degenerate.  Any T_c gives the
+    same LMIs up to a congruence (the module docstring); it only conditions the program."""
+    import scipy.linalg
+
+    n, N = problem.n_set, problem.n_x
+    K = problem.K if problem.K is not None else np.zeros((problem.n_u, N))
+    Acl = sum(A + B @ K for A, B in zip(problem.A, problem.B, strict=True)) / problem.N
+    E = np.zeros((N, n))
+    E[:n, :] = T
+    Tc = np.ones(N - n)
+    why = "T_c = I (controller states)"
+    try:
+        if problem.discrete:
+            X = scipy.linalg.solve_discrete_lyapunov(Acl, E @ E.T)
+            stable = bool(np.max(np.abs(np.linalg.eigvals(Acl))) < 1)
+        else:
+            X = scipy.linalg.solve_continuous_lyapunov(Acl, -E @ E.T)
+            stable = bool(np.max(np.linalg.eigvals(Acl).real) < 0)
+        dc = np.diag(X)[n:]
+        if stable and np.all(np.isfinite(dc)) and np.all(dc > 0):
+            Tc = np.ldexp(1.0, np.round(np.log2(np.sqrt(dc))).astype(int))  # powers of two
+            why = "T_c = diag(sqrt(diag(X_cc))) (the closed loop's Gramian, controller states)"
+    except (np.linalg.LinAlgError, ValueError):
+        pass
+    Tf = np.zeros((N, N))
+    Tf[:n, :n], Tf[n:, n:] = T, np.diag(Tc)
+    Tif = np.zeros((N, N))
+    Tif[:n, :n], Tif[n:, n:] = T_inv, np.diag(1.0 / Tc)
+    return Tf, Tif, why
 
 
 def containment_level(problem: Problem) -> float:

@@ -63,6 +63,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lmisafe.linalg import matmul as mm
 from lmisafe.methods import DESIGNS, GIVEN, USES, Field, Method, register
 from lmisafe.methods.claims import CONVERGES, over_alpha
 from lmisafe.methods.conditions import (
@@ -89,6 +90,7 @@ from lmisafe.methods.containment import (
     common_w_size,
     exact_fields,
 )
+from lmisafe.model.loop import with_anti_windup
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import AuxSolve, Formulation
@@ -122,6 +124,13 @@ def diagonal_condition(T: np.ndarray) -> Condition:
     return Condition("T diagonal", "9", "structure", scalar(val))
 
 
+def anti_windup_structure(E: np.ndarray, n: int, one: Any) -> Condition:
+    """E_aw = [0; Ec]: the anti-windup term acts on the controller's states only (its first
+    n rows, the plant's, are zero exactly)."""
+    worst = max((abs(x) for x in np.asarray(E[:n, :]).ravel()), default=0 * one)
+    return Condition("anti-windup acts on xc only", "loop", "structure", scalar(-worst or one))
+
+
 #: A per-vertex sector condition in P-coordinates: (A, B, K, P, G, T) -> a matrix that must be
 #: > 0 (Theorem 4's :func:`~lmisafe.methods.conditions.sector_lmi`, or the discrete-time one of
 #: :mod:`lmisafe.methods.dt_theorem4`).
@@ -139,6 +148,11 @@ def common_w_conditions(v: Mapping[str, Any], sector: SectorCondition, eq: str) 
     shared by every common-W method with one G (Theorem 4 and its discrete-time form)."""
     P, p, K, G, T = v["P"], v["p"], v["K"], v["G"], v["T"]
     exact = v.get("formulation") == "exact"
+    vertices = list(zip(v["A"], v["B"], strict=True))
+    structure: list[Condition] = []
+    if "E_aw" in v:  # a designed anti-windup gain, inserted in the loop (model.loop)
+        vertices = [with_anti_windup(A, B, K, v["E_aw"], mm) for A, B in vertices]
+        structure.append(anti_windup_structure(v["E_aw"], v["H"].shape[0], 1 + 0 * p))
     if exact:
         out = [
             Condition("P > 0", "12", "lmi", sym(P)),
@@ -149,7 +163,8 @@ def common_w_conditions(v: Mapping[str, Any], sector: SectorCondition, eq: str) 
         out.append(Condition("p < 1", "22", "scalar", scalar(1 - p)))
     out.append(diagonal_condition(T))
     out.append(Condition("T > 0", "9", "lmi", sym(T)))
-    for i, (A, B) in enumerate(zip(v["A"], v["B"], strict=True)):
+    out += structure
+    for i, (A, B) in enumerate(vertices):
         out.append(Condition(f"({eq}) vertex {i + 1}", eq, "lmi", sector(A, B, K, P, G, T)))
     u = v["u_max"]
     for j in range(K.shape[0]):
@@ -165,9 +180,14 @@ def common_w_conditions(v: Mapping[str, Any], sector: SectorCondition, eq: str) 
     return out
 
 
-def continuous_sector(cp: Any, A: Any, B: Any, W: Any, R: Any, Y: Any, Z: Any) -> tuple[str, Any]:
-    """(26) in cvxpy: ("26", -M) with M = [[W A' + R'B' + A W + B R, B Y - Z'], [*, -2Y]]."""
-    M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T], [Y @ B.T - Z, -2 * Y]])
+def continuous_sector(
+    cp: Any, A: Any, B: Any, W: Any, R: Any, Y: Any, Z: Any, BY: Any = None
+) -> tuple[str, Any]:
+    """(26) in cvxpy: ("26", -M) with M = [[W A' + R'B' + A W + B R, B Y - Z'], [*, -2Y]]
+    (``BY`` in place of B Y: a designed anti-windup gain, B~ Y = B Y + R_aw X,
+    :mod:`lmisafe.model.loop`)."""
+    BY = B @ Y if BY is None else BY
+    M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, BY - Z.T], [BY.T - Z, -2 * Y]])
     return "26", -M
 
 
@@ -234,8 +254,11 @@ def common_w_formulate(
     sets = add_containment(f, problem, W, level_below_one=True, reduced=reduced)
     if not sets.exact and not sets.reduced:  # the reduced form folds p < 1 into tau > h/m
         f.scalar("p < 1", 1 - sets.p)
+    aw = problem.aw_input  # a designed anti-windup gain Ec = X Y^-1 (lmisafe.model.loop)
+    X = f.var("X", (aw.shape[1], nu)) if aw is not None else None
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
-        eq, M = sector(cp, A, B, W, R, Y, Z)
+        BY = None if X is None else B @ Y + aw @ X
+        eq, M = sector(cp, A, B, W, R, Y, Z, BY=BY)
         # (26), (dt-26): symmetric by construction; a decrease condition
         f.lmi(f"({eq}) vertex {i + 1}", M, symmetric=True, decrease=True)
     add_input_region(f, W, R, Z, mu2)
@@ -269,6 +292,9 @@ def common_w_formulate(
             "multipliers": {"G": G, "T": np.diag(1.0 / yv), **sets.multipliers(pr)},
             "variables": {"W": Wv, "Y": np.diag(yv), "Z": Zv, "R": Rv},
         }
+        if X is not None and pr.aw_input is not None:
+            Xv = np.asarray(X.value, dtype=float).reshape(X.shape)
+            out["controller"]["E_aw"] = pr.aw_input @ (Xv / yv[None, :])  # R_aw X Y^-1
         return out
 
     return f.complete(problem, set_data, extract, sets.problem_changes)
@@ -293,7 +319,7 @@ def certified(formulation: str, vertices: int) -> str:
     )
 
 
-for _name, _title, _requires, _label, _gain, _unsat in (
+for _name, _title, _requires, _label, _gain, _unsat, _structures in (
     (
         "theorem4",
         "Theorem 4 (LMIs (22)-(27)), objective OP2 (28)",
@@ -301,6 +327,7 @@ for _name, _title, _requires, _label, _gain, _unsat in (
         "Theorem 4",
         DESIGNS,
         "corollary5",
+        ("state",),
     ),
     (
         "theorem4-analysis",
@@ -309,6 +336,7 @@ for _name, _title, _requires, _label, _gain, _unsat in (
         "Theorem 4, K given",
         GIVEN,
         None,
+        ("state", "output-given"),
     ),
 ):
     register(
@@ -333,5 +361,6 @@ for _name, _title, _requires, _label, _gain, _unsat in (
             solver_size=common_w_size,
             variables=VARIABLES,
             unsaturated=_unsat,
+            structures=_structures,
         )
     )

@@ -19,6 +19,7 @@ import numpy as np
 
 from lmisafe.errors import InputError, describe
 from lmisafe.model import uncertainty
+from lmisafe.model.loop import DynamicController, Loop
 from lmisafe.model.overrides import apply_overrides
 from lmisafe.model.problem import (
     FORMULATIONS,
@@ -703,12 +704,12 @@ def build_problem(
         else:
             u_max = np.full(nu, c.number(um, "saturation.u_max", positive=True))
 
-    K = None
-    if top.get("controller") is not None:
-        ctl = c.mapping(top["controller"], "controller", list(SCHEMA["controller"]))
-        if "K" not in ctl:
-            raise c.fail("controller.K", f"a gain matrix of shape ({nu}, {n})", "nothing (missing)")
-        K = c.matrix(ctl["K"], "controller.K", (nu, n))
+    loop, K = _loop(c, top, init, As, Bs)
+    aw_input = None
+    if loop is not None:
+        As, Bs = loop.vertices()
+        if loop.Ec_design:
+            aw_input = loop.aw_input()
 
     dd = c.mapping(top.get("design") or {}, "design", list(SCHEMA["design"]))
     defaults = DesignOptions()
@@ -770,8 +771,106 @@ def build_problem(
         initial_polytope=polytope,
         safe_faces=faces,
         S_given=S_given,
+        loop=loop,
+        aw_input=aw_input,
     )
     return prob
+
+
+def _loop(
+    c: _Checker,
+    top: Mapping[str, Any],
+    init: Mapping[str, Any],
+    As: Sequence[np.ndarray],
+    Bs: Sequence[np.ndarray],
+) -> tuple[Loop | None, np.ndarray | None]:
+    """The ``output``, ``controller`` and ``anti_windup`` sections (:mod:`lmisafe.model.loop`):
+    ``(loop, K)``, the loop (None for full-state feedback without a dynamic controller) and
+    the closed loop's given gain K~ (None when the gain is designed)."""
+    n, nu = As[0].shape[0], Bs[0].shape[1]
+    C = None
+    if top.get("output") is not None:
+        out = c.mapping(top["output"], "output", list(SCHEMA["output"]))
+        if "C" not in out:
+            raise c.fail("output.C", f"a matrix with {n} columns (y = C x)", "nothing (missing)")
+        if not isinstance(out["C"], list) or any(
+            isinstance(x, str) for row in out["C"] if isinstance(row, list) for x in row
+        ):
+            raise c.fail(
+                "output.C",
+                f"a matrix of numbers with {n} columns (constant: parameters in C "
+                "are not supported)",
+                describe(out["C"]),
+            )
+        C = c.matrix(out["C"], "output.C", (None, n))
+        if np.linalg.matrix_rank(C) < C.shape[0]:
+            raise c.fail(
+                "output.C",
+                "full row rank (no redundant measurement)",
+                f"rank {np.linalg.matrix_rank(C)} for {C.shape[0]} rows",
+            )
+    ctl = {}
+    if top.get("controller") is not None:
+        ctl = c.mapping(top["controller"], "controller", list(SCHEMA["controller"]))
+        if "K" in ctl and "dynamic" in ctl:
+            raise c.fail("controller", "one of K (a static gain) or dynamic", "both")
+        if not ctl:
+            raise c.fail("controller", "K (a static gain) or dynamic", "nothing")
+    Cy = np.eye(n) if C is None else C
+    ny = Cy.shape[0]
+    dynamic = None
+    K_out = None
+    K = None
+    if "K" in ctl:
+        if C is None:
+            K = c.matrix(ctl["K"], "controller.K", (nu, n))
+        else:
+            K_out = c.matrix(ctl["K"], "controller.K", (nu, ny))
+    if "dynamic" in ctl:
+        dd = c.mapping(ctl["dynamic"], "controller.dynamic", list(SCHEMA["controller"]["dynamic"]))
+        for key in ("Ac", "Bc", "Cc"):
+            if key not in dd:
+                raise c.fail(f"controller.dynamic.{key}", "a matrix", "nothing (missing)")
+        Ac = c.matrix(dd["Ac"], "controller.dynamic.Ac", (None, None))
+        nc = Ac.shape[0]
+        if Ac.shape != (nc, nc):
+            raise c.fail("controller.dynamic.Ac", "a square matrix", f"shape {Ac.shape}")
+        Bc = c.matrix(dd["Bc"], "controller.dynamic.Bc", (nc, ny))
+        Cc = c.matrix(dd["Cc"], "controller.dynamic.Cc", (nu, nc))
+        Dc = (
+            c.matrix(dd["Dc"], "controller.dynamic.Dc", (nu, ny))
+            if dd.get("Dc") is not None
+            else np.zeros((nu, ny))
+        )
+        dynamic = DynamicController(Ac, Bc, Cc, Dc)
+    Ec, Ec_design = None, False
+    if top.get("anti_windup") is not None:
+        aw = c.mapping(top["anti_windup"], "anti_windup", list(SCHEMA["anti_windup"]))
+        if dynamic is None:
+            raise c.fail(
+                "anti_windup", "a dynamic controller (controller.dynamic) to act on", "none"
+            )
+        if top.get("saturation") is None:
+            raise c.fail("anti_windup", "a saturation section (anti-windup acts on it)", "none")
+        if aw.get("Ec") == "design":
+            Ec_design = True
+        elif aw.get("Ec") is not None:
+            Ec = c.matrix(aw["Ec"], "anti_windup.Ec", (dynamic.n_c, nu))
+        else:
+            raise c.fail("anti_windup.Ec", "design or a matrix", "nothing (missing)")
+    start = init.get("controller", "zero")
+    if start != "zero":
+        raise c.fail(
+            "initial.controller",
+            "zero (the controller starts at rest, xc(0) = 0; a set on xc(0) is not supported)",
+            describe(start),
+        )
+    if C is None and dynamic is None:
+        return None, K
+    if dynamic is None and "controller" in top and K_out is None:
+        raise c.fail("controller", "K (the static output gain)", "nothing")
+    loop = Loop(tuple(As), tuple(Bs), Cy, dynamic, K_out, Ec, Ec_design, output_given=C is not None)
+    return loop, loop.gain()
 
 
 def _time(

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from lmisafe.model.loop import Loop
 from lmisafe.model.polyhedra import InitialPolytope, SafeFaces
 
 __all__ = [
@@ -61,9 +62,11 @@ SCHEMA: dict[str, Any] = {
     "inputs": None,
     "system": {"vertices": None, "A": None, "B": None, "parameters": None},
     "saturation": {"u_max": None},
-    "initial": {"H": None, "h": None, "box": None, "vertices": None},
+    "initial": {"H": None, "h": None, "box": None, "vertices": None, "controller": None},
     "safe": {"S": None, "s": None, "box": None, "halfspaces": None},
-    "controller": {"K": None},
+    "output": {"C": None},
+    "controller": {"K": None, "dynamic": {"Ac": None, "Bc": None, "Cc": None, "Dc": None}},
+    "anti_windup": {"Ec": None},
     "design": {
         "method": None,
         "objective": None,
@@ -260,11 +263,20 @@ class Problem:
     #: when ``S_given``; otherwise S is an enclosing ellipsoid, for balancing and display only.
     safe_faces: SafeFaces | None = None
     S_given: bool = True
+    #: The loop before assembly (:mod:`lmisafe.model.loop`): with an ``output`` or a dynamic
+    #: controller, A, B and K are the closed loop's in zeta = (x, xc), and the sets (H, S,
+    #: ``initial_polytope``, ``safe_faces``) live on the first :attr:`n_set` coordinates.
+    loop: Loop | None = None
+    #: R = [0; I] (n_x x n_c): where a designed anti-windup gain enters (in the program's
+    #: coordinates: balancing maps it with the state); None without anti-windup design.
+    aw_input: np.ndarray | None = None
 
     @property
     def states(self) -> tuple[Signal, ...]:
-        """The states' names and units: the file's ``states``, else ``x1 .. xn``."""
-        return self.state_signals or default_signals("x", self.n_x)
+        """The states' names and units: the file's ``states``, else ``x1 .. xn``; then a
+        dynamic controller's ``xc1 .. xcm``."""
+        plant = self.state_signals or default_signals("x", self.n_set)
+        return plant + default_signals("xc", self.n_x - self.n_set)
 
     @property
     def inputs(self) -> tuple[Signal, ...]:
@@ -282,6 +294,25 @@ class Problem:
     def n_x(self) -> int:
         """Number of states."""
         return int(self.A[0].shape[0])
+
+    @property
+    def structure(self) -> str:
+        """The controller structure (:mod:`lmisafe.model.loop`): ``state``, ``output-given``,
+        ``output``, ``dynamic`` or ``anti-windup`` (:attr:`lmisafe.methods.Method.structures`
+        says which methods take which)."""
+        loop = self.loop
+        if loop is None:
+            return "state"
+        if loop.dynamic is not None:
+            return "anti-windup" if loop.Ec_design else "dynamic"
+        return "output-given" if loop.K_output is not None else "output"
+
+    @property
+    def n_set(self) -> int:
+        """The coordinates the initial and safe sets constrain: the plant's states, the
+        first :attr:`n_set` of the closed loop's (all of them without a dynamic
+        controller)."""
+        return self.n_x if self.loop is None else self.loop.n_x
 
     @property
     def n_u(self) -> int:
@@ -345,7 +376,9 @@ class Problem:
         system["vertices"] = [
             {"A": a.tolist(), "B": b.tolist()}
             | ({"params": dict(self.vertex_params[i])} if self.vertex_params else {})
-            for i, (a, b) in enumerate(zip(self.A, self.B, strict=True))
+            for i, (a, b) in enumerate(
+                zip(*((self.loop.A, self.loop.B) if self.loop else (self.A, self.B)), strict=True)
+            )
         ]
         out: dict[str, Any] = {"name": self.name}
         if self.description:
@@ -371,7 +404,9 @@ class Problem:
         out["safe"] = {"S": self.S.tolist(), "s": self.s} if self.S_given else {}
         if self.safe_faces is not None:
             out["safe"].update(self.safe_faces.to_dict())
-        if self.K is not None:
+        if self.loop is not None:
+            out.update(self.loop.to_dict())
+        elif self.K is not None:
             out["controller"] = {"K": self.K.tolist()}
         d = self.design
         out["design"] = {

@@ -243,6 +243,9 @@ def initial_points(
         pts += [("I", x) for x in polytope_points(prob.initial_polytope, prob.h, samples, rng)]
     else:
         pts += [("I", x) for x in boundary_points(prob.H, prob.h, samples, rng)]
+    if prob.n_set < prob.n_x:  # a dynamic controller starts at rest: (x0, xc = 0)
+        pad = np.zeros(prob.n_x - prob.n_set)
+        pts = [(k, x if k != "I" else np.concatenate([x, pad])) for k, x in pts]
     return pts
 
 
@@ -275,6 +278,7 @@ def safety_levels(prob: Any, x: np.ndarray) -> np.ndarray:
     ellipsoid's x'Sx/s (when the file gives S) and, for each face f'x <= g, max(0, f'x/g)^2
     (the square keeps the scale of x'Sx/s; the sign keeps a half-space a half-space)."""
     levels = []
+    x = x[:, : prob.n_set]  # the sets constrain the plant's states (lmisafe.model.loop)
     if prob.S_given:
         levels.append(np.einsum("ij,jk,ik->i", x, prob.S / prob.s, x))
     faces = prob.safe_faces
@@ -301,7 +305,8 @@ def run_one(
     compute its statistics."""
     prob = loop.problem
     A, B = loop.system(alpha)
-    Sn = prob.S / prob.s
+    Sn = np.zeros((prob.n_x, prob.n_x))  # x'Sx/s on the plant's states (model.loop)
+    Sn[: prob.n_set, : prob.n_set] = prob.S / prob.s
     if prob.discrete:
         tr = iterate(
             schedule if schedule is not None else [(A, B)], loop.K, prob.u_max, x0, steps, Sn

@@ -51,6 +51,7 @@ import numpy as np
 
 from lmisafe.checking.certificate import Certificate, matrix
 from lmisafe.errors import InputError, SolverFailure
+from lmisafe.model.loop import with_anti_windup
 from lmisafe.model.problem import Problem
 from lmisafe.model.sets import boundary_points
 
@@ -202,6 +203,10 @@ def closed_loop_from_certificate(
         raise InputError(
             "", source=source, field="controller.K", expected=f"a gain ({nu}, {n})", found="none"
         )
+    if "E_aw" in ctl:  # a designed anti-windup gain, inserted in the loop (model.loop)
+        E = c.matrix("controller.E_aw", (n, nu))
+        pairs = [with_anti_windup(A, B, K, E) for A, B in zip(prob.A, prob.B, strict=True)]
+        prob = prob.with_changes(A=tuple(a for a, _ in pairs), B=tuple(b for _, b in pairs))
     bar = c.section("barrier")
     p = c.number("barrier.p")
     if p <= 0:

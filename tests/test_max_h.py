@@ -182,6 +182,7 @@ def _exact_methods() -> list[str]:
         and "max-h" in m.objectives
         and m.time == CONTINUOUS
         and not m.scalar_search
+        and "state" in m.structures  # full-state plants (the random ones)
     )
 
 

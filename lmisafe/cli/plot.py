@@ -94,6 +94,60 @@ def _plane(M: np.ndarray, m: float, dims: tuple[int, int]) -> np.ndarray:
     return ellipse_2d(Q, q)
 
 
+def _draw_lifted_sets(
+    ax: Any,
+    pr: Any,
+    dims: tuple[int, int],
+    extent: list[np.ndarray],
+    safe_extent: list[np.ndarray],
+    *,
+    inner: bool = True,
+    outer: bool = True,
+    h_label: str = "",
+    color: str = "tab:green",
+) -> None:
+    """I x {0} and S x R^{n_c} in a plane with a controller state on an axis: I (the
+    controller starts at rest) is the segment, or the plant-axis interval, of the
+    projection of the degenerate ellipsoid with inverse shape diag(h H^-1, 0) (a polytope
+    I: its vertices' range on the plant axis); an ellipsoidal S is the strip
+    |x_k| <= sqrt(s (S^-1)_kk) of the plant axis k, and faces are not drawn (said in the
+    legend)."""
+    n, N = pr.n_set, pr.n_x
+    t = np.linspace(0.0, 2 * np.pi, 181)
+    if pr.initial_polytope is None:
+        Q = np.zeros((N, N))
+        Q[:n, :n] = pr.h * np.linalg.inv(pr.H)
+        lam, V = np.linalg.eigh(Q[np.ix_(dims, dims)])
+        L = V @ np.diag(np.sqrt(np.clip(lam, 0.0, None)))
+        pts = (L @ np.vstack([np.cos(t), np.sin(t)])).T
+    else:
+        pts = np.zeros((2, 2))
+        for a, d in enumerate(dims):
+            if d < n:
+                vals = np.sqrt(pr.h) * np.array([v[d] for v in pr.initial_polytope.points])
+                if pr.initial_polytope.box is not None:
+                    vals = np.concatenate([vals, -vals])
+                pts[:, a] = [vals.min(), vals.max()]
+    if inner:
+        extent.append(pts)
+        lab = r"$\mathcal{I}$ × {xc = 0}" + h_label
+        ax.plot(pts[:, 0], pts[:, 1], color=color, lw=2.0, label=lab)
+    plant = [a for a, d in enumerate(dims) if d < n]
+    if not outer:
+        return
+    if pr.S_given and plant:
+        a = plant[0]
+        w = float(np.sqrt(pr.s * np.linalg.inv(pr.S)[dims[a], dims[a]]))
+        line = ax.axvline if a == 0 else ax.axhline
+        line(w, color="black", lw=2.0, label=r"$\mathcal{S}$ × R (its plant axis)")
+        line(-w, color="black", lw=2.0)
+        edge = np.zeros((2, 2))
+        edge[:, a] = [-w, w]
+        safe_extent.append(edge)
+    if pr.safe_faces is not None:
+        ax.plot([], [], color="black", ls="--", label="faces of S: not drawn with xc on an axis")
+
+
 def _draw_hull(
     ax: Any,
     Ws: Sequence[np.ndarray],
@@ -253,6 +307,23 @@ def plot_certificates(
 
     for lp in loops:
         pr = lp.problem
+        if max(dims) >= pr.n_set:  # a controller state on an axis (lmisafe.model.loop)
+            key = (pr.H.tobytes(), pr.h)
+            several = len({lq.problem.h for lq in loops}) > 1
+            _draw_lifted_sets(
+                ax,
+                pr,
+                dims,
+                extent,
+                safe_extent,
+                inner=key not in seen_i,
+                outer=not seen_s,
+                h_label=f", h = {pr.h:g}" if several else "",
+                color=COLORS[len(seen_i) % len(COLORS)] if several else "tab:green",
+            )
+            seen_i.append(key)
+            seen_s.append((pr.S.tobytes(), pr.s))
+            continue
         key_i = (pr.H.tobytes(), pr.h)
         if key_i not in seen_i:
             seen_i.append(key_i)

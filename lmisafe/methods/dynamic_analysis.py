@@ -40,42 +40,60 @@ the generalized sector condition).
 
 from __future__ import annotations
 
-from lmisafe.methods import GIVEN, USES, Method, register
+from functools import partial
+
+from lmisafe.methods import (
+    CONTINUOUS,
+    DISCRETE,
+    GIVEN,
+    USES,
+    Method,
+    dt_theorem4,
+    register,
+    theorem4,
+)
 from lmisafe.methods.claims import CONVERGES, over_alpha
 from lmisafe.methods.containment import SET_MONOTONE, U_MAX_MONOTONE, common_w_size
-from lmisafe.methods.theorem4 import EXACT_FIELDS, VARIABLES, conditions, formulate
+from lmisafe.methods.theorem4 import EXACT_FIELDS, VARIABLES
 
 
-def certified(formulation: str, vertices: int) -> str:
-    """The claim of a valid certificate (the module docstring)."""
+def certified(formulation: str, vertices: int, time: str = "t") -> str:
+    """The claim of a valid certificate (the module docstring); ``time`` ``k`` for the
+    discrete-time loop (the barrier's decrease per step, (dt-26))."""
     return (
         f"For every plant state x0 in I with the controller at rest (xc(0) = 0) "
-        f"{over_alpha(vertices, common=True)}, the saturated loop with the given dynamic "
+        f"{over_alpha(vertices, True, time)}, the saturated loop with the given dynamic "
         f"controller stays in B = E(P, 1) in (x, xc) {CONVERGES}; the plant part of B lies "
         "in S and B ⊆ D_u (27), where the sector condition (9) holds."
     )
 
 
-register(
-    Method(
-        "dynamic-analysis",
-        "Theorem 4's analysis LMIs on the loop with a given dynamic controller (zeta = (x, xc))",
-        EXACT_FIELDS,
-        conditions,
-        formulate,
-        certified,
-        objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
-        formulations=("exact",),
-        polyhedral_sets=True,
-        problem_requires=("saturation", "controller"),
-        label="dynamic controller, given",
-        gain=GIVEN,
-        saturation=USES,
-        default_rank=0,
-        monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
-        monotone_formulations=("exact",),
-        solver_size=common_w_size,
-        variables=VARIABLES,
-        structures=("dynamic",),
+for _name, _mod, _time, _words in (
+    ("dynamic-analysis", theorem4, CONTINUOUS, ""),
+    ("dt-dynamic-analysis", dt_theorem4, DISCRETE, "discrete time, (dt-26): "),
+):
+    register(
+        Method(
+            _name,
+            _words
+            + "Theorem 4's analysis LMIs on the loop with a given dynamic controller (x, xc)",
+            EXACT_FIELDS,
+            _mod.conditions,
+            _mod.formulate,
+            certified if _time == CONTINUOUS else partial(certified, time="k"),
+            objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
+            formulations=("exact",),
+            polyhedral_sets=True,
+            problem_requires=("saturation", "controller"),
+            label="dynamic controller, given",
+            gain=GIVEN,
+            saturation=USES,
+            default_rank=0,
+            monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
+            monotone_formulations=("exact",),
+            solver_size=common_w_size if _time == CONTINUOUS else dt_theorem4.solver_size,
+            variables=VARIABLES,
+            time=_time,
+            structures=("dynamic",),
+        )
     )
-)

@@ -47,6 +47,9 @@ def statespace_dict(
     name: str = "statespace",
     design: Mapping[str, Any] | None = None,
     solver: Mapping[str, Any] | None = None,
+    controller: Any = None,
+    feedback: str = "negative",
+    anti_windup: Any = None,
 ) -> dict[str, Any]:
     """The problem mapping for one system or a list of vertex systems.
 
@@ -55,6 +58,13 @@ def statespace_dict(
     ``states``/``inputs`` names (strings) or ``{name, unit}`` mappings.  A discrete-time
     system (python-control's ``dt`` > 0, or True) gives ``time: {kind: discrete, step: dt}``
     (the ``dt-`` methods); every vertex must have the same ``dt``.
+
+    ``controller``: a dynamic controller as a StateSpace (Ac, Bc, Cc, Dc) from the plant's
+    measured output y = C x (the plant's C, the same at every vertex, with D = 0) to u, in
+    python-control's ``feedback`` convention: ``negative`` (default, as
+    ``control.feedback(P * C)``: u = -C(s) y) or ``positive`` (u = C(s) y).  ``anti_windup``:
+    ``"design"`` (the ``anti-windup`` method designs Ec) or a given Ec (n_c x n_u); see
+    :mod:`lmisafe.model.loop`.
     """
     vertices = list(systems) if isinstance(systems, list | tuple) else [systems]
     if not vertices:
@@ -112,6 +122,8 @@ def statespace_dict(
     out["safe"] = {"S": eye if S is None else _matrix(S, "S"), "s": s}
     if K is not None:
         out["controller"] = {"K": np.atleast_2d(_matrix(K, "K")).tolist()}
+    if controller is not None:
+        out.update(_dynamic(vertices, controller, feedback, anti_windup))
     if design:
         out["design"] = dict(design)
     if solver:
@@ -138,3 +150,70 @@ def _matrix(value: Any, fld: str) -> Any:
             "", source="from_statespace", field=fld, expected="real numbers", found=found
         ) from None
     return a.tolist()
+
+
+def _dynamic(vertices: Sequence[Any], ctl: Any, feedback: str, aw: Any) -> dict[str, Any]:
+    """The ``output``, ``controller.dynamic`` and ``anti_windup`` sections of a dynamic
+    controller given as a StateSpace (see :func:`statespace_dict`)."""
+    if feedback not in ("negative", "positive"):
+        raise InputError(
+            "",
+            source="from_statespace",
+            field="feedback",
+            expected="negative or positive",
+            found=describe(feedback),
+        )
+    Cs = []
+    for i, sys in enumerate(vertices):
+        if not hasattr(sys, "C"):
+            raise InputError(
+                "",
+                source="from_statespace",
+                field=f"systems[{i}].C",
+                expected="the measured output y = C x",
+                found="none",
+            )
+        D = np.asarray(getattr(sys, "D", 0.0), dtype=float)
+        if np.any(D != 0):
+            raise InputError(
+                "",
+                source="from_statespace",
+                field=f"systems[{i}].D",
+                expected="D = 0 (y = C x, a strictly proper plant)",
+                found="a nonzero D",
+            )
+        Cs.append(np.asarray(_matrix(sys.C, f"systems[{i}].C"), dtype=float))
+    if any(c.shape != Cs[0].shape or np.any(c != Cs[0]) for c in Cs):
+        raise InputError(
+            "",
+            source="from_statespace",
+            field="systems[*].C",
+            expected="the same C at every vertex",
+            found="different ones",
+        )
+    for key in ("A", "B", "C", "D"):
+        if not hasattr(ctl, key):
+            raise InputError(
+                "",
+                source="from_statespace",
+                field=f"controller.{key}",
+                expected="a StateSpace controller (A, B, C, D)",
+                found=describe(ctl),
+            )
+    sign = -1.0 if feedback == "negative" else 1.0
+    mats = {
+        k: np.atleast_2d(np.asarray(_matrix(getattr(ctl, k), f"controller.{k}"))) for k in "ABCD"
+    }
+    dynamic = {
+        "Ac": mats["A"].tolist(),
+        "Bc": mats["B"].tolist(),
+        "Cc": (sign * mats["C"]).tolist(),
+        "Dc": (sign * mats["D"]).tolist(),
+    }
+    out: dict[str, Any] = {
+        "output": {"C": np.atleast_2d(Cs[0]).tolist()},
+        "controller": {"dynamic": dynamic},
+    }
+    if aw is not None:
+        out["anti_windup"] = {"Ec": aw if isinstance(aw, str) else _matrix(aw, "anti_windup")}
+    return out

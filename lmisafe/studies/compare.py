@@ -33,15 +33,16 @@ from typing import Any
 
 from lmisafe.checking.certificate import Certificate
 from lmisafe.errors import InputError
-from lmisafe.methods import Method, all_methods, get_method
+from lmisafe.methods import Method, all_methods, get_method, resolve
 from lmisafe.model.problem import Problem
 
 __all__ = ["CompareRow", "compare", "to_markdown"]
 
 
 def supported(method: Method) -> bool:
-    """compare runs paper (sigma1 fixed and auto) against exact: both formulations needed."""
-    return {"paper", "exact"} <= set(method.formulations)
+    """compare runs the exact formulation, and the paper's (sigma1 fixed and auto) where the
+    method has it."""
+    return "exact" in method.formulations
 
 
 @dataclass
@@ -85,8 +86,17 @@ def _variants(problem: Problem) -> list[tuple[str, Problem]]:
             u_max=None, design=replace(d, method=unsat), source=problem.source
         )
         bases.append(("no saturation, ", nosat))
+    if problem.structure == "anti-windup":  # the same controller without anti-windup
+        assert problem.loop is not None
+        loop = replace(problem.loop, Ec_design=False)
+        plain = problem.with_changes(loop=loop, aw_input=None, design=replace(d, method=None))
+        plain = resolve(plain)
+        bases.append(("without anti-windup, ", plain))
     for tag, base in bases:
         bd = base.design
+        if "paper" not in get_method(base.method).formulations:
+            out.append((f"{tag}exact", base.with_changes(design=replace(bd, formulation="exact"))))
+            continue
         out.append(
             (
                 f"{tag}paper, σ1 = {sigma1:g}",
@@ -216,6 +226,8 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
             m, row.volume_estimated = _measures(cert)
             row.trace_W, row.trace_B = m.get("trace_W"), m.get("trace_B")
             row.logdet_B, row.volume_ratio = m.get("logdet_B"), m.get("volume_ratio")
+            if main.n_set < main.n_x:  # B lives in (x, xc), S on x: no volume ratio
+                row.volume_ratio = None
             if main.design.sigma1_auto:
                 row.sigma1 = cert["search"]["sigma1"]
         if objective == "max-h":

@@ -245,3 +245,18 @@ def test_cli_compare_shows_the_loop_with_and_without_anti_windup() -> None:
     assert r.exit_code == 0, r.output
     rows = {row["method"]: row for row in json.loads(r.output)["rows"]}
     assert rows["anti-windup"]["largest_h"] > 2 * rows["dynamic-analysis"]["largest_h"]
+
+
+def test_export_writes_the_controller_as_implemented(windup: dict, tmp_path) -> None:
+    import scipy.io
+
+    path = tmp_path / "aw.cert.json"
+    path.write_text(json.dumps(windup))
+    mat = tmp_path / "aw.mat"
+    r = runner.invoke(app, ["export", str(path), "--mat", str(mat)])
+    assert r.exit_code == 0, r.output
+    d = scipy.io.loadmat(mat)
+    assert d["Ac"].tolist() == [[0.0]] and d["Dc"].tolist() == [[-4.75]]
+    assert d["Ec"][0, 0] == windup["controller"]["E_aw"][1][0]
+    r = runner.invoke(app, ["export", str(path), "--latex", "-"])
+    assert r.exit_code == 0 and "E_{c}" in r.output and "A_{c}" in r.output

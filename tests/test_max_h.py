@@ -132,14 +132,17 @@ def test_max_h_equals_the_bisection_boundary_on_bundled_problems(problems_dir):
             "example1",
             "example2",
             "example2-analysis",
+            "example2-observer",
             "nominal",
+            "pi-windup",
         )
     }
     # all but Theorem 3's
     assert expected | {"example2-parametric.yaml", "example1-dt.yaml"} == names
     for pr in problems:
-        if pr.name == "cartpole":
-            # soundness only: its bisection stops at an undecided probe 0.4% above h (the
+        if pr.name in ("cartpole", "example2-observer"):
+            # soundness only: its bisection stops at an undecided probe 0.4% above h
+            # (example2-observer: a failed one 1.2% above; the
             # fixed-h programs past the boundary are only asymptotically infeasible), so
             # the probes cannot pin h to REL from above
             _compare_with_bisection(pr)

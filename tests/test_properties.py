@@ -283,8 +283,7 @@ def invalid_problems(draw) -> tuple[str, dict[str, Any]]:
                     ("initial", "h"),
                     ("initial", "H"),
                     ("safe", "S"),
-                    ("safe", "s"),
-                ]
+                ]  # safe.s is optional (default 1, issue 27)
             )
         )
         del _get(d, path[:-1])[path[-1]]

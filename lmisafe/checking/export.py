@@ -57,6 +57,7 @@ def to_mat_dict(cert: Mapping[str, Any]) -> dict[str, Any]:
     out["s"] = float(prob["safe"]["s"])
     if prob.get("saturation"):
         out["u_max"] = np.asarray(prob["saturation"]["u_max"], dtype=float)
+    out.update(loop_matrices(cert))
     out["method"] = str(cert.get("method", ""))
     out["formulation"] = str(cert.get("formulation", "paper"))
     for key in ("states", "inputs"):
@@ -68,6 +69,30 @@ def to_mat_dict(cert: Mapping[str, Any]) -> dict[str, Any]:
     out["time_kind"] = str(time_model.get("kind", "continuous"))
     if time_model.get("step") is not None:
         out["time_step"] = float(time_model["step"])
+    return out
+
+
+def loop_matrices(cert: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """The controller as implemented (:mod:`lmisafe.model.loop`): the measured output ``C``,
+    a dynamic controller's ``Ac``, ``Bc``, ``Cc``, ``Dc`` and the anti-windup gain ``Ec``
+    (the certificate's designed ``controller.E_aw = [0; Ec]``, or the problem's given one);
+    empty for full-state feedback."""
+    prob = cert["problem"]
+    out: dict[str, np.ndarray] = {}
+    if prob.get("output"):
+        out["C"] = np.asarray(prob["output"]["C"], dtype=float)
+    dyn = (prob.get("controller") or {}).get("dynamic")
+    if dyn:
+        for key in ("Ac", "Bc", "Cc", "Dc"):
+            if dyn.get(key) is not None:
+                out[key] = np.asarray(dyn[key], dtype=float)
+        E = (cert.get("controller") or {}).get("E_aw")
+        given = (prob.get("anti_windup") or {}).get("Ec")
+        if E is not None:
+            n = len(prob["system"]["vertices"][0]["A"])
+            out["Ec"] = np.asarray(E, dtype=float)[n:, :]
+        elif given is not None and not isinstance(given, str):
+            out["Ec"] = np.asarray(given, dtype=float)
     return out
 
 
@@ -119,6 +144,8 @@ def to_latex(cert: Mapping[str, Any], digits: int = 4) -> str:
     mult = cert.get("multipliers") or {}
     if "K" in ctl:
         eq("K", ctl["K"])
+    for name, value in loop_matrices(cert).items():
+        eq(f"{name[0]}_{{{name[1:]}}}" if len(name) > 1 else name, value)
     # only numbers verify checks: where a method's barrier is W_vertices (dt-dilated,
     # pd-dilated), its P_vertices and G are informational copies, and are not printed
     dilated = "W_vertices" in bar

@@ -260,3 +260,18 @@ def test_export_writes_the_controller_as_implemented(windup: dict, tmp_path) -> 
     assert d["Ec"][0, 0] == windup["controller"]["E_aw"][1][0]
     r = runner.invoke(app, ["export", str(path), "--latex", "-"])
     assert r.exit_code == 0 and "E_{c}" in r.output and "A_{c}" in r.output
+
+
+def test_a_given_static_output_gain_is_analysed_as_k_c() -> None:
+    """output: {C} with controller.K of shape (n_u, n_y): u = sat(K y), the state gain K C
+    (theorem4-analysis); the certificate's K is K C and verifies exactly."""
+    raw = _raw()
+    raw["controller"] = {"K": [[-2.0]]}
+    prob = lmisafe.problem_from_dict(raw)
+    assert prob.structure == "output-given" and prob.method == "theorem4-analysis"
+    np.testing.assert_array_equal(prob.K, [[-2.0]])
+    cert = _design(raw=raw)
+    assert cert["controller"]["K"] == [[-2.0]]
+    # x' = a x + sat(-2x): from |x0| < 1 at a = 1 it returns; the certified h stays below 1
+    assert 0.2 < cert["problem"]["initial"]["h"] < 1.0
+    assert lmisafe.problem_from_dict(prob.to_dict()).to_dict()["controller"] == {"K": [[-2.0]]}

@@ -216,5 +216,6 @@ for _name, _title, _requires, _label, _gain, _rank in (
             variables=VARIABLES,
             time=DISCRETE,
             alpha_varying=True,
+            structures=("state", "output-given") if _gain == GIVEN else ("state",),
         )
     )

@@ -275,3 +275,9 @@ def test_a_given_static_output_gain_is_analysed_as_k_c() -> None:
     # x' = a x + sat(-2x): from |x0| < 1 at a = 1 it returns; the certified h stays below 1
     assert 0.2 < cert["problem"]["initial"]["h"] < 1.0
     assert lmisafe.problem_from_dict(prob.to_dict()).to_dict()["controller"] == {"K": [[-2.0]]}
+
+
+def test_discretize_refuses_a_continuous_controller(tmp_path) -> None:
+    r = runner.invoke(app, ["discretize", PI, "--step", "0.05", "-o", str(tmp_path / "d.yaml")])
+    assert r.exit_code == 2 and "controller.dynamic" in r.output
+    assert not (tmp_path / "d.yaml").exists()

@@ -173,6 +173,13 @@ def _check(problem: Problem, step: float, refine: int, samples: int, seed: int) 
 
     if problem.discrete:
         raise fail("time.kind", "continuous (a model to discretize)", "discrete")
+    if problem.loop is not None and problem.loop.dynamic is not None:
+        raise fail(
+            "controller.dynamic",
+            "a plant without a dynamic controller (discretize the plant, then give the "
+            "controller's discrete-time form: how it is discretized is a design choice)",
+            "a continuous-time controller",
+        )
     if not (isinstance(step, int | float) and math.isfinite(step) and 0 < step <= MAGNITUDE):
         raise InputError("", field="--step", expected="a number T > 0", found=repr(step))
     if isinstance(refine, bool) or not isinstance(refine, int) or not 1 <= refine <= MAX_REFINE:

@@ -33,64 +33,21 @@ ch. 7.  Lacerda & Silva, Theorem 4, Lemma 1.
 
 from __future__ import annotations
 
-from functools import partial
-
-from lmisafe.methods import (
-    CONTINUOUS,
-    DISCRETE,
-    GIVEN,
-    USES,
-    Field,
-    Method,
-    dt_theorem4,
-    register,
-    theorem4,
-)
-from lmisafe.methods.claims import CONVERGES, over_alpha
-from lmisafe.methods.containment import SET_MONOTONE, common_w_size
-from lmisafe.methods.theorem4 import EXACT_FIELDS, VARIABLES
+from lmisafe.methods import Field
+from lmisafe.methods.containment import SET_MONOTONE
+from lmisafe.methods.dynamic_analysis import register_loop_methods
+from lmisafe.methods.theorem4 import EXACT_FIELDS
 
 #: E_aw = [0; Ec] (n_x + n_c) x n_u, mapped like an input matrix B (x, u*).
 FIELDS = {**EXACT_FIELDS, "E_aw": Field("controller.E_aw", ("nx", "nu"), units=("x", "u*"))}
 
-
-def certified(formulation: str, vertices: int, time: str = "t") -> str:
-    """The claim of a valid certificate (the module docstring); ``time`` ``k`` for the
-    discrete-time loop (the barrier's decrease per step, (dt-26))."""
-    return (
-        f"With the anti-windup gain Ec of the certificate, for every plant state x0 in I "
-        f"with the controller at rest (xc(0) = 0) {over_alpha(vertices, True, time)}, the "
-        f"saturated loop stays in B = E(P, 1) in (x, xc) {CONVERGES}; the plant part of B "
-        "lies in S and B ⊆ D_u (27), where the sector condition (9) holds."
-    )
-
-
-for _name, _mod, _time, _words in (
-    ("anti-windup", theorem4, CONTINUOUS, ""),
-    ("dt-anti-windup", dt_theorem4, DISCRETE, "discrete time, (dt-26): "),
-):
-    register(
-        Method(
-            _name,
-            _words
-            + "Static anti-windup synthesis (Gomes da Silva & Tarbouriech 2005), Theorem 4's LMIs",
-            FIELDS,
-            _mod.conditions,
-            _mod.formulate,
-            certified if _time == CONTINUOUS else partial(certified, time="k"),
-            objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
-            formulations=("exact",),
-            polyhedral_sets=True,
-            problem_requires=("saturation", "controller", "anti_windup"),
-            label="anti-windup",
-            gain=GIVEN,
-            saturation=USES,
-            default_rank=0,
-            monotone=dict(SET_MONOTONE),
-            monotone_formulations=("exact",),
-            solver_size=common_w_size if _time == CONTINUOUS else dt_theorem4.solver_size,
-            variables=VARIABLES,
-            time=_time,
-            structures=("anti-windup",),
-        )
-    )
+register_loop_methods(
+    "anti-windup",
+    "Static anti-windup synthesis (Gomes da Silva & Tarbouriech 2005), Theorem 4's LMIs",
+    FIELDS,
+    structure="anti-windup",
+    label="anti-windup",
+    requires=("saturation", "controller", "anti_windup"),
+    monotone=dict(SET_MONOTONE),
+    gain="With the anti-windup gain Ec of the certificate: ",
+)

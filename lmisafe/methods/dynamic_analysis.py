@@ -40,6 +40,7 @@ the generalized sector condition).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from functools import partial
 
 from lmisafe.methods import (
@@ -47,6 +48,7 @@ from lmisafe.methods import (
     DISCRETE,
     GIVEN,
     USES,
+    Field,
     Method,
     dt_theorem4,
     register,
@@ -57,43 +59,68 @@ from lmisafe.methods.containment import SET_MONOTONE, U_MAX_MONOTONE, common_w_s
 from lmisafe.methods.theorem4 import EXACT_FIELDS, VARIABLES
 
 
-def certified(formulation: str, vertices: int, time: str = "t") -> str:
+def certified(formulation: str, vertices: int, time: str = "t", gain: str = "") -> str:
     """The claim of a valid certificate (the module docstring); ``time`` ``k`` for the
-    discrete-time loop (the barrier's decrease per step, (dt-26))."""
+    discrete-time loop (the barrier's decrease per step, (dt-26)); ``gain`` a clause on
+    what the certificate designed (the anti-windup gain)."""
     return (
-        f"For every plant state x0 in I with the controller at rest (xc(0) = 0) "
+        f"{gain}For every plant state x0 in I with the controller at rest (xc(0) = 0) "
         f"{over_alpha(vertices, True, time)}, the saturated loop with the given dynamic "
         f"controller stays in B = E(P, 1) in (x, xc) {CONVERGES}; the plant part of B lies "
         "in S and B ⊆ D_u (27), where the sector condition (9) holds."
     )
 
 
-for _name, _mod, _time, _words in (
-    ("dynamic-analysis", theorem4, CONTINUOUS, ""),
-    ("dt-dynamic-analysis", dt_theorem4, DISCRETE, "discrete time, (dt-26): "),
-):
-    register(
-        Method(
-            _name,
-            _words
-            + "Theorem 4's analysis LMIs on the loop with a given dynamic controller (x, xc)",
-            EXACT_FIELDS,
-            _mod.conditions,
-            _mod.formulate,
-            certified if _time == CONTINUOUS else partial(certified, time="k"),
-            objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
-            formulations=("exact",),
-            polyhedral_sets=True,
-            problem_requires=("saturation", "controller"),
-            label="dynamic controller, given",
-            gain=GIVEN,
-            saturation=USES,
-            default_rank=0,
-            monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
-            monotone_formulations=("exact",),
-            solver_size=common_w_size if _time == CONTINUOUS else dt_theorem4.solver_size,
-            variables=VARIABLES,
-            time=_time,
-            structures=("dynamic",),
+def register_loop_methods(
+    name: str,
+    title: str,
+    fields: Mapping[str, Field],
+    *,
+    structure: str,
+    label: str,
+    requires: tuple[str, ...],
+    monotone: Mapping[str, tuple[str, str]],
+    gain: str = "",
+) -> None:
+    """Register ``name`` (continuous time, Theorem 4's (26)) and ``dt-name`` (discrete time,
+    (dt-26)): the common-W analysis of the loop (:mod:`lmisafe.model.loop`) for one
+    controller structure; shared with :mod:`lmisafe.methods.anti_windup`."""
+    for _name, _mod, _time, _words in (
+        (name, theorem4, CONTINUOUS, ""),
+        (f"dt-{name}", dt_theorem4, DISCRETE, "discrete time, (dt-26): "),
+    ):
+        register(
+            Method(
+                _name,
+                _words + title,
+                fields,
+                _mod.conditions,
+                _mod.formulate,
+                partial(certified, time="t" if _time == CONTINUOUS else "k", gain=gain),
+                objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
+                formulations=("exact",),
+                polyhedral_sets=True,
+                problem_requires=requires,
+                label=label,
+                gain=GIVEN,
+                saturation=USES,
+                default_rank=0,
+                monotone=monotone,
+                monotone_formulations=("exact",),
+                solver_size=common_w_size if _time == CONTINUOUS else dt_theorem4.solver_size,
+                variables=VARIABLES,
+                time=_time,
+                structures=(structure,),
+            )
         )
-    )
+
+
+register_loop_methods(
+    "dynamic-analysis",
+    "Theorem 4's analysis LMIs on the loop with a given dynamic controller (x, xc)",
+    EXACT_FIELDS,
+    structure="dynamic",
+    label="dynamic controller, given",
+    requires=("saturation", "controller"),
+    monotone={**SET_MONOTONE, **U_MAX_MONOTONE},
+)

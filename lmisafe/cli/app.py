@@ -597,6 +597,56 @@ def discretize(
             err.print(f"discrete problem written to {escape(str(out))}")
 
 
+@app.command("import")
+def import_(
+    mat: Annotated[
+        Path,
+        typer.Option(
+            "--mat",
+            help="MATLAB .mat file: A(:,:,i), B(:,:,i), h, s [, H, S, u_max, states_names, "
+            "inputs_names, time_kind, time_step, method, formulation] (what export --mat writes).",
+        ),
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Problem YAML file to write.")],
+    name: Annotated[
+        str | None, typer.Option(help="The problem's name (default: the file's stem).")
+    ] = None,
+    gain: Annotated[
+        bool,
+        typer.Option(
+            "--gain",
+            help="Also read K as controller.K: the problem analyses that gain (problem P1).",
+        ),
+    ] = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Import a problem from a MATLAB .mat file (the inverse of export --mat;
+    lmisafe.model.matfile).
+
+    Exit 0 written, 2 bad input.
+    """
+    with guarded():
+        from lmisafe.checking.certificate import atomic_write_text, check_output_dir
+        from lmisafe.model.loading import problem_text
+        from lmisafe.model.matfile import read_mat_problem
+
+        check_output_dir(out)
+        if Path(out).resolve() == Path(mat).resolve():
+            raise InputError(
+                "",
+                source="import",
+                field="--out",
+                expected="a file other than --mat",
+                found=str(out),
+            )
+        data = read_mat_problem(mat, name=name, gain=gain)
+        atomic_write_text(
+            out, problem_text(data, [f"imported from {Path(mat).name} by lmisafe import --mat"])
+        )
+        if not quiet:
+            err.print(f"problem written to {escape(str(out))}")
+
+
 @app.command()
 def study(
     file: Annotated[Path, typer.Argument(help="YAML study file (README: Studies).")],

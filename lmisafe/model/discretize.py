@@ -330,7 +330,6 @@ def discretize(
 def problem_yaml(data: dict[str, Any], report: DiscretizeReport) -> str:
     """The discrete problem file's text: the report as a comment, then the mapping (floats
     written by ``repr``, so the file re-reads to the same binary numbers)."""
-    import yaml
+    from lmisafe.model.loading import problem_text
 
-    head = "".join(f"# {line}\n" for line in report.lines())
-    return head + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
+    return problem_text(data, report.lines())

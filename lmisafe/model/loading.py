@@ -37,7 +37,7 @@ from lmisafe.model.problem import (
     TimeModel,
 )
 
-__all__ = ["build_problem", "read_problem", "read_problem_dict", "safe_loader"]
+__all__ = ["build_problem", "problem_text", "read_problem", "read_problem_dict", "safe_loader"]
 
 
 #: libyaml's safe loader when PyYAML has it (the same safe constructor, ~100x faster on large
@@ -78,6 +78,16 @@ def safe_loader() -> Any:
 
 
 _LOADER: Any = None
+
+
+def problem_text(data: Mapping[str, Any], comments: Sequence[str] = ()) -> str:
+    """A problem mapping as the text of a problem file: ``comments`` as ``#`` lines, then
+    the mapping in YAML (floats written by ``repr``, so the file re-reads to the same binary
+    numbers; short lists on one line)."""
+    import yaml
+
+    head = "".join(f"# {line}\n" for line in comments)
+    return head + yaml.safe_dump(dict(data), sort_keys=False, default_flow_style=None, width=100)
 
 
 # --------------------------------------------------------------------------- readers

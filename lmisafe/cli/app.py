@@ -597,6 +597,57 @@ def discretize(
             err.print(f"discrete problem written to {escape(str(out))}")
 
 
+@app.command()
+def examples(
+    names: Annotated[
+        list[str] | None,
+        typer.Argument(help="Examples to copy (default: all), e.g. example2 studies/conservatism."),
+    ] = None,
+    copy: Annotated[
+        Path | None,
+        typer.Option("--copy", "-c", help="Copy the examples into this directory (created)."),
+    ] = None,
+    force: Annotated[bool, typer.Option(help="Overwrite files that exist in --copy.")] = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """List the example problems shipped with lmisafe, or copy them (--copy DIR) to start from.
+
+    Exit 0 listed or copied, 2 bad input (an unknown name, a file that exists).
+    """
+    with guarded(json_out):
+        from lmisafe.model.bundled import bundled_examples, copy_examples
+
+        if copy is None:
+            if names:
+                raise InputError(
+                    "",
+                    source="examples",
+                    field="NAME",
+                    expected="--copy DIR with names",
+                    found=" ".join(names),
+                )
+            found = bundled_examples()
+            if json_out:
+                emit_json({"status": "listed", "examples": [e.to_dict() for e in found]})
+                return
+            from rich.table import Table
+
+            table = Table("name", "kind", "what", box=None, pad_edge=False)
+            for e in found:
+                table.add_row(e.name, e.kind, escape(e.summary))
+            out_console().print(table)
+            if not quiet:
+                err.print("copy with: lmisafe examples --copy DIR [NAME...]")
+            return
+        files = copy_examples(copy, list(names or []), force=force)
+        if json_out:
+            emit_json({"status": "copied", "files": [str(f) for f in files]})
+        elif not quiet:
+            for f in files:
+                err.print(f"wrote {escape(str(f))}")
+
+
 @app.command("import")
 def import_(
     mat: Annotated[

@@ -73,7 +73,7 @@ clean:
 # The documentation site (MkDocs + Material; the API reference from the docstrings by
 # mkdocstrings) into site/, warnings as errors.
 docs: $(STAMP)
-	$(BIN)/mkdocs build --strict --quiet --site-dir site
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir site
 
 # The tutorials (jupytext sources docs/tutorials/*.py) executed as notebooks into
 # build/tutorials/ (the .ipynb with outputs, and each one's closing figure).

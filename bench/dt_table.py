@@ -1,4 +1,4 @@
-"""The discrete-time table of docs/guide.md (issue 18; ``make dt-table``).
+"""The discrete-time table of docs/methods/discrete.md (issue 18; ``make dt-table``).
 
 Example 1 and Example 2 are discretized by ``lmisafe discretize`` (ZOH per vertex,
 :func:`lmisafe.model.discretize.discretize`) at T = 0.2, 0.1, 0.05, 0.01, and the largest
@@ -7,7 +7,8 @@ certifiable h (``max-h``) is found with the common-W ``dt-theorem4``, the dilate
 (exact formulation) and, for the dilated column, the continuous ``pd-dilated``.  Every
 number comes from a certificate that passed the float check of the design pipeline and
 ``verify --exact``.  The table replaces the text
-between ``<!-- dt-table:begin -->`` and ``<!-- dt-table:end -->`` in docs/guide.md (``--print``:
+between ``<!-- dt-table:begin -->`` and ``<!-- dt-table:end -->`` in
+docs/methods/discrete.md (``--print``:
 stdout only).
 """
 
@@ -100,10 +101,10 @@ def main(argv: list[str]) -> int:
     if "--print" in argv:
         print(text, end="")
         return 0
-    readme = ROOT / "docs" / "guide.md"
+    readme = ROOT / "docs" / "methods" / "discrete.md"
     old = readme.read_text(encoding="utf-8")
     if BEGIN not in old or END not in old:
-        print(f"docs/guide.md has no {BEGIN} ... {END} markers", file=sys.stderr)
+        print(f"docs/methods/discrete.md has no {BEGIN} ... {END} markers", file=sys.stderr)
         return 2
     head, rest = old.split(BEGIN, 1)
     _old, tail = rest.split(END, 1)

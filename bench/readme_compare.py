@@ -1,8 +1,9 @@
-"""Regenerate the comparison table in docs/guide.md (``make compare-table``).
+"""Regenerate the comparison table in docs/methods/index.md (``make compare-table``).
 
 Runs :func:`lmisafe.studies.compare.compare` on the bundled examples (and Example 1 with s = 4, the
 case where the paper's sigma1 = 1 loses most) and replaces the text between the markers
-``<!-- compare:begin -->`` and ``<!-- compare:end -->`` in docs/guide.md.  Times are wall-clock
+``<!-- compare:begin -->`` and ``<!-- compare:end -->`` in docs/methods/index.md.  Times are
+wall-clock
 on the machine that ran it.
 """
 
@@ -31,10 +32,10 @@ def main() -> int:
         problem = lmisafe.load_problem(ROOT / path, overrides)
         title = f"{path}" + (f" --set {' '.join(overrides)}" if overrides else "")
         parts.append(to_markdown(compare(problem), f"lmisafe compare {title}"))
-    readme = ROOT / "docs" / "guide.md"
+    readme = ROOT / "docs" / "methods" / "index.md"
     text = readme.read_text(encoding="utf-8")
     if BEGIN not in text or END not in text:
-        print(f"docs/guide.md has no {BEGIN} ... {END} markers", file=sys.stderr)
+        print(f"docs/methods/index.md has no {BEGIN} ... {END} markers", file=sys.stderr)
         return 2
     head, rest = text.split(BEGIN, 1)
     _old, tail = rest.split(END, 1)

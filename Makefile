@@ -71,8 +71,10 @@ clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache example2.cert.json site build dist
 
 # The documentation site (MkDocs + Material; the API reference from the docstrings by
-# mkdocstrings) into site/, warnings as errors.
+# mkdocstrings) into site/, warnings as errors; the tutorials are executed first (their pages,
+# docs/tutorials/executed/, are generated, not committed), so CI runs them once, here.
 docs: $(STAMP)
+	$(BIN)/python docs/tutorials/run.py --out build/tutorials --markdown docs/tutorials/executed
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --quiet --site-dir site
 
 # The tutorials (jupytext sources docs/tutorials/*.py) executed as notebooks into

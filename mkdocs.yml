@@ -38,7 +38,11 @@ nav:
   - Home: index.md
   - Install: install.md
   - Walkthrough: walkthrough.md
-  - Tutorials: tutorials.md
+  - Tutorials:
+      - tutorials.md
+      - The paper's examples: tutorials/executed/paper_examples.md
+      - A plant of your own: tutorials/executed/own_plant.md
+      - A study: tutorials/executed/study.md
   - Reference:
       - Command line: usage.md
       - Problem file: problem-file.md

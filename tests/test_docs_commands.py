@@ -148,3 +148,16 @@ def test_every_method_is_in_the_methods_overview() -> None:
     table = text.split("| method | time |", 1)[1].split("\n\n", 1)[0]
     missing = [m.name for m in all_methods() if f"| `{m.name}` |" not in table]
     assert not missing, f"docs/methods/index.md's overview lacks {missing}"
+
+
+def test_exit_annotation() -> None:
+    """``CMD  # exit N`` passes exactly when CMD exits N; other lines must succeed."""
+
+    def rc(text: str) -> int:
+        block = Block("x.md", 1, text)
+        return subprocess.run(["bash", "-e", "-o", "pipefail", "-c", script(block)]).returncode
+
+    assert rc("sh -c 'exit 3'   # exit 3\necho ok\n") == 0
+    assert rc("sh -c 'exit 1'   # exit 3\n") == 97
+    assert rc("true   # exit 1\n") == 97
+    assert rc("false\necho never\n") == 1

@@ -14,14 +14,21 @@ import lmisafe
 from lmisafe.checking.export import to_mat_dict
 from lmisafe.cli.app import app
 from lmisafe.errors import InputError
+from lmisafe.model.bundled import bundled_examples
 from lmisafe.model.loading import problem_text, read_problem_dict
 from lmisafe.model.matfile import mat_problem_dict, read_mat, read_mat_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 runner = CliRunner()
 
-# every bundled problem whose sets are ellipsoids (what export --mat writes: H, h, S, s)
-ROUND_TRIP = ["example1", "example2", "example1-dt", "example2-analysis", "cartpole", "nominal"]
+# every bundled problem but a loop's (its output and controller sections are not in the .mat)
+ROUND_TRIP = [
+    e.name
+    for e in bundled_examples()
+    if e.kind == "problem"
+    and "output" not in (d := read_problem_dict(e.path))
+    and "dynamic" not in (d.get("controller") or {})
+]
 
 
 def _same_problem(a: lmisafe.Problem, b: lmisafe.Problem) -> None:
@@ -30,7 +37,13 @@ def _same_problem(a: lmisafe.Problem, b: lmisafe.Problem) -> None:
         np.testing.assert_array_equal(x, y)  # binary-equal: the .mat holds doubles
     np.testing.assert_array_equal(a.H, b.H)
     np.testing.assert_array_equal(a.S, b.S)
-    assert (a.h, a.s) == (b.h, b.s)
+    assert (a.h, a.s, a.S_given) == (b.h, b.s, b.S_given)
+    assert (a.initial_polytope is None) == (b.initial_polytope is None)
+    if a.initial_polytope is not None:
+        assert a.initial_polytope.to_dict() == b.initial_polytope.to_dict()
+    assert (a.safe_faces is None) == (b.safe_faces is None)
+    if a.safe_faces is not None:
+        assert a.safe_faces.to_dict() == b.safe_faces.to_dict()
     if a.u_max is None:
         assert b.u_max is None
     else:
@@ -120,6 +133,11 @@ def test_vertices_as_pages() -> None:
     [
         ({"B": np.ones((2, 1)), "h": 1.0, "s": 1.0}, "A", "a variable A"),
         ({"A": np.eye(2), "B": np.ones((2, 1)), "s": 1.0}, "h", "a variable h"),
+        (
+            {"A": np.eye(2), "B": np.ones((2, 1)), "h": 1.0, "safe_F": np.eye(2)},
+            "safe_g",
+            "safe_F and safe_g together",
+        ),
         (
             {"A": np.ones((2, 2, 3)), "B": np.ones((2, 1, 2)), "h": 1.0, "s": 1.0},
             "B",

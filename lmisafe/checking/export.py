@@ -5,7 +5,8 @@ Conventions.  MATLAB variables are the certificate's field names (``K``, ``P``, 
 ``G``, ``T``, ``W``...; a name used by two sections is prefixed with its section, e.g.
 ``variables_G_slack``); a per-vertex list of matrices (``P_vertices``, the system's ``A``
 and ``B``) becomes an n x m x N array, ``X(:, :, i)`` the i-th vertex, as MATLAB's polytopic
-tools store them; the problem's sets as ``H``, ``h``, ``S``, ``s``, ``u_max``; the method,
+tools store them; the problem's sets as ``H``, ``h``, ``S``, ``s`` (boxes, points and faces as
+``initial_box``, ``initial_vertices``, ``safe_box``, ``safe_F``, ``safe_g``), ``u_max``; the method,
 formulation and the states' and inputs' names as strings and cell arrays.  Nothing here
 verifies: the CLI verifies before it exports.
 """
@@ -51,10 +52,21 @@ def to_mat_dict(cert: Mapping[str, Any]) -> dict[str, Any]:
     verts = prob["system"]["vertices"]
     out["A"] = np.moveaxis(np.asarray([v["A"] for v in verts], dtype=float), 0, 2)
     out["B"] = np.moveaxis(np.asarray([v["B"] for v in verts], dtype=float), 0, 2)
-    out["H"] = np.asarray(prob["initial"]["H"], dtype=float)
-    out["h"] = float(prob["initial"]["h"])
-    out["S"] = np.asarray(prob["safe"]["S"], dtype=float)
-    out["s"] = float(prob["safe"]["s"])
+    # the sets: ellipsoids as H, h, S, s; boxes, points and faces (issue 27) under their
+    # section's name (initial_vertices: one point per row), as lmisafe.model.matfile reads them
+    initial, safe = prob["initial"], prob.get("safe") or {}
+    out["h"] = float(initial["h"])
+    for key, name in (("H", "H"), ("box", "initial_box"), ("vertices", "initial_vertices")):
+        if key in initial:
+            out[name] = np.asarray(initial[key], dtype=float)
+    if "S" in safe:
+        out["S"] = np.asarray(safe["S"], dtype=float)
+        out["s"] = float(safe.get("s", 1.0))
+    if "box" in safe:
+        out["safe_box"] = np.asarray(safe["box"], dtype=float)
+    if "halfspaces" in safe:
+        out["safe_F"] = np.asarray(safe["halfspaces"]["F"], dtype=float)
+        out["safe_g"] = np.asarray(safe["halfspaces"]["g"], dtype=float)
     if prob.get("saturation"):
         out["u_max"] = np.asarray(prob["saturation"]["u_max"], dtype=float)
     out.update(loop_matrices(cert))

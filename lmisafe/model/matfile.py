@@ -8,8 +8,14 @@ Variables read (every other one, e.g. a certificate's ``P`` or ``G``, is ignored
 ``A``, ``B``              the vertices (A_i, B_i) of the polytope (1): ``A(:, :, i)`` is
                           n x n, ``B(:, :, i)`` n x m; a 2-D ``A`` and ``B`` is one vertex
                           (a nominal system, Remark 4).  Required.
-``h``, ``s``              the levels of I = E(H, h) and S = E(S, s).  Required.
-``H``, ``S``              the shapes of I and S (n x n; default the identity).
+``h``                     the level of I (I = E(H, h), or the box / polytope scaled by
+                          sqrt(h)).  Required.
+``H``                     the shape of I = E(H, h) (n x n; default the identity).
+``initial_box``,          I as a box |x_k| <= b_k, or the convex hull of points (one per
+``initial_vertices``      row), instead of ``H``.
+``S``, ``s``              the safe set S = E(S, s) (``s`` defaults to 1).
+``safe_box``,             faces of S: |x_k| <= b_k, F x <= g (with or instead of ``S``; with
+``safe_F``, ``safe_g``    none of the three, S = E(I, s)).
 ``u_max``                 the actuator limits (one per input; absent: no saturation).
 ``K``                     a given gain (m x n), read only when asked (``gain=True``):
                           the problem is then the analysis of that gain (problem P1).
@@ -23,8 +29,9 @@ Variables read (every other one, e.g. a certificate's ``P`` or ``G``, is ignored
 
 The mapping goes through the same validation as a problem file
 (:func:`lmisafe.model.loading.build_problem`), so a wrong shape is an exit-2 error naming the
-``.mat`` file and the field.  Units of states and inputs are not in the ``.mat`` format and
-are not restored.
+``.mat`` file and the field.  Units of states and inputs, the objective and the solver
+settings are not in the ``.mat`` format and are not restored; nor are a loop's output and
+controller sections (``output``, ``controller.dynamic``, ``anti_windup``).
 
 References
 ----------
@@ -53,8 +60,13 @@ PROBLEM_VARIABLES = (
     "B",
     "H",
     "h",
+    "initial_box",
+    "initial_vertices",
     "S",
     "s",
+    "safe_box",
+    "safe_F",
+    "safe_g",
     "u_max",
     "states_names",
     "inputs_names",
@@ -183,7 +195,7 @@ def mat_problem_dict(
         A required variable missing or of the wrong kind (exit 2), naming the file and the
         variable; shapes are checked by :func:`lmisafe.model.loading.build_problem`.
     """
-    for key in ("A", "B", "h", "s") + (("K",) if gain else ()):
+    for key in ("A", "B", "h") + (("K",) if gain else ()):
         if key not in variables:
             raise InputError(
                 "",
@@ -221,10 +233,37 @@ def mat_problem_dict(
             "u_max": _real(variables["u_max"], source, "u_max").reshape(-1).tolist()
         }
     eye = np.eye(n).tolist()
-    H = _real(variables["H"], source, "H").tolist() if "H" in variables else eye
-    S = _real(variables["S"], source, "S").tolist() if "S" in variables else eye
-    out["initial"] = {"H": H, "h": _scalar(variables["h"], source, "h")}
-    out["safe"] = {"S": S, "s": _scalar(variables["s"], source, "s")}
+
+    def real(key: str) -> Any:
+        return _real(variables[key], source, key)
+
+    initial: dict[str, Any] = {}
+    if "initial_box" in variables:
+        initial["box"] = real("initial_box").reshape(-1).tolist()
+    if "initial_vertices" in variables:
+        initial["vertices"] = np.atleast_2d(real("initial_vertices")).tolist()
+    if "H" in variables or not initial:
+        initial["H"] = real("H").tolist() if "H" in variables else eye
+    out["initial"] = initial | {"h": _scalar(variables["h"], source, "h")}
+    safe: dict[str, Any] = {}
+    if "safe_box" in variables:
+        safe["box"] = real("safe_box").reshape(-1).tolist()
+    if "safe_F" in variables or "safe_g" in variables:
+        for key in ("safe_F", "safe_g"):
+            if key not in variables:
+                raise InputError(
+                    "",
+                    source=source,
+                    field=key,
+                    expected="safe_F and safe_g together",
+                    found="only " + ("safe_g" if key == "safe_F" else "safe_F"),
+                )
+        F = np.atleast_2d(real("safe_F"))
+        safe["halfspaces"] = {"F": F.tolist(), "g": real("safe_g").reshape(-1).tolist()}
+    if "S" in variables or "s" in variables or not safe:
+        safe["S"] = real("S").tolist() if "S" in variables else eye
+        safe["s"] = _scalar(variables["s"], source, "s") if "s" in variables else 1.0
+    out["safe"] = safe
     if gain:
         out["controller"] = {"K": np.atleast_2d(_real(variables["K"], source, "K")).tolist()}
     else:

@@ -68,7 +68,7 @@ dt-table: $(STAMP)
 	$(BIN)/python bench/dt_table.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache example2.cert.json site build dist
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache example2.cert.json site build dist docs/tutorials/executed
 
 # The documentation site (MkDocs + Material; the API reference from the docstrings by
 # mkdocstrings) into site/, warnings as errors; the tutorials are executed first (their pages,
@@ -92,7 +92,7 @@ wheel: $(STAMP)
 	$(BIN)/twine check --strict $(WHEEL)/dist/*
 	$(PY) -m venv --without-pip $(WHEEL)/venv
 	$(UV) pip install -q --python $(WHEEL)/venv/bin/python --compile-bytecode -c $(LOCK) $(WHEEL)/dist/*.whl
-	cd $(WHEEL) && env -u PYTHONPATH venv/bin/python -c "import lmisafe; print(lmisafe.__file__)" | grep -q '/venv/'
+	cd $(WHEEL) && env -u PYTHONPATH venv/bin/python -c "import lmisafe, sys; assert lmisafe.__file__.startswith(sys.prefix), lmisafe.__file__"
 	cd $(WHEEL) && env -u PYTHONPATH venv/bin/lmisafe examples --copy ex example2 -q
 	cd $(WHEEL) && env -u PYTHONPATH venv/bin/lmisafe design ex/example2.yaml --out ex2.json -q
 	cd $(WHEEL) && env -u PYTHONPATH venv/bin/lmisafe verify ex2.json --exact --quiet

@@ -21,14 +21,8 @@ from lmisafe.model.matfile import mat_problem_dict, read_mat, read_mat_problem
 ROOT = Path(__file__).resolve().parent.parent
 runner = CliRunner()
 
-# every bundled problem but a loop's (its output and controller sections are not in the .mat)
-ROUND_TRIP = [
-    e.name
-    for e in bundled_examples()
-    if e.kind == "problem"
-    and "output" not in (d := read_problem_dict(e.path))
-    and "dynamic" not in (d.get("controller") or {})
-]
+# every bundled problem (a loop's output and dynamic controller included)
+ROUND_TRIP = [e.name for e in bundled_examples() if e.kind == "problem"]
 
 
 def _same_problem(a: lmisafe.Problem, b: lmisafe.Problem) -> None:
@@ -51,6 +45,9 @@ def _same_problem(a: lmisafe.Problem, b: lmisafe.Problem) -> None:
     assert [s.name for s in a.states] == [s.name for s in b.states]
     assert [s.name for s in a.inputs] == [s.name for s in b.inputs]
     assert (a.time.kind, a.time.step) == (b.time.kind, b.time.step)
+    assert (a.loop is None) == (b.loop is None)
+    if a.loop is not None:
+        assert a.loop.to_dict() == b.loop.to_dict()
 
 
 @pytest.mark.parametrize("name", ROUND_TRIP)
@@ -62,7 +59,7 @@ def test_export_then_import_gives_the_problem_back(name: str, tmp_path: Path) ->
         doc["controller"] = {"K": prob.K.tolist()}
     mat = tmp_path / "p.mat"
     scipy.io.savemat(mat, to_mat_dict(doc), oned_as="column")
-    gain = prob.K is not None
+    gain = prob.K is not None and prob.loop is None
     data = read_mat_problem(mat, gain=gain)
     back = lmisafe.problem_from_dict(data, str(mat))
     _same_problem(prob, back)
@@ -93,6 +90,32 @@ def test_cli_design_export_import_design(tmp_path: Path) -> None:
     k1 = json.loads(cert.read_text())["controller"]["K"]
     k2 = json.loads(cert2.read_text())["controller"]["K"]
     np.testing.assert_allclose(k2, k1, rtol=1e-6)
+
+
+def test_anti_windup_gain_round_trip(tmp_path: Path) -> None:
+    """A designed anti-windup gain Ec: imported as the design problem it came from, or (with
+    --gain) as the loop as implemented, whose analysis certifies the exported Ec."""
+    cert, mat, yml = tmp_path / "aw.json", tmp_path / "aw.mat", tmp_path / "aw.yaml"
+    src = ROOT / "problems" / "pi-windup.yaml"
+    aw = ["--set", "anti_windup={Ec: design}"]
+    res = runner.invoke(app, ["design", str(src), *aw, "-q", "--out", str(cert)])
+    assert res.exit_code == 0, res.output
+    assert runner.invoke(app, ["export", str(cert), "--mat", str(mat), "-q"]).exit_code == 0
+    Ec = scipy.io.loadmat(mat)["Ec"]
+    assert runner.invoke(app, ["import", "--mat", str(mat), "--out", str(yml), "-q"]).exit_code == 0
+    same = lmisafe.load_problem(yml)
+    assert same.method == lmisafe.load_problem(src, [aw[1]]).method
+    assert read_problem_dict(yml)["anti_windup"] == {"Ec": "design"}
+    assert (
+        runner.invoke(
+            app, ["import", "--mat", str(mat), "--out", str(yml), "--gain", "-q"]
+        ).exit_code
+        == 0
+    )
+    given = lmisafe.load_problem(yml)
+    np.testing.assert_array_equal(given.loop.Ec, Ec)
+    assert not given.loop.Ec_design and given.method != same.method
+    assert lmisafe.design(given).feasible  # the exported Ec, analysed
 
 
 def test_matlab_layouts(tmp_path: Path) -> None:
@@ -133,6 +156,11 @@ def test_vertices_as_pages() -> None:
     [
         ({"B": np.ones((2, 1)), "h": 1.0, "s": 1.0}, "A", "a variable A"),
         ({"A": np.eye(2), "B": np.ones((2, 1)), "s": 1.0}, "h", "a variable h"),
+        (
+            {"A": np.eye(2), "B": np.ones((2, 1)), "h": 1.0, "Ac": np.eye(1), "Bc": np.ones(1)},
+            "Cc",
+            "Ac, Bc, Cc and Dc together",
+        ),
         (
             {"A": np.eye(2), "B": np.ones((2, 1)), "h": 1.0, "safe_F": np.eye(2)},
             "safe_g",

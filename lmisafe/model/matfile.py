@@ -19,6 +19,13 @@ Variables read (every other one, e.g. a certificate's ``P`` or ``G``, is ignored
 ``u_max``                 the actuator limits (one per input; absent: no saturation).
 ``K``                     a given gain (m x n), read only when asked (``gain=True``):
                           the problem is then the analysis of that gain (problem P1).
+``C``                     what the plant measures, y = C x (``output.C``).
+``Ac``, ``Bc``,           a given dynamic controller (``controller.dynamic``,
+``Cc``, ``Dc``            :mod:`lmisafe.model.loop`).
+``Ec``                    the anti-windup gain: with ``gain=True`` the given
+                          ``anti_windup.Ec`` (the loop as implemented is analysed), else
+                          ``anti_windup: {Ec: design}`` (a .mat file does not say whether
+                          Ec was designed or given; the method does).
 ``states_names``,         cell arrays (or char rows) of the states' and inputs' names.
 ``inputs_names``
 ``time_kind``,            ``'continuous'`` (default), ``'discrete'`` or ``'sampled'``, and
@@ -30,8 +37,7 @@ Variables read (every other one, e.g. a certificate's ``P`` or ``G``, is ignored
 The mapping goes through the same validation as a problem file
 (:func:`lmisafe.model.loading.build_problem`), so a wrong shape is an exit-2 error naming the
 ``.mat`` file and the field.  Units of states and inputs, the objective and the solver
-settings are not in the ``.mat`` format and are not restored; nor are a loop's output and
-controller sections (``output``, ``controller.dynamic``, ``anti_windup``).
+settings are not in the ``.mat`` format and are not restored.
 
 References
 ----------
@@ -74,6 +80,12 @@ PROBLEM_VARIABLES = (
     "time_step",
     "method",
     "formulation",
+    "C",
+    "Ac",
+    "Bc",
+    "Cc",
+    "Dc",
+    "Ec",
 )
 
 
@@ -186,8 +198,9 @@ def mat_problem_dict(
     name : str, optional
         The problem's name (default: the file's stem).
     gain : bool
-        Also read ``K`` as ``controller.K`` (the analysis of that gain, problem P1) and leave
-        the method to the registry's default rule.
+        Read the gains as given: ``K`` as ``controller.K`` (the analysis of that gain,
+        problem P1; with a dynamic controller, ``Ec`` as the given ``anti_windup.Ec``), and
+        leave the method to the registry's default rule.
 
     Raises
     ------
@@ -195,7 +208,8 @@ def mat_problem_dict(
         A required variable missing or of the wrong kind (exit 2), naming the file and the
         variable; shapes are checked by :func:`lmisafe.model.loading.build_problem`.
     """
-    for key in ("A", "B", "h") + (("K",) if gain else ()):
+    dynamic_given = "Ac" in variables
+    for key in ("A", "B", "h") + (("K",) if gain and not dynamic_given else ()):
         if key not in variables:
             raise InputError(
                 "",
@@ -264,9 +278,26 @@ def mat_problem_dict(
         safe["S"] = real("S").tolist() if "S" in variables else eye
         safe["s"] = _scalar(variables["s"], source, "s") if "s" in variables else 1.0
     out["safe"] = safe
-    if gain:
+    if "C" in variables:
+        out["output"] = {"C": np.atleast_2d(real("C")).tolist()}
+    dynamic = [key for key in ("Ac", "Bc", "Cc", "Dc") if key in variables]
+    if dynamic:
+        missing = [key for key in ("Ac", "Bc", "Cc", "Dc") if key not in variables]
+        if missing:
+            raise InputError(
+                "",
+                source=source,
+                field=missing[0],
+                expected="Ac, Bc, Cc and Dc together (a dynamic controller)",
+                found="only " + ", ".join(dynamic),
+            )
+        out["controller"] = {"dynamic": {k: np.atleast_2d(real(k)).tolist() for k in dynamic}}
+        if "Ec" in variables:
+            Ec = np.atleast_2d(real("Ec")).tolist()
+            out["anti_windup"] = {"Ec": Ec if gain else "design"}
+    if gain and not dynamic:
         out["controller"] = {"K": np.atleast_2d(_real(variables["K"], source, "K")).tolist()}
-    else:
+    if not gain:
         design = {}
         for key in ("method", "formulation"):
             text = _text(variables[key], source, key) if key in variables else ""

@@ -654,8 +654,9 @@ def import_(
         Path,
         typer.Option(
             "--mat",
-            help="MATLAB .mat file: A(:,:,i), B(:,:,i), h, s [, H, S, u_max, states_names, "
-            "inputs_names, time_kind, time_step, method, formulation] (what export --mat writes).",
+            help="MATLAB .mat file: A(:,:,i), B(:,:,i), h [, H, S, s, the sets' boxes and "
+            "faces, u_max, states_names, inputs_names, time_kind, time_step, method, "
+            "formulation, C, Ac..Dc, Ec] (what export --mat writes).",
         ),
     ],
     out: Annotated[Path, typer.Option("--out", "-o", help="Problem YAML file to write.")],
@@ -666,7 +667,8 @@ def import_(
         bool,
         typer.Option(
             "--gain",
-            help="Also read K as controller.K: the problem analyses that gain (problem P1).",
+            help="Read the gains as given (K as controller.K, Ec as anti_windup.Ec): the "
+            "problem analyses them (problem P1).",
         ),
     ] = False,
     quiet: QuietOpt = False,

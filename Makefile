@@ -84,14 +84,16 @@ tutorials: $(STAMP)
 
 # The wheel and the sdist (built without isolation by the locked hatchling), twine's
 # metadata check, then a fresh venv with only the wheel and its dependencies at the lock's
-# versions (the lock as constraints) copies a bundled example, designs and verifies it.
+# versions (the lock as constraints, its hashes checked) copies a bundled example, designs and
+# verifies it. No --compile-bytecode there: compiling every package costs more (140 s against
+# 23 s for the target, measured under load 8) than the three processes compiling what they import.
 WHEEL := build/wheel
 wheel: $(STAMP)
 	rm -rf $(WHEEL) && mkdir -p $(WHEEL)
 	$(BIN)/python -m build --no-isolation --outdir $(WHEEL)/dist . >$(WHEEL)/build.log 2>&1 || (cat $(WHEEL)/build.log; exit 1)
 	$(BIN)/twine check --strict $(WHEEL)/dist/*
 	$(PY) -m venv --without-pip $(WHEEL)/venv
-	$(UV) pip install -q --python $(WHEEL)/venv/bin/python --compile-bytecode -c $(LOCK) $(WHEEL)/dist/*.whl
+	$(UV) pip install -q --python $(WHEEL)/venv/bin/python -c $(LOCK) $(WHEEL)/dist/*.whl
 	cd $(WHEEL) && env -u PYTHONPATH venv/bin/python -c "import lmisafe, sys; assert lmisafe.__file__.startswith(sys.prefix), lmisafe.__file__"
 	cd $(WHEEL) && env -u PYTHONPATH venv/bin/lmisafe examples --copy ex example2 -q
 	cd $(WHEEL) && env -u PYTHONPATH venv/bin/lmisafe design ex/example2.yaml --out ex2.json -q

@@ -598,6 +598,109 @@ def discretize(
 
 
 @app.command()
+def examples(
+    names: Annotated[
+        list[str] | None,
+        typer.Argument(help="Examples to copy (default: all), e.g. example2 studies/conservatism."),
+    ] = None,
+    copy: Annotated[
+        Path | None,
+        typer.Option("--copy", "-c", help="Copy the examples into this directory (created)."),
+    ] = None,
+    force: Annotated[bool, typer.Option(help="Overwrite files that exist in --copy.")] = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """List the example problems shipped with lmisafe, or copy them (--copy DIR) to start from.
+
+    Exit 0 listed or copied, 2 bad input (an unknown name, a file that exists).
+    """
+    with guarded(json_out):
+        from lmisafe.model.bundled import bundled_examples, copy_examples
+
+        if copy is None:
+            if names:
+                raise InputError(
+                    "",
+                    source="examples",
+                    field="NAME",
+                    expected="--copy DIR with names",
+                    found=" ".join(names),
+                )
+            found = bundled_examples()
+            if json_out:
+                emit_json({"status": "listed", "examples": [e.to_dict() for e in found]})
+                return
+            from rich.table import Table
+
+            table = Table("name", "kind", "what", box=None, pad_edge=False)
+            for e in found:
+                table.add_row(e.name, e.kind, escape(e.summary))
+            out_console().print(table)
+            if not quiet:
+                err.print("copy with: lmisafe examples --copy DIR [NAME...]")
+            return
+        files = copy_examples(copy, list(names or []), force=force)
+        if json_out:
+            emit_json({"status": "copied", "files": [str(f) for f in files]})
+        elif not quiet:
+            for f in files:
+                err.print(f"wrote {escape(str(f))}")
+
+
+@app.command("import")
+def import_(
+    mat: Annotated[
+        Path,
+        typer.Option(
+            "--mat",
+            help="MATLAB .mat file: A(:,:,i), B(:,:,i), h [, H, S, s, the sets' boxes and "
+            "faces, u_max, states_names, inputs_names, time_kind, time_step, method, "
+            "formulation, C, Ac..Dc, Ec] (what export --mat writes).",
+        ),
+    ],
+    out: Annotated[Path, typer.Option("--out", "-o", help="Problem YAML file to write.")],
+    name: Annotated[
+        str | None, typer.Option(help="The problem's name (default: the file's stem).")
+    ] = None,
+    gain: Annotated[
+        bool,
+        typer.Option(
+            "--gain",
+            help="Read the gains as given (K as controller.K, Ec as anti_windup.Ec): the "
+            "problem analyses them (problem P1).",
+        ),
+    ] = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Import a problem from a MATLAB .mat file (the inverse of export --mat;
+    lmisafe.model.matfile).
+
+    Exit 0 written, 2 bad input.
+    """
+    with guarded():
+        from lmisafe.checking.certificate import atomic_write_text, check_output_dir
+        from lmisafe.model.loading import problem_text
+        from lmisafe.model.matfile import read_mat_problem
+
+        check_output_dir(out)
+        if Path(out).resolve() == Path(mat).resolve():
+            raise InputError(
+                "",
+                source="import",
+                field="--out",
+                expected="a file other than --mat",
+                found=str(out),
+            )
+        data = read_mat_problem(mat, name=name, gain=gain)
+        atomic_write_text(
+            out, problem_text(data, [f"imported from {Path(mat).name} by lmisafe import --mat"])
+        )
+        if not quiet:
+            err.print(f"problem written to {escape(str(out))}")
+
+
+@app.command()
 def study(
     file: Annotated[Path, typer.Argument(help="YAML study file (README: Studies).")],
     scheduler: Annotated[

@@ -281,3 +281,105 @@ def test_discretize_refuses_a_continuous_controller(tmp_path) -> None:
     r = runner.invoke(app, ["discretize", PI, "--step", "0.05", "-o", str(tmp_path / "d.yaml")])
     assert r.exit_code == 2 and "controller.dynamic" in r.output
     assert not (tmp_path / "d.yaml").exists()
+
+
+def test_a_stray_anti_windup_gain_is_never_read(plain: dict, tmp_path) -> None:
+    """Review fix: controller.E_aw added to a dynamic-analysis certificate is not what
+    verify checked (the method declares no E_aw), so simulate and export must not use it."""
+    forged = copy.deepcopy(plain)
+    forged["controller"]["E_aw"] = [[0.0], [5.0]]
+    loop = closed_loop_from_certificate(forged)
+    np.testing.assert_array_equal(
+        loop.problem.A[1], closed_loop_from_certificate(plain).problem.A[1]
+    )
+    from lmisafe.checking.export import to_mat_dict
+
+    assert "Ec" not in to_mat_dict(forged)
+
+
+def test_python_control_realization_keeps_the_callers_controller_state() -> None:
+    """Review fix: in the negative-feedback convention the controller's input is negated
+    (e = -y), not its state, so a given Ec acts on the caller's xc: the loop simulated in
+    the caller's own realization (xc' = Ak xc + Bk e + Ec (sat(u) - u), u = Ck xc + Dk e)
+    from a certified start stays in S."""
+    control = pytest.importorskip("control")
+    plants = [control.ss([[a]], [[1.0]], [[1.0]], [[0.0]]) for a in (0.5, 1.0)]
+    pi = control.ss(control.tf([4.75, 5.0], [1.0, 0.0]))
+    designed = lmisafe.design(
+        lmisafe.from_statespace(
+            plants,
+            controller=pi,
+            anti_windup="design",
+            u_max=1.0,
+            h=0.1,
+            s=4.0,
+            design={"objective": "max-h"},
+        )
+    )
+    assert designed.feasible
+    Ec = np.asarray(designed.certificate["controller"]["E_aw"])[1:, :]
+    given = lmisafe.design(
+        lmisafe.from_statespace(
+            plants,
+            controller=pi,
+            anti_windup=Ec.tolist(),
+            u_max=1.0,
+            h=0.1,
+            s=4.0,
+            design={"objective": "max-h"},
+        )
+    )
+    assert given.feasible
+    h = given.certificate["problem"]["initial"]["h"]
+    Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (pi.A, pi.B, pi.C, pi.D))
+    from scipy.integrate import solve_ivp
+
+    def rhs(_t: float, z: np.ndarray) -> np.ndarray:
+        x, xc = z[:1], z[1:]
+        e = -x
+        u = Ck @ xc + Dk @ e
+        su = np.clip(u, -1.0, 1.0)
+        return np.concatenate([1.0 * x + su, Ak @ xc + Bk @ e + Ec @ (su - u)])
+
+    sol = solve_ivp(
+        rhs, (0.0, 40.0), [0.99 * np.sqrt(h), 0.0, 0.0][: 1 + Ak.shape[0]], rtol=1e-9, atol=1e-12
+    )
+    assert np.max(np.abs(sol.y[0])) < 2.0 and abs(sol.y[0, -1]) < 1e-2
+    with pytest.raises(InputError, match="both K and controller"):
+        lmisafe.from_statespace(plants, controller=pi, K=[[1.0]], h=0.1, s=1.0)
+
+
+def test_plot_with_controller_states_on_both_axes(tmp_path) -> None:
+    res = lmisafe.design(lmisafe.load_problem("problems/example2-observer.yaml"))
+    assert res.feasible
+    path = tmp_path / "obs.json"
+    path.write_text(json.dumps(res.certificate))
+    for dims in ("3,4", "1,3"):
+        r = runner.invoke(app, ["plot", str(path), "--dims", dims, "-o", str(tmp_path / "o.png")])
+        assert r.exit_code == 0, r.output
+
+
+def test_objectives_and_measures_do_not_depend_on_the_controllers_coordinates() -> None:
+    """max-trace of a loop maximizes the plant's projection of B (trace W_11): the same
+    optimum when the controller's state is written in other coordinates xc -> M xc."""
+    with open("problems/example2-observer.yaml") as fh:
+        raw = yaml.safe_load(fh)
+    raw["design"] = {"objective": "max-trace"}
+    raw["initial"]["h"] = 0.05
+    a = lmisafe.design(lmisafe.problem_from_dict(copy.deepcopy(raw)))
+    d = raw["controller"]["dynamic"]
+    M = np.array([[1.0, 1.0], [0.0, 1000.0]])
+    Mi = np.linalg.inv(M)
+    d["Ac"] = (M @ np.array(d["Ac"]) @ Mi).tolist()
+    d["Bc"] = (M @ np.array(d["Bc"])).tolist()
+    d["Cc"] = (np.array(d["Cc"]) @ Mi).tolist()
+    b = lmisafe.design(lmisafe.problem_from_dict(raw))
+    assert a.feasible and b.feasible
+    from lmisafe.checking.certificate import Certificate
+
+    ma, mb = (
+        Certificate.of(a.certificate).barrier_measures(),
+        Certificate.of(b.certificate).barrier_measures(),
+    )
+    assert ma["trace_B"] == pytest.approx(mb["trace_B"], rel=1e-3)
+    assert ma["volume_ratio"] == pytest.approx(mb["volume_ratio"], rel=1e-3)

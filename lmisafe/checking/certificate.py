@@ -582,7 +582,9 @@ class Certificate:
 
         Returns ``trace_W`` (trace P^-1, the paper's objective), ``trace_B`` =
         trace (P/p)^-1, ``logdet_B`` = log det (P/p)^-1, ``h`` (the initial level) and
-        ``volume_ratio`` = vol(B) / vol(S).
+        ``volume_ratio`` = vol(B) / vol(S).  For a loop with controller states, B's
+        projection on the plant's states, E((W_11)^-1, p) (the sets' space; independent of
+        the controller's coordinates).
         """
         from lmisafe.model.sets import volume
 
@@ -590,8 +592,12 @@ class Certificate:
         p = self.number("barrier.p")
         W = np.linalg.inv(P)
         W = (W + W.T) / 2
-        _sign, logdet = np.linalg.slogdet(p * W)
         S = np.asarray(self.lookup("problem.safe.S"), dtype=float)
+        n = S.shape[0]
+        if n < W.shape[0]:  # a loop (lmisafe.model.loop): B's projection on the plant's states
+            W = W[:n, :n]
+            P = np.linalg.inv(W)
+        _sign, logdet = np.linalg.slogdet(p * W)
         return {
             "trace_W": float(np.trace(W)),
             "trace_B": float(p * np.trace(W)),

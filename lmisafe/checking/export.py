@@ -98,8 +98,9 @@ def loop_matrices(cert: Mapping[str, Any]) -> dict[str, np.ndarray]:
         for key in ("Ac", "Bc", "Cc", "Dc"):
             if dyn.get(key) is not None:
                 out[key] = np.asarray(dyn[key], dtype=float)
-        E = (cert.get("controller") or {}).get("E_aw")
         given = (prob.get("anti_windup") or {}).get("Ec")
+        # the designed gain (verify checks E_aw only when the problem asks for one)
+        E = (cert.get("controller") or {}).get("E_aw") if given == "design" else None
         if E is not None:
             n = len(prob["system"]["vertices"][0]["A"])
             out["Ec"] = np.asarray(E, dtype=float)[n:, :]

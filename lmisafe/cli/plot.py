@@ -420,7 +420,7 @@ def plot_certificates(
     # when it is not so large that B would be a dot (zoom).
     pts = np.concatenate(extent)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
-    spts = np.concatenate(safe_extent)
+    spts = np.concatenate(safe_extent) if safe_extent else pts  # S not drawn (xc axes)
     s_lo, s_hi = spts.min(axis=0), spts.max(axis=0)
     zoomed = zoom == "B" or (zoom == "auto" and bool(np.any(s_hi - s_lo > ZOOM_RATIO * (hi - lo))))
     if not zoomed:

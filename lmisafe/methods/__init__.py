@@ -406,8 +406,15 @@ def default_method(problem: Problem) -> Method:
     """The method for a problem whose file names none: the best-ranked one that fits."""
     fitting = [m for m in all_methods() if m.default_rank is not None and m.fits(problem)]
     if not fitting:
+        structure = STRUCTURE_WORDS[problem.structure]
+        same = [m.name for m in all_methods() if problem.structure in m.structures]
+        sat = "with" if problem.saturated else "without"
         raise InputError(
-            "", source=problem.source, field="design.method", expected="a method", found="none"
+            "",
+            source=problem.source,
+            field="design.method",
+            expected=f"a method for a {structure}, time.kind {problem.time.kind}, {sat} saturation",
+            found=f"none registered (methods for a {structure}: {', '.join(same) or 'none'})",
         )
     return min(fitting, key=lambda m: m.default_rank or 0)
 

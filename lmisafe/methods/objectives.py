@@ -44,6 +44,9 @@ def set_objective(f: Any, problem: Any, W: Any, h: Any = None) -> None:
     import cvxpy as cp
 
     obj = problem.design.objective
+    n = problem.n_set
+    if n < W.shape[0]:  # a loop: the projection of B on the plant's states, E(W_11^-1, 1),
+        W = W[:n, :n]  # whose size does not depend on the controller's coordinates
     if obj == "max-trace":
         f.objective = cp.Maximize(cp.trace(W))
     elif obj == "max-logdet":

@@ -512,7 +512,10 @@ def _controller_block(
             stable = bool(np.max(np.linalg.eigvals(Acl).real) < 0)
         dc = np.diag(X)[n:]
         if stable and np.all(np.isfinite(dc)) and np.all(dc > 0):
-            Tc = np.ldexp(1.0, np.round(np.log2(np.sqrt(dc))).astype(int))  # powers of two
+            # continuous in the data (no rounding to powers of two, which a last-bit
+            # difference of another machine's Lyapunov solve could flip): verify's
+            # comparison of a recorded scaling is to a relative tolerance
+            Tc = np.sqrt(dc)
             why = "T_c = diag(sqrt(diag(X_cc))) (the closed loop's Gramian, controller states)"
     except (np.linalg.LinAlgError, ValueError):
         pass

@@ -123,6 +123,14 @@ def statespace_dict(
     if K is not None:
         out["controller"] = {"K": np.atleast_2d(_matrix(K, "K")).tolist()}
     if controller is not None:
+        if K is not None:
+            raise InputError(
+                "",
+                source="from_statespace",
+                field="K",
+                expected="no static gain with a dynamic controller",
+                found="both K and controller",
+            )
         out.update(_dynamic(vertices, controller, feedback, anti_windup))
     if design:
         out["design"] = dict(design)
@@ -204,10 +212,12 @@ def _dynamic(vertices: Sequence[Any], ctl: Any, feedback: str, aw: Any) -> dict[
     mats = {
         k: np.atleast_2d(np.asarray(_matrix(getattr(ctl, k), f"controller.{k}"))) for k in "ABCD"
     }
+    # u = C(s) e with e = sign y: the controller's input is negated, never its state, so xc
+    # (and a given anti-windup gain Ec acting on it) is the caller's realization's state
     dynamic = {
         "Ac": mats["A"].tolist(),
-        "Bc": mats["B"].tolist(),
-        "Cc": (sign * mats["C"]).tolist(),
+        "Bc": (sign * mats["B"]).tolist(),
+        "Cc": mats["C"].tolist(),
         "Dc": (sign * mats["D"]).tolist(),
     }
     out: dict[str, Any] = {

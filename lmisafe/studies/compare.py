@@ -226,8 +226,6 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
             m, row.volume_estimated = _measures(cert)
             row.trace_W, row.trace_B = m.get("trace_W"), m.get("trace_B")
             row.logdet_B, row.volume_ratio = m.get("logdet_B"), m.get("volume_ratio")
-            if main.n_set < main.n_x:  # B lives in (x, xc), S on x: no volume ratio
-                row.volume_ratio = None
             if main.design.sigma1_auto:
                 row.sigma1 = cert["search"]["sigma1"]
         if objective == "max-h":

@@ -203,7 +203,8 @@ def closed_loop_from_certificate(
         raise InputError(
             "", source=source, field="controller.K", expected=f"a gain ({nu}, {n})", found="none"
         )
-    if "E_aw" in ctl:  # a designed anti-windup gain, inserted in the loop (model.loop)
+    if prob.structure == "anti-windup":  # the designed gain, inserted in the loop (model.loop);
+        # verify checks E_aw only for this structure: elsewhere a stray key is not read
         E = c.matrix("controller.E_aw", (n, nu))
         pairs = [with_anti_windup(A, B, K, E) for A, B in zip(prob.A, prob.B, strict=True)]
         prob = prob.with_changes(A=tuple(a for a, _ in pairs), B=tuple(b for _, b in pairs))

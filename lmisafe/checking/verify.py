@@ -248,6 +248,8 @@ def certificate_values(
     method = get_method(c.method, source=c.source)
     problem = c.embedded_problem(method.name)
     dims = {"nx": problem.n_x, "nu": problem.n_u, "N": problem.N}
+    if problem.loop is not None:  # what is measured, y = C x (lmisafe.model.loop)
+        dims["ny"] = problem.loop.n_y
     v: dict[str, Any] = {
         "A": list(problem.A),
         "B": list(problem.B),
@@ -271,6 +273,8 @@ def certificate_values(
         v["sampled"] = (problem.time.step, problem.time.degree, problem.time.grid)
     if problem.K is not None:
         v["K_given"] = problem.K
+    if problem.loop is not None:
+        v["C"] = problem.loop.C
     formulation = c.formulation
     if formulation not in method.formulations or formulation != problem.design.formulation:
         raise InputError(

@@ -449,6 +449,7 @@ SHARED_MODULES = frozenset(
         "objectives",
         "operator",
         "scaling",
+        "structures",
     }
 )
 

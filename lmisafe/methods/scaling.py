@@ -140,8 +140,8 @@ __all__ = [
 ]
 
 #: Index kinds of ``Field.units``: state (T), state covector (T^-T), input (D), input
-#: covector (D^-1).
-KINDS = ("x", "x*", "u", "u*")
+#: covector (D^-1), measured output y = C x (not scaled: C~ = C T, so y~ = y).
+KINDS = ("x", "x*", "u", "u*", "y")
 
 #: Two scalings are the same coordinates when T, T^-1 and D agree to this relative tolerance
 #: (:meth:`Scaling.differs_from`: rounding across machines, not a choice).
@@ -237,6 +237,8 @@ class Scaling:
             if kind == "x":
                 return self.T if to_user else self.T_inv
             return self.T_inv.T if to_user else self.T.T
+        if kind == "y":  # outputs keep their units (C~ = C T)
+            return None
         if kind in ("u", "u*"):
             if self.D_is_identity:
                 return None
@@ -312,6 +314,7 @@ class Scaling:
             initial_polytope=poly,
             safe_faces=faces,
             aw_input=None if problem.aw_input is None else self.T_inv @ problem.aw_input,
+            output_C=None if problem.output_C is None else problem.output_C @ self.T,
         )
 
     def to_user_sections(

@@ -239,17 +239,18 @@ def common_w_formulate(
     from lmisafe.methods.containment import add_containment
     from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
     from lmisafe.methods.objectives import set_objective
+    from lmisafe.methods.structures import common_w
 
     analysis = get_method(problem.method).gain == GIVEN
     n, nu = problem.n_x, problem.n_u
     f = Formulation(problem.method, problem)
-    W = f.var("W", (n, n), symmetric=True)
+    # W and R = K W of the controller structure (state, given gain, output gain)
+    st = common_w(f, problem, given=analysis)
+    W, R = st.W, st.R
     y = f.var("y", (nu,))
     Y = cp.diag(y)
     Z = f.var("Z", (nu, n))
     mu2 = f.param("mu2", (nu,), nonneg=True)
-    Ks = f.param("K", (nu, n)) if analysis else None
-    R = Ks @ W if Ks is not None else f.var("R", (nu, n))
 
     sets = add_containment(f, problem, W, level_below_one=True, reduced=reduced)
     if not sets.exact and not sets.reduced:  # the reduced form folds p < 1 into tau > h/m
@@ -269,25 +270,21 @@ def common_w_formulate(
         assert pr.u_max is not None
         sets.set_data(pr)
         mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
-        if Ks is not None:
-            assert pr.K is not None
-            Ks.value = pr.K
+        st.set_data(pr)
 
     def extract(pr: Problem, _aux: AuxSolve | None) -> dict[str, Any]:
         Wv = sym_value(W.value)
         yv = np.asarray(y.value, dtype=float).reshape(-1)
         Zv = np.asarray(Z.value, dtype=float).reshape(nu, n)
         P = inv_sym(Wv)
-        if Ks is not None:
-            assert pr.K is not None
-            K = np.array(pr.K, dtype=float)
+        Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
+        controller = st.controller(Wv, Rv, pr)
+        K = controller["K"]
+        if analysis:
             Rv = K @ Wv
-        else:
-            Rv = np.asarray(R.value, dtype=float).reshape(nu, n)
-            K = np.linalg.solve(Wv, Rv.T).T
         G = np.linalg.solve(Wv, Zv.T).T
         out: dict[str, Any] = {
-            "controller": {"K": K},
+            "controller": controller,
             "barrier": {"P": P, "p": sets.level()},
             "multipliers": {"G": G, "T": np.diag(1.0 / yv), **sets.multipliers(pr)},
             "variables": {"W": Wv, "Y": np.diag(yv), "Z": Zv, "R": Rv},

@@ -716,10 +716,13 @@ def build_problem(
 
     loop, K = _loop(c, top, init, As, Bs)
     aw_input = None
+    output_C = None
     if loop is not None:
         As, Bs = loop.vertices()
         if loop.Ec_design:
             aw_input = loop.aw_input()
+        if loop.dynamic is None and loop.K_output is None:  # an output gain to design
+            output_C = loop.C
 
     dd = c.mapping(top.get("design") or {}, "design", list(SCHEMA["design"]))
     defaults = DesignOptions()
@@ -783,6 +786,7 @@ def build_problem(
         S_given=S_given,
         loop=loop,
         aw_input=aw_input,
+        output_C=output_C,
     )
     return prob
 

@@ -54,7 +54,26 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DynamicController", "Loop", "with_anti_windup"]
+__all__ = ["DynamicController", "Loop", "output_state_gain", "with_anti_windup"]
+
+
+def output_state_gain(K_output: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """The state gain K C of a static output gain u = K y, y = C x: each entry the float
+    nearest to the exact rational product (exactly K C whenever that is a float, e.g. a C of
+    zeros and ones).  What a certificate stores as ``controller.K`` beside ``K_output``; the
+    check recomputes it (:mod:`lmisafe.methods.static_output`)."""
+    from fractions import Fraction
+
+    Kq = [[Fraction(float(x)) for x in row] for row in np.asarray(K_output, dtype=float)]
+    Cq = [[Fraction(float(x)) for x in row] for row in np.asarray(C, dtype=float)]
+    ny, n = len(Cq), len(Cq[0]) if Cq else 0
+    return np.array(
+        [
+            [float(sum((row[k] * Cq[k][j] for k in range(ny)), Fraction(0))) for j in range(n)]
+            for row in Kq
+        ],
+        dtype=float,
+    ).reshape(len(Kq), n)
 
 
 def with_anti_windup(

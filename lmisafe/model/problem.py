@@ -270,6 +270,10 @@ class Problem:
     #: R = [0; I] (n_x x n_c): where a designed anti-windup gain enters (in the program's
     #: coordinates: balancing maps it with the state); None without anti-windup design.
     aw_input: np.ndarray | None = None
+    #: y = C x in the program's coordinates when the controller is designed from the output
+    #: (structure ``output``: :mod:`lmisafe.methods.structures`); balancing maps it with the
+    #: state (C~ = C T); None otherwise.  The certificate keeps the user's C (``loop.C``).
+    output_C: np.ndarray | None = None
 
     @property
     def states(self) -> tuple[Signal, ...]:

@@ -139,6 +139,13 @@ def user_sections(parts: dict[str, Any], problem: Problem, scaling: Scaling) -> 
     out = scaling.to_user_sections(parts, method, problem.formulation)
     if method.gain == GIVEN and problem.K is not None and "controller" in out:
         out["controller"] = {**out["controller"], "K": np.array(problem.K, dtype=float)}
+    ctl = out.get("controller", {})
+    if "K_output" in ctl and problem.loop is not None:  # a designed output gain u = K y
+        from lmisafe.model.loop import output_state_gain
+
+        # K = K_output C in the user's units, from the mapped K_output itself (a state gain
+        # mapped separately would differ from it by rounding)
+        out["controller"] = {**ctl, "K": output_state_gain(ctl["K_output"], problem.loop.C)}
     return out
 
 

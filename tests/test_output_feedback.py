@@ -223,3 +223,43 @@ def test_discrete_static_output() -> None:
         assert np.abs(np.linalg.eigvals(Acl)).max() < 1
     assert 0.2 < cert["problem"]["initial"]["h"] < 0.3
     _simulate_ok(cert)
+
+
+# -- static-output-dilated ------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def ex2_dilated() -> dict:
+    res = lmisafe.design(_ex2_output("static-output-dilated"))
+    assert res.feasible, res.message
+    assert res.certificate is not None
+    return res.certificate
+
+
+def test_example2_position_feedback_dilated(ex2_dilated: dict) -> None:
+    """Issue 28's reference: Example 2 with y = x1 certifies h = 0.4157 with vertex barriers
+    (constant alpha); below the 0.4729 of a search over K and the 0.794 of full-state
+    feedback in the same class.  Verified exactly; K acts on x1 only."""
+    cert = ex2_dilated
+    assert lmisafe.verify_certificate(cert, exact=True).valid
+    h = cert["problem"]["initial"]["h"]
+    assert 0.4155 <= h <= 0.4729
+    K = np.array(cert["controller"]["K"])
+    assert K[0, 1] == 0.0 and K[0, 0] == cert["controller"]["K_output"][0][0]
+    # each vertex closed loop is Hurwitz and its barrier W_i^-1 a Lyapunov matrix there
+    # (the (1,1) block of the dilated LMI, inside the region where saturation is inactive)
+    prob = _ex2_output("static-output-dilated")
+    for A, B, W in zip(prob.A, prob.B, cert["barrier"]["W_vertices"], strict=True):
+        Acl = A + B @ K
+        assert np.linalg.eigvals(Acl).real.max() < 0
+        P = np.linalg.inv(np.array(W))
+        assert np.linalg.eigvalsh(Acl.T @ P + P @ Acl).max() < 0
+    _simulate_ok(cert)
+
+
+def test_dilated_output_tampered_gain_rejected(ex2_dilated: dict) -> None:
+    """The dilated LMIs are checked with L = K_output C G: a different output gain fails."""
+    bad = copy.deepcopy(ex2_dilated)
+    bad["controller"]["K_output"][0][0] = 5.0
+    bad["controller"]["K"][0][0] = 5.0
+    assert not lmisafe.verify_certificate(bad).valid

@@ -236,9 +236,11 @@ def input_region_conditions(
     return out
 
 
-def formulate(problem: Problem) -> Formulation:
-    """The dilated LMIs in cvxpy at xi = XI_START (a Parameter), objective from
-    ``design.objective``; the max-h extraction searches xi over XI_GRID."""
+def formulate(
+    problem: Problem, *, xi_start: float = XI_START, xi_grid: tuple[float, ...] = XI_GRID
+) -> Formulation:
+    """The dilated LMIs in cvxpy at xi = ``xi_start`` (a Parameter), objective from
+    ``design.objective``; the max-h extraction searches xi over ``xi_grid``."""
     import cvxpy as cp
 
     from lmisafe.methods.containment import VertexContainment
@@ -252,16 +254,18 @@ def formulate(problem: Problem) -> Formulation:
 
     n, nu, N = problem.n_x, problem.n_u, problem.N
     obj = problem.design.objective
+    from lmisafe.methods.structures import dilated_slack
+
     f = Formulation(problem.method, problem)
-    G = f.var("G", (n, n))
-    L = f.var("L", (nu, n))
+    slack = dilated_slack(f, problem)  # G and L = K G of the controller structure
+    G, L = slack.G, slack.L
     y = f.var("y", (nu,))
     Y = cp.diag(y)
     Ws = [f.var(f"W{i + 1}", (n, n), symmetric=True) for i in range(N)]
     Js = [f.var(f"J{i + 1}", (nu, n)) for i in range(N)]
     xi = f.param("xi", nonneg=True)
-    xi.value = XI_START
-    xi_used = [XI_START]  # the xi of the point the variables hold
+    xi.value = xi_start
+    xi_used = [xi_start]  # the xi of the point the variables hold
     mu2 = f.param("mu2", (nu,), nonneg=True)
     for i, (A, B, W, J) in enumerate(zip(problem.A, problem.B, Ws, Js, strict=True)):
         f.lmi(f"(D) vertex {i + 1}", -dilated_cvx(cp, A, B, G, L, W, J, Y, xi), decrease=True)
@@ -290,7 +294,7 @@ def formulate(problem: Problem) -> Formulation:
         """max-h: re-solve at every xi of XI_GRID, keep the largest h that holds."""
         if h_var is None or aux is None:
             return
-        grid = [(x,) for x in XI_GRID]
+        grid = [(x,) for x in xi_grid]
         hv = h_var
 
         def score() -> float:
@@ -305,9 +309,8 @@ def formulate(problem: Problem) -> Formulation:
         yv = np.asarray(y.value, dtype=float).reshape(-1)
         Wv = [sym_value(W.value) for W in Ws]
         Jv = [np.asarray(J.value, dtype=float).reshape(nu, n) for J in Js]
-        K = np.linalg.solve(Gv.T, Lv.T).T  # K = L G^-1
         out: dict[str, Any] = {
-            "controller": {"K": K},
+            "controller": slack.controller(Gv, Lv),
             "barrier": {"W_vertices": Wv, "p": 1.0, "P_vertices": [inv_sym(W) for W in Wv]},
             "multipliers": {"J_vertices": Jv, "Y": np.diag(yv), "xi": xi_used[0]},
             "variables": {"G_slack": Gv, "L": Lv},

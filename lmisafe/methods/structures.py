@@ -13,6 +13,11 @@ containments) is then written once, on (W, R).  :func:`common_w` asks the proble
   some M, then R = K M C = L C with L = K M, and K = L M^-1.  The structure C W = M C is
   imposed without an equality constraint by the parametrization below.
 
+The dilated programs (``pd-dilated``, ``static-output-dilated``) state the gain on a common
+slack G (not symmetric) instead: K = L G^-1 with L = K G.  For u = sat(K y) the state gain is
+K C, so L = K C G, which the same structure C G = M C makes linear: L = K M C = L_y C,
+K = L_y M^-1 (:func:`dilated_slack`; below).
+
 Output structure: C W = M C without an equality
 ------------------------------------------------
 Let C (n_y x n_x) have full row rank (the loader checks it), N (n_x x (n_x - n_y)) an
@@ -38,6 +43,13 @@ the LMIs hold for u = sat(K C x) exactly as Theorem 4's for a given gain, which 
 certificate is checked.  The structure is a sufficient condition (a W with C W = M C is a
 restriction of Theorem 4's W); on Example 2 with y = x1 no common W exists at all (issue 28),
 and the program's infeasibility certificate proves it for this structure.
+
+*The slack G of the dilated LMIs* need not be symmetric.  Then X = Q G Q' =
+[[C G C', C G N], [N'G C', N'G N]] has C G N = M C N = 0 but a free N'G C', so the
+G with C G = M C are exactly G = Q^-1 [[G1, 0], [G3, G2]] Q^-T with G1, G2, G3 free
+(block lower triangular; the same two lines prove both directions, with C G = [G1 0] Q^-T).
+G1 = C G C' is nonsingular because the dilated LMI imposes G + G' > 0 (so
+G1 + G1' = C (G + G') C' > 0), and K = L_y M^-1 = L_y (C C') G1^-1.
 
 *The sector multiplier needs no structure.*  In Lemma 1 (9) the matrix G (Z = G W) is a free
 multiplier of the proof: it is not implemented by the controller, which applies only K y.
@@ -70,7 +82,7 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["CommonW", "common_w", "output_basis"]
+__all__ = ["CommonW", "DilatedSlack", "common_w", "dilated_slack", "output_basis"]
 
 
 @dataclass
@@ -142,3 +154,48 @@ def common_w(f: Formulation, problem: Problem, *, given: bool) -> CommonW:
         return {"K": np.linalg.solve(Wv, Rv.T).T}
 
     return CommonW(W, R, lambda pr: None, state_gain)
+
+
+@dataclass
+class DilatedSlack:
+    """The slack G and L = K G of a dilated program (``gain(G, L)`` -> the ``controller``
+    section, K and K_output for an output gain; balanced coordinates)."""
+
+    G: Any
+    L: Any
+    controller: Callable[[np.ndarray, np.ndarray], dict[str, np.ndarray]]
+
+
+def dilated_slack(f: Formulation, problem: Problem) -> DilatedSlack:
+    """G and L = K G for the problem's structure: free (state feedback, K = L G^-1), or for a
+    designed output gain G = Q^-1 [[G1, 0], [G3, G2]] Q^-T and L = L_y C (module docstring)."""
+    import cvxpy as cp
+
+    n, nu = problem.n_x, problem.n_u
+    if problem.output_C is None:
+        G = f.var("G", (n, n))
+        L = f.var("L", (nu, n))
+
+        def state_gain(Gv: np.ndarray, Lv: np.ndarray) -> dict[str, np.ndarray]:
+            return {"K": np.linalg.solve(Gv.T, Lv.T).T}  # K = L G^-1
+
+        return DilatedSlack(G, L, state_gain)
+    C = np.asarray(problem.output_C, dtype=float)
+    ny = C.shape[0]
+    Qi, CC = output_basis(C)
+    G1 = f.var("G1", (ny, ny))
+    if ny < n:
+        G2 = f.var("G2", (n - ny, n - ny))
+        G3 = f.var("G3", (n - ny, ny))
+        X = cp.bmat([[G1, np.zeros((ny, n - ny))], [G3, G2]])
+    else:
+        X = G1
+    Ly = f.var("L_y", (nu, ny))
+
+    def output_gain(Gv: np.ndarray, Lv: np.ndarray) -> dict[str, np.ndarray]:
+        G1v = C @ Gv @ C.T  # = G1
+        Lyv = np.asarray(Ly.value, dtype=float).reshape(nu, ny)
+        K_out = np.linalg.solve(G1v.T, (Lyv @ CC).T).T  # L_y (C C') G1^-1
+        return {"K": K_out @ C, "K_output": K_out}
+
+    return DilatedSlack(Qi @ X @ Qi.T, Ly @ C, output_gain)

@@ -263,3 +263,98 @@ def test_dilated_output_tampered_gain_rejected(ex2_dilated: dict) -> None:
     bad["controller"]["K_output"][0][0] = 5.0
     bad["controller"]["K"][0][0] = 5.0
     assert not lmisafe.verify_certificate(bad).valid
+
+
+# -- dynamic-output ---------------------------------------------------------------------------
+
+#: The mass-spring of Example 2 at its nominal parameters, position measured: no structured
+#: static output gain exists (A_cl,11 = 0 for every K, see PLANT), a dynamic one does.
+SPRING = {
+    "name": "spring-y1",
+    "system": {"vertices": [{"A": [[0.0, 1.0], [-1.0, -1.0]], "B": [[0.0], [1.0]]}]},
+    "output": {"C": [[1, 0]]},
+    "saturation": {"u_max": [0.5]},
+    "initial": {"H": [[1, 0], [0, 1]], "h": 0.16},
+    "safe": {"S": [[1, 0], [0, 1]], "s": 1.0},
+    "design": {"method": "dynamic-output", "objective": "max-h"},
+}
+
+
+def _loop_matrices(data: dict, ctl: dict) -> list[np.ndarray]:
+    """A_i + B_i K~ of the unsaturated loop in (x, xc), assembled here from the file's plant
+    and the certificate's controller (independently of lmisafe.model.loop)."""
+    C = np.array(data["output"]["C"], dtype=float)
+    Ac, Bc, Cc, Dc = (np.array(ctl[k]) for k in ("Ac", "Bc", "Cc", "Dc"))
+    out = []
+    for v in data["system"]["vertices"]:
+        A, B = np.array(v["A"]), np.array(v["B"])
+        out.append(np.block([[A + B @ Dc @ C, B @ Cc], [Bc @ C, Ac]]))
+    return out
+
+
+@pytest.fixture(scope="module")
+def spring_dynamic() -> dict:
+    return _design(SPRING)
+
+
+def test_dynamic_output_where_static_fails(spring_dynamic: dict) -> None:
+    """Position feedback of the nominal mass-spring: static-output is proved infeasible, the
+    full-order controller with anti-windup certifies a large region; the certificate holds
+    the controller and verifies exactly; the unsaturated loop is Hurwitz; the barrier's
+    blocks make a P > 0 with its section containing I."""
+    static = copy.deepcopy(SPRING)
+    static["design"]["method"] = "static-output"
+    assert lmisafe.design(problem_from_dict(static)).status is Status.INFEASIBLE
+    cert = spring_dynamic
+    assert cert["method"] == "dynamic-output"
+    assert cert["problem"]["initial"]["h"] > 0.9
+    for Acl in _loop_matrices(SPRING, cert["controller"]):
+        assert np.linalg.eigvals(Acl).real.max() < 0
+    b = cert["barrier"]
+    P11, P12, P22 = (np.array(b[k]) for k in ("P11", "P12", "P22"))
+    P = np.block([[P11, P12], [P12.T, P22]])
+    assert np.linalg.eigvalsh(P).min() > 0
+    h = cert["problem"]["initial"]["h"]
+    assert np.linalg.eigvalsh(np.eye(2) / h - np.array(b["P11"])).min() >= -1e-12
+
+
+def test_dynamic_output_recertified_by_dynamic_analysis(spring_dynamic: dict) -> None:
+    """The recovered controller, written as a given controller (controller.dynamic,
+    anti_windup.Ec), is certified again by dynamic-analysis's own pipeline, at about the
+    same level, and no simulated trajectory of that loop from I x {0} or from the boundary
+    of B leaves S."""
+    from lmisafe.methods.dynamic_output import analysis_problem
+
+    data = analysis_problem(spring_dynamic)
+    assert data["controller"]["dynamic"]["Ac"] == spring_dynamic["controller"]["Ac"]
+    res = lmisafe.design(problem_from_dict(data))
+    assert res.feasible and res.certificate is not None
+    assert res.certificate["method"] == "dynamic-analysis"
+    h = res.certificate["problem"]["initial"]["h"]
+    assert h == pytest.approx(spring_dynamic["problem"]["initial"]["h"], rel=1e-2)
+    _simulate_ok(res.certificate)
+
+
+def test_dynamic_output_tampered_controller_rejected(spring_dynamic: dict) -> None:
+    """verify assembles the loop from the certificate's controller: changing Ac or Ec by a
+    little breaks the (exact) sector conditions."""
+    for key in ("Ac", "Ec"):
+        bad = copy.deepcopy(spring_dynamic)
+        bad["controller"][key][0][0] *= 1.5
+        assert not lmisafe.verify_certificate(bad).valid, key
+
+
+def test_dynamic_output_polytopic_plant() -> None:
+    """A two-vertex mass-spring (damping and input gain +-10 %): one controller certified at
+    both vertices (time-varying alpha), its loop Hurwitz at each."""
+    data = copy.deepcopy(SPRING)
+    data["system"] = {
+        "vertices": [
+            {"A": [[0.0, 1.0], [-1.0, -0.9]], "B": [[0.0], [0.9]]},
+            {"A": [[0.0, 1.0], [-1.0, -1.1]], "B": [[0.0], [1.1]]},
+        ]
+    }
+    cert = _design(data)
+    assert cert["problem"]["initial"]["h"] > 0.5
+    for Acl in _loop_matrices(data, cert["controller"]):
+        assert np.linalg.eigvals(Acl).real.max() < 0

@@ -50,8 +50,21 @@ N M' = I - Yl Xl (an SVD, balanced factors) and
     Ac = N^-1 (Ah - N Bc C Xl - Yl B Cc M' - Yl (A + B Dc C) Xl) M'^-1.
 
 Polytopic plants.  The new variables hide A and B (Ah contains Yl A Xl), so for N > 1 the
-program with common (Ah, Bh, Eh) is only a synthesis heuristic: the controller is recovered
-at the vertices' mean (A0, B0), and nothing of the first program is trusted.
+program takes one (Ah_i, Bh_i, Eh_i) per vertex: the values a common controller gives them
+there, so it is a relaxation (every controller with a common barrier of this form yields a
+point).  The controller is recovered from their mean at the vertices' mean (A0, B0) (exact
+when the point comes from one controller: the new variables are affine in (A_i, B_i)), and
+also by :func:`robust_recovery`: with Yl fixed (c times the first program's, c in
+ROBUST_SCALES) and the new variables written as those of the controller at (A0, B0), every
+vertex's term is linear (Ah + Yl dA_i Xl + Yl dB_i Ch, ...), so a point of that program is a
+controller that the LMIs certify at every vertex.  Nothing of either program is trusted: the
+re-certification below decides.  Limits: the conditioning constraint (RHO) and the bound on
+the new variables (HAT_BOUND) are restrictions, so an "infeasible" of this method is about
+the program with them; on Example 2 with y = x1 (+-50 % on m, Ke, Kv) neither recovered
+controller re-certifies and the design ends ``failed`` (nothing trusted), although an
+observer-based controller certifies h = 0.102 there (``problems/example2-observer.yaml``;
+:func:`robust_recovery` with that loop's P_11 as Yl does find a controller): the choice of
+Yl is the open part.
 
 The certificate: re-certified as ``dynamic-analysis``
 ------------------------------------------------------
@@ -226,7 +239,9 @@ def synthesis_lmis(
     out = []
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
         Ahi, Bhi, Ehi = Ah, Bh, Eh
-        if nominal is not None:
+        if isinstance(Ah, list):  # one per vertex (the relaxation of a polytope)
+            Ahi, Bhi, Ehi = Ah[i], Bh[i], Eh[i]
+        elif nominal is not None:
             dA, dB = A - nominal[0], B - nominal[1]
             Ahi = Ah + Yl @ dA @ Xl + Yl @ dB @ Ch
             Bhi = Bh + Yl @ dB @ Dh
@@ -248,10 +263,19 @@ def synthesis_lmis(
     return out
 
 
-def hat_bound(cp: Any, v: Mapping[str, Any], nu: int) -> Any:
-    """||[[Ah, Bh, Eh], [Ch, Dh, 0]]||_2 <= HAT_BOUND (see HAT_BOUND)."""
-    hat = cp.bmat([[v["Ah"], v["Bh"], v["Eh"]], [v["Ch"], v["Dh"], np.zeros((nu, nu))]])
-    return cp.sigma_max(hat) <= HAT_BOUND
+def hat_bound(cp: Any, v: Mapping[str, Any], nu: int) -> list[Any]:
+    """||[[Ah, Bh, Eh], [Ch, Dh, 0]]||_2 <= HAT_BOUND (see HAT_BOUND), per vertex for
+    vertex-dependent Ah, Bh, Eh."""
+    each = (
+        zip(v["Ah"], v["Bh"], v["Eh"], strict=True)
+        if isinstance(v["Ah"], list)
+        else [(v["Ah"], v["Bh"], v["Eh"])]
+    )
+    out = []
+    for Ah, Bh, Eh in each:
+        hat = cp.bmat([[Ah, Bh, Eh], [v["Ch"], v["Dh"], np.zeros((nu, nu))]])
+        out.append(cp.sigma_max(hat) <= HAT_BOUND)
+    return out
 
 
 def robust_recovery(
@@ -280,7 +304,7 @@ def robust_recovery(
         "Y": cp.diag(y),
     }
     m = pr.design.margin
-    cons = [y >= m, hat_bound(cp, v, nu)]
+    cons = [y >= m, *hat_bound(cp, v, nu)]
     for _, M in synthesis_lmis(cp, pr, v, mu2v, (A0, B0)):
         S = (M + M.T) / 2
         cons.append(S >> m * np.eye(S.shape[0]))
@@ -323,11 +347,14 @@ def formulate(problem: Problem) -> Formulation:
     f = Formulation(problem.method, problem)
     Xl = f.var("X", (n, n), symmetric=True)
     Yl = f.var("Yl", (n, n), symmetric=True)
-    Ah = f.var("Ah", (n, n))
-    Bh = f.var("Bh", (n, ny))
+    N = problem.N
+    # one plant: the new variables of the controller; a polytope: one set per vertex (the
+    # values a common controller would give them there), a relaxation
+    Ah: Any = f.var("Ah", (n, n)) if N == 1 else [f.var(f"Ah{i}", (n, n)) for i in range(N)]
+    Bh: Any = f.var("Bh", (n, ny)) if N == 1 else [f.var(f"Bh{i}", (n, ny)) for i in range(N)]
     Ch = f.var("Ch", (nu, n))
     Dh = f.var("Dh", (nu, ny))
-    Eh = f.var("Eh", (n, nu))
+    Eh: Any = f.var("Eh", (n, nu)) if N == 1 else [f.var(f"Eh{i}", (n, nu)) for i in range(N)]
     Zh = f.var("Zh", (nu, 2 * n))
     y = f.var("y", (nu,))
     Y = cp.diag(y)
@@ -339,7 +366,7 @@ def formulate(problem: Problem) -> Formulation:
     # the synthesis variables bounded in balanced coordinates (a realization of moderate
     # size: without it an interior point drifts along an unbounded face, I - Yl Xl
     # becomes nearly singular and the recovered controller's entries reach 1e5)
-    f.constraints.append(hat_bound(cp, v, nu))
+    f.constraints.extend(hat_bound(cp, v, nu))
     # B ⊆ S x R^n: the projection E(Xl^-1, 1) inside S (every set kind of S)
     outer_view = problem.with_changes(design=replace(problem.design, objective="feasibility"))
     outer = SetContainment(f, outer_view, [Xl], [("", "", "B ⊆ S", "X")], inner=[False])
@@ -368,9 +395,13 @@ def formulate(problem: Problem) -> Formulation:
             g.value = 1.0 / pr.h
 
     def extract(pr: Problem, aux: AuxSolve | None) -> dict[str, Any]:
+        def value(e: Any) -> np.ndarray:  # a vertex-dependent one: its mean over vertices
+            if isinstance(e, list):
+                return np.mean([value(x) for x in e], axis=0)
+            return np.asarray(e.value, dtype=float).reshape(e.shape)
+
         hats = {
-            k: np.asarray(e.value, dtype=float).reshape(e.shape)
-            for k, e in (("Ah", Ah), ("Bh", Bh), ("Ch", Ch), ("Dh", Dh), ("Eh", Eh))
+            k: value(e) for k, e in (("Ah", Ah), ("Bh", Bh), ("Ch", Ch), ("Dh", Dh), ("Eh", Eh))
         }
         yv = np.asarray(y.value, dtype=float).reshape(-1)
         Xv, Yv = sym_value(Xl.value), sym_value(Yl.value)

@@ -358,3 +358,28 @@ def test_dynamic_output_polytopic_plant() -> None:
     assert cert["problem"]["initial"]["h"] > 0.5
     for Acl in _loop_matrices(data, cert["controller"]):
         assert np.linalg.eigvals(Acl).real.max() < 0
+
+
+def test_dynamic_output_example2_position() -> None:
+    """Example 2 with y = x1 (8 vertices, +-50 % on m, Ke, Kv): one full-order controller with
+    anti-windup certified at every vertex (time-varying alpha), verified exactly, its loop
+    Hurwitz at each vertex, certified again by dynamic-analysis's pipeline and simulated from
+    I x {0} and the boundary of B without leaving S.  (The level is below the 0.102 that
+    dynamic-analysis certifies for problems/example2-observer.yaml's observer-based
+    controller: the synthesis is a heuristic for a polytope.)"""
+    from lmisafe.methods.dynamic_output import analysis_problem
+
+    res = lmisafe.design(_ex2_output("dynamic-output"))
+    assert res.feasible, res.message
+    cert = res.certificate
+    assert cert is not None
+    assert lmisafe.verify_certificate(cert, exact=True).valid
+    h = cert["problem"]["initial"]["h"]
+    assert 0.01 < h < 0.794  # below full-state feedback's (pd-dilated) in any case
+    data = {"output": {"C": [[1, 0]]}, "system": cert["problem"]["system"]}
+    for Acl in _loop_matrices(data, cert["controller"]):
+        assert np.linalg.eigvals(Acl).real.max() < 0
+    again = lmisafe.design(problem_from_dict(analysis_problem(cert)))
+    assert again.feasible and again.certificate is not None
+    assert again.certificate["problem"]["initial"]["h"] >= h * (1 - 1e-3)
+    _simulate_ok(again.certificate)

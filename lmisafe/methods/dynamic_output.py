@@ -60,11 +60,10 @@ vertex's term is linear (Ah + Yl dA_i Xl + Yl dB_i Ch, ...), so a point of that 
 controller that the LMIs certify at every vertex.  Nothing of either program is trusted: the
 re-certification below decides.  Limits: the conditioning constraint (RHO) and the bound on
 the new variables (HAT_BOUND) are restrictions, so an "infeasible" of this method is about
-the program with them; on Example 2 with y = x1 (+-50 % on m, Ke, Kv) neither recovered
-controller re-certifies and the design ends ``failed`` (nothing trusted), although an
-observer-based controller certifies h = 0.102 there (``problems/example2-observer.yaml``;
-:func:`robust_recovery` with that loop's P_11 as Yl does find a controller): the choice of
-Yl is the open part.
+the program with them; the choice of Yl for a polytope is a small search (ROBUST_SCALES): on
+Example 2 with y = x1 (+-50 % on m, Ke, Kv) only an Yl thinner along the measured x1 gives a
+controller, certified at h = 0.0562, below the 0.102 that ``dynamic-analysis`` certifies for
+the observer-based controller of ``problems/example2-observer.yaml``.
 
 The certificate: re-certified as ``dynamic-analysis``
 ------------------------------------------------------
@@ -127,9 +126,12 @@ HAT_BOUND = 100.0
 #: [[Xl, RHO I], [RHO I, Yl]] ⪰ 0: the projection of B on x at least RHO^2 times its section
 #: (in the sense Xl ⪰ RHO^2 Yl^-1), so that the controller's part of P is not degenerate.
 RHO = 1.05
-#: Polytopic plants: the scalings c of the first program's Yl tried for the controller that
-#: the LMIs certify at every vertex (:func:`robust_recovery`).
-ROBUST_SCALES = (1.0, 2.0, 4.0)
+#: Polytopic plants: the Yl tried for the controller that the LMIs certify at every vertex
+#: (:func:`robust_recovery`), (k, c) for Yl = c (Yl1 + k t Pi_C), Yl1 the first program's,
+#: t = trace(Yl1) / n and Pi_C = C'(C C')^-1 C the projector on the measured directions (the
+#: section of the barrier thinner along what is measured, as an observer's Lyapunov matrix
+#: is: Example 2 with y = x1 certifies from (10, 4) on, and from none of the isotropic ones).
+ROBUST_SCALES = tuple((k, c) for k in (0.0, 3.0, 10.0) for c in (1.0, 2.0, 4.0))
 
 FIELDS = {
     # the controller, its state in the plant's units (xc = T xc~)
@@ -283,8 +285,8 @@ def robust_recovery(
 ) -> dict[str, np.ndarray] | None:
     """A controller certified at every vertex by the synthesis LMIs with Yl fixed and the
     new variables of the controller at the vertices' mean (:func:`synthesis_lmis` with
-    ``nominal``): Yl = c Yv for c in ROBUST_SCALES (a larger Yl, a smaller section, is
-    easier), the first that has a point; None when none has."""
+    ``nominal``): the Yl of ROBUST_SCALES in turn (built from ``Yv``), the first that has a
+    point; None when none has."""
     import cvxpy as cp
 
     assert pr.output_C is not None
@@ -314,8 +316,10 @@ def robust_recovery(
         for fk, gk in zip(pr.safe_faces.F, pr.safe_faces.g, strict=True):
             cons.append(gk**2 - fk @ v["Xl"] @ fk >= m)
     prob = cp.Problem(cp.Minimize(0), cons)
-    for c in ROBUST_SCALES:
-        Yp.value = c * Yv
+    Cp = np.asarray(pr.output_C, dtype=float)
+    measured = Cp.T @ np.linalg.solve(Cp @ Cp.T, Cp) * (np.trace(Yv) / n)  # on range(C')
+    for k, c in ROBUST_SCALES:
+        Yp.value = c * (Yv + k * measured)
         if aux(prob, pr.solver.name)[0]:
             break
     else:

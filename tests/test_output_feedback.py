@@ -383,3 +383,23 @@ def test_dynamic_output_example2_position() -> None:
     assert again.feasible and again.certificate is not None
     assert again.certificate["problem"]["initial"]["h"] >= h * (1 - 1e-3)
     _simulate_ok(again.certificate)
+
+
+def test_simulate_and_plot_read_a_designed_controller(spring_dynamic: dict, tmp_path) -> None:
+    """simulate and plot assemble the loop from the certificate's checked controller
+    (controller.Ac..Ec, barrier blocks): runs from I x {0} and from the boundary of B stay
+    in S and inside B."""
+    from typer.testing import CliRunner
+
+    from lmisafe.cli.app import app
+    from lmisafe.studies.simulate import simulate
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    loop = closed_loop_from_certificate(spring_dynamic)
+    assert loop.problem.n_x == 4 and loop.problem.n_set == 2
+    rep = simulate(loop, samples=8)
+    assert rep.safe and rep.max_barrier_level <= 1.0 + 1e-6
+    path = tmp_path / "dyn.json"
+    path.write_text(json.dumps(spring_dynamic))
+    r = CliRunner().invoke(app, ["plot", str(path), "-o", str(tmp_path / "d.png")])
+    assert r.exit_code == 0, r.output

@@ -110,6 +110,7 @@ from lmisafe.methods import DESIGNS, USES, Field, Method, register
 from lmisafe.methods.claims import CONVERGES, over_alpha
 from lmisafe.methods.conditions import Condition
 from lmisafe.methods.theorem4 import conditions as theorem4_conditions
+from lmisafe.model.loop import assemble
 
 if TYPE_CHECKING:
     from lmisafe.methods.formulation import AuxSolve, Formulation
@@ -156,17 +157,8 @@ def loop_values(v: Mapping[str, Any]) -> dict[str, Any]:
     plant (``A``, ``B``, ``C``) and the certificate's controller (exact for Fraction
     arrays): A~_i = [[A_i, 0], [Bc C, Ac]] - [0; Ec] K~, B~_i = [B_i; Ec], K~ = [Dc C, Cc],
     P from its blocks, G = [G1, G2] (:mod:`lmisafe.model.loop`)."""
-    C, Ac, Bc, Cc, Dc, Ec = (np.asarray(v[k]) for k in ("C", "Ac", "Bc", "Cc", "Dc", "Ec"))
-    n = Ac.shape[0]
-    zero = 0 * Ac[0, 0]
-    K = np.hstack([mm(Dc, C), Cc])
-    BcC = mm(Bc, C)
-    As, Bs = [], []
-    for A, B in zip(v["A"], v["B"], strict=True):
-        A0 = np.block([[np.asarray(A), np.full((n, n), zero, dtype=object)], [BcC, Ac]])
-        E = np.vstack([np.full((n, B.shape[1]), zero, dtype=object), Ec])
-        As.append(A0 - mm(E, K))
-        Bs.append(np.vstack([np.asarray(B), Ec]))
+    C, Ac, Bc, Cc, Dc, Ec = (v[k] for k in ("C", "Ac", "Bc", "Cc", "Dc", "Ec"))
+    As, Bs, K = assemble(v["A"], v["B"], C, Ac, Bc, Cc, Dc, Ec, mul=mm)
     P = np.block([[v["P11"], v["P12"]], [np.asarray(v["P12"]).T, v["P22"]]])
     G = np.hstack([v["G1"], v["G2"]])
     return {**v, "A": As, "B": Bs, "K": K, "P": P, "G": G, "formulation": "exact"}

@@ -54,7 +54,43 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DynamicController", "Loop", "output_state_gain", "with_anti_windup"]
+__all__ = ["DynamicController", "Loop", "assemble", "output_state_gain", "with_anti_windup"]
+
+
+def assemble(
+    As: Any,
+    Bs: Any,
+    C: Any,
+    Ac: Any,
+    Bc: Any,
+    Cc: Any,
+    Dc: Any,
+    Ec: Any = None,
+    mul: Any = np.matmul,
+) -> tuple[list[Any], list[Any], Any]:
+    """(A~_i, B~_i, K~) of the module docstring: the loop of the plant vertices (A_i, B_i),
+    y = C x, and the controller (Ac, Bc, Cc, Dc) with the anti-windup gain Ec (None: none),
+    in float (``mul`` = ``np.matmul``) or exact / bounded arithmetic (``mul`` =
+    :func:`lmisafe.linalg.matmul`, object arrays)."""
+    Ac = np.asarray(Ac)
+    nc = Ac.shape[0]
+    exact = Ac.dtype == object
+    zero = 0 * Ac.ravel()[0] if exact else 0.0
+    dtype: Any = object if exact else float
+    K = np.hstack([mul(np.asarray(Dc), np.asarray(C)), np.asarray(Cc)])
+    BcC = mul(np.asarray(Bc), np.asarray(C))
+    out_A, out_B = [], []
+    for A, B in zip(As, Bs, strict=True):
+        A, B = np.asarray(A), np.asarray(B)
+        n, nu = A.shape[0], B.shape[1]
+        At = np.block([[A, np.full((n, nc), zero, dtype=dtype)], [BcC, Ac]])
+        Bt = np.vstack([B, np.full((nc, nu), zero, dtype=dtype)])
+        if Ec is not None:
+            E = np.vstack([np.full((n, nu), zero, dtype=dtype), np.asarray(Ec)])
+            At, Bt = with_anti_windup(At, Bt, K, E, mul)
+        out_A.append(At)
+        out_B.append(Bt)
+    return out_A, out_B, K
 
 
 def output_state_gain(K_output: np.ndarray, C: np.ndarray) -> np.ndarray:
@@ -172,19 +208,8 @@ class Loop:
             return list(self.A), list(self.B)
         d = self.dynamic
         E = self.Ec if Ec is None else Ec
-        K = self.gain()
-        assert K is not None
-        out_A, out_B = [], []
-        for A, B in zip(self.A, self.B, strict=True):
-            nc, nu = self.n_c, B.shape[1]
-            At = np.block([[A, np.zeros((self.n_x, nc))], [d.Bc @ self.C, d.Ac]])
-            Bt = np.vstack([B, np.zeros((nc, nu))])
-            if E is not None:
-                At = At - self.aw_input() @ E @ K
-                Bt = Bt + self.aw_input() @ E
-            out_A.append(At)
-            out_B.append(Bt)
-        return out_A, out_B
+        As, Bs, _K = assemble(self.A, self.B, self.C, d.Ac, d.Bc, d.Cc, d.Dc, E)
+        return As, Bs
 
     def with_Ec(self, Ec: np.ndarray) -> Loop:
         """The loop with the anti-windup gain given."""

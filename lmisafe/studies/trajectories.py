@@ -44,14 +44,14 @@ Lacerda & Silva, the polytopic closed loop (1)-(5) and the barrier (12).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from lmisafe.checking.certificate import Certificate, matrix
 from lmisafe.errors import InputError, SolverFailure
-from lmisafe.model.loop import with_anti_windup
+from lmisafe.model.loop import DynamicController, with_anti_windup
 from lmisafe.model.problem import Problem
 from lmisafe.model.sets import boundary_points
 
@@ -176,6 +176,33 @@ def _spd(M: np.ndarray, source: str, path: str) -> np.ndarray:
     return M
 
 
+def _designed_controller(c: Certificate, prob: Problem) -> tuple[Problem, Any, Any] | None:
+    """For a method that designs a dynamic controller (its certificate fields include
+    ``controller.Ac``, which verify then checks; :mod:`lmisafe.methods.__init__`'s
+    registry says so): the problem of the loop that controller makes (zeta = (x, xc), the
+    sets on x), its gain K~ and the barrier P from its blocks; None otherwise."""
+    from lmisafe.methods import get_method
+
+    method = get_method(c.method, c.source)
+    declared = {f.path for f in method.fields_for(c.formulation).values()}
+    if "controller.Ac" not in declared or prob.loop is None:
+        return None
+    n, nu, ny = prob.n_x, prob.n_u, prob.loop.n_y  # a full-order controller: n_c = n_x
+    get = c.matrix
+    dyn = DynamicController(
+        get("controller.Ac", (n, n)),
+        get("controller.Bc", (n, ny)),
+        get("controller.Cc", (nu, n)),
+        get("controller.Dc", (nu, ny)),
+    )
+    Ec = get("controller.Ec", (n, nu)) if "controller.Ec" in declared else None
+    loop = replace(prob.loop, dynamic=dyn, Ec=Ec, K_output=None)
+    As, Bs = loop.vertices()
+    P11, P12, P22 = (get(f"barrier.{k}", (n, n)) for k in ("P11", "P12", "P22"))
+    P = np.block([[P11, P12], [P12.T, P22]])
+    return prob.with_changes(A=tuple(As), B=tuple(Bs), K=loop.gain(), loop=loop), loop.gain(), P
+
+
 def closed_loop_from_certificate(
     cert: Mapping[str, Any] | Certificate, source: str = "<certificate>"
 ) -> ClosedLoop:
@@ -193,9 +220,14 @@ def closed_loop_from_certificate(
     c = cert if isinstance(cert, Certificate) else Certificate(dict(cert), source)
     source = c.source
     prob = c.embedded_problem()
-    n, nu = prob.n_x, prob.n_u
     ctl = c.section("controller")
-    if "K" in ctl:
+    designed = _designed_controller(c, prob)
+    if designed is not None:  # a designed dynamic controller: the loop it makes
+        prob, K_loop, P_loop = designed
+    n, nu = prob.n_x, prob.n_u
+    if designed is not None:
+        K = K_loop
+    elif "K" in ctl:
         K = c.matrix("controller.K", (nu, n))
     elif prob.K is not None:
         K = prob.K
@@ -213,9 +245,13 @@ def closed_loop_from_certificate(
     if p <= 0:
         raise InputError("", source=source, field="barrier.p", expected="p > 0", found=f"{p:g}")
     P = Pv = V = Wp = None
+    if designed is not None:
+        P = _spd(P_loop, source, "barrier.P11/P12/P22")
     # the barrier the verifier checks: W_vertices where the method has them (dt-dilated,
     # pd-dilated), whatever other keys the file carries (a stray barrier.P is not checked)
-    if "P" in bar and "W_vertices" not in bar:
+    if P is not None:
+        pass
+    elif "P" in bar and "W_vertices" not in bar:
         P = _spd(c.matrix("barrier.P", (n, n)), source, "barrier.P")
     elif "P_vertices" in bar or "W_vertices" in bar:
         # the verifier checks W_vertices where a method has them (dt-dilated, pd-dilated:

@@ -369,7 +369,13 @@ def sweep(
 
 @app.command()
 def simulate(
-    cert: Annotated[Path, typer.Argument(help="Certificate JSON file (verified or not).")],
+    cert: Annotated[
+        Path | None, typer.Argument(help="Certificate JSON file (verified or not).")
+    ] = None,
+    witness: Annotated[
+        Path | None,
+        typer.Option("--witness", help="Replay a witness of `lmisafe bound` instead."),
+    ] = None,
     samples: Annotated[
         int, typer.Option(help="Initial points on the boundary of B, and as many on that of I.")
     ] = 10,
@@ -391,6 +397,8 @@ def simulate(
     I: a falsification test that runs on any certificate (discrete time: the map
     x+ = A(α)x + B(α) sat(Kx) for --steps steps, with switching-α attacks).
 
+    With --witness FILE, replay a witness of `lmisafe bound` at its two tolerances instead.
+
     Exit 0 no trajectory left S, 1 one did (printed), 2 bad input, 3 integration failure.
     """
     with guarded(json_out):
@@ -405,6 +413,20 @@ def simulate(
 
         if out is not None:
             check_output_dir(out)
+        if (cert is None) == (witness is None):
+            raise InputError(
+                "",
+                source="simulate",
+                expected="a certificate or --witness FILE",
+                found="both" if cert is not None else "neither",
+            )
+        if witness is not None:
+            from lmisafe.cli.bound_cmd import replay_witness
+
+            raise typer.Exit(
+                replay_witness(witness, out=out, json_out=json_out, quiet=quiet, err=err)
+            )
+        assert cert is not None
         loop = closed_loop_from_certificate(Certificate.read(cert))
         rep = run_simulation(
             loop, samples=samples, alpha=alpha, t_final=t_final, seed=seed, steps=steps
@@ -427,6 +449,59 @@ def simulate(
                 f"(max x'Px/p = {rep.max_barrier_level:.6g}) without leaving S"
             )
         raise typer.Exit(rep.return_code)
+
+
+@app.command()
+def bound(
+    file: Annotated[
+        Path, typer.Argument(help="A certificate (.json) or a problem file with controller.K.")
+    ],
+    witness: Annotated[
+        Path | None,
+        typer.Option(
+            "--witness", help="Write the witness (a trajectory from ∂I(h_upper) that leaves S)."
+        ),
+    ] = None,
+    any_controller: Annotated[
+        bool,
+        typer.Option(
+            "--any-controller",
+            help="Also bound h for any controller: the viability kernel of S under |u_j| <= "
+            "u_max and worst-case α (hj-reachability on JAX: pip install lmisafe[viability]; "
+            "n_x <= 3, n_u <= 2).",
+        ),
+    ] = False,
+    grids: Annotated[
+        str, typer.Option(help="--any-controller: grid points per axis of each grid (>= 2).")
+    ] = "101,201",
+    t_final: Annotated[float, typer.Option("--t-final", help="Horizon of each run.")] = 20.0,
+    seed: Annotated[int, typer.Option(help="Seed of the start points and random α.")] = 0,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+    sets: SetOpt = None,
+) -> None:
+    """Upper bounds beside a certificate: the smallest h at which a trajectory of the loop
+    with this gain from ∂I(h) leaves S (a witness, replayed at two tolerances), and with
+    --any-controller the largest h for any controller (a viability kernel on a grid).
+
+    Exit 0 when it ran (whatever it found), 2 bad input, 3 numerical failure.
+    """
+    with guarded(json_out):
+        from lmisafe.cli.bound_cmd import run_bound
+
+        code = run_bound(
+            file,
+            witness_out=witness,
+            any_controller=any_controller,
+            grids=grids,
+            t_final=t_final,
+            seed=seed,
+            sets=sets,
+            json_out=json_out,
+            quiet=quiet,
+            err=err,
+        )
+    raise typer.Exit(code)
 
 
 @app.command()

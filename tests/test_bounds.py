@@ -1,0 +1,156 @@
+"""lmisafe.studies.bounds and `lmisafe bound` / `simulate --witness`: the smallest h at
+which a gain is falsified, with a witness replayed at two tolerances (issue 30)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import lmisafe
+from lmisafe.checking.certificate import Certificate, atomic_write_text, certificate_to_json
+from lmisafe.cli.app import app
+from lmisafe.methods.loading import load_problem, problem_from_dict
+from lmisafe.studies.bounds import (
+    TOLERANCES,
+    gain_bound,
+    gain_from_certificate,
+    replays,
+    witness_from_dict,
+)
+from lmisafe.studies.simulate import SAFE_TOL
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def ex1_cert(tmp_path_factory):
+    """Theorem 4's largest certified h on Example 1 (the default exact formulation)."""
+    prob = load_problem("problems/example1.yaml", ["design.objective=max-h"])
+    res = lmisafe.design(prob)
+    assert res.feasible
+    path = tmp_path_factory.mktemp("bound") / "ex1.json"
+    atomic_write_text(path, certificate_to_json(res.certificate))
+    return path
+
+
+def small_problem(A, B, K, u_max=None, method=None):
+    d = {
+        "name": "bound-test",
+        "system": {"vertices": [{"A": a, "B": b} for a, b in zip(A, B, strict=True)]},
+        "initial": {"H": [[1, 0], [0, 1]], "h": 0.1},
+        "safe": {"S": [[1, 0], [0, 1]], "s": 1.0},
+        "controller": {"K": K},
+    }
+    if u_max is not None:
+        d["saturation"] = {"u_max": u_max}
+    return problem_from_dict(d)
+
+
+def test_example1_theorem4_gain_falsified_above_its_certificate(ex1_cert):
+    src = gain_from_certificate(Certificate.read(ex1_cert))
+    # the exact formulation certifies 0.6926 (the paper formulation 0.6924)
+    assert src.h_certified == pytest.approx(0.6926, abs=1e-3)
+    assert src.varying_alpha  # a common barrier: time-varying alpha claimed (N = 1 here)
+    b = gain_bound(src.problem, src.K, h_certified=src.h_certified, directions=90, rel_tol=1e-3)
+    assert b.h_upper is not None and b.witness is not None
+    # above the certified h, and not below the any-controller limit 0.7835 (HJ grids
+    # 0.78318 / 0.78343 / 0.78350; issue 30) beyond the grid's error
+    assert b.h_upper > src.h_certified
+    assert b.h_upper > 0.78
+    assert b.safe_below is not None and b.safe_below < b.h_upper <= b.safe_below * (1 + 1e-3)
+    w = b.witness
+    x0 = np.array(w.x0)
+    assert x0 @ x0 == pytest.approx(w.h, rel=1e-12)  # on the boundary of I(h) (H = I)
+    assert w.alpha == [1.0] and w.switching is None
+    assert len(w.peaks) == len(TOLERANCES)
+    assert all(p["max_safe_level"] > 1 + SAFE_TOL for p in w.peaks)
+    assert 0 < w.t_exit < w.t_final
+    # the witness document round-trips and replays independently of the search
+    prob, w2 = witness_from_dict(json.loads(certificate_to_json(w.to_dict())))
+    reps = replays(prob, w2.K, w2)
+    assert [r.rtol for r in reps] == [t[0] for t in TOLERANCES]
+    assert all(r.leaves for r in reps)
+    # below the bracket, the certified h: no trajectory of the search left S (else the
+    # certificate would be wrong)
+    assert b.safe_below >= src.h_certified
+
+
+def test_bound_cli_writes_a_witness_that_simulate_replays(ex1_cert, tmp_path):
+    wf = tmp_path / "w.json"
+    r = runner.invoke(app, ["bound", str(ex1_cert), "--witness", str(wf), "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout[r.stdout.index("{") :])
+    g = doc["gain"]
+    assert g["h_certified"] == pytest.approx(0.6926, abs=1e-3)
+    assert g["h_upper"] > g["h_certified"]
+    assert g["witness"]["h"] == g["h_upper"]
+    assert doc["any_controller"] is None
+    assert "not asked" in doc["reasons"]["any_controller"]
+    saved = json.loads(wf.read_text())
+    assert (
+        saved["kind"] == "witness" and saved["controller"]["K"] == g["witness"]["controller"]["K"]
+    )
+    assert set(saved) >= {"h", "x0", "alpha", "t_exit", "controller", "problem"}
+    r = runner.invoke(app, ["simulate", "--witness", str(wf), "--json"])
+    assert r.exit_code == 1, r.output  # it leaves S, as a simulation whose run left S
+    rep = json.loads(r.stdout[r.stdout.index("{") :])
+    assert rep["leaves_safe_set"] is True
+    assert len(rep["replays"]) == 2
+    assert all(x["max_safe_level"] > 1 for x in rep["replays"])
+
+
+def test_simulate_witness_bad_input(tmp_path, ex1_cert):
+    wf = tmp_path / "w.json"
+    r = runner.invoke(app, ["bound", str(ex1_cert), "--witness", str(wf), "-q"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(wf.read_text())
+    del doc["x0"]
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    r = runner.invoke(app, ["simulate", "--witness", str(bad)])
+    assert r.exit_code == 2
+    assert "x0" in r.output
+    r = runner.invoke(app, ["simulate"])
+    assert r.exit_code == 2
+    assert "--witness" in r.output
+
+
+def test_open_loop_unstable_gain_is_falsified_at_once():
+    # K = 0 on Example 1: open-loop unstable, every trajectory from near the origin leaves S
+    base = load_problem("problems/example1.yaml")
+    prob = small_problem(
+        [a.tolist() for a in base.A], [b.tolist() for b in base.B], [[0, 0], [0, 0]], [0.3, 0.3]
+    )
+    b = gain_bound(prob, prob.K, directions=24, rel_tol=1e-2)
+    assert b.h_upper is not None and b.h_upper <= 1e-5
+    assert b.safe_below is None  # nothing probed was safe
+    assert b.witness is not None and all(p["leaves_safe_set"] for p in b.witness.peaks)
+
+
+def test_contracting_loop_is_not_falsified():
+    # x' = -x + sat(0 x): x'x decreases along every trajectory, nothing leaves S
+    prob = small_problem([[[-1, 0], [0, -1]]], [[[1, 0], [0, 1]]], [[0, 0], [0, 0]], [1.0, 1.0])
+    b = gain_bound(prob, prob.K, directions=24, rel_tol=1e-2, t_final=5.0)
+    assert b.h_upper is None and b.witness is None
+    assert b.h_geometric == pytest.approx(1.0)
+    assert "h_S" in b.reasons["h_upper"]
+
+
+def test_bound_problem_without_gain_says_why():
+    r = runner.invoke(app, ["bound", "problems/example1.yaml", "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    assert doc["gain"] is None
+    assert "controller.K" in doc["reasons"]["gain"]
+
+
+@pytest.mark.slow
+def test_example2_analysis_gain_with_switching():
+    prob = load_problem("problems/example2-analysis.yaml")
+    b = gain_bound(prob, prob.K, varying_alpha=True)
+    assert b.h_upper is not None and b.witness is not None
+    assert all(p["leaves_safe_set"] for p in b.witness.peaks)
+    assert b.search["switching"] is not None

@@ -357,7 +357,7 @@ def replays(prob: Problem, K: np.ndarray, w: Witness) -> list[Replay]:
 
 def _unit_boundary(prob: Problem, D: np.ndarray) -> np.ndarray | None:
     """Directions (rows of D) mapped radially onto ∂I(1); ``None`` for a polytope given by
-    its vertices (its boundary points are sampled instead, :func:`_start_points`)."""
+    its vertices (its boundary points are sampled instead, :func:`start_points`)."""
     poly = prob.initial_polytope
     if poly is None:
         q = np.einsum("ij,jk,ik->i", D, prob.H, D)
@@ -376,7 +376,7 @@ def _directions(n: int, count: int, rng: np.random.Generator) -> np.ndarray:
     return rng.standard_normal((count, n))
 
 
-def _start_points(prob: Problem, count: int, rng: np.random.Generator) -> np.ndarray:
+def start_points(prob: Problem, count: int, rng: np.random.Generator) -> np.ndarray:
     """Points on ∂I(1) (I(h) = sqrt(h) I(1) for every set kind: the levels scale)."""
     U = _unit_boundary(prob, _directions(prob.n_x, count, rng))
     if U is not None:
@@ -584,7 +584,7 @@ def gain_bound(
     rng = np.random.default_rng(seed)
     n, N = prob.n_x, prob.N
     count = directions or (180 if n == 2 else 600)
-    U = _start_points(prob, count, rng)
+    U = start_points(prob, count, rng)
     lv1 = safety_levels(prob, U)
     h_geo = float(1.0 / lv1.max())
     alphas = [np.eye(N)[i] for i in range(N)]

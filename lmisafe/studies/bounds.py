@@ -79,7 +79,7 @@ FOCUS = 3
 #: The switching adversary's dwell time (continuous time): it decides this often.
 DWELL = 0.05
 #: The RK4 search step times the largest closed-loop rate, and the largest step.
-STEP_RATE = 0.1
+STEP_RATE = 0.5
 MAX_STEP = 0.02
 #: A search trajectory below this fraction of its start level has converged (it stops).
 SETTLED = 1e-3
@@ -562,7 +562,7 @@ def gain_bound(
     t_final : float
         The horizon of every run (continuous time); ``steps`` in discrete time.
     directions : int, optional
-        Start points on ∂I per probe (default 180 in two dimensions, 600 above).
+        Start points on ∂I per probe (default 180 in two dimensions, 200 above).
     seed : int
         Seed of the start directions and random α.
     rel_tol : float
@@ -583,7 +583,7 @@ def gain_bound(
         )
     rng = np.random.default_rng(seed)
     n, N = prob.n_x, prob.N
-    count = directions or (180 if n == 2 else 600)
+    count = directions or (180 if n == 2 else 200)
     U = start_points(prob, count, rng)
     lv1 = safety_levels(prob, U)
     h_geo = float(1.0 / lv1.max())

@@ -10,6 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 import lmisafe
+import lmisafe.errors
 from lmisafe.checking.certificate import Certificate, atomic_write_text, certificate_to_json
 from lmisafe.cli.app import app
 from lmisafe.methods.loading import load_problem, problem_from_dict
@@ -154,3 +155,52 @@ def test_example2_analysis_gain_with_switching():
     assert b.h_upper is not None and b.witness is not None
     assert all(p["leaves_safe_set"] for p in b.witness.peaks)
     assert b.search["switching"] is not None
+
+
+def test_design_bound_prints_the_bracket(monkeypatch):
+    # the any-controller part refused (as for a problem beyond the grid's limits): its
+    # reason is printed beside the gain's bracket
+    import lmisafe.studies.viability as viability
+
+    def refuse(prob):
+        raise lmisafe.errors.InputError("", field="system", expected="small", found="big")
+
+    monkeypatch.setattr(viability, "check_supported", refuse)
+    r = runner.invoke(app, ["design", "problems/example1.yaml", "--bound", "--json"])
+    assert r.exit_code == 0, r.output
+    doc = json.loads(r.stdout)
+    b = doc["bound"]
+    assert b["gain"]["h_certified"] == pytest.approx(0.16)  # max-trace at the file's h
+    assert b["gain"]["h_upper"] > 0.78
+    assert b["any_controller"] is None and "small" in b["reasons"]["any_controller"]
+    from lmisafe.cli.bound_cmd import format_bracket
+
+    line = format_bracket(b)
+    assert line.startswith("certified 0.16 | this K falsified at 0.78")
+    assert line.endswith("any controller: -")
+
+
+def test_compare_columns_only_when_bounded():
+    from lmisafe.studies.compare import CompareRow, table_rows
+
+    row = CompareRow("exact", "theorem4", "exact", None, "max-h", "feasible", largest_h=0.6926)
+    header, _ = table_rows([row])
+    assert "K falsified at" not in header
+    row.h_upper, row.h_any = 0.7836, 0.7834
+    header, cells = table_rows([row])
+    assert header[-2:] == ["K falsified at", "any controller"]
+    assert cells[0][-2:] == ["0.7836", "0.7834"]
+
+
+@pytest.mark.slow
+def test_design_bound_example1_full_bracket():
+    pytest.importorskip("hj_reachability")
+    r = runner.invoke(
+        app, ["design", "problems/example1.yaml", "--bound", "--json", "--objective", "max-h"]
+    )
+    assert r.exit_code == 0, r.output
+    b = json.loads(r.stdout)["bound"]
+    hc, hu, ha = b["gain"]["h_certified"], b["gain"]["h_upper"], b["any_controller"]["h"]
+    assert hc == pytest.approx(0.6926, abs=1e-3)
+    assert hc < ha == pytest.approx(0.7835, abs=2e-3)
+    assert hu > hc and hu >= ha - 2e-3  # no gain beats the any-controller limit

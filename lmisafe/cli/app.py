@@ -109,6 +109,15 @@ def design(
             "S and on u_max that certify (each a verified design; a few dozen solves).",
         ),
     ] = False,
+    bound: Annotated[
+        bool,
+        typer.Option(
+            "--bound",
+            help="Also print the bracket: certified h | this K falsified at h_up (a witness "
+            "search) | any controller ≈ h (a viability kernel, when n_x <= 3, n_u <= 2 and "
+            "the viability extra is installed).",
+        ),
+    ] = False,
 ) -> None:
     """Co-design a gain and a barrier (or a barrier for a given gain) and verify it.
 
@@ -128,6 +137,7 @@ def design(
             solver=solver,
             strict=strict,
             explain=explain,
+            bound=bound,
         )
     raise typer.Exit(code)
 
@@ -183,6 +193,15 @@ def compare(
         bool, typer.Option("--markdown", help="A markdown table on stdout.")
     ] = False,
     sets: SetOpt = None,
+    bound: Annotated[
+        bool,
+        typer.Option(
+            "--bound",
+            help="Add the columns 'K falsified at' (each row's largest-h gain, a witness "
+            "search) and 'any controller' (a viability kernel; n_x <= 3, n_u <= 2, the "
+            "viability extra).",
+        ),
+    ] = False,
 ) -> None:
     """Paper (sigma1 fixed / auto) vs exact formulation, with vs without saturation.
 
@@ -196,7 +215,7 @@ def compare(
 
         ov = overrides_from(sets, **{"design.objective": objective})
         problem = load_problem(file, ov)
-        rows = run_compare(problem, problem.design.objective)
+        rows = run_compare(problem, problem.design.objective, bound=bound)
         if json_out:
             emit_json({"problem": problem.name, "rows": [r.to_dict() for r in rows]})
         elif markdown:
@@ -424,7 +443,9 @@ def simulate(
             from lmisafe.cli.bound_cmd import replay_witness
 
             raise typer.Exit(
-                replay_witness(witness, out=out, json_out=json_out, quiet=quiet, err=err)
+                replay_witness(
+                    witness, out=out, json_out=json_out, quiet=quiet, err=err, con=out_console()
+                )
             )
         assert cert is not None
         loop = closed_loop_from_certificate(Certificate.read(cert))
@@ -500,6 +521,7 @@ def bound(
             json_out=json_out,
             quiet=quiet,
             err=err,
+            con=out_console(),
         )
     raise typer.Exit(code)
 

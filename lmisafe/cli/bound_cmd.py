@@ -9,7 +9,56 @@ from typing import Any
 
 from lmisafe.errors import InputError
 
-__all__ = ["format_bracket", "parse_grids", "read_witness", "run_bound"]
+__all__ = ["compute_bracket", "format_bracket", "parse_grids", "read_witness", "run_bound"]
+
+#: The HJ grids of ``design --bound`` (as ``bound --any-controller``'s default ``--grids``).
+DEFAULT_GRIDS = (101, 201)
+
+
+def compute_bracket(
+    src: Any,
+    *,
+    any_controller: bool | str,
+    grids: tuple[int, ...] = DEFAULT_GRIDS,
+    t_final: float = 20.0,
+    seed: int = 0,
+) -> tuple[dict[str, Any], Any]:
+    """The ``bound --json`` document for a gain source
+    (:class:`lmisafe.studies.bounds.GainSource`) and the gain bound: the witness search when
+    there is a gain, the viability kernel when ``any_controller`` is true, or ``"auto"``:
+    when the problem is within the grid's limits and the viability extra is installed (else
+    ``null`` with the reason)."""
+    from lmisafe.studies.bounds import bound_document, gain_bound
+
+    reasons = {f"gain.{k}" if k != "gain" else k: v for k, v in src.reasons.items()}
+    gain = None
+    if src.K is not None:
+        if src.problem.time.sampled:
+            reasons["gain"] = "sampled-data problems: the witness search is not implemented"
+        else:
+            gain = gain_bound(
+                src.problem,
+                src.K,
+                h_certified=src.h_certified,
+                varying_alpha=src.varying_alpha,
+                t_final=t_final,
+                seed=seed,
+            )
+    any_doc = None
+    if any_controller:
+        from lmisafe.studies.viability import any_controller_bound, check_supported
+
+        try:
+            if any_controller == "auto":
+                check_supported(src.problem)
+            any_doc = any_controller_bound(src.problem, grids).to_dict()
+        except InputError as e:
+            if any_controller != "auto":
+                raise
+            reasons["any_controller"] = str(e)
+    else:
+        reasons["any_controller"] = "not asked (--any-controller)"
+    return bound_document(gain, any_doc, reasons), gain
 
 
 def parse_grids(text: str) -> tuple[int, ...]:
@@ -76,6 +125,7 @@ def run_bound(
     json_out: bool,
     quiet: bool,
     err: Any,
+    con: Any,
 ) -> int:
     """Read a certificate (.json) or a problem (YAML), bound its gain and, when asked, any
     controller; print or emit JSON; write the witness.  Returns the exit code (0: ran)."""
@@ -86,12 +136,7 @@ def run_bound(
         check_output_dir,
     )
     from lmisafe.cli.output import emit_json
-    from lmisafe.studies.bounds import (
-        bound_document,
-        gain_bound,
-        gain_from_certificate,
-        gain_from_problem,
-    )
+    from lmisafe.studies.bounds import gain_from_certificate, gain_from_problem
 
     grid_sizes = parse_grids(grids) if any_controller else ()
     if witness_out is not None:
@@ -110,32 +155,17 @@ def run_bound(
         from lmisafe.methods.loading import load_problem
 
         src = gain_from_problem(load_problem(file, list(sets or [])))
-    reasons = {f"gain.{k}" if k != "gain" else k: v for k, v in src.reasons.items()}
-    gain = None
-    if src.K is not None:
-        if src.problem.time.sampled:
-            reasons["gain"] = "sampled-data problems: the witness search is not implemented"
-        else:
-            gain = gain_bound(
-                src.problem,
-                src.K,
-                h_certified=src.h_certified,
-                varying_alpha=src.varying_alpha,
-                t_final=t_final,
-                seed=seed,
-            )
-    any_doc = None
-    if any_controller:
-        from lmisafe.studies.viability import any_controller_bound
-
-        res = any_controller_bound(src.problem, grid_sizes)
-        any_doc = res.to_dict()
-    else:
-        reasons["any_controller"] = "not asked (--any-controller)"
-    doc = bound_document(gain, any_doc, reasons)
+    doc, gain = compute_bracket(
+        src,
+        any_controller=any_controller,
+        grids=grid_sizes,
+        t_final=t_final,
+        seed=seed,
+    )
+    reasons = doc["reasons"]
     if witness_out is not None:
         if gain is None or gain.witness is None:
-            reasons_text = doc["reasons"].get("gain.h_upper") or doc["reasons"].get("gain", "")
+            reasons_text = reasons.get("gain.h_upper") or reasons.get("gain", "")
             err.print(f"{file}: no witness to write ({reasons_text})")
         else:
             atomic_write_text(witness_out, certificate_to_json(gain.witness.to_dict()))
@@ -144,9 +174,6 @@ def run_bound(
     if json_out:
         emit_json(doc)
     elif not quiet:
-        from lmisafe.cli.design_cmd import out_console
-
-        con = out_console()
         con.print(format_bracket(doc), markup=False)
         for k, v in doc["reasons"].items():
             con.print(f"  {k}: {v}", markup=False)
@@ -156,7 +183,9 @@ def run_bound(
     return 0
 
 
-def replay_witness(path: Path, *, out: Path | None, json_out: bool, quiet: bool, err: Any) -> int:
+def replay_witness(
+    path: Path, *, out: Path | None, json_out: bool, quiet: bool, err: Any, con: Any
+) -> int:
     """``simulate --witness FILE``: the witness replayed at every tolerance of
     :data:`lmisafe.studies.bounds.TOLERANCES`; exit 1 when it leaves S (as a simulation
     whose run left S), 0 when a replay stays in S (the witness does not hold)."""
@@ -179,9 +208,6 @@ def replay_witness(path: Path, *, out: Path | None, json_out: bool, quiet: bool,
     if json_out:
         emit_json(doc)
     elif not quiet:
-        from lmisafe.cli.design_cmd import out_console
-
-        con = out_console()
         for r in reps:
             tol = "exact iteration" if r.rtol is None else f"rtol {r.rtol:g}, atol {r.atol:g}"
             t_exit = "-" if r.t_exit is None else f"{r.t_exit:.6g}"

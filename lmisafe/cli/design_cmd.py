@@ -131,8 +131,10 @@ def run_design(
     solver: str | None = None,
     strict: bool = False,
     explain: bool = False,
+    bound: bool = False,
 ) -> int:
-    """The ``design`` command: load, design, verify, report; returns the exit code (0
+    """The ``design`` command: load, design, verify, report (with ``bound``, the bracket of
+    :func:`lmisafe.cli.bound_cmd.compute_bracket` beside it); returns the exit code (0
     feasible and verified, 1 infeasible, 2 bad input, 3 solver failure).  Errors raise (the
     caller maps them with :func:`error_code`)."""
     from lmisafe.checking.certificate import Certificate, check_output_dir
@@ -175,6 +177,18 @@ def run_design(
         from lmisafe.studies.explain import explain as run_explain
 
         why = run_explain(problem, result.feasible)
+    bracket = None
+    if bound:
+        from lmisafe.cli import bound_cmd
+        from lmisafe.studies.bounds import gain_from_certificate, gain_from_problem
+
+        if result.feasible and result.certificate is not None:
+            src = gain_from_certificate(Certificate.of(result.certificate))
+        else:
+            src = gain_from_problem(problem)
+        bracket = bound_cmd.compute_bracket(
+            src, any_controller="auto", grids=bound_cmd.DEFAULT_GRIDS
+        )[0]
     if not result.feasible or result.certificate is None:
         if json_out:
             payload: dict[str, Any] = {
@@ -188,6 +202,8 @@ def run_design(
                 } | {"written_to": str(out) if out is not None else None}
             if why is not None:
                 payload["explain"] = why.to_dict()
+            if bracket is not None:
+                payload["bound"] = bracket
             emit_json(payload)
         if not quiet or result.status.exit_code == Status.FAILED.exit_code:
             stderr_console().print(f"{problem.name}: {result.message}")
@@ -197,6 +213,8 @@ def run_design(
             print_explanation(out_console(), why)
         elif not quiet and not json_out:
             stderr_console().print("(--explain says how far I, S and u_max must move to certify)")
+        if bracket is not None and not json_out:
+            print_bracket(bracket)
         if proof is not None and out is not None and not quiet:
             stderr_console().print(
                 f"infeasibility certificate written to {out} (lmisafe verify checks it)"
@@ -211,6 +229,7 @@ def run_design(
             {"status": Status.FEASIBLE, **cert}
             | ({"readout": ro.to_dict()} if ro is not None else {})
             | ({"explain": why.to_dict()} if why is not None else {})
+            | ({"bound": bracket} if bracket is not None else {})
         )
     elif not quiet:
         from lmisafe.cli.report import print_design
@@ -221,9 +240,22 @@ def run_design(
             from lmisafe.cli.report import print_explanation
 
             print_explanation(out_console(), why)
+        if bracket is not None:
+            print_bracket(bracket)
         if out is not None:
             stderr_console().print(f"certificate written to {out}")
     return 0
+
+
+def print_bracket(doc: dict[str, Any]) -> None:
+    """The bracket line (certified | this K falsified at | any controller) and the reasons
+    for the parts left out."""
+    from lmisafe.cli.bound_cmd import format_bracket
+
+    con = out_console()
+    con.print(f"bound: {format_bracket(doc)}", markup=False)
+    for key, why in doc.get("reasons", {}).items():
+        con.print(f"  {key}: {why}", markup=False)
 
 
 def run_design_guarded(file: Path, **options: Any) -> int:

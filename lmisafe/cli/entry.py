@@ -82,6 +82,7 @@ DESIGN_FLAGS = {
     "-q": "quiet",
     "--strict": "strict",
     "--explain": "explain",
+    "--bound": "bound",
 }
 DESIGN_OPTIONS = {
     "--out": "out",

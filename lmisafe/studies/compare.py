@@ -70,6 +70,11 @@ class CompareRow:
     volume_estimated: bool = False
     #: ``design.pieces`` of the run (``hull``).
     pieces: int = 1
+    #: ``compare --bound``: the smallest h at which the gain of the largest-h certificate is
+    #: falsified (:func:`lmisafe.studies.bounds.gain_bound`), and the any-controller h of the
+    #: problem (:mod:`lmisafe.studies.viability`), ``None`` when not computed.
+    h_upper: float | None = None
+    h_any: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -175,7 +180,13 @@ def _with_objective(problem: Problem, objective: str) -> Problem:
     return problem.with_changes(design=replace(problem.design, objective=objective))
 
 
-def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
+def compare(
+    problem: Problem,
+    objective: str | None = None,
+    *,
+    bound: bool = False,
+    grids: tuple[int, ...] = (101, 201),
+) -> list[CompareRow]:
     """Run every variant of ``problem`` (see the module docstring).
 
     Parameters
@@ -183,6 +194,11 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
     problem : Problem
     objective : str, optional
         Objective of the main runs (default: the problem's, ``max-trace`` in the examples).
+    bound : bool
+        Also bound each row's largest-h gain from above (a witness search,
+        :func:`lmisafe.studies.bounds.gain_bound`) and, for the saturated rows, any controller
+        (the viability kernel on ``grids``, when the problem is within its limits and the
+        viability extra is installed).
     """
     import cvxpy  # noqa: F401  (its import time stays out of the first row's timing)
 
@@ -199,6 +215,7 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
         )
     objective = objective or problem.design.objective
     rows = []
+    any_h: list[float | None] = []
     for label, pr in _variants(problem) + _alternatives(problem):
         method = get_method(pr.method)
         main = _with_objective(pr, objective)
@@ -239,8 +256,40 @@ def compare(problem: Problem, objective: str | None = None) -> list[CompareRow]:
             row.largest_h_status = hres.status
             if hres.certificate is not None:
                 row.largest_h = float(hres.certificate["problem"]["initial"]["h"])
+        if bound:
+            h_cert = cert if objective == "max-h" else hres.certificate
+            row.h_upper = _gain_upper(h_cert)
+            if pr.saturated:  # one kernel per problem: the saturated rows share it
+                if not any_h:
+                    any_h.append(_any_controller(pr, grids))
+                row.h_any = any_h[0]
         rows.append(row)
     return rows
+
+
+def _gain_upper(cert: dict[str, Any] | None) -> float | None:
+    """The witness search's h_upper for a verified certificate's gain, or None."""
+    if cert is None:
+        return None
+    from lmisafe.checking.certificate import Certificate
+    from lmisafe.studies.bounds import gain_bound, gain_from_certificate
+
+    src = gain_from_certificate(Certificate.of(cert))
+    if src.K is None or src.problem.time.sampled:
+        return None
+    return gain_bound(src.problem, src.K, varying_alpha=src.varying_alpha).h_upper
+
+
+def _any_controller(problem: Problem, grids: tuple[int, ...]) -> float | None:
+    """The viability kernel's h for the problem, or None when it is outside the grid's
+    limits or the extra is not installed."""
+    from lmisafe.studies.viability import any_controller_bound, check_supported
+
+    try:
+        check_supported(problem)
+        return any_controller_bound(problem, grids).h
+    except InputError:
+        return None
 
 
 def _fmt(x: float | None, digits: int = 4) -> str:
@@ -262,6 +311,9 @@ def table_rows(rows: list[CompareRow]) -> tuple[list[str], list[list[str]]]:
         "time h (s)",
         "α certified",
     ]
+    bounded = any(r.h_upper is not None or r.h_any is not None for r in rows)
+    if bounded:
+        header += ["K falsified at", "any controller"]
     cells = []
     for r in rows:
         if r.sigma1 is None:
@@ -285,6 +337,7 @@ def table_rows(rows: list[CompareRow]) -> tuple[list[str], list[list[str]]]:
                 f"{r.time_largest_h:.2f}",
                 r.alpha,
             ]
+            + ([_fmt(r.h_upper), _fmt(r.h_any)] if bounded else [])
         )
     return header, cells
 

@@ -53,6 +53,7 @@ nav:
       - Certificates and verify: certificates.md
       - Sweeps and studies: studies.md
       - Pictures and simulation: simulation.md
+      - "Upper bounds: lmisafe bound": bounds.md
       - MATLAB and python-control: interop.md
       - Output feedback and anti-windup: loop.md
   - Performance:

@@ -204,3 +204,28 @@ def test_design_bound_example1_full_bracket():
     assert hc == pytest.approx(0.6926, abs=1e-3)
     assert hc < ha == pytest.approx(0.7835, abs=2e-3)
     assert hu > hc and hu >= ha - 2e-3  # no gain beats the any-controller limit
+
+
+def test_pi_windup_falsified_at_the_physical_limit():
+    # x' = a x + sat(u), |u| <= 1, a in [0.5, 1]: from |x0| >= 1 at a = 1 nothing returns
+    # (the file's comment), so the PI loop's gain is falsified at h = 1 (x0 = 1, xc = 0)
+    prob = load_problem("problems/pi-windup.yaml")
+    b = gain_bound(prob, prob.K, varying_alpha=True, rel_tol=1e-3, t_final=10.0)
+    assert b.h_upper == pytest.approx(1.0, abs=2e-3)
+    assert b.witness is not None
+    x0 = b.witness.x0
+    assert x0[1] == 0.0 and abs(x0[0]) ** 2 == pytest.approx(b.h_upper)  # controller at rest
+    assert all(p["leaves_safe_set"] for p in b.witness.peaks)
+
+
+def test_discrete_time_gain_bound(tmp_path):
+    prob = load_problem("problems/example1-dt.yaml", ["design.objective=max-h"])
+    res = lmisafe.design(prob)
+    assert res.feasible
+    src = gain_from_certificate(Certificate.of(res.certificate))
+    b = gain_bound(src.problem, src.K, h_certified=src.h_certified, rel_tol=1e-3)
+    assert b.h_upper is not None and b.h_upper > src.h_certified
+    assert b.witness is not None
+    assert [p["rtol"] for p in b.witness.peaks] == [None]  # the map, iterated exactly
+    assert b.witness.peaks[0]["max_safe_level"] > 1 + SAFE_TOL
+    assert float(b.witness.t_exit).is_integer()

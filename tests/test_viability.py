@@ -70,3 +70,11 @@ def test_bound_cli_any_controller_json():
     assert a["h"] == a["grids"][-1]["h"]
     assert len(a["resolution"]) == 2
     assert doc["gain"] is None and "controller.K" in doc["reasons"]["gain"]
+
+
+def test_output_and_dynamic_loops_are_refused_before_any_work():
+    with pytest.raises(InputError, match="state-feedback"):
+        check_supported(load_problem("problems/pi-windup.yaml"))
+    r = runner.invoke(app, ["bound", "problems/pi-windup.yaml", "--any-controller"])
+    assert r.exit_code == 2
+    assert "controller" in r.output

@@ -31,6 +31,10 @@ def compute_bracket(
     from lmisafe.studies.bounds import bound_document, gain_bound
 
     reasons = {f"gain.{k}" if k != "gain" else k: v for k, v in src.reasons.items()}
+    if any_controller is True:  # asked: refuse before any work (exit 2)
+        from lmisafe.studies.viability import check_supported
+
+        check_supported(src.problem)
     gain = None
     if src.K is not None:
         if src.problem.time.sampled:

@@ -292,7 +292,8 @@ def replay(
             expected="continuous or discrete (a sampled-data witness is not implemented)",
             found="sampled",
         )
-    Sn = prob.S / prob.s
+    Sn = np.zeros((prob.n_x, prob.n_x))  # x'Sx/s on the plant's states (model.loop)
+    Sn[: prob.n_set, : prob.n_set] = prob.S / prob.s
     x = np.asarray(x0, dtype=float)
     pieces: list[tuple[float, Sequence[float]]]
     if switching is not None:
@@ -356,15 +357,25 @@ def replays(prob: Problem, K: np.ndarray, w: Witness) -> list[Replay]:
 
 
 def _unit_boundary(prob: Problem, D: np.ndarray) -> np.ndarray | None:
-    """Directions (rows of D) mapped radially onto ∂I(1); ``None`` for a polytope given by
-    its vertices (its boundary points are sampled instead, :func:`start_points`)."""
+    """Directions (rows of D, on the plant's n_set states) mapped radially onto ∂I(1), a
+    dynamic controller's states at rest (0: :mod:`lmisafe.model.loop`, as ``simulate``
+    starts them); ``None`` for a polytope given by its vertices (its boundary points are
+    sampled instead, :func:`start_points`)."""
     poly = prob.initial_polytope
+    D = D[:, : prob.n_set]
     if poly is None:
         q = np.einsum("ij,jk,ik->i", D, prob.H, D)
-        return D / np.sqrt(q)[:, None]
+        return _pad(prob, D / np.sqrt(q)[:, None])
     if poly.box is not None:
-        return D / np.max(np.abs(D) / poly.box, axis=1)[:, None]
+        return _pad(prob, D / np.max(np.abs(D) / poly.box, axis=1)[:, None])
     return None
+
+
+def _pad(prob: Problem, U: np.ndarray) -> np.ndarray:
+    """Points on the plant's states completed with a dynamic controller's at rest."""
+    if U.shape[1] == prob.n_x:
+        return U
+    return np.hstack([U, np.zeros((len(U), prob.n_x - U.shape[1]))])
 
 
 def _directions(n: int, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -378,13 +389,13 @@ def _directions(n: int, count: int, rng: np.random.Generator) -> np.ndarray:
 
 def start_points(prob: Problem, count: int, rng: np.random.Generator) -> np.ndarray:
     """Points on ∂I(1) (I(h) = sqrt(h) I(1) for every set kind: the levels scale)."""
-    U = _unit_boundary(prob, _directions(prob.n_x, count, rng))
+    U = _unit_boundary(prob, _directions(prob.n_set, count, rng))
     if U is not None:
         return U
     from lmisafe.studies.simulate import polytope_points
 
     assert prob.initial_polytope is not None
-    return np.array(polytope_points(prob.initial_polytope, 1.0, count, rng))
+    return _pad(prob, np.array(polytope_points(prob.initial_polytope, 1.0, count, rng)))
 
 
 def _matvec(M: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -583,7 +594,7 @@ def gain_bound(
         )
     rng = np.random.default_rng(seed)
     n, N = prob.n_x, prob.N
-    count = directions or (180 if n == 2 else 200)
+    count = directions or (180 if prob.n_set == 2 else 200)
     U = start_points(prob, count, rng)
     lv1 = safety_levels(prob, U)
     h_geo = float(1.0 / lv1.max())

@@ -138,6 +138,13 @@ def check_supported(prob: Problem) -> None:
         )
     if prob.time.kind != "continuous":
         refuse("time.kind", "continuous for --any-controller", prob.time.kind)
+    if prob.structure != "state":
+        refuse(
+            "controller",
+            "a state-feedback problem for --any-controller (the kernel of an output or "
+            "dynamic loop's plant is not implemented)",
+            prob.structure,
+        )
 
 
 def _import() -> Any:

@@ -101,6 +101,10 @@ def test_bound_cli_writes_a_witness_that_simulate_replays(ex1_cert, tmp_path):
     assert rep["leaves_safe_set"] is True
     assert len(rep["replays"]) == 2
     assert all(x["max_safe_level"] > 1 for x in rep["replays"])
+    fig = tmp_path / "w.png"
+    r = runner.invoke(app, ["plot", str(ex1_cert), "--witness", str(wf), "-o", str(fig)])
+    assert r.exit_code == 0, r.output
+    assert fig.stat().st_size > 0
 
 
 def test_simulate_witness_bad_input(tmp_path, ex1_cert):

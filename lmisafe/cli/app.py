@@ -553,6 +553,10 @@ def plot(
             "auto (equal unless the ranges differ by more than 3x)."
         ),
     ] = "auto",
+    witness: Annotated[
+        Path | None,
+        typer.Option("--witness", help="Also draw a witness of `lmisafe bound`, replayed."),
+    ] = None,
     quiet: QuietOpt = False,
 ) -> None:
     """Draw I, S, each certificate's barrier B, the slab D_u and trajectories (Figures 1-5).
@@ -565,6 +569,14 @@ def plot(
         from lmisafe.studies.trajectories import closed_loop_from_certificate
 
         loops = [closed_loop_from_certificate(Certificate.read(c)) for c in certs]
+        drawn = None
+        if witness is not None:
+            from lmisafe.cli.bound_cmd import read_witness
+            from lmisafe.studies.bounds import replay
+
+            wprob, w = read_witness(witness)
+            rep = replay(wprob, w.K, w.x0, alpha=w.alpha, switching=w.switching, t_final=w.t_final)
+            drawn = (rep.x, f"witness: leaves S from ∂I(h = {w.h:.4g})")
         plot_certificates(
             loops,
             out,
@@ -575,6 +587,7 @@ def plot(
             seed=seed,
             zoom=zoom,
             aspect=aspect,
+            witness=drawn,
         )
         if not quiet:
             err.print(f"figure written to {out}")

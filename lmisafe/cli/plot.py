@@ -212,6 +212,7 @@ def plot_certificates(
     seed: int = 0,
     zoom: str = "auto",
     aspect: str = "auto",
+    witness: tuple[np.ndarray, str] | None = None,
 ) -> dict[str, Any]:
     """Draw the sets of one or more certificates (and trajectories) into ``out``.
 
@@ -230,6 +231,9 @@ def plot_certificates(
         The axes' extent: the barriers and I (``B``), everything including S (``S``), or
         ``auto``: ``B`` when S is more than :data:`ZOOM_RATIO` times larger in either axis
         (S would make B a dot), else ``S``.
+    witness : (ndarray, str), optional
+        A replayed witness of ``lmisafe bound`` (its states, len(t) x n_x) and its label:
+        drawn with its start on ∂I(h_up) (``plot --witness``).
     aspect : {"auto", "equal", "free"}
         ``equal`` (the paper's figures: circles look round), ``free`` (each axis fills the
         figure: projections on coordinates of very different scales, which ``equal`` draws
@@ -415,6 +419,13 @@ def plot_certificates(
                     ),
                 )
                 ax.plot(xy[0, 0], xy[0, 1], "o", color="tab:red", ms=2.5)
+
+    if witness is not None:
+        wx = witness[0][:, [i0, j0]]
+        wx = wx[np.isfinite(wx).all(axis=1)]
+        traj_pts.append(wx)
+        ax.plot(wx[:, 0], wx[:, 1], color="tab:purple", lw=1.6, label=witness[1])
+        ax.plot(wx[0, 0], wx[0, 1], "o", color="tab:purple", ms=4)
 
     # Limits from the sets (trajectories widen them at most to twice that size); S only
     # when it is not so large that B would be a dot (zoom).

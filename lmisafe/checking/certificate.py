@@ -75,6 +75,10 @@ SECTIONS: dict[str, str] = {
     "margin": "the margin every strict LMI was imposed with (informational)",
     "problem": "the problem it is a certificate for, vertices explicit",
     "controller": "the gain K",
+    "gain_radius": "r: every gain K + dK with |dK_ij| <= r is certified by the same numbers "
+    "(checked by verify; lmisafe.checking.gain_radius), and the claim in words",
+    "rounding": "design.gain_digits: the digits K was rounded to, the unrounded K and what "
+    "the rounding cost in the objective, informational",
     "barrier": "the barrier matrix and level (P, p; P_vertices, V for Theorem 3)",
     "multipliers": "the S-procedure and sector multipliers the conditions read",
     "variables": "the solver's variables (W, Y, Z, R...), informational",

@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 
 from lmisafe.checking.certificate import Certificate, check_symmetric, matrix
+from lmisafe.checking.gain_radius import RADIUS_EQUATION, largest_radius, radius_conditions
 from lmisafe.checking.slacks import semantic_slacks
 from lmisafe.errors import InputError, require_mapping
 from lmisafe.linalg import (
@@ -457,6 +458,66 @@ def _sets_in_words(problem: Problem) -> str:
     return set_scope(initial, safe, problem.S_given)
 
 
+# --------------------------------------------------------------------------- gain radius
+
+
+def _stated_radius(c: Certificate) -> float:
+    """The certificate's gain radius r (``gain_radius.r``; 0 when absent)."""
+    sec = c.section("gain_radius")
+    if not sec or sec.get("r") in (None, 0, 0.0):
+        return 0.0
+    r = c.number("gain_radius.r")
+    if not r >= 0:
+        raise InputError(
+            "", source=c.source, field="gain_radius.r", expected="a number >= 0", found=repr(r)
+        )
+    return r
+
+
+def _radius_conditions(method: Method, values: Mapping[str, Any], r: Any) -> list[Condition]:
+    """The conditions that the gain radius r holds (:mod:`lmisafe.checking.gain_radius`);
+    a method whose conditions are not affine in K cannot state one (a failing condition)."""
+    from lmisafe.methods.conditions import scalar
+
+    if method.gain_affine:
+        try:
+            return radius_conditions(method.conditions, values, r)
+        except ValueError as e:
+            why = str(e)
+    else:
+        why = f"{method.name}'s conditions are not affine in K"
+    return [
+        Condition(
+            f"gain radius r > 0 stated ({why})", RADIUS_EQUATION, "scalar", scalar(-1 + 0 * r)
+        )
+    ]
+
+
+def with_gain_radius(cert: Certificate) -> Certificate:
+    """``cert`` with its gain radius stated (section ``gain_radius``): the largest r the
+    float margins give (:func:`~lmisafe.checking.gain_radius.largest_radius`), halved until
+    its radius conditions pass the float check (at most four times), else 0."""
+    method, _problem, values = certificate_values(cert)
+    r = largest_radius(method.conditions, values) if method.gain_affine else 0.0
+    for _ in range(5):
+        if r <= 0:
+            break
+        vb = {k: to_bounded(x) for k, x in values.items()}
+        res = check_conditions(radius_conditions(method.conditions, vb, to_bounded(r)), False)
+        if all(x.status is Status.PASS for x in res):
+            break
+        r = float(f"{r / 2:.2g}")
+    else:
+        r = 0.0
+    claim = (
+        f"the same certificate holds for every gain K + dK with |dK_ij| <= {r:g} (every "
+        "entry, in K's units)"
+        if r > 0
+        else "no gain radius stated: the certificate is for K exactly"
+    )
+    return cert.with_sections(gain_radius={"r": r, "claim": claim})
+
+
 # --------------------------------------------------------------------------- entry point
 
 #: Report.mode of a float check whose open conditions were decided exactly.
@@ -515,8 +576,17 @@ def verify_certificate(
     claim += time_scope(problem.time.kind, problem.time.step)
     claim += _sets_in_words(problem)
     report = Report(method.name, "exact" if exact else "float", certified=claim)
+    radius = _stated_radius(c)
+
+    def build(conv: Any) -> list[Condition]:
+        vc = {k: conv(x) for k, x in values.items()}
+        out = method.conditions(vc)
+        if radius:
+            out += _radius_conditions(method, vc, conv(radius))
+        return out
+
     try:
-        conds = method.conditions({k: convert(x) for k, x in values.items()})
+        conds = build(convert)
     except ZeroDivisionError:
         # only the barrier level p can divide (h, s > 0 are checked on input): p = 0 is the
         # empty-interior barrier E(P, 0) = {0}, which cannot contain I = E(H, h), h > 0
@@ -528,7 +598,7 @@ def verify_certificate(
     if open_ and not float_only:
         # what float rounding leaves open, decided exactly (the same conditions, built from
         # the same stored numbers read as rationals; only the open ones are eliminated)
-        exact_conds = method.conditions({k: to_fractions(x) for k, x in values.items()})
+        exact_conds = build(to_fractions)
         if [e.name for e in exact_conds] == [r.name for r in report.results]:
             for i in open_:
                 report.results[i] = _decide_exact(exact_conds[i])

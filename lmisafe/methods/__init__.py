@@ -215,6 +215,14 @@ class Method:
     #: ``dynamic`` (a given dynamic controller, with or without a given anti-windup gain),
     #: ``anti-windup`` (the anti-windup gain designed).
     structures: tuple[str, ...] = ("state",)
+    #: Whether the conditions are affine in K for the other numbers fixed (K enters only
+    #: through A_i + B_i K, (K - G)_(j), K X ...): the certificate's gain radius
+    #: (:mod:`lmisafe.checking.gain_radius`) is derived and checked only then.
+    gain_affine: bool = True
+    #: The method that certifies a *given* K for the same model (problem P1), e.g.
+    #: ``theorem4-analysis`` for ``theorem4``: ``design.gain_digits`` rounds the designed K
+    #: and certifies the rounded one with it.
+    analysis: str | None = None
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""

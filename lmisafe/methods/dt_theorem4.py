@@ -217,5 +217,6 @@ for _name, _title, _requires, _label, _gain, _rank in (
             time=DISCRETE,
             alpha_varying=True,
             structures=("state", "output-given") if _gain == GIVEN else ("state",),
+            analysis="dt-theorem4-analysis" if _gain == DESIGNS else None,
         )
     )

@@ -404,5 +404,6 @@ register(
         variables=VARIABLES,
         time=SAMPLED,
         alpha_varying=False,
+        gain_affine=False,  # the cover's norm bound nu (verify's own) is not affine in K
     )
 )

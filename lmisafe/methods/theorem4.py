@@ -359,5 +359,6 @@ for _name, _title, _requires, _label, _gain, _unsat, _structures in (
             variables=VARIABLES,
             unsaturated=_unsat,
             structures=_structures,
+            analysis="theorem4-analysis" if _gain == DESIGNS else None,
         )
     )

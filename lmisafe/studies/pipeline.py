@@ -19,7 +19,7 @@ import numpy as np
 from lmisafe import __version__
 from lmisafe.checking.certificate import Certificate
 from lmisafe.checking.infeasibility import HurwitzEvidence
-from lmisafe.checking.verify import Report, verify_certificate
+from lmisafe.checking.verify import Report, verify_certificate, with_gain_radius
 from lmisafe.methods import GIVEN, IGNORES, get_method
 from lmisafe.methods.scaling import Scaling, balance
 from lmisafe.model.problem import Problem
@@ -290,6 +290,8 @@ def design_once(
             changes = parts.pop("problem_changes", None)  # exact max-h: the certified h
             certified = problem.with_changes(**changes) if changes else problem
             cert = _certificate(certified, parts, att, form, solver_margins)
+            if solver_margins:  # a kept certificate states how far K may move (issue 31)
+                cert = with_gain_radius(cert)
             # verify's own default (float, and exactly what float rounding leaves open):
             # what design calls verified is what `lmisafe verify` passes (issue 26)
             report = verify_certificate(cert)

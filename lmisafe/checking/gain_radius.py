@@ -1,0 +1,184 @@
+"""How far the gain may move and stay certified: the radius r of a certificate (issue 31).
+
+A certificate (P, G, T, ... and K) proves its method's conditions, each a symmetric matrix
+M_c(K) that must be positive (semi)definite.  The *gain radius* r is a number such that the
+same certificate, with K replaced by any K + dK whose entries satisfy |dK_ij| <= r, still
+satisfies every condition; so a controller implemented with rounded or fixed-point gains within
+r of K is covered by the same statement.  ``lmisafe verify`` checks it, in float and exactly.
+
+Statement and proof
+-------------------
+Let the method's conditions be affine in K for the other numbers fixed
+(:attr:`lmisafe.methods.Method.gain_affine`: K enters the conditions of Theorem 4, Corollary
+5, Theorem 3, the discrete-time and the hull methods only through A_i + B_i K, (K - G)_(j),
+K X or K G, all linear in K).  Then, with E_ij the matrix with a single 1 at (i, j) and
+L_c,ij = M_c(K + E_ij) - M_c(K) (the condition's change under a unit change of K_ij, exact
+because M_c is affine),
+
+    M_c(K + dK) = M_c(K) + sum_ij dK_ij L_c,ij.
+
+Let N_c = sum_ij |L_c,ij| (entrywise absolute values) and D_c = diag(N_c 1) (its row sums).
+For |dK_ij| <= r the perturbation E = sum_ij dK_ij L_c,ij is symmetric with |E| <= r N_c
+entrywise, so r D_c + E has diagonal entries r (N_c 1)_k + E_kk >= r sum_{l != k} N_c,kl
+>= sum_{l != k} |E_kl|: it is diagonally dominant with a non-negative diagonal, hence
+positive semidefinite (Gershgorin).  Therefore
+
+    M_c(K) - r D_c  >  0   (resp. >= 0)   implies   M_c(K + dK) = (M_c(K) - r D_c) + (r D_c + E) > 0
+
+(resp. >= 0) for every such dK.  ``verify`` checks the *radius condition* M_c(K) - r D_c for
+every condition that depends on K, building L_c,ij from the stored numbers in the same
+arithmetic as the condition itself (bounded float or exact rationals), so the check is as
+rigorous as the check of the condition.  Which conditions and entries depend on K at all is
+read off one evaluation with K = NaN in float64: an entry whose computation never touches K
+is not NaN, and its L_c,ij is exactly zero (not re-checked).  A condition stating that K is the
+problem's given K (problem P1) is not part of the radius claim: the claim is about K + dK.
+
+The radius stored is derived from the margins: for each condition that depends on K, the
+largest r_c with M_c(K) - r_c D_c > 0 is 1 / lambda_max(L^-1 D_c L^-T) (M_c = L L'), and r is
+slightly less than the smallest r_c, rounded down to two significant digits (then checked like
+everything else; halved until the float check passes, else 0).  r is in the units of K's
+entries (the problem's input over state units) and the same bound for every entry.
+
+References
+----------
+Lacerda & Silva, Theorem 4 (26)-(27) (the conditions in P-coordinates); Horn & Johnson,
+*Matrix Analysis*, Gershgorin's theorem and diagonally dominant matrices (Thm. 6.1.1,
+Thm. 6.1.10).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from lmisafe.methods.conditions import Condition
+
+__all__ = ["RADIUS_EQUATION", "largest_radius", "radius_conditions"]
+
+#: ``Condition.equation`` of a radius condition.
+RADIUS_EQUATION = "radius"
+
+Conditions = Callable[[Mapping[str, Any]], list[Condition]]
+
+
+def _without_given(values: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: x for k, x in values.items() if k != "K_given"}
+
+
+def _as_float(x: Any) -> Any:
+    """Bounded / Fraction numbers (arrays, lists) as float64, anything else unchanged."""
+    if isinstance(x, np.ndarray):
+        return np.array([_as_float(y) for y in x.ravel()], dtype=float).reshape(x.shape)
+    if isinstance(x, list):
+        return [_as_float(y) for y in x]
+    if isinstance(x, bool | str) or x is None:
+        return x
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return x
+
+
+def _dependence(conditions: Conditions, values: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """Condition name -> boolean mask of the entries that depend on K (float64, K = NaN)."""
+    v = {k: _as_float(x) for k, x in _without_given(values).items()}
+    K = np.asarray(v["K"], dtype=float)
+    probe = {**v, "K": np.full(K.shape, np.nan)}
+    with np.errstate(all="ignore"):
+        conds = conditions(probe)
+    out = {}
+    for c in conds:
+        mask = np.isnan(np.asarray(c.matrix, dtype=float))
+        if mask.any():
+            out[c.name] = mask
+    return out
+
+
+def _sensitivities(
+    conditions: Conditions, values: Mapping[str, Any], names: Mapping[str, np.ndarray]
+) -> tuple[dict[str, Condition], dict[str, np.ndarray]]:
+    """(the conditions at K by name, the row sums of N_c = sum_ij |L_c,ij|) in the values'
+    own arithmetic, for the conditions in ``names`` (entries outside their mask are 0)."""
+    v = _without_given(values)
+    K = v["K"]
+    base = {c.name: c for c in conditions(v) if c.name in names}
+    sums: dict[str, Any] = {}
+    nu, nx = np.shape(K)
+    for i in range(nu):
+        for j in range(nx):
+            Kp = np.array(K, copy=True)
+            Kp[i, j] = Kp[i, j] + 1
+            for c in conditions({**v, "K": Kp}):
+                if c.name not in base:
+                    continue
+                M0 = base[c.name].matrix
+                if np.shape(c.matrix) != np.shape(M0):
+                    raise ValueError(f"{c.name}: its size depends on K")
+                mask = names[c.name]
+                n = M0.shape[0]
+                rows = sums.get(c.name)
+                if rows is None:
+                    rows = [0 * M0[0, 0]] * n
+                for a in range(n):
+                    for b in range(n):
+                        if mask[a, b]:
+                            rows[a] = rows[a] + abs(c.matrix[a, b] - M0[a, b])
+                sums[c.name] = rows
+    return base, {k: np.array(r, dtype=object) for k, r in sums.items()}
+
+
+def radius_conditions(conditions: Conditions, values: Mapping[str, Any], r: Any) -> list[Condition]:
+    """The radius conditions M_c(K) - r D_c (module doc) for every condition that depends
+    on K, named after it, in the arithmetic of ``values`` and ``r`` (Bounded or Fraction).
+
+    Raises ValueError when the conditions cannot be probed (their size depends on K)."""
+    names = _dependence(conditions, values)
+    base, sums = _sensitivities(conditions, values, names)
+    out = []
+    for name, c in base.items():
+        M = np.array(c.matrix, dtype=object, copy=True)
+        for a, s in enumerate(sums.get(name, [])):
+            M[a, a] = M[a, a] - r * s
+        out.append(
+            replace(c, name=f"{name} for every |dK_ij| <= r", equation=RADIUS_EQUATION, matrix=M)
+        )
+    return out
+
+
+def _largest_rc(M: np.ndarray, d: np.ndarray) -> float:
+    """The largest r with M - r diag(d) > 0 (M > 0, d >= 0): 1 / lambda_max(L^-1 D L^-T)."""
+    try:
+        L = np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        return 0.0
+    Li = np.linalg.inv(L)
+    lam = float(np.linalg.eigvalsh((Li * d) @ Li.T).max())
+    return math.inf if lam <= 0 else 1.0 / lam
+
+
+def largest_radius(conditions: Conditions, values: Mapping[str, Any]) -> float:
+    """The radius to state (module doc): from the margins of the float conditions, 0.9 times
+    the smallest r_c rounded down to two significant digits (0 when none can be stated)."""
+    try:
+        names = _dependence(conditions, values)
+        if not names:
+            return 0.0
+        base, sums = _sensitivities(conditions, values, names)
+    except (ValueError, ArithmeticError, TypeError, np.linalg.LinAlgError):
+        return 0.0
+    rs = []
+    for name, c in base.items():
+        M = np.asarray(c.matrix, dtype=float)
+        d = np.asarray([float(x) for x in sums.get(name, [])], dtype=float)
+        if not np.all(np.isfinite(M)) or not np.all(np.isfinite(d)):
+            return 0.0
+        rs.append(_largest_rc((M + M.T) / 2, d))
+    r = 0.9 * min(rs)
+    if not math.isfinite(r) or r <= 0:
+        return 0.0
+    e = math.floor(math.log10(r)) - 1
+    return float(f"{math.floor(r / 10.0**e)}e{e}")  # a short decimal, rounded down

@@ -44,9 +44,47 @@ def style(status: str) -> str:
     return "green" if s.ok else "red"
 
 
-def format_matrix(M: Any, digits: int = 4) -> str:
+def format_matrix(M: Any, digits: int = 5) -> str:
+    """Rows of ``M`` with ``digits`` significant digits (not fixed decimals: a gain of
+    -0.000977 next to -337.7 keeps its digits), right-aligned in columns."""
     a = np.atleast_2d(np.asarray(M, dtype=float))
-    return "\n".join("[" + ", ".join(f"{x: .{digits}f}" for x in row) + "]" for row in a)
+    cells = [[f"{x:.{digits}g}" for x in row] for row in a]
+    width = max((len(c) for row in cells for c in row), default=1)
+    return "\n".join("[" + ", ".join(c.rjust(width) for c in row) + "]" for row in cells)
+
+
+def gain_lines(c: Certificate) -> list[str]:
+    """What the certificate says about the gain as implemented: the radius r of
+    :mod:`lmisafe.checking.gain_radius` and, for ``design.gain_digits``, the rounding."""
+    out = []
+    rnd = c.section("rounding")
+    if rnd:
+        cost = rnd.get("cost")
+        said = (
+            f"; cost {100 * cost:.3g} % of {rnd.get('measure')} ({rnd.get('unrounded'):.6g} "
+            f"unrounded, {rnd.get('rounded'):.6g} rounded)"
+            if cost is not None
+            else ""
+        )
+        more = (
+            f" ({rnd.get('requested_digits')} digits were not enough)"
+            if rnd.get("digits") != rnd.get("requested_digits")
+            else ""
+        )
+        out.append(
+            f"K rounded to {rnd.get('digits')} significant digits{more} and certified as "
+            f"given ({c.method}; designed by {rnd.get('method')}){said}"
+        )
+    gr = c.section("gain_radius")
+    r = gr.get("r") if gr else None
+    if isinstance(r, int | float) and r > 0:
+        out.append(
+            f"gain radius r = {r:.2g}: every K + dK with |dK_ij| <= r is certified by the "
+            "same barrier (checked by verify)"
+        )
+    elif gr:
+        out.append("gain radius: none stated (the certificate is for K exactly)")
+    return out
 
 
 #: How the checked quantity is labelled, by condition kind.
@@ -250,6 +288,8 @@ def print_design(
             + (f", sigma1 = {s1:.4g} (searched)" if s1 is not None else "")
         )
     console.print("K =\n" + format_matrix(c.lookup("controller.K")))
+    for line in gain_lines(c):
+        console.print(line)
     bar = c.section("barrier")
     p = c.number("barrier.p")
     if "P" in bar:

@@ -343,6 +343,14 @@ class Method:
         if not self.pieces and d.pieces != 1:
             takes = " / ".join(x.name for x in all_methods() if x.pieces)
             raise fail("design.pieces", f"1 for {m} (only {takes} reads it)", repr(d.pieces))
+        if d.gain_digits is not None and self.analysis is None:
+            takes = " / ".join(x.name for x in all_methods() if x.analysis)
+            raise fail(
+                "design.gain_digits",
+                f"a method whose rounded gain can be certified with K given ({takes})",
+                f"gain_digits with {m}"
+                + (" (K is given: round it in the file)" if self.gain == GIVEN else ""),
+            )
         if self.gain == DESIGNS and problem.K is not None:
             given = " / ".join(x.name for x in all_methods() if x.gain == GIVEN)
             raise fail(

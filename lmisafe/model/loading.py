@@ -750,6 +750,9 @@ def build_problem(
         ),
         y_max=c.number(dd.get("y_max", defaults.y_max), "design.y_max", positive=True),
         pieces=c.count(dd.get("pieces", defaults.pieces), "design.pieces"),
+        gain_digits=None
+        if dd.get("gain_digits") is None
+        else c.count(dd["gain_digits"], "design.gain_digits", limit=17),
     )
     sd = c.mapping(top.get("solver") or {}, "solver", list(SCHEMA["solver"]))
     solver_name = c.choice(sd.get("name", "auto"), "solver.name", SOLVERS)

@@ -76,6 +76,7 @@ SCHEMA: dict[str, Any] = {
         "input_bound": None,
         "y_max": None,
         "pieces": None,
+        "gain_digits": None,
     },
     "solver": {"name": None, "fallback": None, "verbose": None, "time_limit": None},
     "time": {"kind": None, "step": None, "degree": None, "grid": None},
@@ -143,6 +144,10 @@ class DesignOptions:
     pieces : int
         ``hull`` only: the number J >= 1 of ellipsoids whose convex hull is the barrier
         (:mod:`lmisafe.methods.hull`); every other method requires 1.
+    gain_digits : int or None
+        Round the designed K to this many significant digits and certify the rounded K
+        with the method's given-K counterpart (:attr:`lmisafe.methods.Method.analysis`),
+        same objective (:func:`lmisafe.studies.design.design_rounded`); ``None``: K as solved.
     """
 
     method: str | None = None
@@ -154,6 +159,7 @@ class DesignOptions:
     y_max: float = 1e3
     sigma1_auto: bool = False
     pieces: int = 1
+    gain_digits: int | None = None
 
 
 @dataclass(frozen=True)
@@ -424,6 +430,8 @@ class Problem:
         }
         if d.pieces != 1:
             out["design"]["pieces"] = d.pieces
+        if d.gain_digits is not None:
+            out["design"]["gain_digits"] = d.gain_digits
         out["solver"] = {
             "name": self.solver.name,
             "fallback": self.solver.fallback,

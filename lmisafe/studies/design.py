@@ -16,6 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lmisafe.checking.certificate import jsonable
+from lmisafe.errors import InputError
 from lmisafe.solving.settings import DEFAULT_SETTINGS, SolverSettings
 from lmisafe.status import Status
 from lmisafe.studies.pipeline import DesignResult, closed_loop_precheck, design_once
@@ -25,7 +27,14 @@ if TYPE_CHECKING:
     from lmisafe.methods.formulation import Formulation
     from lmisafe.model.problem import Problem
 
-__all__ = ["DesignResult", "design", "design_max_h", "searched"]
+__all__ = [
+    "DesignResult",
+    "design",
+    "design_max_h",
+    "design_rounded",
+    "round_significant",
+    "searched",
+]
 
 
 def searched(problem: Problem) -> bool:
@@ -61,6 +70,8 @@ def design(
     DesignResult
         ``status`` is ``feasible`` only if the certificate passed the independent check.
     """
+    if formulation is None and problem.design.gain_digits is not None:
+        return design_rounded(problem, solver_margins=solver_margins, settings=settings)
     if formulation is None and searched(problem):
         pre = closed_loop_precheck(problem)
         if pre is not None:
@@ -167,3 +178,121 @@ def design_max_h(
     if not largest:
         best.message = (best.message + " " + meaning).strip()
     return best
+
+
+#: ``design.gain_digits``: when the gain rounded to d digits is not certified, d + 1, ...
+#: up to this many are tried (and the report says so).
+MAX_GAIN_DIGITS = 10
+
+
+def round_significant(K: Any, digits: int) -> np.ndarray:
+    """Every entry of ``K`` rounded to ``digits`` significant digits (the shortest decimal,
+    so the stored number is what a person types)."""
+    return np.vectorize(lambda x: float(f"{float(x):.{digits}g}"), otypes=[float])(
+        np.asarray(K, dtype=float)
+    )
+
+
+def _measure(cert: dict[str, Any] | None, objective: str) -> tuple[str, float] | None:
+    """(name, value) of what the objective measures on a certificate's barrier (larger is
+    better): the certified h for max-h, vol(B)/vol(S) for max-logdet, else trace (P/p)^-1."""
+    from lmisafe.checking.certificate import Certificate
+
+    if cert is None:
+        return None
+    try:
+        m = Certificate.of(cert, "design").barrier_measures()
+    except (InputError, ValueError, np.linalg.LinAlgError):
+        return None
+    if objective == "max-h":
+        return "h", m["h"]
+    if objective == "max-logdet":
+        return "vol(B)/vol(S)", m["volume_ratio"]
+    return "trace (P/p)^-1", m["trace_B"]
+
+
+def design_rounded(
+    problem: Problem,
+    *,
+    solver_margins: bool = True,
+    settings: SolverSettings = DEFAULT_SETTINGS,
+) -> DesignResult:
+    """``design.gain_digits: d``: a gain that survives implementation (issue 31).
+
+    Designs K with the problem's method (unrounded), rounds every entry to d significant
+    digits and certifies *that* K with the method's given-K counterpart
+    (:attr:`lmisafe.methods.Method.analysis`, e.g. ``theorem4-analysis``), same objective,
+    sets and limits: the certificate's K is the rounded one, and its ``rounding`` section
+    records the digits, the unrounded K and what the rounding cost in the objective's
+    measure.  When the rounded K is not certified, d + 1, d + 2, ... digits are tried (up
+    to :data:`MAX_GAIN_DIGITS`) and the message says so; if none is, the result is the
+    last analysis's verdict about the rounded gain.
+    """
+    from dataclasses import replace
+
+    from lmisafe.methods import get_method
+
+    d = problem.design
+    digits = d.gain_digits
+    assert digits is not None
+    method = get_method(problem.method)
+    unrounded = design(
+        problem.with_changes(design=replace(d, gain_digits=None)),
+        solver_margins=solver_margins,
+        settings=settings,
+    )
+    if not unrounded.feasible or unrounded.certificate is None:
+        return unrounded
+    K = np.asarray(unrounded.certificate["controller"]["K"], dtype=float)
+    before = _measure(unrounded.certificate, d.objective)
+    assert method.analysis is not None
+    tried: list[int] = []
+    res = unrounded
+    for n in range(digits, MAX_GAIN_DIGITS + 1):
+        Kd = round_significant(K, n)
+        analysed = problem.with_changes(
+            K=Kd, design=replace(d, method=method.analysis, gain_digits=None)
+        )
+        res = design(analysed, solver_margins=solver_margins, settings=settings)
+        tried.append(n)
+        if res.feasible:
+            break
+    after = _measure(res.certificate, d.objective)
+    more = (
+        f"; K rounded to {digits} digits was not certified, so {tried[-1]} digits are used"
+        if len(tried) > 1 and res.feasible
+        else ""
+    )
+    if not res.feasible:
+        res.message = (
+            f"the designed gain rounded to {digits}..{tried[-1]} significant digits is not "
+            f"certified by {method.analysis}: {res.message}"
+        )
+        return res
+    cost = None
+    if before and after and before[1] > 0:
+        cost = 1.0 - after[1] / before[1]
+    rounding = {
+        "digits": tried[-1],
+        "requested_digits": digits,
+        "method": problem.method,
+        "K_unrounded": K,
+        "objective": d.objective,
+        "measure": before[0] if before else None,
+        "unrounded": before[1] if before else None,
+        "rounded": after[1] if after else None,
+        "cost": cost,
+    }
+    assert res.certificate is not None
+    res.certificate = {**res.certificate, "rounding": jsonable(rounding)}
+    cost_words = (
+        f"; rounding cost {100 * cost:.3g} % of {before[0]} ({before[1]:.6g} unrounded, "
+        f"{after[1]:.6g} rounded)"
+        if cost is not None and before and after
+        else ""
+    )
+    res.message = (
+        f"{res.message} (K rounded to {tried[-1]} significant digits, certified with "
+        f"{method.analysis}{cost_words}{more})"
+    ).strip()
+    return res

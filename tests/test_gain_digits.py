@@ -98,3 +98,26 @@ def test_gain_digits_needs_a_method_with_a_given_gain_counterpart() -> None:
 def test_gain_digits_is_an_integer() -> None:
     with pytest.raises(InputError, match=r"design\.gain_digits"):
         lmisafe.load_problem("problems/aircraft-pitch.yaml", overrides=["design.gain_digits=2.5"])
+
+
+def test_export_latex_prints_numbers_that_verify(pitch: tuple[dict, dict], tmp_path) -> None:
+    """export rounds, re-verifies, and uses more digits (saying so) when 4 do not verify."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from lmisafe.checking.export import rounded_certificate, verified_digits
+    from lmisafe.cli.app import app
+
+    plain, _ = pitch
+    assert not verify_certificate(rounded_certificate(plain, 4)).valid
+    used, doc, rep = verified_digits(plain, 4, verify_certificate)
+    assert used > 4 and doc is not None and rep.valid
+    f = tmp_path / "c.json"
+    f.write_text(json.dumps(plain))
+    r = CliRunner().invoke(app, ["export", str(f), "--latex", "-", "--digits", "4"])
+    assert r.exit_code == 0
+    assert f"LaTeX uses {used} digits" in r.stderr
+    assert f"numbers to {used} digits" in r.stdout
+    k = doc["controller"]["K"][0]
+    assert " & ".join(f"{x:.{used}g}" for x in k) in r.stdout

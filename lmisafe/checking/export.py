@@ -18,7 +18,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["latex_matrix", "to_latex", "to_mat_dict", "write_mat"]
+__all__ = [
+    "latex_matrix",
+    "rounded_certificate",
+    "to_latex",
+    "to_mat_dict",
+    "verified_digits",
+    "write_mat",
+]
 
 SECTIONS = ("controller", "barrier", "multipliers", "variables")
 
@@ -184,3 +191,51 @@ def to_latex(cert: Mapping[str, Any], digits: int = 4) -> str:
     if "T" in mult:
         eq("T", mult["T"])
     return "\n".join(lines) + "\n"
+
+
+def _round(x: Any, digits: int) -> Any:
+    if isinstance(x, list):
+        return [_round(y, digits) for y in x]
+    if isinstance(x, int | float) and not isinstance(x, bool):
+        return float(f"{float(x):.{digits}g}")
+    return x
+
+
+def rounded_certificate(cert: Mapping[str, Any], digits: int) -> dict[str, Any]:
+    """The certificate with every number its conditions read (the method's fields) rounded
+    as :func:`to_latex` prints them: matrices to ``digits`` significant digits, scalars to
+    at least :data:`SCALAR_DIGITS`.  A given gain (problem P1) is rounded in the embedded
+    problem too (the printed K is the K certified); the gain radius is dropped (it was
+    derived for the unrounded numbers and is not printed)."""
+    import copy
+
+    from lmisafe.methods import GIVEN, get_method
+
+    method = get_method(str(cert.get("method")))
+    doc = copy.deepcopy(dict(cert))
+    doc.pop("gain_radius", None)
+    for fld in method.fields_for(str(cert.get("formulation", "paper"))).values():
+        sec, _, key = fld.path.partition(".")
+        part = doc.get(sec)
+        if isinstance(part, dict) and key in part:
+            d = max(digits, SCALAR_DIGITS) if fld.shape == () else digits
+            part[key] = _round(part[key], d)
+    if method.gain == GIVEN and isinstance(doc.get("problem", {}).get("controller"), dict):
+        doc["problem"]["controller"] = {**doc["problem"]["controller"], "K": doc["controller"]["K"]}
+    return doc
+
+
+def verified_digits(
+    cert: Mapping[str, Any], digits: int, verify: Any
+) -> tuple[int, dict[str, Any] | None, Any]:
+    """The fewest digits, from ``digits`` up to 17, whose :func:`rounded_certificate`
+    ``verify`` accepts: (digits, the rounded certificate, its report); (17, None, the last
+    report) when none is (17 digits are the stored numbers themselves, so only an
+    unverifiable certificate gets there)."""
+    report = None
+    for d in range(digits, 18):
+        doc = rounded_certificate(cert, d)
+        report = verify(doc)
+        if report.valid:
+            return d, doc, report
+    return 17, None, report

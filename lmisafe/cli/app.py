@@ -613,7 +613,12 @@ def export(
     """
     with guarded():
         from lmisafe.checking.certificate import Certificate, atomic_write_text, check_output_dir
-        from lmisafe.checking.export import to_latex, write_mat
+        from lmisafe.checking.export import (
+            rounded_certificate,
+            to_latex,
+            verified_digits,
+            write_mat,
+        )
         from lmisafe.checking.verify import verify_certificate
 
         if mat is None and latex is None:
@@ -659,7 +664,24 @@ def export(
             if not quiet:
                 err.print(f"MATLAB variables written to {mat}")
         if latex is not None:
-            text = to_latex(c.document, digits)
+            # the numbers printed are the numbers verified: round, re-verify, and use more
+            # digits (saying so) when the rounded ones are not certified (issue 31)
+            used, rounded, rrep = verified_digits(c.document, digits, verify_certificate)
+            if rounded is None:
+                err.print(
+                    f"{cert}: no rounding of its numbers to {digits}..17 digits verifies "
+                    f"({rrep.message if rrep is not None else 'no report'}); nothing exported"
+                )
+                raise typer.Exit(Status.REJECTED.exit_code)
+            if used != digits and not quiet:
+                first = verify_certificate(rounded_certificate(c.document, digits))
+                bad = "; ".join(r.describe() for r in first.failures[:2])
+                err.print(
+                    f"the numbers rounded to {digits} significant digits are not certified; "
+                    f"LaTeX uses {used} digits, the fewest whose rounded certificate verifies"
+                    + (f" ({bad})" if bad else "")
+                )
+            text = to_latex(rounded, used)
             if str(latex) == "-":
                 sys.stdout.write(text)
             else:

@@ -333,8 +333,9 @@ def test_simulate_starts_on_the_hull_boundary(ex2_j2):
     assert loop.W_pieces is not None and len(loop.W_pieces) == 2
     rep = simulate(loop, samples=2, alpha="both", t_final=6.0, seed=4)
     assert rep.safe and rep.return_code == 0
-    starts = [r for r in rep.runs if r.start == "B"]
-    assert starts and {r.start for r in rep.runs} == {"B", "I"}
+    starts = [r for r in rep.runs if r.start.startswith("B")]
+    assert starts and {r.start[0] for r in rep.runs} == {"B", "I"}
+    assert any("max |u1|" in r.start for r in starts)  # the hull's worst-case starts
     for r in starts:
         assert abs(hull_gauge(np.array(r.x0), loop.W_pieces)[0] - 1) < 1e-8
     assert rep.max_barrier_level <= 1 + V_TOL

@@ -47,13 +47,16 @@ def test_valid_certificates_are_not_falsified(name, request):
     loop = closed_loop_from_certificate(request.getfixturevalue(name))
     rep = simulate(loop, samples=3, t_final=6.0, seed=1)
     N = loop.problem.N
-    assert len(rep.runs) == 2 * 3 * (N if N == 1 else 2 * N)  # ∂B and ∂I, vertices + random
+    # ∂B and ∂I, vertices + random, and the worst-case starts: |K_j x|, |x_k| and x'Sx on ∂B,
+    # x'Sx on ∂I, both signs (issue 31)
+    worst = 2 * (loop.problem.n_u + loop.problem.n_x + 1) + 2
+    assert len(rep.runs) == (2 * 3 + worst) * (N if N == 1 else 2 * N)
     assert rep.safe and rep.return_code == 0 and not rep.violations
     assert rep.max_safe_level < 1.0
     # The barrier: starts at level 1 on ∂B and never exceeds it (up to integration tolerance).
     assert rep.max_barrier_level <= 1.0 + SAFE_TOL
     for r in rep.runs:
-        if r.start == "B":
+        if r.start.startswith("B"):
             assert r.max_barrier_level == pytest.approx(1.0, abs=1e-9)
         assert r.final_distance < np.linalg.norm(r.x0)  # heading to the origin
         assert 0.0 <= r.saturation_fraction <= 1.0
@@ -79,7 +82,9 @@ def test_cli_json_and_out(tmp_path, example2_cert):
     r = runner.invoke(app, [*args, "--json", "--out", str(out)])
     assert r.exit_code == 0, (r.stdout[-500:], r.stderr, r.exception)
     d = json.loads(r.stdout)
-    assert d["safe"] is True and d["max_safe_level"] < 1 and d["runs"] == 8 * 2 * 2
+    assert (
+        d["safe"] is True and d["max_safe_level"] < 1 and d["runs"] == 8 * (2 * 2 + 10)
+    )  # + the worst-case starts
     assert {"max_barrier_level", "max_final_distance", "saturation_fraction", "worst"} <= set(d)
     assert json.loads(out.read_text()) == d
     r = runner.invoke(app, args)
@@ -152,11 +157,13 @@ def test_theorem3_keys(example2_cert):
     # initial points on ∂B(α) lie on x'P(α)x = p
     for start, x in initial_points(loop, a, 3, seed=0):
         M, m = (
-            (loop.barrier_matrix(a), loop.p) if start == "B" else (loop.problem.H, loop.problem.h)
+            (loop.barrier_matrix(a), loop.p)
+            if start.startswith("B")
+            else (loop.problem.H, loop.problem.h)
         )
         assert x @ M @ x == pytest.approx(m, rel=1e-12)
     rep = simulate(loop, samples=1, alpha="vertices", t_final=2.0)
-    assert rep.method == "theorem3" and len(rep.runs) == 16
+    assert rep.method == "theorem3" and len(rep.runs) == 8 * (2 + 10)  # + 10 worst-case starts
 
 
 @pytest.mark.parametrize(

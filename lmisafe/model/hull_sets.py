@@ -31,6 +31,7 @@ import numpy as np
 
 __all__ = [
     "hull_boundary_points",
+    "hull_critical_points",
     "hull_gauge",
     "hull_levels",
     "hull_outline_2d",
@@ -84,10 +85,43 @@ def hull_gauge(
 def hull_boundary_points(
     Ws: Sequence[np.ndarray], count: int, rng: np.random.Generator
 ) -> np.ndarray:
-    """``count`` points (count x n) on the boundary V(x) = 1, uniform directions."""
-    n = Ws[0].shape[0]
-    d = rng.standard_normal((count, n))
-    return np.array([di / np.sqrt(hull_gauge(di, Ws)[0]) for di in d])
+    """``count`` points (count x n) on the boundary V(x) = 1, spread in the pieces' own
+    coordinates (issue 31): a piece k drawn uniformly, a point evenly spread on its boundary
+    (x = W_k^(1/2) u, u uniform on the unit sphere, :func:`lmisafe.model.sets.boundary_points`
+    of E(W_k^-1, 1)), then moved radially onto the hull's boundary, x / sqrt(V(x)) (V <= 1
+    there, since each piece lies in the hull)."""
+    from lmisafe.model.sets import boundary_points
+
+    ks = rng.integers(len(Ws), size=count)
+    out = []
+    for k in ks:
+        x = boundary_points(np.linalg.inv(Ws[k]), 1.0, 1, rng)[0]
+        out.append(x / np.sqrt(hull_gauge(x, Ws)[0]))
+    return np.array(out).reshape(count, Ws[0].shape[0])
+
+
+def hull_critical_points(
+    Ws: Sequence[np.ndarray], directions: np.ndarray, M: np.ndarray | None = None
+) -> list[tuple[str, np.ndarray]]:
+    """:func:`lmisafe.model.sets.critical_points` of the hull B = co{E(W_k^-1, 1)}: a
+    linear function's maximum over B is its largest over the pieces (the support function of
+    a hull is the largest of the pieces'), and so is a convex quadratic's (attained at an
+    extreme point, which lies in a piece): each worst case is the best piece's."""
+    from lmisafe.model.sets import critical_points
+
+    best: dict[tuple[str, int], tuple[float, np.ndarray]] = {}
+    for W in Ws:
+        P = np.linalg.inv(W)
+        for n, (label, x) in enumerate(critical_points(P, 1.0, directions, M)):
+            if label == "farthest":
+                assert M is not None
+                value = float(x @ M @ x)
+            else:
+                value = abs(float(np.atleast_2d(directions)[int(label)] @ x))
+            key = (label, n % 2)
+            if key not in best or value > best[key][0]:
+                best[key] = (value, x)
+    return [(label, x) for (label, _sign), (_v, x) in sorted(best.items(), key=lambda t: t[0])]
 
 
 def hull_outline_2d(Ws: Sequence[np.ndarray], num: int = 240) -> np.ndarray:

@@ -15,10 +15,13 @@ import numpy as np
 __all__ = [
     "boundary_points",
     "containment_ratio",
+    "critical_points",
     "ellipse_2d",
+    "farthest_point",
     "max_linear",
     "projection",
     "semi_axes",
+    "support_point",
     "volume",
 ]
 
@@ -76,8 +79,49 @@ def ellipse_2d(P: np.ndarray, p: float, num: int = 200) -> np.ndarray:
 
 
 def boundary_points(P: np.ndarray, p: float, count: int, rng: np.random.Generator) -> np.ndarray:
-    """``count`` random points (count x n) on the boundary x'Px = p, uniform directions."""
+    """``count`` random points (count x n) on the boundary x'Px = p, evenly spread in the
+    ellipsoid's own coordinates: x = sqrt(p) L^-T u with P = L L' and u uniform on the unit
+    sphere (issue 31; directions uniform in the raw coordinates crowd the long axes of a thin
+    ellipsoid, and miss the ends of a set written in mixed units)."""
     n = P.shape[0]
-    d = rng.standard_normal((count, n))
-    q = np.einsum("ij,jk,ik->i", d, P, d)
-    return d * np.sqrt(p / q)[:, None]
+    u = rng.standard_normal((count, n))
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    L = np.linalg.cholesky((P + P.T) / 2)
+    return np.sqrt(p) * np.linalg.solve(L.T, u.T).T
+
+
+def support_point(c: np.ndarray, P: np.ndarray, p: float) -> np.ndarray:
+    """The maximiser of c'x over E(P, p): sqrt(p) P^-1 c / sqrt(c'P^-1 c) (on the boundary)."""
+    c = np.asarray(c, dtype=float).reshape(-1)
+    w = np.linalg.solve(P, c)
+    q = float(c @ w)
+    return np.sqrt(p / q) * w if q > 0 else np.zeros_like(c)
+
+
+def farthest_point(M: np.ndarray, P: np.ndarray, p: float) -> np.ndarray:
+    """A maximiser of x'Mx over E(P, p) (on its boundary): the generalized eigenvector of
+    the largest eigenvalue of M v = lambda P v, scaled to v'Pv = p.  With M = S/s it is where
+    E(P, p) comes closest to leaving (or touches) E(S, s)."""
+    L = np.linalg.cholesky((P + P.T) / 2)
+    Li = np.linalg.inv(L)
+    C = Li @ M @ Li.T
+    _lam, vec = np.linalg.eigh((C + C.T) / 2)
+    v = Li.T @ vec[:, -1]
+    return v * np.sqrt(p / float(v @ P @ v))
+
+
+def critical_points(
+    P: np.ndarray, p: float, directions: np.ndarray, M: np.ndarray | None = None
+) -> list[tuple[str, np.ndarray]]:
+    """Worst-case points of the boundary of E(P, p) (issue 31), both signs of each: the
+    maximiser of |d_k x| for every row d_k of ``directions`` (labelled by its index) and,
+    with ``M``, the maximiser of x'Mx (``farthest``)."""
+    out = []
+    for k, d in enumerate(np.atleast_2d(directions)):
+        if np.any(d):
+            x = support_point(d, P, p)
+            out += [(str(k), x), (str(k), -x)]
+    if M is not None:
+        x = farthest_point(M, P, p)
+        out += [("farthest", x), ("farthest", -x)]
+    return out

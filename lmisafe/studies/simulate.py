@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from lmisafe.errors import InputError
-from lmisafe.model.sets import boundary_points
+from lmisafe.model.sets import boundary_points, farthest_point
 from lmisafe.status import Status
 from lmisafe.studies.trajectories import (
     ATOL,
@@ -235,17 +235,26 @@ def initial_points(
     loop: ClosedLoop, alpha: np.ndarray, samples: int, seed: int
 ) -> list[tuple[str, np.ndarray]]:
     """``samples`` points on the boundary of B(α) = E(P(α), p) and as many on the boundary
-    of I = E(H, h), in the same (seeded) directions for every α."""
+    of I = E(H, h), each evenly spread in the set's own coordinates
+    (:func:`~lmisafe.model.sets.boundary_points`), in the same (seeded) directions for every
+    α; then the worst-case starts (issue 31): on ∂B(α) the maximisers of |K_j x|, |x_k|, the
+    safe faces and x'Sx/s (:meth:`~lmisafe.studies.trajectories.ClosedLoop.worst_starts`),
+    and on ∂I the points with the largest x'Sx/s (an ellipsoid's pair; a polytope's vertices
+    come first anyway)."""
     prob = loop.problem
     pts = [("B", x) for x in loop.boundary(alpha, samples, np.random.default_rng([seed, 0]))]
+    pts += [(f"B ({what})", x) for what, x in loop.worst_starts(alpha)]
     rng = np.random.default_rng([seed, 1])
     if prob.initial_polytope is not None:  # its vertices first, then its boundary
         pts += [("I", x) for x in polytope_points(prob.initial_polytope, prob.h, samples, rng)]
     else:
         pts += [("I", x) for x in boundary_points(prob.H, prob.h, samples, rng)]
+        if prob.S_given:
+            x = farthest_point(prob.S / prob.s, prob.H, prob.h)
+            pts += [("I (closest to leaving S)", x), ("I (closest to leaving S)", -x)]
     if prob.n_set < prob.n_x:  # a dynamic controller starts at rest: (x0, xc = 0)
         pad = np.zeros(prob.n_x - prob.n_set)
-        pts = [(k, x if k != "I" else np.concatenate([x, pad])) for k, x in pts]
+        pts = [(k, x if not k.startswith("I") else np.concatenate([x, pad])) for k, x in pts]
     return pts
 
 

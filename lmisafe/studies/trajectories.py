@@ -134,12 +134,45 @@ class ClosedLoop:
         )
 
     def boundary(self, alpha: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-        """``count`` points (count x n_x) on the boundary of B(α), uniform directions."""
+        """``count`` points (count x n_x) on the boundary of B(α), evenly spread in its own
+        coordinates (a hull: in its pieces', moved radially onto its gauge's boundary)."""
         if self.W_pieces is not None:
             from lmisafe.model.hull_sets import hull_boundary_points
 
             return hull_boundary_points(self.hull_pieces(alpha), count, rng)
         return boundary_points(self.barrier_matrix(alpha), self.p, count, rng)
+
+    def worst_starts(self, alpha: np.ndarray) -> list[tuple[str, np.ndarray]]:
+        """Worst-case points of the boundary of B(α) (issue 31), both signs of each: the
+        maximiser of |K_j x| for every input j (where saturation acts hardest), of |x_k| for
+        every state k, of f'x for every face of the safe set, and of x'Sx/s (where B comes
+        closest to leaving S, or touches it).  A hull's are its best piece's
+        (:func:`~lmisafe.model.hull_sets.hull_critical_points`)."""
+        prob = self.problem
+        n, m = prob.n_x, prob.n_set  # the sets live on the first n_set coordinates
+        rows = [np.asarray(self.K, dtype=float), np.eye(n)]
+        words = [f"max |{sig.name}|" for sig in (*prob.inputs, *prob.states)]
+        if prob.safe_faces is not None:
+            F, _g = prob.safe_faces.inequalities()
+            rows.append(np.hstack([np.asarray(F, dtype=float), np.zeros((len(F), n - m))]))
+            words += [f"safe face {k + 1}" for k in range(len(F))]
+        dirs = np.vstack(rows)
+        M = None
+        if prob.S_given:
+            M = np.zeros((n, n))
+            M[:m, :m] = prob.S / prob.s
+        try:
+            if self.W_pieces is not None:
+                from lmisafe.model.hull_sets import hull_critical_points
+
+                pts = hull_critical_points(self.hull_pieces(alpha), dirs, M)
+            else:
+                from lmisafe.model.sets import critical_points
+
+                pts = critical_points(self.barrier_matrix(alpha), self.p, dirs, M)
+        except np.linalg.LinAlgError:  # not a positive definite barrier: nothing to aim at
+            return []
+        return [(words[int(k)] if k.isdigit() else "closest to leaving S", x) for k, x in pts]
 
     def hull_pieces(self, alpha: np.ndarray) -> list[np.ndarray]:
         """The pieces W_k(α) of a hull barrier at α (common pieces: the W_k themselves)."""

@@ -97,6 +97,9 @@ class Readout:
     containments: list[dict[str, Any]]
     decay_rate: float | None
     decay_note: str
+    #: ``1/s`` (continuous time: V(x(t)) <= V(x(0)) e^(-rate t)) or ``per step`` (discrete
+    #: time: the contraction factor, V(x(k+1)) <= rate V(x(k))).
+    decay_unit: str = "1/s"
 
     @property
     def saturation_possible(self) -> bool | None:
@@ -113,6 +116,7 @@ class Readout:
             "axes": self.axes,
             "containments": self.containments,
             "decay_rate": self.decay_rate,
+            "decay_unit": self.decay_unit,
             "decay_note": self.decay_note,
         }
 
@@ -196,7 +200,10 @@ def readout(cert: Mapping[str, Any]) -> Readout:
         for name, quantity, ratio in rows
     ]
     rate, note = _decay(cert, kind, ells, inputs)
-    return Readout(kind, states, inputs, axes, contain, rate, note)
+    discrete = (cert["problem"].get("time") or {}).get("kind") == "discrete"
+    return Readout(
+        kind, states, inputs, axes, contain, rate, note, "per step" if discrete else "1/s"
+    )
 
 
 def _oriented(v: np.ndarray) -> list[float]:
@@ -205,39 +212,88 @@ def _oriented(v: np.ndarray) -> list[float]:
     return [float(x) for x in (v if v[k] >= 0 else -v)]
 
 
+def _gen_min(M: np.ndarray, Li: np.ndarray) -> float:
+    """The smallest generalized eigenvalue of (M, P), P = L L' (Li = L^-1)."""
+    C = Li @ M @ Li.T
+    return float(np.linalg.eigvalsh((C + C.T) / 2).min())
+
+
+def _sector_rate(cert: Mapping[str, Any], P: np.ndarray, K: np.ndarray, Li: np.ndarray) -> float:
+    """The decay rate the sector condition (26) itself certifies for the *saturated* loop
+    inside B (common P, one G, T; Theorem 4's proof): with M_i the matrix of (26) at vertex
+    i in P-coordinates (> 0) and psi the dead-zone, V' <= -[x; psi]'M(alpha)[x; psi]
+    <= -x'(X - Y Z^-1 Y')x for M = [[X, Y], [Y', Z]], so V' <= -beta V with beta the
+    smallest generalized eigenvalue of (X_i - Y_i Z_i^-1 Y_i', P) over the vertices
+    (M(alpha) - beta diag(P, 0) >= 0 is affine in alpha: the vertices are enough).
+    -inf when the certificate has no such multipliers."""
+    from lmisafe.methods.conditions import sector_lmi
+
+    mult = cert.get("multipliers") or {}
+    if "G" not in mult or "T" not in mult:
+        return -np.inf
+    G = np.atleast_2d(np.asarray(mult["G"], dtype=float))
+    T = np.atleast_2d(np.asarray(mult["T"], dtype=float))
+    n = P.shape[0]
+    beta = np.inf
+    for v in cert["problem"]["system"]["vertices"]:
+        A, B = np.asarray(v["A"], dtype=float), np.asarray(v["B"], dtype=float)
+        M = np.asarray(sector_lmi(A, B, K, P, G, T), dtype=float)
+        X, Y, Z = M[:n, :n], M[:n, n:], M[n:, n:]
+        beta = min(beta, _gen_min(X - Y @ np.linalg.solve(Z, Y.T), Li))
+    return beta
+
+
 def _decay(
     cert: Mapping[str, Any],
     kind: str,
     ells: list[tuple[np.ndarray, float]],
     inputs: list[dict[str, Any]],
 ) -> tuple[float | None, str]:
+    """The best decay the certificate's own V = x'Px gives inside B (module docstring):
+    the largest beta with V' <= -beta V at every vertex (continuous time, in 1/s; for the
+    saturated loop from (26)'s multipliers), or the smallest factor rho with
+    V(x(k+1)) <= rho V(x(k)) (discrete time, per step)."""
     if kind == "vertex":
         return None, "not given: the barrier depends on alpha"
     if kind != "common":
         return None, "not given: the barrier is a convex hull, not one quadratic V"
-    if any(i["saturation_possible"] for i in inputs):
-        return None, "not given: saturation can be active inside B (the sector bound gives none)"
     P = ells[0][0]
     K = np.atleast_2d(np.asarray(cert["controller"]["K"], dtype=float))
     L = np.linalg.cholesky((P + P.T) / 2)
     Li = np.linalg.inv(L)
     discrete = (cert["problem"].get("time") or {}).get("kind") == "discrete"
-    rate = -np.inf if discrete else np.inf
-    for v in cert["problem"]["system"]["vertices"]:
-        Acl = np.asarray(v["A"], dtype=float) + np.asarray(v["B"], dtype=float) @ K
-        if discrete:  # V(x+) / V(x) <= the largest generalized eigenvalue of (Acl'P Acl, P)
-            M = Li @ (Acl.T @ P @ Acl) @ Li.T
-            rate = max(rate, float(np.linalg.eigvalsh((M + M.T) / 2).max()))
-        else:
-            M = Li @ (-(Acl.T @ P + P @ Acl)) @ Li.T
-            rate = min(rate, float(np.linalg.eigvalsh((M + M.T) / 2).min()))
+    saturating = any(i["saturation_possible"] for i in inputs)
+    verts = cert["problem"]["system"]["vertices"]
+    closed = [np.asarray(v["A"], dtype=float) + np.asarray(v["B"], dtype=float) @ K for v in verts]
     if discrete:
+        if saturating:
+            return None, "not given: saturation can be active inside B"
+        rate = max(
+            float(np.linalg.eigvalsh((C + C.T) / 2).max())
+            for C in (Li @ (Acl.T @ P @ Acl) @ Li.T for Acl in closed)
+        )
         if rate >= 1:
             return None, "not given: V = x'Px does not contract at every vertex"
-        return rate, "per step: V(x(k+1)) <= rate V(x(k)) inside B, every alpha (float)"
-    if rate <= 0:
-        return None, "not given: V = x'Px does not decrease at every vertex"
-    return rate, "V(x(t)) <= V(x(0)) exp(-rate t) inside B, every alpha (float)"
+        return rate, (
+            "the contraction factor per step that the certificate proves: "
+            "V(x(k+1)) <= factor V(x(k)) inside B, every alpha (float)"
+        )
+    slowest = max(float(np.linalg.eigvals(Acl).real.max()) for Acl in closed)
+    beta = _sector_rate(cert, P, K, Li)
+    how = "the sector condition (26)'s margins"
+    if not saturating:
+        lin = min(_gen_min(-(Acl.T @ P + P @ Acl), Li) for Acl in closed)
+        if lin >= beta:
+            beta, how = lin, "the linear closed loop at every vertex"
+    if not beta > 0 or not np.isfinite(beta):
+        why = "saturation can be active inside B and" if saturating else ""
+        return None, f"not given: {why} V = x'Px is not shown to decrease at a rate"
+    return beta, (
+        f"a certified lower bound on the exponential decay rate of V = x'Px inside B, from "
+        f"{how}: V(x(t)) <= V(x(0)) exp(-rate t), so |x| decays at least like "
+        f"exp(-rate t / 2), every alpha (float); the barrier's rate, not the poles' (the "
+        f"slowest vertex closed-loop eigenvalue has real part {slowest:.3g} 1/s)"
+    )
 
 
 def try_readout(cert: Mapping[str, Any]) -> Readout | None:

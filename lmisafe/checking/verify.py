@@ -108,6 +108,9 @@ class ConditionResult:
     min_eig: float
     bound: float
     pivot: float | None = None
+    #: Float mode, when the matrix's own bound could not decide and the equilibrated one
+    #: did: (smallest eigenvalue of E M E, its bound), the numbers that decided the row.
+    equilibrated: tuple[float, float] | None = None
 
     @property
     def ok(self) -> bool:
@@ -125,6 +128,12 @@ class ConditionResult:
                 f"{self.name} {self.status} (min pivot {self.pivot:.3g}, "
                 f"min eig {self.min_eig:.3g})"
             )
+        if self.equilibrated is not None:
+            lam, bound = self.equilibrated
+            return (
+                f"{self.name} {self.status} (min eig {self.min_eig:.3g}; decided on the "
+                f"equilibrated matrix: min eig {lam:.3g}, bound {bound:.2g})"
+            )
         return f"{self.name} {self.status} (min eig {self.min_eig:.3g}, bound {self.bound:.2g})"
 
     def to_dict(self) -> dict[str, Any]:
@@ -139,6 +148,13 @@ class ConditionResult:
         }
         if self.pivot is not None:
             out["min_pivot"] = _finite(self.pivot)
+        if self.equilibrated is not None:
+            lam, bound = self.equilibrated
+            out["decided_by"] = {
+                "matrix": "E M E (equilibrated by powers of two, same definiteness)",
+                "min_eig": _finite(lam),
+                "bound": _finite(bound),
+            }
         return out
 
 
@@ -396,7 +412,9 @@ def _decide_float(c: Condition) -> ConditionResult:
         lam_e, bound_e = float_min_eig_equilibrated(c.matrix)
         if lam_e > bound_e or lam_e < -bound_e:
             status = Status.PASS if lam_e > bound_e else Status.FAIL
-            return ConditionResult(c.name, c.equation, c.kind, c.strict, status, lam, bound)
+            return ConditionResult(
+                c.name, c.equation, c.kind, c.strict, status, lam, bound, None, (lam_e, bound_e)
+            )
     if lam > bound:
         status = Status.PASS
     elif lam < -bound:

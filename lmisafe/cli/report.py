@@ -140,15 +140,25 @@ def margins_table(report: Report, title: str, inputs: Sequence[str] = ()) -> Tab
     t.add_column("checked", justify="right", no_wrap=True)
     t.add_column("min pivot" if exact else "± bound", justify="right", no_wrap=True)
     t.add_column("verdict", no_wrap=True)
+    scaled = False
     for r in report.results:
         colour = style(r.status)
         extra = r.pivot if exact else r.bound
+        checked = _checked(r, exact)
+        eq = getattr(r, "equilibrated", None)
+        if eq is not None and not exact:  # the numbers that decided the row (E M E's)
+            checked, extra, scaled = f"λmin(EME)* {eq[0]:.4g}", eq[1], True
         t.add_row(
             escape(_named(r.name, inputs)),
             _source(r),
-            _checked(r, exact),
+            checked,
             "" if extra is None or r.kind == "structure" else f"{extra:.2g}",
             f"[{colour}]{r.status}[/]",
+        )
+    if scaled:
+        t.caption = (
+            "* decided on E M E, E = diag(2^-k) equilibrating M's diagonal (a congruence: "
+            "the same definiteness), whose bound is the one shown"
         )
     return t
 
@@ -234,11 +244,16 @@ def print_readout(console: Console, ro: Readout) -> None:
             "limits constrain K only through B ⊆ D_u"
         )
     rate = ro.decay_rate
-    console.print(
-        f"decay rate: {rate:.4g} ({ro.decay_note})"
-        if rate is not None
-        else f"decay rate: {ro.decay_note}"
-    )
+    unit = getattr(ro, "decay_unit", "1/s")
+    label = "contraction factor" if unit == "per step" else "decay rate"
+    if rate is None:
+        console.print(f"{label}: {ro.decay_note}")
+    elif unit == "per step":  # enough digits to tell 0.99999 from 1
+        console.print(
+            f"{label}: {rate:.8g} per step, 1 - factor = {1 - rate:.3g} ({ro.decay_note})"
+        )
+    else:
+        console.print(f"{label}: {rate:.4g} 1/s ({ro.decay_note})")
 
 
 def _none(items: list[str]) -> str:

@@ -114,9 +114,17 @@ def round_down(x: float, digits: int = 6) -> float:
     if not x > 0:
         return x
     e = int(np.floor(np.log10(x))) - digits + 1
-    scale = 10.0**e
-    y = float(np.floor(x / scale) * scale)
-    return y if y <= x else float(np.nextafter(y, 0.0))
+    from decimal import Decimal
+
+    m = int((Decimal(x).scaleb(-e)).to_integral_value(rounding="ROUND_FLOOR"))  # exact
+    # the float of the decimal m * 10^e itself (5.49442, not 549442 * 1e-5 =
+    # 5.494420000000001): a short number as stored and printed, one decimal step lower when
+    # that float lies above x
+    for k in (m + 1, m, m - 1):  # m + 1: x itself when x is the float of that decimal
+        y = float(f"{k}e{e}")
+        if y <= x:
+            return y
+    return float(np.nextafter(x, 0.0))
 
 
 def sigma1_loss(sigma1: float, s: float) -> float:

@@ -1,0 +1,46 @@
+"""Issue 31, section 3: numbers that read right."""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+
+from lmisafe.cli.report import format_matrix
+from lmisafe.methods.containment import round_down
+
+
+def test_round_down_gives_short_numbers_without_float_noise() -> None:
+    assert repr(round_down(5.4944200000001)) == "5.49442"
+    assert repr(round_down(6.24954000001)) == "6.24954"
+    assert round_down(5.49442) == 5.49442  # already short: kept
+    rng = random.Random(1)
+    for _ in range(20000):
+        x = 10 ** rng.uniform(-8, 8)
+        y = round_down(x)
+        digits = repr(y).split("e")[0].replace("-", "").replace(".", "").strip("0")
+        assert y <= x and y >= x * (1 - 1e-5) and len(digits) <= 6
+
+
+def test_matrices_print_significant_digits() -> None:
+    text = format_matrix([[-0.000977123, -337.69468]])
+    assert "-0.00097712" in text and "-337.69" in text and "0.0010" not in text
+
+
+def test_decay_rate_of_a_saturated_certificate_is_the_sector_bound(example1_cert) -> None:
+    """Theorem 4's (26) certifies V' <= -beta V for the saturated loop; a simulation from
+    the boundary of B never decays slower than exp(-beta t)."""
+    from lmisafe.checking.readout import readout
+    from lmisafe.studies.simulate import run_one
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    ro = readout(example1_cert)
+    assert ro.decay_rate is not None and ro.decay_rate > 0 and ro.decay_unit == "1/s"
+    assert "certified lower bound" in ro.decay_note
+    loop = closed_loop_from_certificate(example1_cert)
+    a = loop.vertex_alpha(0)
+    P = loop.barrier_matrix(a)
+    for _, x0 in loop.worst_starts(a)[:4]:
+        _, tr = run_one(loop, "", a, "B", x0, 3.0)
+        V = np.einsum("ij,jk,ik->i", tr.x, P, tr.x)
+        assert np.all(V[0] * np.exp(-ro.decay_rate * tr.t) * (1 + 1e-6) + 1e-12 >= V)

@@ -129,22 +129,24 @@ def test_max_h_equals_the_bisection_boundary_on_bundled_problems(problems_dir):
             "aircraft-pitch",
             "cartpole",
             "cartpole-box",
+            "dc-motor",
             "example1",
             "example2",
             "example2-analysis",
             "example2-observer",
             "nominal",
             "pi-windup",
+            "two-mass",
         )
     }
     # all but Theorem 3's
     assert expected | {"example2-parametric.yaml", "example1-dt.yaml"} == names
     for pr in problems:
-        if pr.name in ("cartpole", "example2-observer"):
+        if pr.name in ("cartpole", "example2-observer", "two-mass"):
             # soundness only: its bisection stops at an undecided probe 0.4% above h
             # (example2-observer: a failed one 1.2% above; the
             # fixed-h programs past the boundary are only asymptotically infeasible), so
-            # the probes cannot pin h to REL from above
+            # the probes cannot pin h to REL from above (two-mass: the same, issue 31)
             _compare_with_bisection(pr)
             continue
         _assert_matches_bisection(pr)

@@ -44,3 +44,12 @@ def test_decay_rate_of_a_saturated_certificate_is_the_sector_bound(example1_cert
         _, tr = run_one(loop, "", a, "B", x0, 3.0)
         V = np.einsum("ij,jk,ik->i", tr.x, P, tr.x)
         assert np.all(V[0] * np.exp(-ro.decay_rate * tr.t) * (1 + 1e-6) + 1e-12 >= V)
+
+
+def test_explain_prints_enough_digits_to_tell_the_ends_apart() -> None:
+    from lmisafe.studies.explain import distinct
+
+    assert distinct(1.47912, 1.47934) == ("1.4791", "1.4793")
+    assert distinct(1.479, 2.5) == ("1.479", "2.5")
+    a, b = distinct(1.0, 1.0 + 1e-12)
+    assert a != b

@@ -40,7 +40,7 @@ def test_piped_sweep_prints_csv_unless_out_is_given(tmp_path: Path) -> None:
     args = ["sweep", EX1, "--param", "initial.h", "--values", "0.6,0.7"]
     piped = runner.invoke(app, args)
     assert piped.exit_code == 0
-    assert piped.stdout.splitlines()[0].startswith("value,status,objective")
+    assert piped.stdout.splitlines()[0].startswith("value,status,solver_objective")
     f = tmp_path / "h.csv"
     to_file = runner.invoke(app, [*args, "--out", str(f)])
     assert to_file.exit_code == 0 and to_file.stdout == ""

@@ -121,7 +121,7 @@ def test_implied_rows_match_solved_ones(ex1, full_grid, tmp_path):
     assert len(rows) == 91 and list(rows[0])[:5] == [
         "value",
         "status",
-        "objective",
+        "solver_objective",
         "min_margin",
         "solve_ms",
     ]

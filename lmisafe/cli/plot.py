@@ -41,7 +41,12 @@ from lmisafe.studies.trajectories import ClosedLoop
 __all__ = ["FORMATS", "figure_format", "parse_dims", "plot_certificates", "plot_sweep"]
 
 FORMATS = {".png": "png", ".svg": "svg", ".pdf": "pdf"}
-OBJECTIVE_NAMES = {"max-trace": "OP2 (28)", "feasibility": "feasibility"}
+OBJECTIVE_NAMES = {
+    "max-trace": "max trace W (OP2, (28))",
+    "max-logdet": "max log det W",
+    "max-h": "largest h",
+    "feasibility": "feasibility",
+}
 COLORS = ["tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:cyan", "tab:olive"]
 ZOOMS = ("auto", "B", "S")
 ASPECTS = ("auto", "equal", "free")
@@ -179,6 +184,8 @@ def _draw_hull(
 def _label_method(loop: ClosedLoop) -> str:
     known = REGISTRY.get(loop.method) if loop.method else None
     name = known.label if known is not None else (loop.method or "certificate")
+    if loop.W_pieces is not None:  # how many pieces, as a number (not the paper's "J")
+        name += f" (J = {len(loop.W_pieces)})"
     obj = OBJECTIVE_NAMES.get(loop.objective, loop.objective)
     return f"{name}, {obj}" if obj else name
 
@@ -309,7 +316,8 @@ def plot_certificates(
         (safe_extent if safe else extent).append(pts)
         ax.plot(pts[:, 0], pts[:, 1], **kw)  # type: ignore[arg-type]
 
-    for lp in loops:
+    distinct_i = len({(lp.problem.H.tobytes(), lp.problem.h) for lp in loops})
+    for k_i, lp in enumerate(loops):
         pr = lp.problem
         if max(dims) >= pr.n_set:  # a controller state on an axis (lmisafe.model.loop)
             key = (pr.H.tobytes(), pr.h)
@@ -329,6 +337,13 @@ def plot_certificates(
             seen_s.append((pr.S.tobytes(), pr.s))
             continue
         key_i = (pr.H.tobytes(), pr.h)
+        # one initial set: green; several (e.g. each certificate's largest h): each in its
+        # certificate's colour, dashed, so that they can be told apart (issue 31)
+        i_style: dict[str, Any] = (
+            {"color": "tab:green", "lw": 2.0}
+            if distinct_i == 1
+            else {"color": COLORS[k_i % len(COLORS)], "lw": 1.6, "ls": "--"}
+        )
         if key_i not in seen_i:
             seen_i.append(key_i)
             poly = pr.initial_polytope
@@ -337,9 +352,9 @@ def plot_certificates(
             if len({lq.problem.h for lq in loops}) > 1:
                 lab += f", h = {pr.h:g}"
             if poly is None:
-                ellipse(pr.H, pr.h, color="tab:green", lw=2.0, label=lab)
+                ellipse(pr.H, pr.h, label=lab, **i_style)
             else:
-                outline(initial_outline(poly, pr.h, dims), color="tab:green", lw=2.0, label=lab)
+                outline(initial_outline(poly, pr.h, dims), label=lab, **i_style)
         key_s = (pr.S.tobytes(), pr.s)
         if key_s not in seen_s:
             seen_s.append(key_s)
@@ -585,7 +600,20 @@ def plot_sweep(result: Any, out: str | os.PathLike[str]) -> dict[str, Any]:
             y_top = [lo] * len(pts)
         top.plot([r.value for r in pts], y_top, marker, color=colour, ls="none", label=label)
     top.ticklabel_format(axis="y", useOffset=False)
-    top.set_ylabel("objective")
+    ys = [r.objective for r in feas if r.objective is not None]
+    if ys and max(ys) - min(ys) <= 1e-6 * max(abs(y) for y in ys):
+        # constant up to solver noise: a full-scale axis would magnify +-1e-10 (issue 31)
+        mid = (max(ys) + min(ys)) / 2
+        half = 0.05 * abs(mid) if mid else 1.0
+        top.set_ylim(mid - half, mid + half)
+        top.text(
+            0.02,
+            0.05,
+            f"constant: {mid:.6g} (spread {max(ys) - min(ys):.2g}, solver noise)",
+            transform=top.transAxes,
+            fontsize=8,
+        )
+    top.set_ylabel("solver objective")
     bottom.set_ylabel("smallest margin (check)")
     bottom.set_xlabel(result.param)
     top.grid(True, lw=0.3, alpha=0.5)

@@ -290,9 +290,12 @@ def print_design(
     """The design report: K, the barrier, the multipliers, the solver, the check's margins."""
     c = cert if isinstance(cert, Certificate) else Certificate.of(cert)
     prob = c.section("problem")
+    from lmisafe.methods.objectives import in_words
+
+    console.print(f"[bold]{prob['name']}[/]: {title}")
     console.print(
-        f"[bold]{prob['name']}[/]: {title}  (objective {c.objective}, "
-        f"formulation {c.formulation}, margin {c.number('margin'):g})"
+        f"objective: {in_words(str(c.objective), c.formulation)}; every strict LMI with "
+        f"margin {c.number('margin'):g}"
     )
     search = c.section("search")
     if c.objective == "max-h" or search:
@@ -350,13 +353,18 @@ def print_explanation(console: Console, why: Any) -> None:
         t.add_column(
             col, justify="left" if col in ("ingredient", "field") else "right", no_wrap=True
         )
+    from lmisafe.studies.explain import distinct
+
     for m in why.moves:
         bad = m.bracket[1]
+        good, worse = (
+            distinct(m.factor, bad) if m.factor is not None and bad is not None else ("", "")
+        )
         t.add_row(
             m.ingredient,
             m.field,
-            "none" if m.factor is None else f"{m.factor:.4g}",
-            "" if bad is None else f"{bad:.4g}",
+            "none" if m.factor is None else good or f"{m.factor:.4g}",
+            "" if bad is None else worse,
             str(m.solves),
         )
     console.print(t)
@@ -512,7 +520,7 @@ def print_sweep(console: Console, result: Any) -> None:
 
     rows = result.rows if hasattr(result, "rows") else result.probes
     t = Table(title=f"{result.param} ({result.path})", title_justify="left")
-    for col in ("value", "status", "objective", "margin", "solve ms", "wall ms", "solver"):
+    for col in ("value", "status", "solver objective", "margin", "solve ms", "wall ms", "solver"):
         t.add_column(col, justify="left" if col in ("status", "solver") else "right")
 
     def num(x: float | None, fmt: str) -> str:

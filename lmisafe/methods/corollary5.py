@@ -148,7 +148,7 @@ def certified(formulation: str, vertices: int) -> str:
 register(
     Method(
         "corollary5",
-        "Corollary 5 (LMIs (22)-(25), (29)), objective OP2 (28)",
+        "Corollary 5: the gain K and a barrier designed together, no saturation ((29))",
         FIELDS,
         conditions,
         formulate,

@@ -468,7 +468,7 @@ register(
         formulations=("exact",),
         polyhedral_sets=True,
         problem_requires=("saturation",),
-        label="hull of J ellipsoids",
+        label="hull of ellipsoids",
         gain=DESIGNS,
         saturation=USES,
         default_rank=None,

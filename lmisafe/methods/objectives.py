@@ -31,7 +31,29 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["set_objective"]
+__all__ = ["FORMULATION_WORDS", "OBJECTIVE_WORDS", "in_words", "set_objective"]
+
+#: ``design.objective`` in words, the paper's name and equation in brackets (issue 31).
+OBJECTIVE_WORDS = {
+    "max-trace": "maximize trace W (OP2, (28))",
+    "max-logdet": "maximize log det W (the volume of B)",
+    "max-h": "the largest certified initial level h",
+    "feasibility": "any certificate (feasibility)",
+}
+#: ``design.formulation`` in words.
+FORMULATION_WORDS = {
+    "paper": "the paper's LMIs as printed ((22)-(25) with sigma1 fixed, p < 1)",
+    "exact": "exact containments (I ⊆ B ⊆ S lossless in place of (22)-(25), p = 1)",
+}
+
+
+def in_words(objective: str, formulation: str | None = None) -> str:
+    """``objective`` (and ``formulation``) in words, for titles: "the largest certified
+    initial level h, exact containments (...)"."""
+    out = OBJECTIVE_WORDS.get(objective, objective)
+    if formulation:
+        out += ", " + FORMULATION_WORDS.get(formulation, f"formulation {formulation}")
+    return out
 
 
 def set_objective(f: Any, problem: Any, W: Any, h: Any = None) -> None:

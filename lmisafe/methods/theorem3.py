@@ -282,7 +282,8 @@ def certified(formulation: str, vertices: int) -> str:
 register(
     Method(
         "theorem3",
-        "Theorem 3 (LMIs (14)-(18), parameter-dependent P(alpha)), OP1 (21)",
+        "Theorem 3: a barrier P(alpha) depending on the parameter for a given K, no "
+        "saturation ((14)-(18), smallest common level set OP1 (21))",
         FIELDS,
         conditions,
         formulate,

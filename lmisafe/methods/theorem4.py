@@ -319,7 +319,8 @@ def certified(formulation: str, vertices: int) -> str:
 for _name, _title, _requires, _label, _gain, _unsat, _structures in (
     (
         "theorem4",
-        "Theorem 4 (LMIs (22)-(27)), objective OP2 (28)",
+        "Theorem 4: the gain K and a barrier designed together under saturation (Lemma 1's "
+        "sector condition, (26)-(27))",
         ("saturation",),
         "Theorem 4",
         DESIGNS,
@@ -328,7 +329,8 @@ for _name, _title, _requires, _label, _gain, _unsat, _structures in (
     ),
     (
         "theorem4-analysis",
-        "Theorem 4's LMIs with the gain K given (problem P1 under saturation)",
+        "Theorem 4 with K given: a barrier for a given gain under saturation (problem P1, "
+        "(26)-(27) with R = K W)",
         ("saturation", "controller"),
         "Theorem 4, K given",
         GIVEN,

@@ -217,9 +217,20 @@ def _smallest_scale(
         lo,
         (lo, hi),
         len(solved),
-        f"certified at {lo:.4g}x, not at {hi:.4g}x{assumed}",
+        "certified at {}x, not at {}x".format(*distinct(lo, hi if hi is not None else lo))
+        + assumed,
         solved[lo].certificate if lo in solved else None,
     )
+
+
+def distinct(lo: float, hi: float, digits: int = 4) -> tuple[str, str]:
+    """``lo`` and ``hi`` with the fewest significant digits (at least ``digits``) that tell
+    them apart ("certified at 1.4791x, not at 1.4792x", never "1.479x, not at 1.479x")."""
+    for d in range(digits, 18):
+        a, b = f"{lo:.{d}g}", f"{hi:.{d}g}"
+        if a != b or lo == hi:
+            return a, b
+    return repr(lo), repr(hi)
 
 
 def explain(

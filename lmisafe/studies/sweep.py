@@ -93,7 +93,7 @@ MAX_POINTS = 100_000
 CSV_COLUMNS = (
     "value",
     "status",
-    "objective",
+    "solver_objective",
     "min_margin",
     "solve_ms",
     "implied",
@@ -287,7 +287,10 @@ class SweepRow:
     objective : float or None
         The solver's objective value of a feasible point, in the program's balanced
         coordinates (:mod:`lmisafe.methods.scaling`): trace W~ = trace(W S) / s for
-        max-trace (trace W when S/s = I).
+        max-trace (trace W when S/s = I).  Written as ``solver_objective`` (CSV, JSON):
+        not ``lmisafe study``'s ``objective_value``, the size of the certified set in the
+        user's coordinates (:func:`lmisafe.studies.study.objective_value`), which is
+        comparable across methods; this one is comparable only along one sweep.
     min_margin : float or None
         Smallest margin of the independent check (P-coordinates) of a feasible point.
     solve_ms : float or None
@@ -319,7 +322,7 @@ class SweepRow:
         return {
             "value": self.value,
             "status": self.status,
-            "objective": self.objective,
+            "solver_objective": self.objective,
             "min_margin": self.min_margin,
             "solve_ms": _ms(self.solve_ms),
             "implied": self.implied,

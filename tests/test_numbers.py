@@ -53,3 +53,89 @@ def test_explain_prints_enough_digits_to_tell_the_ends_apart() -> None:
     assert distinct(1.479, 2.5) == ("1.479", "2.5")
     a, b = distinct(1.0, 1.0 + 1e-12)
     assert a != b
+
+
+def test_i_not_inside_s_is_said_directly(problems_dir) -> None:
+    import lmisafe
+    from lmisafe.studies.design import initial_outside_safe
+
+    pr = lmisafe.load_problem(problems_dir / "example2.yaml", overrides=["initial.h=1.5"])
+    why = initial_outside_safe(pr)
+    assert why is not None and why.startswith("I is not inside S") and "initial.h = 1" in why
+    ok = lmisafe.load_problem(problems_dir / "example2.yaml")
+    assert initial_outside_safe(ok) is None
+
+
+def test_infeasibility_certificates_say_what_they_are(problems_dir, tmp_path) -> None:
+    """The README's loop at h = 0.70: the file is an infeasibility certificate; verify
+    names the kind, simulate and plot say what the file is (exit 2)."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from lmisafe.cli.app import app
+
+    runner = CliRunner()
+    out = tmp_path / "cert_0.70.json"
+    r = runner.invoke(
+        app,
+        [
+            "design",
+            str(problems_dir / "example1.yaml"),
+            "--set",
+            "initial.h=0.70",
+            "--out",
+            str(out),
+        ],
+    )
+    assert r.exit_code == 1 and "infeasibility certificate written" in r.stderr
+    v = runner.invoke(app, ["verify", str(out), "--json"])
+    assert v.exit_code == 0
+    rep = json.loads(v.stdout)
+    assert rep["kind"] == "infeasibility" and rep["message"].startswith(
+        "infeasibility certificate valid"
+    )
+    for verb in (["simulate", str(out)], ["plot", str(out), "--out", str(tmp_path / "f.png")]):
+        s = runner.invoke(app, verb)
+        assert s.exit_code == 2 and "an infeasibility certificate" in s.stderr, verb
+
+
+def test_flags_show_no_value_in_help() -> None:
+    from typer.testing import CliRunner
+
+    from lmisafe.cli.app import app
+
+    r = CliRunner().invoke(app, ["design", "--help"], env={"COLUMNS": "120"})
+    lines = [x for x in r.stdout.splitlines() if "--json" in x or "--quiet" in x]
+    assert r.exit_code == 0 and len(lines) == 2 and not any("<bool>" in x for x in lines)
+
+
+def test_ctrl_c_on_study_is_one_line_with_resume_advice(monkeypatch, tmp_path) -> None:
+    from io import StringIO
+
+    from rich.console import Console
+
+    import lmisafe.studies.distributed as distributed
+    from lmisafe.cli.study_cmd import run_study_command
+    from lmisafe.status import INTERRUPTED
+
+    def interrupted(*_a, **_k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(distributed, "run_study", interrupted)
+    buf = StringIO()
+    err = Console(file=buf, width=200)
+    code = run_study_command(
+        __import__("pathlib").Path("problems/studies/example1-h-umax.yaml"),
+        None,
+        0,
+        tmp_path / "s",
+        False,
+        False,
+        False,
+        False,
+        err,
+        Console(file=StringIO()),
+    )
+    text = buf.getvalue().strip()
+    assert code == INTERRUPTED and len(text.splitlines()) == 1 and "--resume" in text

@@ -176,6 +176,9 @@ class Report:
     #: What the embedded problem's own check found (e.g. a parametric entry that is not
     #: multi-affine: its vertices may not cover the parameter box), as design prints it.
     warnings: list[str] = field(default_factory=list)
+    #: ``barrier`` (a feasibility certificate: a controller and a barrier) or
+    #: ``infeasibility`` (a Farkas proof that the method's LMIs have no solution).
+    kind: str = "barrier"
 
     @property
     def valid(self) -> bool:
@@ -207,9 +210,16 @@ class Report:
     @property
     def message(self) -> str:
         n = len(self.results)
+        what = "infeasibility certificate" if self.kind == "infeasibility" else "certificate"
         if self.valid:
             verb = "proved exactly" if self.mode == "exact" else "hold"
-            return f"certificate valid ({self.mode}): all {n} conditions {verb}"
+            if self.kind == "infeasibility":
+                return (
+                    f"{what} valid ({self.mode}): all {n} conditions of its Farkas proof "
+                    f"{verb}, so no barrier certificate exists for its problem with this "
+                    "method (the file proves a no; it holds no controller)"
+                )
+            return f"{what} valid ({self.mode}): all {n} conditions {verb}"
         if not self.results:
             return f"certificate rejected ({self.mode}): the method has no conditions"
         bad = self.failures
@@ -217,14 +227,15 @@ class Report:
         more = f" and {len(bad) - 5} more" if len(bad) > 5 else ""
         if self.status is Status.INCONCLUSIVE:
             return (
-                f"certificate not confirmed ({self.mode}): " + "; ".join(parts) + more + "; "
+                f"{what} not confirmed ({self.mode}): " + "; ".join(parts) + more + "; "
                 "within float rounding of the boundary (float only): verify without "
                 "--float-only, or with --exact, for a proof either way"
             )
-        return f"certificate rejected ({self.mode}): " + "; ".join(parts) + more
+        return f"{what} rejected ({self.mode}): " + "; ".join(parts) + more
 
     def to_dict(self) -> dict[str, Any]:
         return {
+            "kind": self.kind,
             "method": self.method,
             "mode": self.mode,
             "status": self.status,
@@ -706,11 +717,11 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
         raise fail("scaling", "T, T_inv and D of the problem", found) from None
     differs = recorded.differs_from(scaling)
     if refused:
-        report = Report(method.name, "exact" if exact else "float")
+        report = Report(method.name, "exact" if exact else "float", kind="infeasibility")
         report.results = [ConditionResult(refused, "scope", "scalar", False, Status.FAIL, 0.0, 0.0)]
         return report
     if differs:
-        report = Report(method.name, "exact" if exact else "float")
+        report = Report(method.name, "exact" if exact else "float", kind="infeasibility")
         report.results = [
             ConditionResult(
                 f"scaling: {differs}", "balance", "coordinates", False, Status.FAIL, 0.0, 0.0
@@ -730,12 +741,13 @@ def verify_infeasibility(cert: Certificate, *, exact: bool = False) -> Report:
         "derives from the problem)"
     )
     claim = (
-        f"the LMIs of {method.title} for this problem have no solution: no point satisfies "
+        f"the LMIs of {method.name} ({method.title}) for this problem have no solution: no "
+        "point satisfies "
         f"them with margin {problem.design.margin:g}{balanced}{bounds} and every variable "
         f"entry in [-{radius:g}, {radius:g}] (a Farkas certificate, residual radius "
         f"{chk.largest_radius:.3g})"
     )
-    report = Report(method.name, chk.mode, certified=claim)
+    report = Report(method.name, chk.mode, certified=claim, kind="infeasibility")
     report.results = [
         ConditionResult(e.name, "Farkas", e.kind, False, e.status, e.value, e.bound, e.pivot)
         for e in chk.entries

@@ -61,14 +61,17 @@ SetOpt = Annotated[
         "e.g. --set initial.h=0.5 --set solver.name=scs.",
     ),
 ]
-JsonOpt = Annotated[bool, typer.Option("--json", help="Machine-readable JSON on stdout.")]
-QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print only errors.")]
+JsonOpt = Annotated[
+    bool, typer.Option("--json", help="Machine-readable JSON on stdout.", metavar="")
+]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="Print only errors.", metavar="")]
 StrictOpt = Annotated[
     bool,
     typer.Option(
         "--strict",
         help="Refuse (exit 2) a parametric system whose entries are not multi-affine in the "
         "parameters, instead of warning that its vertices may not cover them.",
+        metavar="",
     ),
 ]
 
@@ -107,6 +110,7 @@ def design(
             "--explain",
             help="Also say what binds: the largest certified h, and the smallest factors on "
             "S and on u_max that certify (each a verified design; a few dozen solves).",
+            metavar="",
         ),
     ] = False,
     bound: Annotated[
@@ -151,6 +155,7 @@ def verify(
             "--exact",
             help="Prove each condition in exact rational arithmetic (LDL^T with fractions) "
             "for the numbers as stored in the file.",
+            metavar="",
         ),
     ] = False,
     float_only: Annotated[
@@ -159,6 +164,7 @@ def verify(
             "--float-only",
             help="Bounded float arithmetic only: a condition within float rounding of its "
             "boundary stays inconclusive (exit 3) instead of being decided exactly.",
+            metavar="",
         ),
     ] = False,
     json_out: JsonOpt = False,
@@ -190,7 +196,7 @@ def compare(
     ] = None,
     json_out: JsonOpt = False,
     markdown: Annotated[
-        bool, typer.Option("--markdown", help="A markdown table on stdout.")
+        bool, typer.Option("--markdown", help="A markdown table on stdout.", metavar="")
     ] = False,
     sets: SetOpt = None,
     bound: Annotated[
@@ -280,6 +286,7 @@ def sweep(
         typer.Option(
             "--no-implied",
             help="Solve every value, even those implied infeasible by monotonicity.",
+            metavar="",
         ),
     ] = False,
     plot_out: Annotated[
@@ -851,9 +858,9 @@ def study(
         typer.Option("--out", "-o", help="Results directory (default: NAME-study)."),
     ] = None,
     resume: Annotated[
-        bool, typer.Option(help="Keep the results already in --out; run only the rest.")
+        bool, typer.Option(help="Keep the results already in --out; run only the rest.", metavar="")
     ] = False,
-    figures: Annotated[bool, typer.Option(help="Draw the summary's figures.")] = True,
+    figures: Annotated[bool, typer.Option(help="Draw the summary's figures.", metavar="")] = True,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:

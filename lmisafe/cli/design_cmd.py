@@ -217,7 +217,9 @@ def run_design(
             print_bracket(bracket)
         if proof is not None and out is not None and not quiet:
             stderr_console().print(
-                f"infeasibility certificate written to {out} (lmisafe verify checks it)"
+                f"infeasibility certificate written to {out}: a proof that no barrier exists "
+                "(lmisafe verify checks it), not a barrier certificate; it holds no controller "
+                "to simulate or plot"
             )
         return result.return_code
     cert = result.certificate

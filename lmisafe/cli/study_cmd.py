@@ -164,10 +164,27 @@ def run_study_command(
     study = read_study(file)
     directory = out if out is not None else Path(f"{study.name}-study")
     show = not (json_out or quiet)
-    with study_progress(err, show and err.is_terminal, len(study.tasks)) as tick:
-        run = run_study(
-            study, directory, scheduler=scheduler, workers=workers, resume=resume, on_row=tick
+    seen = [0]
+
+    try:
+        with study_progress(err, show and err.is_terminal, len(study.tasks)) as tick:
+
+            def row(r: Any, counts: Any) -> None:
+                seen[0] += 1
+                tick(r, counts)
+
+            run = run_study(
+                study, directory, scheduler=scheduler, workers=workers, resume=resume, on_row=row
+            )
+    except KeyboardInterrupt:
+        from lmisafe.status import INTERRUPTED
+
+        err.print(
+            f"interrupted: {seen[0]} of {len(study.tasks)} tasks done and kept in "
+            f"{directory}/ (rows.jsonl, results tables); run the same command with --resume "
+            "to compute only the rest"
         )
+        return INTERRUPTED
     summaries = summarize(run.rows, study.fields)
     notes = [
         f"{len(study.tasks)} tasks ({run.computed} computed, {run.reused} from earlier runs) "

@@ -70,6 +70,75 @@ def design(
     DesignResult
         ``status`` is ``feasible`` only if the certificate passed the independent check.
     """
+    res = _design(problem, formulation, solver_margins=solver_margins, settings=settings)
+    if not res.feasible:
+        why = initial_outside_safe(problem)
+        if why and why not in res.message:
+            res.message = f"{why}; {res.message}"
+    return res
+
+
+def initial_outside_safe(problem: Problem) -> str | None:
+    """Why no barrier can exist for any gain when I is not inside S (every method needs
+    I ⊆ B ⊆ S), in words, or None: for an ellipsoid I, max over I of x'Sx/s > 1 or of f'x
+    over a face's g; for a polytope I, a vertex outside.  Said directly (issue 31) next to
+    whatever proved or failed to prove the verdict."""
+    from lmisafe.model.sets import containment_ratio, farthest_point, support_point
+
+    tol = 1e-9
+    poly = problem.initial_polytope
+    try:
+        if poly is None:
+            H, h = problem.H, problem.h
+            if problem.S_given:
+                ratio = containment_ratio(H, h, problem.S, problem.s)
+                if ratio > 1 + tol:
+                    x = farthest_point(problem.S / problem.s, H, h)
+                    return (
+                        f"I is not inside S: max over I of x'Sx/s = {ratio:.6g} > 1 (at x = "
+                        f"{np.array2string(x, precision=4)}), so no barrier with I ⊆ B ⊆ S "
+                        f"exists for any gain (I fits in S up to initial.h = "
+                        f"{h / ratio:.6g})"
+                    )
+            pts = []
+            if problem.safe_faces is not None:
+                F, g = problem.safe_faces.inequalities()
+                for k in range(len(g)):
+                    pts.append(support_point(F[k], H, h))
+        else:
+            r = float(np.sqrt(problem.h))
+            pts = [r * v for v in poly.points]
+            if poly.box is not None:
+                pts += [-x for x in pts]
+        levels_outside = [x for x in pts if _outside(problem, x, tol)]
+        if levels_outside:
+            x = levels_outside[0]
+            return (
+                f"I is not inside the safe set: the point x = {np.array2string(x, precision=4)} "
+                "of I is outside it, so no barrier with I ⊆ B ⊆ S exists for any gain"
+            )
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    return None
+
+
+def _outside(problem: Problem, x: np.ndarray, tol: float) -> bool:
+    if problem.S_given and float(x @ problem.S @ x) / problem.s > 1 + tol:
+        return True
+    if problem.safe_faces is not None:
+        F, g = problem.safe_faces.inequalities()
+        return bool(np.any(F @ x > g * (1 + tol)))
+    return False
+
+
+def _design(
+    problem: Problem,
+    formulation: Formulation | None = None,
+    *,
+    solver_margins: bool = True,
+    settings: SolverSettings = DEFAULT_SETTINGS,
+) -> DesignResult:
+    """:func:`design` without the I ⊄ S explanation."""
     if formulation is None and problem.design.gain_digits is not None:
         return design_rounded(problem, solver_margins=solver_margins, settings=settings)
     if formulation is None and searched(problem):

@@ -76,6 +76,25 @@ def _serial(tasks: list[Task], fn: Callable[[Task], TaskOutput]) -> Iterator[Tas
 
 
 @contextmanager
+def _children_ignore_sigint() -> Iterator[None]:
+    """SIGINT ignored while the local workers are started, so that they inherit it ignored
+    (a Python started with SIGINT ignored keeps it so): Ctrl-C at the terminal, which
+    reaches the whole process group, interrupts the driver alone, which closes the cluster,
+    instead of printing every worker's KeyboardInterrupt traceback (issue 31)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextmanager
 def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     """A Dask client: of a new LocalCluster (``workers`` processes, default one per core) or
     of the cluster at ``scheduler`` (InputError if it cannot be reached); closed on exit."""
@@ -84,7 +103,8 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     cluster = None
     if scheduler is None:
         n = workers or os.cpu_count() or 1
-        with warnings.catch_warnings():  # another cluster's HTTP port: Dask takes a free one
+        with warnings.catch_warnings(), _children_ignore_sigint():
+            # another cluster's HTTP port: Dask takes a free one
             warnings.filterwarnings("ignore", message=".*already in use")
             cluster = LocalCluster(
                 n_workers=n,

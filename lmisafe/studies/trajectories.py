@@ -252,6 +252,15 @@ def closed_loop_from_certificate(
     """
     c = cert if isinstance(cert, Certificate) else Certificate(dict(cert), source)
     source = c.source
+    if c.kind == "infeasibility":  # say what the file is, not which key it lacks (issue 31)
+        raise InputError(
+            "",
+            source=source,
+            field="kind",
+            expected="a barrier certificate (a controller K and a barrier) to simulate or plot",
+            found="an infeasibility certificate: a Farkas proof that no barrier exists for its "
+            "problem (lmisafe verify checks it; it holds no controller)",
+        )
     prob = c.embedded_problem()
     ctl = c.section("controller")
     designed = _designed_controller(c, prob)

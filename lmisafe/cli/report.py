@@ -144,15 +144,18 @@ def margins_table(report: Report, title: str, inputs: Sequence[str] = ()) -> Tab
     for r in report.results:
         colour = style(r.status)
         extra = r.pivot if exact else r.bound
-        checked = _checked(r, exact)
+        shown = "" if extra is None or r.kind == "structure" else f"{extra:.2g}"
+        checked = _checked(r, exact or r.pivot is not None)
         eq = getattr(r, "equilibrated", None)
         if eq is not None and not exact:  # the numbers that decided the row (E M E's)
-            checked, extra, scaled = f"λmin(EME)* {eq[0]:.4g}", eq[1], True
+            checked, shown, scaled = f"λmin(EME)* {eq[0]:.4g}", f"{eq[1]:.2g}", True
+        elif r.pivot is not None and not exact:  # float+exact: decided by the exact pivots
+            shown = f"exact, pivot {r.pivot:.2g}"
         t.add_row(
             escape(_named(r.name, inputs)),
             _source(r),
             checked,
-            "" if extra is None or r.kind == "structure" else f"{extra:.2g}",
+            shown,
             f"[{colour}]{r.status}[/]",
         )
     if scaled:

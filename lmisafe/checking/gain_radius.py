@@ -25,12 +25,24 @@ positive semidefinite (Gershgorin).  Therefore
 
     M_c(K) - r D_c  >  0   (resp. >= 0)   implies   M_c(K + dK) = (M_c(K) - r D_c) + (r D_c + E) > 0
 
-(resp. >= 0) for every such dK.  ``verify`` checks the *radius condition* M_c(K) - r D_c for
-every condition that depends on K, building L_c,ij from the stored numbers in the same
-arithmetic as the condition itself (bounded float or exact rationals), so the check is as
-rigorous as the check of the condition.  Which conditions and entries depend on K at all is
-read off one evaluation with K = NaN in float64: an entry whose computation never touches K
-is not NaN, and its L_c,ij is exactly zero (not re-checked).  A condition stating that K is the
+(resp. >= 0) for every such dK.  ``verify --exact`` checks the *radius condition*
+M_c(K) - r D_c for every condition that depends on K, building L_c,ij from the stored numbers
+in exact rationals.
+
+Float check.  The float verifier's numbers are :class:`~lmisafe.linalg.Bounded`: a value and a
+rigorous bound on the distance of the exact number to it, and every operation's bound holds
+for *any* exact inputs within their bounds (|xy - ab| <= |a| |y - b| + |b| |x - a| +
+|x - a| |y - b|, and so on).  Widening every K_ij's bound by r therefore gives, in one
+evaluation of the conditions, an enclosure Mv +- E of M_c(K + dK) for every |dK_ij| <= r,
+and the float test (smallest eigenvalue of Mv above ||E||_F plus the eigensolver's error,
+Weyl's inequality) proves all of them positive definite at once: the radius condition in
+float is the condition itself at the widened K (no affinity needed; ``pass`` proves the
+claim, ``fail`` means M_c(K) itself is not positive, and what it leaves open is decided by the
+exact radius condition above, which implies the claim as well).
+
+Which conditions and entries depend on K at all is read off one evaluation with K = NaN in
+float64: an entry whose computation never touches K is not NaN, and its L_c,ij is exactly
+zero (not re-checked).  A condition stating that K is the
 problem's given K (problem P1) is not part of the radius claim: the claim is about K + dK.
 
 The radius stored is derived from the margins: for each condition that depends on K, the
@@ -57,7 +69,7 @@ import numpy as np
 
 from lmisafe.methods.conditions import Condition
 
-__all__ = ["RADIUS_EQUATION", "largest_radius", "radius_conditions"]
+__all__ = ["RADIUS_EQUATION", "interval_conditions", "largest_radius", "radius_conditions"]
 
 #: ``Condition.equation`` of a radius condition.
 RADIUS_EQUATION = "radius"
@@ -146,6 +158,31 @@ def radius_conditions(conditions: Conditions, values: Mapping[str, Any], r: Any)
         out.append(
             replace(c, name=f"{name} for every |dK_ij| <= r", equation=RADIUS_EQUATION, matrix=M)
         )
+    return out
+
+
+def interval_conditions(
+    conditions: Conditions, values: Mapping[str, Any], r: float
+) -> list[Condition]:
+    """The radius conditions for the *float* check (module doc, "Float check"): every
+    condition that depends on K, built once in :class:`~lmisafe.linalg.Bounded` arithmetic
+    from K_ij widened by r, so that its enclosure holds M_c(K + dK) for every |dK_ij| <= r;
+    named and ordered as :func:`radius_conditions` (whose exact check decides what this one
+    leaves open)."""
+    from lmisafe.linalg import TINY, Bounded, U
+
+    names = _dependence(conditions, values)
+    v = _without_given(values)
+    K = v["K"]
+    wide = np.empty(np.shape(K), dtype=object)
+    for idx, x in np.ndenumerate(K):
+        wide[idx] = Bounded(x.v, x.e + r * (1 + 4 * U) + TINY)
+    out = []
+    for c in conditions({**v, "K": wide}):
+        if c.name in names:
+            out.append(
+                replace(c, name=f"{c.name} for every |dK_ij| <= r", equation=RADIUS_EQUATION)
+            )
     return out
 
 

@@ -51,7 +51,12 @@ from typing import Any
 import numpy as np
 
 from lmisafe.checking.certificate import Certificate, check_symmetric, matrix
-from lmisafe.checking.gain_radius import RADIUS_EQUATION, largest_radius, radius_conditions
+from lmisafe.checking.gain_radius import (
+    RADIUS_EQUATION,
+    interval_conditions,
+    largest_radius,
+    radius_conditions,
+)
 from lmisafe.checking.slacks import semantic_slacks
 from lmisafe.errors import InputError, require_mapping
 from lmisafe.linalg import (
@@ -503,23 +508,26 @@ def _stated_radius(c: Certificate) -> float:
     return r
 
 
-def _radius_conditions(method: Method, values: Mapping[str, Any], r: Any) -> list[Condition]:
-    """The conditions that the gain radius r holds (:mod:`lmisafe.checking.gain_radius`);
-    a method whose conditions are not affine in K cannot state one (a failing condition)."""
+def _radius_conditions(
+    method: Method, values: Mapping[str, Any], r: float, exact: bool
+) -> list[Condition]:
+    """The conditions that the gain radius r holds (:mod:`lmisafe.checking.gain_radius`):
+    exact, M_c(K) - r D_c; float, the conditions at K widened by r.  A method whose
+    conditions are not affine in K cannot state one (a failing condition)."""
     from lmisafe.methods.conditions import scalar
 
+    one = values["p"] * 0 + 1
     if method.gain_affine:
         try:
-            return radius_conditions(method.conditions, values, r)
+            if exact:
+                return radius_conditions(method.conditions, values, to_fractions(r))
+            return interval_conditions(method.conditions, values, r)
         except ValueError as e:
             why = str(e)
     else:
         why = f"{method.name}'s conditions are not affine in K"
-    return [
-        Condition(
-            f"gain radius r > 0 stated ({why})", RADIUS_EQUATION, "scalar", scalar(-1 + 0 * r)
-        )
-    ]
+    name = f"gain radius r > 0 stated ({why})"
+    return [Condition(name, RADIUS_EQUATION, "scalar", scalar(-one))]
 
 
 def with_gain_radius(cert: Certificate) -> Certificate:
@@ -528,11 +536,11 @@ def with_gain_radius(cert: Certificate) -> Certificate:
     its radius conditions pass the float check (at most four times), else 0."""
     method, _problem, values = certificate_values(cert)
     r = largest_radius(method.conditions, values) if method.gain_affine else 0.0
-    for _ in range(5):
+    for _ in range(8):
         if r <= 0:
             break
         vb = {k: to_bounded(x) for k, x in values.items()}
-        res = check_conditions(radius_conditions(method.conditions, vb, to_bounded(r)), False)
+        res = check_conditions(interval_conditions(method.conditions, vb, r), False)
         if all(x.status is Status.PASS for x in res):
             break
         r = float(f"{r / 2:.2g}")
@@ -610,8 +618,8 @@ def verify_certificate(
     def build(conv: Any) -> list[Condition]:
         vc = {k: conv(x) for k, x in values.items()}
         out = method.conditions(vc)
-        if radius:
-            out += _radius_conditions(method, vc, conv(radius))
+        if radius:  # exact: M_c - r D_c; float: the conditions at K widened by r
+            out += _radius_conditions(method, vc, radius, conv is to_fractions)
         return out
 
     try:

@@ -142,7 +142,8 @@ def latex_matrix(M: Any, digits: int = 4) -> str:
 
 
 def _num(x: float, digits: int) -> str:
-    text = f"{x:.{digits}g}"
+    """``x`` to ``digits`` significant digits (0: the shortest decimal that is ``x``)."""
+    text = repr(float(x)) if digits == 0 else f"{x:.{digits}g}"
     if "e" in text:
         mant, exp = text.split("e")
         return f"{mant} \\times 10^{{{int(exp)}}}"
@@ -162,8 +163,9 @@ def to_latex(cert: Mapping[str, Any], digits: int = 4) -> str:
     ctl = cert.get("controller") or {}
     bar = cert.get("barrier") or {}
     mult = cert.get("multipliers") or {}
-    if "K" in ctl:
-        eq("K", ctl["K"])
+    if "K" in ctl:  # a given gain is data: printed as it is (rounded_certificate keeps it)
+        given = _given_gain(cert)
+        lines.append(f"\\[ K = {latex_matrix(ctl['K'], 0 if given else digits)} \\]")
     for name, value in loop_matrices(cert).items():
         eq(f"{name[0]}_{{{name[1:]}}}" if len(name) > 1 else name, value)
     # only numbers verify checks: where a method's barrier is W_vertices (dt-dilated,
@@ -204,9 +206,9 @@ def _round(x: Any, digits: int) -> Any:
 def rounded_certificate(cert: Mapping[str, Any], digits: int) -> dict[str, Any]:
     """The certificate with every number its conditions read (the method's fields) rounded
     as :func:`to_latex` prints them: matrices to ``digits`` significant digits, scalars to
-    at least :data:`SCALAR_DIGITS`.  A given gain (problem P1) is rounded in the embedded
-    problem too (the printed K is the K certified); the gain radius is dropped (it was
-    derived for the unrounded numbers and is not printed)."""
+    at least :data:`SCALAR_DIGITS`.  A given controller (problem P1) is data and is kept
+    (and printed as it is); the gain radius is dropped (it was derived for the unrounded
+    numbers and is not printed)."""
     import copy
 
     from lmisafe.methods import GIVEN, get_method
@@ -216,13 +218,23 @@ def rounded_certificate(cert: Mapping[str, Any], digits: int) -> dict[str, Any]:
     doc.pop("gain_radius", None)
     for fld in method.fields_for(str(cert.get("formulation", "paper"))).values():
         sec, _, key = fld.path.partition(".")
+        if sec == "controller" and method.gain == GIVEN:
+            continue  # a given controller is the problem's data, not a result
         part = doc.get(sec)
         if isinstance(part, dict) and key in part:
             d = max(digits, SCALAR_DIGITS) if fld.shape == () else digits
             part[key] = _round(part[key], d)
-    if method.gain == GIVEN and isinstance(doc.get("problem", {}).get("controller"), dict):
-        doc["problem"]["controller"] = {**doc["problem"]["controller"], "K": doc["controller"]["K"]}
     return doc
+
+
+def _given_gain(cert: Mapping[str, Any]) -> bool:
+    from lmisafe.errors import InputError
+    from lmisafe.methods import GIVEN, get_method
+
+    try:
+        return get_method(str(cert.get("method"))).gain == GIVEN
+    except InputError:
+        return False
 
 
 def verified_digits(

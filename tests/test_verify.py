@@ -57,7 +57,9 @@ def test_valid_certificates_pass_both_modes(name, request):
     assert all(r.status == "pass" for r in fl.results)
     assert all(r.status == "proved" for r in ex.results)
     # The float verdicts are conclusive: every margin is far above its rounding bound.
-    assert all(r.min_eig > 100 * r.bound for r in fl.results)
+    # (not the gain radius's rows: r is the largest the float check proves, so they sit
+    # near their bounds by construction; lmisafe.checking.gain_radius)
+    assert all(r.min_eig > 100 * r.bound for r in fl.results if r.equation != "radius")
     names = {r.name for r in fl.results}
     assert {"I ⊆ B", "B ⊆ S", "B ⊆ D_u input 1", "(22) p - sigma2 h > 0", "(27) input 1"} <= names
 

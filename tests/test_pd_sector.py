@@ -238,7 +238,7 @@ def test_saturated_simulation_from_the_boundaries_stays_in_S(ex2):
     rep = simulate(loop, samples=3, alpha="both", t_final=6.0, seed=3)
     assert rep.safe and rep.return_code == 0 and not rep.violations
     assert rep.max_barrier_level <= 1.0 + SAFE_TOL
-    assert {r.start for r in rep.runs} == {"B", "I"}
+    assert {r.start[0] for r in rep.runs} == {"B", "I"}  # and the worst-case starts
 
 
 def test_switching_alpha_attack_stays_in_B(ex2):

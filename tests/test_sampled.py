@@ -255,8 +255,9 @@ def test_a_tampered_certificate_is_rejected(designed, what: str) -> None:
 def test_verify_needs_no_cover_numbers_from_the_file(designed) -> None:
     """The cover is not in the certificate: nothing but the embedded problem defines it."""
     _, cert = designed
-    text = json.dumps(cert)
+    text = json.dumps({k: v for k, v in cert.items() if k != "gain_radius"})
     assert "C_beta" not in text and "radius" not in text
+    assert cert["gain_radius"]["r"] == 0  # sd-theorem4's conditions are not affine in K
     assert set(cert["barrier"]) == {"W", "P", "p"}
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import random
 
 import numpy as np
+import pytest
 
 from lmisafe.cli.report import format_matrix
 from lmisafe.methods.containment import round_down
@@ -139,3 +140,41 @@ def test_ctrl_c_on_study_is_one_line_with_resume_advice(monkeypatch, tmp_path) -
     )
     text = buf.getvalue().strip()
     assert code == INTERRUPTED and len(text.splitlines()) == 1 and "--resume" in text
+
+
+def test_sweep_plot_of_a_constant_objective_is_not_magnified(tmp_path) -> None:
+    """+-3e-10 of solver noise on a constant objective: the axis spans +-5 % of the value,
+    not the noise, and says so."""
+    from lmisafe.cli.plot import plot_sweep
+    from lmisafe.studies.sweep import SweepResult, SweepRow
+
+    rows = [
+        SweepRow(
+            value=v,
+            status="feasible",
+            objective=2.9598 + (3e-10 if k % 2 else -3e-10),
+            min_margin=1e-6,
+        )
+        for k, v in enumerate(np.linspace(0.1, 0.9, 9))
+    ]
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    captured = {}
+    real_close = plt.close
+
+    def keep(fig):
+        captured["fig"] = fig
+        real_close(fig)
+
+    plt.close = keep
+    try:
+        plot_sweep(SweepResult("initial.h", "parameter", "", None, "", rows), tmp_path / "s.png")
+    finally:
+        plt.close = real_close
+    top = captured["fig"].axes[0]
+    lo, hi = top.get_ylim()
+    assert hi - lo == pytest.approx(0.1 * 2.9598, rel=1e-6)
+    assert any("constant" in t.get_text() for t in top.texts)

@@ -166,14 +166,14 @@ def test_bundled_problems_are_already_balanced() -> None:
     """The paper's problems: S/s = I and limits within a decade of 1, the identity, so the
     paper's numbers stay.  The cart-pole, written in engineering units with I far inside S,
     is solved in balanced coordinates, and so is the aircraft pitch model (its initial set is
-    narrow in q: far inside S at the file's h), and the loops with a dynamic controller (its
+    narrow in q: far inside S at the file's h), the DC motor and the two-mass benchmark (in
+    volts and newtons, I far inside S at the file's h), and the loops with a dynamic controller (its
     states are scaled by the closed loop's Gramian, issue 28)."""
     for f in sorted(PROBLEMS.glob("*.yaml")):
         prob = lmisafe.load_problem(f)
         scaled, sc = balance(prob)
-        if f.name in ("cartpole.yaml", "cartpole-box.yaml", "aircraft-pitch.yaml") or (
-            prob.n_set < prob.n_x
-        ):
+        engineering = ("cartpole", "cartpole-box", "aircraft-pitch", "dc-motor", "two-mass")
+        if f.name.removesuffix(".yaml") in engineering or (prob.n_set < prob.n_x):
             assert not sc.is_identity and scaled is not prob
             continue
         assert sc.is_identity, (f.name, sc.rule)

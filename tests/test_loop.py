@@ -383,3 +383,16 @@ def test_objectives_and_measures_do_not_depend_on_the_controllers_coordinates() 
     )
     assert ma["trace_B"] == pytest.approx(mb["trace_B"], rel=1e-3)
     assert ma["volume_ratio"] == pytest.approx(mb["volume_ratio"], rel=1e-3)
+
+
+def test_readout_of_a_loop_reads_the_section_and_the_projection(windup: dict) -> None:
+    """Review fix: the read-out of a loop certificate (it was silently missing): I inside
+    the section of B at xc = 0 (binding at max-h), B's projection on x inside S: |x| <= 1
+    on B (the physical limit) against |x| <= 2 on S, a ratio x'Sx/s of 1/4."""
+    from lmisafe.checking.readout import readout
+
+    ro = readout(windup)
+    ratios = {c["check"]: c["ratio"] for c in ro.containments}
+    assert ratios["I ⊆ B"] == pytest.approx(1.0, abs=1e-4)
+    assert ratios["B ⊆ S"] == pytest.approx(0.25, rel=1e-3)
+    assert [s["name"] for s in ro.states] == ["x", "xc1"]

@@ -170,8 +170,17 @@ def readout(cert: Mapping[str, Any]) -> Readout:
     poly = pr.initial_polytope
     binding = ""
 
+    n = pr.n_set  # a loop: the sets constrain the plant's states (lmisafe.model.loop)
+
+    def section(P: np.ndarray) -> np.ndarray:  # B at xc = 0, where I lies
+        return P[:n, :n]
+
+    def projection(P: np.ndarray) -> np.ndarray:  # B's shadow on x, E(W_11^-1, p)
+        return P if n == P.shape[0] else np.linalg.inv(np.linalg.inv(P)[:n, :n])
+
     def in_ratio(P: np.ndarray, p: float) -> float:
         nonlocal binding
+        P = section(P)
         if poly is None:
             return containment_ratio(pr.H, h, P, p)
         vals = [h * float(v @ P @ v) / p for v in poly.points]
@@ -188,12 +197,13 @@ def readout(cert: Mapping[str, Any]) -> Readout:
         inner = max(min(in_ratio(P, p) for P, p in group) for group in groups)
     rows = [("I ⊆ B", "max over I of x'Px/p" + binding, inner)]
     if pr.S_given:
-        ratio = max(containment_ratio(P, p, pr.S, pr.s) for P, p in ells)
+        ratio = max(containment_ratio(projection(P), p, pr.S, pr.s) for P, p in ells)
         rows.append(("B ⊆ S", "max over B of x'Sx/s", ratio))
     if pr.safe_faces is not None:
         faces = pr.safe_faces
         for k, lab in enumerate(faces.labels()):
-            ratio = max(max_linear(faces.F[k], P, p) for P, p in ells) / float(faces.g[k])
+            ratio = max(max_linear(faces.F[k], projection(P), p) for P, p in ells)
+            ratio /= float(faces.g[k])
             rows.append((f"B ⊆ S ({lab})", "max over B of f'x / g", ratio))
     contain = [
         {"check": name, "quantity": quantity, "ratio": ratio, "active": ratio >= 1 - ACTIVE}
@@ -235,12 +245,28 @@ def _sector_rate(cert: Mapping[str, Any], P: np.ndarray, K: np.ndarray, Li: np.n
     T = np.atleast_2d(np.asarray(mult["T"], dtype=float))
     n = P.shape[0]
     beta = np.inf
-    for v in cert["problem"]["system"]["vertices"]:
-        A, B = np.asarray(v["A"], dtype=float), np.asarray(v["B"], dtype=float)
+    for A, B in certified_vertices(cert):
         M = np.asarray(sector_lmi(A, B, K, P, G, T), dtype=float)
         X, Y, Z = M[:n, :n], M[:n, n:], M[n:, n:]
         beta = min(beta, _gen_min(X - Y @ np.linalg.solve(Z, Y.T), Li))
     return beta
+
+
+def certified_vertices(cert: Mapping[str, Any]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The vertices (A_i, B_i) of the system the certificate is about: the plant's, or for
+    a loop (:mod:`lmisafe.model.loop`) the closed loop's in (x, xc), with a designed
+    anti-windup gain inserted (``controller.E_aw``, which verify checks for that
+    structure only)."""
+    from lmisafe.methods.loading import problem_from_dict
+    from lmisafe.model.loop import with_anti_windup
+
+    pr = problem_from_dict(cert["problem"])
+    pairs = list(zip(pr.A, pr.B, strict=True))
+    if pr.structure == "anti-windup":
+        E = np.asarray(cert["controller"]["E_aw"], dtype=float)
+        K = np.atleast_2d(np.asarray(cert["controller"]["K"], dtype=float))
+        pairs = [with_anti_windup(A, B, K, E) for A, B in pairs]
+    return pairs
 
 
 def _decay(
@@ -263,8 +289,7 @@ def _decay(
     Li = np.linalg.inv(L)
     discrete = (cert["problem"].get("time") or {}).get("kind") == "discrete"
     saturating = any(i["saturation_possible"] for i in inputs)
-    verts = cert["problem"]["system"]["vertices"]
-    closed = [np.asarray(v["A"], dtype=float) + np.asarray(v["B"], dtype=float) @ K for v in verts]
+    closed = [A + B @ K for A, B in certified_vertices(cert)]
     if discrete:
         if saturating:
             return None, "not given: saturation can be active inside B"

@@ -143,7 +143,12 @@ def readout(cert: Mapping[str, Any]) -> Readout:
     def sup(c: np.ndarray) -> float:  # max over B of |c x|, every kind of barrier
         return max(max_linear(c, P, p) for P, p in ells)
 
-    states = _signals(prob, "states", "x", n)
+    from lmisafe.methods.loading import problem_from_dict
+
+    pr = problem_from_dict(prob)  # the set kinds (lmisafe.model.polyhedra) as objects
+    states: list[dict[str, Any]] = [{"name": sig.name, "unit": sig.unit} for sig in pr.states]
+    if len(states) != n:
+        states = _signals(prob, "states", "x", n)
     for i, st in enumerate(states):
         st["max_abs"] = sup(eye[i])
     K = np.atleast_2d(np.asarray(cert["controller"]["K"], dtype=float))
@@ -163,9 +168,6 @@ def readout(cert: Mapping[str, Any]) -> Readout:
                 for k, a in enumerate(lengths)
             ]
         )
-    from lmisafe.methods.loading import problem_from_dict
-
-    pr = problem_from_dict(prob)  # the set kinds (lmisafe.model.polyhedra) as objects
     h = pr.h
     poly = pr.initial_polytope
     binding = ""

@@ -517,13 +517,15 @@ def _radius_conditions(
     from lmisafe.methods.conditions import scalar
 
     one = values["p"] * 0 + 1
-    if method.gain_affine:
+    if method.gain_affine and "K" in values:
         try:
             if exact:
                 return radius_conditions(method.conditions, values, to_fractions(r))
             return interval_conditions(method.conditions, values, r)
         except ValueError as e:
             why = str(e)
+    elif "K" not in values:
+        why = f"{method.name}'s certificate has no static gain K (a dynamic controller)"
     else:
         why = f"{method.name}'s conditions are not affine in K"
     name = f"gain radius r > 0 stated ({why})"
@@ -535,7 +537,7 @@ def with_gain_radius(cert: Certificate) -> Certificate:
     float margins give (:func:`~lmisafe.checking.gain_radius.largest_radius`), halved until
     its radius conditions pass the float check (at most four times), else 0."""
     method, _problem, values = certificate_values(cert)
-    r = largest_radius(method.conditions, values) if method.gain_affine else 0.0
+    r = largest_radius(method.conditions, values) if method.gain_affine and "K" in values else 0.0
     for _ in range(8):
         if r <= 0:
             break

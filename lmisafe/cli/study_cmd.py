@@ -182,7 +182,8 @@ def run_study_command(
         err.print(
             f"interrupted: {seen[0]} of {len(study.tasks)} tasks done and kept in "
             f"{directory}/ (rows.jsonl, results tables); run the same command with --resume "
-            "to compute only the rest"
+            "to compute only the rest",
+            soft_wrap=True,  # one line, however long the directory's path
         )
         return INTERRUPTED
     summaries = summarize(run.rows, study.fields)

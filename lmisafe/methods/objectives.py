@@ -37,7 +37,7 @@ __all__ = ["FORMULATION_WORDS", "OBJECTIVE_WORDS", "in_words", "set_objective"]
 OBJECTIVE_WORDS = {
     "max-trace": "maximize trace W (OP2, (28))",
     "max-logdet": "maximize log det W (the volume of B)",
-    "max-h": "the largest certified initial level h",
+    "max-h": "maximize the initial level h",
     "feasibility": "any certificate (feasibility)",
 }
 #: ``design.formulation`` in words.

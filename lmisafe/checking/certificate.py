@@ -82,6 +82,8 @@ SECTIONS: dict[str, str] = {
     "barrier": "the barrier matrix and level (P, p; P_vertices, V for Theorem 3)",
     "multipliers": "the S-procedure and sector multipliers the conditions read",
     "variables": "the solver's variables (W, Y, Z, R...), informational",
+    "disturbance": "the disturbance multipliers the conditions read (kappa: energy; lambda "
+    "and nu: amplitude) and the program's fixed scalar (rho: energy), issue 29",
     "op1": "OP1 (21) details (Theorem 3), informational",
     "scaling": "the balanced coordinates x = T x~, u = D u~ the solver worked in and where "
     "design.margin applied (T, D, the rule), informational",

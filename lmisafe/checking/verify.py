@@ -68,8 +68,9 @@ from lmisafe.linalg import (
     to_fractions,
 )
 from lmisafe.methods import IGNORES, USES, Method, get_method
-from lmisafe.methods.claims import set_scope, time_scope
+from lmisafe.methods.claims import disturbance_scope, set_scope, time_scope
 from lmisafe.methods.conditions import Condition
+from lmisafe.methods.disturbance import values_from as disturbance_values
 from lmisafe.model.problem import Problem
 from lmisafe.status import Status
 
@@ -349,6 +350,8 @@ def certificate_values(
             expected=f"saturation limits for {method.name}",
             found="none",
         )
+    if problem.disturbance is not None:  # the blocks of lmisafe.methods.disturbance
+        v.update(disturbance_values(c.number, problem))
     v["formulation"] = formulation
     return method, problem, v
 
@@ -517,7 +520,7 @@ def _radius_conditions(
     from lmisafe.methods.conditions import scalar
 
     one = values["p"] * 0 + 1
-    if method.gain_affine:
+    if _gain_affine(method, values):
         try:
             if exact:
                 return radius_conditions(method.conditions, values, to_fractions(r))
@@ -530,12 +533,26 @@ def _radius_conditions(
     return [Condition(name, RADIUS_EQUATION, "scalar", scalar(-one))]
 
 
+def _gain_affine(method: Method, values: Mapping[str, Any]) -> bool:
+    """The method's conditions are affine in K, and the problem adds no term quadratic in
+    K (issue 29: the L2 gain's z = (Cz + Dz K) x + Dz psi enters as -Fz'Fz, quadratic in K
+    when Dz != 0)."""
+    Dz = values.get("Dz")
+    if Dz is None:
+        return method.gain_affine
+    try:
+        zero = not np.any(np.asarray(Dz, dtype=float) != 0)
+    except (TypeError, ValueError):
+        zero = False
+    return method.gain_affine and zero
+
+
 def with_gain_radius(cert: Certificate) -> Certificate:
     """``cert`` with its gain radius stated (section ``gain_radius``): the largest r the
     float margins give (:func:`~lmisafe.checking.gain_radius.largest_radius`), halved until
     its radius conditions pass the float check (at most four times), else 0."""
     method, _problem, values = certificate_values(cert)
-    r = largest_radius(method.conditions, values) if method.gain_affine else 0.0
+    r = largest_radius(method.conditions, values) if _gain_affine(method, values) else 0.0
     for _ in range(8):
         if r <= 0:
             break
@@ -612,6 +629,7 @@ def verify_certificate(
     claim = method.certified_for(c.formulation, problem.N)
     claim += time_scope(problem.time.kind, problem.time.step)
     claim += _sets_in_words(problem)
+    claim += disturbance_scope(problem.disturbance, problem.discrete, problem.performance)
     report = Report(method.name, "exact" if exact else "float", certified=claim)
     radius = _stated_radius(c)
 

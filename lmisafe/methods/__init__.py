@@ -223,6 +223,9 @@ class Method:
     #: ``theorem4-analysis`` for ``theorem4``: ``design.gain_digits`` rounds the designed K
     #: and certifies the rounded one with it.
     analysis: str | None = None
+    #: Whether the method takes a ``disturbance`` (issue 29): its decrease LMIs gain the
+    #: blocks of :mod:`lmisafe.methods.disturbance` and its conditions re-check them.
+    disturbances: bool = False
 
     def fits(self, problem: Problem) -> bool:
         """Whether the problem's sections are what this method takes (gain, saturation)."""
@@ -340,6 +343,7 @@ class Method:
                 "a number (ignored) or auto only with design.formulation: paper",
                 "auto with the exact formulation, which has no sigma1",
             )
+        self._validate_disturbance(problem, fail)
         if not self.pieces and d.pieces != 1:
             takes = " / ".join(x.name for x in all_methods() if x.pieces)
             raise fail("design.pieces", f"1 for {m} (only {takes} reads it)", repr(d.pieces))
@@ -358,6 +362,45 @@ class Method:
                 f"no given gain for {m} (it designs K)",
                 f"a gain; remove it or use {given}",
             )
+
+    def _validate_disturbance(self, problem: Problem, fail: Callable[..., InputError]) -> None:
+        """A disturbance needs a method that takes one, in the exact formulation;
+        ``max-disturbance`` needs a disturbance (issue 29)."""
+        d, dist = problem.design, problem.disturbance
+        gain = d.objective == "min-l2-gain"
+        if (gain or problem.performance is not None) and (dist is None or dist.kind != "energy"):
+            raise fail(
+                "disturbance",
+                "an energy-bounded disturbance with performance / objective min-l2-gain",
+                "none" if dist is None else f"a disturbance of class {dist.kind}",
+            )
+        if gain and problem.performance is None:
+            raise fail("performance", "Cz (and Dz) for objective min-l2-gain", "nothing (missing)")
+        if dist is None:
+            if d.objective == "max-disturbance":
+                raise fail(
+                    "disturbance",
+                    "a disturbance section for objective max-disturbance",
+                    "nothing (missing)",
+                )
+            return
+        if not self.disturbances:
+            takes = " / ".join(x.name for x in all_methods() if x.disturbances)
+            raise fail(
+                "disturbance",
+                f"no disturbance for {self.name} (only {takes} take one)",
+                f"a disturbance of class {dist.kind}",
+            )
+        if d.formulation != "exact":
+            raise fail(
+                "design.formulation",
+                "exact with a disturbance (its LMIs are stated on B = E(P, 1))",
+                repr(d.formulation),
+            )
+        if dist.E[0].shape[0] != problem.n_x:
+            raise fail("disturbance.E", f"{problem.n_x} rows (n_x)", f"{dist.E[0].shape[0]}")
+        if len(dist.E) != problem.N:
+            raise fail("disturbance.E", f"one matrix per vertex ({problem.N})", f"{len(dist.E)}")
 
     def monotone_in(self, param: str, formulation: str) -> tuple[str | None, str]:
         """(direction, reason) of feasibility in the dotted field ``param``, or (None, why)."""
@@ -460,6 +503,7 @@ SHARED_MODULES = frozenset(
         "claims",
         "conditions",
         "containment",
+        "disturbance",
         "formulation",
         "loading",
         "objectives",

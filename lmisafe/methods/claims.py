@@ -9,7 +9,9 @@ function ``(formulation, vertices) -> sentence`` built from these clauses;
 
 from __future__ import annotations
 
-__all__ = ["CONVERGES", "over_alpha", "set_scope", "time_scope"]
+from typing import Any
+
+__all__ = ["CONVERGES", "disturbance_scope", "over_alpha", "set_scope", "time_scope"]
 
 #: Theorem 4's proof: (26) is strict, so with the sector condition (9) on B the derivative
 #: of V = x'Px is negative on B minus the origin (compact): trajectories converge to 0.
@@ -64,3 +66,33 @@ def set_scope(initial: str | None, safe: list[str], safe_ellipsoid: bool) -> str
         pieces = (["E(S, s)"] if safe_ellipsoid else []) + safe
         parts.append("S = " + " ∩ ".join(pieces))
     return f" Here {'; '.join(parts)}." if parts else ""
+
+
+def disturbance_scope(disturbance: Any, discrete: bool = False, performance: Any = None) -> str:
+    """What a certificate of a problem with a ``disturbance`` (issue 29) covers, appended to
+    its claim: the class and level of w (:meth:`lmisafe.model.disturbance.Disturbance.describe`)
+    and how the claim changes: with energy, the loop is x' = A x + B sat(Kx) + E w and the
+    trajectory stays in B = E(P, 1) (from I ⊆ E(P, 1 - kappa delta)); with amplitude, B is
+    invariant.  Convergence to the origin is claimed only without disturbance (w = 0).
+    Empty without a disturbance."""
+    if disturbance is None:
+        return ""
+    if disturbance.kind == "energy":
+        where = "V(x(t)) <= V(x(0)) + kappa delta and I ⊆ E(P, 1 - kappa delta)"
+    elif discrete:
+        where = "V(x+) < (1 - lambda) V(x) + nu w'w <= 1 on B, wbar^2 = lambda / nu"
+    else:
+        where = "V' < 0 on the boundary of B = E(P, 1) (S-procedure, wbar^2 = lambda / nu)"
+    loop = "x+ = A x + B sat(Kx) + E w" if discrete else "x' = A x + B sat(Kx) + E w"
+    gain = ""
+    if performance is not None:
+        total = "Σ_k z_k'z_k <= kappa Σ_k w_k'w_k" if discrete else "∫z'z <= kappa ∫w'w"
+        gain = (
+            f" For each such w, z = Cz x + Dz sat(Kx) has {total} + x(0)'Px(0): a regional "
+            "L2 gain from w to z of at most gamma = sqrt(kappa) (the certificate's kappa)."
+        )
+    return (
+        f" Under disturbance: for {disturbance.describe(discrete)} ({loop}), "
+        f"every trajectory from I stays in B = E(P, 1) ⊆ S ∩ D_u ({where}); the convergence "
+        "to the origin is for w = 0."
+    ) + gain

@@ -149,7 +149,7 @@ def discrete_sector(
 def conditions(v: Mapping[str, Any]) -> list[Condition]:
     """The conditions of ``dt-theorem4`` (module docstring, "Verification"): Theorem 4's
     (exact formulation) with (a) in place of (26)."""
-    return common_w_conditions(v, discrete_sector_lmi, "dt-26")
+    return common_w_conditions(v, discrete_sector_lmi, "dt-26", discrete=True)
 
 
 def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
@@ -202,7 +202,14 @@ for _name, _title, _requires, _label, _gain, _rank in (
             conditions,
             formulate,
             certified,
-            objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
+            objectives=(
+                "max-trace",
+                "max-logdet",
+                "max-h",
+                "max-disturbance",
+                "min-l2-gain",
+                "feasibility",
+            ),
             formulations=("exact",),
             polyhedral_sets=True,
             problem_requires=_requires,
@@ -218,5 +225,6 @@ for _name, _title, _requires, _label, _gain, _rank in (
             alpha_varying=True,
             structures=("state", "output-given") if _gain == GIVEN else ("state",),
             analysis="dt-theorem4-analysis" if _gain == DESIGNS else None,
+            disturbances=True,
         )
     )

@@ -12,6 +12,12 @@ max-h      the largest initial level h that can be certified.  Exact formulation
            (the method's ``monotone`` in the registry), so
            :func:`lmisafe.studies.search.largest_h` bisects on h
            (:mod:`lmisafe.studies.bisection`; each step a convex feasibility problem).
+max-disturbance the largest disturbance level (energy delta or amplitude wbar) for the given
+           I and S (:mod:`lmisafe.methods.disturbance`): at the fixed scalar (rho, lambda)
+           one SDP (minimize kappa or nu); :mod:`lmisafe.studies.disturbance` searches the
+           scalar, and the certified level is written back into ``problem.disturbance``
+min-l2-gain the smallest gamma = sqrt(kappa) with int z'z <= gamma^2 int w'w + x(0)'Px(0)
+           at the given energy delta (``performance: {Cz, Dz}``; minimize kappa)
 feasibility no objective
 ========== =============================================================================
 
@@ -56,7 +62,7 @@ def in_words(objective: str, formulation: str | None = None) -> str:
     return out
 
 
-def set_objective(f: Any, problem: Any, W: Any, h: Any = None) -> None:
+def set_objective(f: Any, problem: Any, W: Any, h: Any = None, disturbance: Any = None) -> None:
     """Set ``f.objective`` (a :class:`~lmisafe.methods.formulation.Formulation`) for the
     problem's objective; ``h`` is the exact formulation's variable initial level (max-h,
     :attr:`lmisafe.methods.containment.Containment.h_var`), else None.
@@ -75,3 +81,5 @@ def set_objective(f: Any, problem: Any, W: Any, h: Any = None) -> None:
         f.objective = cp.Maximize(cp.log_det(W))
     elif obj == "max-h" and h is not None:
         f.objective = cp.Maximize(h)
+    elif obj in ("max-disturbance", "min-l2-gain") and disturbance is not None:
+        f.objective = disturbance.objective

@@ -140,6 +140,8 @@ from lmisafe.methods.containment import (
     Y_VARIABLE,
     exact_fields,
 )
+from lmisafe.methods.disturbance import condition_tag, extend_condition
+from lmisafe.methods.disturbance import conditions as disturbance_conditions
 from lmisafe.methods.theorem4 import add_input_region, add_sector_multiplier, diagonal_condition
 
 if TYPE_CHECKING:
@@ -184,8 +186,11 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
         out = set_conditions_p(v, P, p, v["sigma1"], v["sigma2"])
         out.append(Condition("p < 1", "22", "scalar", scalar(1 - p)))
     out += [diagonal_condition(T), Condition("T > 0", "9", "lmi", sym(T))]
+    tag = condition_tag(v, "26")  # a disturbance (lmisafe.methods.disturbance): (26-E) / (26-A)
     for i, (A, B, G) in enumerate(zip(v["A"], v["B"], Gs, strict=True)):
-        out.append(Condition(f"(26) vertex {i + 1}", "26", "lmi", sector_lmi(A, B, K, P, G, T)))
+        M = extend_condition(v, i, sector_lmi(A, B, K, P, G, T), P)
+        out.append(Condition(f"({tag}) vertex {i + 1}", tag, "lmi", M))
+    out += disturbance_conditions(v, P)
     u = v["u_max"]
     for i, G in enumerate(Gs):
         for j in range(K.shape[0]):
@@ -211,6 +216,7 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     import cvxpy as cp
 
     from lmisafe.methods.containment import add_containment
+    from lmisafe.methods.disturbance import blocks_for, changes_with
     from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
     from lmisafe.methods.objectives import set_objective
 
@@ -226,17 +232,25 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
     sets = add_containment(f, problem, W, level_below_one=True, reduced=reduced)
     if not sets.exact and not sets.reduced:  # the reduced form folds p < 1 into tau > h/m
         f.scalar("p < 1", 1 - sets.p)
+    dist = blocks_for(f, problem)  # a disturbance's row and column (26-E) / (26-A)
     for i, (A, B, Z) in enumerate(zip(problem.A, problem.B, Zs, strict=True)):
         M = cp.bmat([[W @ A.T + R.T @ B.T + A @ W + B @ R, B @ Y - Z.T], [Y @ B.T - Z, -2 * Y]])
-        f.lmi(f"(26) vertex {i + 1}", -M, decrease=True)
+        if dist is None:
+            f.lmi(f"(26) vertex {i + 1}", -M, decrease=True)
+        else:  # -M symmetrized first: the extension keeps it symmetric by construction
+            Ms = -(M + M.T) / 2
+            ext = dist.extend(i, Ms, W, n, R=R, Y=Y)
+            f.lmi(f"(26-{dist.tag}) vertex {i + 1}", ext, symmetric=True, decrease=True)
     for i, Z in enumerate(Zs):
         add_input_region(f, W, R, Z, mu2, f"vertex {i + 1}", symmetric=False)
     add_sector_multiplier(f, y, problem)
-    set_objective(f, problem, W, sets.g)
+    set_objective(f, problem, W, sets.g, dist)
 
     def set_data(pr: Problem) -> None:
         assert pr.u_max is not None
-        sets.set_data(pr)
+        if dist is not None:
+            dist.set_data(pr)
+        sets.set_data(dist.initial(pr) if dist is not None else pr)
         mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
 
     def extract(pr: Problem, _aux: AuxSolve | None) -> dict[str, Any]:
@@ -254,9 +268,11 @@ def formulate(problem: Problem, *, reduced: bool = True) -> Formulation:
             },
             "variables": {"W": Wv, "Y": np.diag(yv), "R": Rv, "Z_vertices": Zv},
         }
+        if dist is not None:
+            out["disturbance"] = dist.sections()
         return out
 
-    return f.complete(problem, set_data, extract, sets.problem_changes)
+    return f.complete(problem, set_data, extract, changes_with(sets.problem_changes, dist))
 
 
 def solver_size(problem: Problem) -> tuple[int, list[int]]:
@@ -310,7 +326,14 @@ register(
         conditions,
         formulate,
         certified,
-        objectives=("max-trace", "max-logdet", "max-h", "feasibility"),
+        objectives=(
+            "max-trace",
+            "max-logdet",
+            "max-h",
+            "max-disturbance",
+            "min-l2-gain",
+            "feasibility",
+        ),
         formulations=("paper", "exact"),
         polyhedral_sets=True,
         fields_by_formulation={"exact": EXACT_FIELDS},
@@ -324,5 +347,6 @@ register(
         solver_size=solver_size,
         variables=VARIABLES,
         unsaturated="corollary5",
+        disturbances=True,
     )
 )

@@ -118,6 +118,7 @@ Boyd et al., *LMIs in System and Control Theory* (1994), sec. 2.1 (congruence) a
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -140,8 +141,9 @@ __all__ = [
 ]
 
 #: Index kinds of ``Field.units``: state (T), state covector (T^-T), input (D), input
-#: covector (D^-1), measured output y = C x (not scaled: C~ = C T, so y~ = y).
-KINDS = ("x", "x*", "u", "u*", "y")
+#: covector (D^-1), measured output y = C x (not scaled: C~ = C T, so y~ = y), disturbance
+#: input w (never rescaled: its level is the user's).
+KINDS = ("x", "x*", "u", "u*", "y", "w")
 
 #: Two scalings are the same coordinates when T, T^-1 and D agree to this relative tolerance
 #: (:meth:`Scaling.differs_from`: rounding across machines, not a choice).
@@ -237,7 +239,7 @@ class Scaling:
             if kind == "x":
                 return self.T if to_user else self.T_inv
             return self.T_inv.T if to_user else self.T.T
-        if kind == "y":  # outputs keep their units (C~ = C T)
+        if kind in ("y", "w"):  # outputs keep their units (C~ = C T); w is never rescaled
             return None
         if kind in ("u", "u*"):
             if self.D_is_identity:
@@ -301,7 +303,15 @@ class Scaling:
         if faces is not None:  # f'x = (f'T) x~: rows like a covector, g unchanged
             F = np.array([b(row, ("x*",)) for row in faces.F])
             faces = replace(faces, F=F, halfspaces=None)
+        dist = problem.disturbance
+        if dist is not None:  # E~ = T^-1 E: columns like the state, w in the user's units
+            dist = dist.with_E(tuple(b(E, ("x", "w")) for E in dist.E))
+        perf = problem.performance
+        if perf is not None:  # z = Cz x + Dz u: Cz~ = Cz T, Dz~ = Dz D (z in the user's units)
+            perf = replace(perf, Cz=b(perf.Cz, ("w", "x*")), Dz=b(perf.Dz, ("w", "u*")))
         return problem.with_changes(
+            disturbance=dist,
+            performance=perf,
             A=A,
             B=B,
             H=H,
@@ -440,6 +450,11 @@ def balance(problem: Problem, *, h: float | None = None) -> tuple[Problem, Scali
     """
     level = problem.h if h is None else float(h)
     n, nu = problem.n_set, problem.n_u
+    if h is None and problem.disturbance is not None and problem.disturbance.kind == "energy":
+        # under an energy-bounded disturbance B must absorb kappa delta beyond I: its scale
+        # is the safe set's, however small I is (issue 29: x(0) = 0), so I never sets T
+        with contextlib.suppress(np.linalg.LinAlgError):
+            level = max(level, containment_level(problem))
     M = problem.S / problem.s
     rules = []
     if _is_identity(M):

@@ -90,6 +90,8 @@ from lmisafe.methods.containment import (
     common_w_size,
     exact_fields,
 )
+from lmisafe.methods.disturbance import condition_tag, extend_condition
+from lmisafe.methods.disturbance import conditions as disturbance_conditions
 from lmisafe.model.loop import with_anti_windup
 
 if TYPE_CHECKING:
@@ -143,9 +145,13 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     return common_w_conditions(v, sector_lmi, "26")
 
 
-def common_w_conditions(v: Mapping[str, Any], sector: SectorCondition, eq: str) -> list[Condition]:
+def common_w_conditions(
+    v: Mapping[str, Any], sector: SectorCondition, eq: str, *, discrete: bool = False
+) -> list[Condition]:
     """:func:`conditions` with the per-vertex sector condition ``sector`` (named ``(eq)``):
-    shared by every common-W method with one G (Theorem 4 and its discrete-time form)."""
+    shared by every common-W method with one G (Theorem 4 and its discrete-time form,
+    ``discrete``: its disturbance row enters through the successor, (a) of
+    :mod:`lmisafe.methods.dt_theorem4`)."""
     P, p, K, G, T = v["P"], v["p"], v["K"], v["G"], v["T"]
     exact = v.get("formulation") == "exact"
     vertices = list(zip(v["A"], v["B"], strict=True))
@@ -164,8 +170,12 @@ def common_w_conditions(v: Mapping[str, Any], sector: SectorCondition, eq: str) 
     out.append(diagonal_condition(T))
     out.append(Condition("T > 0", "9", "lmi", sym(T)))
     out += structure
+    tag = condition_tag(v, eq)  # a disturbance (lmisafe.methods.disturbance): (26-E) / (26-A)
     for i, (A, B) in enumerate(vertices):
-        out.append(Condition(f"({eq}) vertex {i + 1}", eq, "lmi", sector(A, B, K, P, G, T)))
+        F = np.hstack([A + mm(B, K), B]) if discrete else None
+        M = extend_condition(v, i, sector(A, B, K, P, G, T), P, F)
+        out.append(Condition(f"({tag}) vertex {i + 1}", tag, "lmi", M))
+    out += disturbance_conditions(v, P)
     u = v["u_max"]
     for j in range(K.shape[0]):
         c = (K - G)[j : j + 1, :]
@@ -237,6 +247,7 @@ def common_w_formulate(
 
     from lmisafe.methods import get_method
     from lmisafe.methods.containment import add_containment
+    from lmisafe.methods.disturbance import blocks_for, changes_with
     from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
     from lmisafe.methods.objectives import set_objective
     from lmisafe.methods.structures import common_w
@@ -257,18 +268,25 @@ def common_w_formulate(
         f.scalar("p < 1", 1 - sets.p)
     aw = problem.aw_input  # a designed anti-windup gain Ec = X Y^-1 (lmisafe.model.loop)
     X = f.var("X", (aw.shape[1], nu)) if aw is not None else None
+    # a disturbance's blocks (lmisafe.methods.disturbance): one more row and column of (26)
+    dist = blocks_for(f, problem)
     for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
         BY = None if X is None else B @ Y + aw @ X
         eq, M = sector(cp, A, B, W, R, Y, Z, BY=BY)
+        if dist is not None:
+            M = dist.extend(i, M, W, n, last_rows=problem.discrete, R=R, Y=Y)
+            eq = f"{eq}-{dist.tag}"
         # (26), (dt-26): symmetric by construction; a decrease condition
         f.lmi(f"({eq}) vertex {i + 1}", M, symmetric=True, decrease=True)
     add_input_region(f, W, R, Z, mu2)
     add_sector_multiplier(f, y, problem)
-    set_objective(f, problem, W, sets.g)
+    set_objective(f, problem, W, sets.g, dist)
 
     def set_data(pr: Problem) -> None:
         assert pr.u_max is not None
-        sets.set_data(pr)
+        if dist is not None:
+            dist.set_data(pr)
+        sets.set_data(dist.initial(pr) if dist is not None else pr)
         mu2.value = np.asarray(pr.u_max, dtype=float) ** 2
         st.set_data(pr)
 
@@ -292,12 +310,14 @@ def common_w_formulate(
         if X is not None and pr.aw_input is not None:
             Xv = np.asarray(X.value, dtype=float).reshape(X.shape)
             out["controller"]["E_aw"] = pr.aw_input @ (Xv / yv[None, :])  # R_aw X Y^-1
+        if dist is not None:
+            out["disturbance"] = dist.sections()
         return out
 
-    return f.complete(problem, set_data, extract, sets.problem_changes)
+    return f.complete(problem, set_data, extract, changes_with(sets.problem_changes, dist))
 
 
-OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")
+OBJECTIVES = ("max-trace", "max-logdet", "max-h", "max-disturbance", "min-l2-gain", "feasibility")
 FORMULATIONS = ("paper", "exact")
 
 
@@ -362,5 +382,6 @@ for _name, _title, _requires, _label, _gain, _unsat, _structures in (
             unsaturated=_unsat,
             structures=_structures,
             analysis="theorem4-analysis" if _gain == DESIGNS else None,
+            disturbances=True,
         )
     )

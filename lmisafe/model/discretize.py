@@ -301,6 +301,9 @@ def discretize(
     data["design"] = design
     data["name"] = f"{problem.name}-zoh"
     notes = []
+    if problem.disturbance is not None:
+        data["disturbance"], note = _zoh_disturbance(problem, step, lattice, len(out_verts))
+        notes.append(note)
     if problem.parameters is not None:
         notes.append(
             "parametric system: discretized as the polytope of its vertices (alpha in the "
@@ -325,6 +328,42 @@ def discretize(
         f"{d0:.3g} at the vertices' ZOH, {d1:.3g} with --refine {refine} (sampled)"
     )
     return data, rep
+
+
+def _zoh_disturbance(
+    problem: Problem, step: float, lattice: list[np.ndarray], count: int
+) -> tuple[dict[str, Any], str]:
+    """The disturbance of the ZOH model, w held over each step like the input: E_d =
+    int_0^T e^{A t} dt E (``E: input`` stays ``input``: E_d = B_d), the amplitude as it is,
+    the energy divided by T (a held w has sum_k w_k'w_k = (1/T) int w'w, so a continuous
+    budget delta is the discrete budget delta / T); the searched scalar is dropped (the
+    discrete rho is the same level, the discrete lambda a per-step rate ~ lambda T: searched
+    again).  A matrix E over several discrete vertices would differ per vertex (the file
+    has one E): refused, exit 2."""
+    dist = problem.disturbance
+    assert dist is not None
+    out: dict[str, Any] = {"E": "input"}
+    if dist.spec != "input":
+        if count != 1:
+            raise InputError(
+                "",
+                source=problem.source,
+                field="disturbance.E",
+                expected="E: input, or one vertex (the ZOH of a matrix E differs per vertex)",
+                found=f"a matrix E over {count} discrete vertices",
+            )
+        A, E = problem.A[0], dist.E[0]
+        out["E"] = zoh(A, E, step)[1].tolist()
+    if dist.kind == "energy":
+        out["energy"] = dist.level / step
+        note = (
+            f"disturbance: w held over each step; energy sum_k w_k'w_k <= {dist.level / step:.6g} "
+            f"= delta / T (delta = {dist.level:g} for the held w's integral)"
+        )
+    else:
+        out["amplitude"] = dist.level
+        note = f"disturbance: w held over each step, amplitude {dist.level:g} as given"
+    return out, note
 
 
 def problem_yaml(data: dict[str, Any], report: DiscretizeReport) -> str:

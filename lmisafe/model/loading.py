@@ -19,6 +19,7 @@ import numpy as np
 
 from lmisafe.errors import InputError, describe
 from lmisafe.model import uncertainty
+from lmisafe.model.disturbance import Disturbance, Performance
 from lmisafe.model.loop import DynamicController, Loop
 from lmisafe.model.overrides import apply_overrides
 from lmisafe.model.problem import (
@@ -790,6 +791,8 @@ def build_problem(
         loop=loop,
         aw_input=aw_input,
         output_C=output_C,
+        disturbance=_disturbance(c, top.get("disturbance"), Bs, vparams, parameters),
+        performance=_performance(c, top.get("performance"), n, nu),
     )
     return prob
 
@@ -888,6 +891,117 @@ def _loop(
         raise c.fail("controller", "K (the static output gain)", "nothing")
     loop = Loop(tuple(As), tuple(Bs), Cy, dynamic, K_out, Ec, Ec_design, output_given=C is not None)
     return loop, loop.gain()
+
+
+def _performance(c: _Checker, raw: Any, n: int, nu: int) -> Performance | None:
+    """The ``performance`` section (issue 29): z = Cz x + Dz sat(u), Cz (n_z x n_x) and Dz
+    (n_z x n_u, default 0)."""
+    from lmisafe.model.disturbance import Performance
+
+    if raw is None:
+        return None
+    d = c.mapping(raw, "performance", list(SCHEMA["performance"]))
+    if "Cz" not in d:
+        raise c.fail("performance.Cz", f"a matrix with {n} columns (n_x)", "nothing (missing)")
+    Cz = c.matrix(d["Cz"], "performance.Cz", (None, n))
+    nz = Cz.shape[0]
+    if nz > LIMITS["states"]:
+        raise c.fail("performance.Cz", f"at most {LIMITS['states']} rows", f"{nz}")
+    Dz = (
+        np.zeros((nz, nu)) if d.get("Dz") is None else c.matrix(d["Dz"], "performance.Dz", (nz, nu))
+    )
+    return Performance(Cz=Cz, Dz=Dz)
+
+
+def _disturbance(
+    c: _Checker,
+    raw: Any,
+    Bs: Sequence[np.ndarray],
+    vparams: Any,
+    parameters: Mapping[str, Any] | None,
+) -> Disturbance | None:
+    """The ``disturbance`` section (issue 29, :mod:`lmisafe.model.disturbance`): ``E``
+    (``input``: E_i = B_i, or an n_x x n_w matrix of numbers or, for a parametric system,
+    expressions over its parameters, evaluated at each vertex), exactly one of ``energy``
+    (delta > 0) and ``amplitude`` (wbar > 0), and the searched scalar of its class (``rho``
+    in (0, 1) for energy, ``lambda`` > 0 for amplitude; ``auto`` or absent: searched)."""
+    from lmisafe.model.disturbance import AMPLITUDE, ENERGY
+
+    if raw is None:
+        return None
+    d = c.mapping(raw, "disturbance", list(SCHEMA["disturbance"]))
+    n = Bs[0].shape[0]
+    kinds = [k for k in (ENERGY, AMPLITUDE) if d.get(k) is not None]
+    if len(kinds) != 1:
+        raise c.fail(
+            "disturbance",
+            "exactly one of energy (delta: int w'w <= delta) and amplitude (wbar: w'w <= wbar^2)",
+            ", ".join(kinds) if kinds else "none of them",
+        )
+    kind = kinds[0]
+    level = c.number(d[kind], f"disturbance.{kind}", positive=True)
+    if "E" not in d:
+        raise c.fail("disturbance.E", "input or a matrix with n_x rows", "nothing (missing)")
+    spec = d["E"]
+    if isinstance(spec, str):
+        if spec != "input":
+            raise c.fail("disturbance.E", "input or a matrix with n_x rows", repr(spec))
+        E = tuple(np.array(B, dtype=float) for B in Bs)
+    else:
+        E = _disturbance_matrix(c, spec, n, len(Bs), vparams, parameters)
+    other = "lambda" if kind == ENERGY else "rho"
+    if d.get(other) is not None:
+        raise c.fail(
+            f"disturbance.{other}",
+            f"no {other} with a disturbance of class {kind} (rho: energy; lambda: amplitude)",
+            repr(d[other]),
+        )
+    key = "rho" if kind == ENERGY else "lambda"
+    scalar = None
+    if d.get(key) is not None and d[key] != "auto":
+        scalar = c.number(d[key], f"disturbance.{key}", positive=True)
+        if kind == ENERGY and not scalar < 1:
+            raise c.fail("disturbance.rho", "a level 0 < rho < 1 (or auto)", repr(d[key]))
+    return Disturbance(kind=kind, level=level, E=E, spec=spec, scalar=scalar)
+
+
+def _disturbance_matrix(
+    c: _Checker,
+    spec: Any,
+    n: int,
+    count: int,
+    vparams: Any,
+    parameters: Mapping[str, Any] | None,
+) -> tuple[np.ndarray, ...]:
+    """E as written: numbers (one matrix for every vertex), or expressions over the system's
+    parameters evaluated at each vertex's values (the LMIs are affine in (A_i, B_i, E_i))."""
+    from lmisafe.model.expressions import EvalFailure, compile_expression
+
+    fld = "disturbance.E"
+    rows = _entry_rows(c, spec, fld)
+    if len(rows) != n:
+        raise c.fail(fld, f"a matrix with {n} rows (n_x)", f"{len(rows)} rows")
+    if len(rows[0]) > LIMITS["inputs"]:
+        raise c.fail(fld, f"at most {LIMITS['inputs']} columns", f"{len(rows[0])}")
+    if all(isinstance(x, int | float) and not isinstance(x, bool) for r in rows for x in r):
+        E = c.matrix(spec, fld, (n, None))
+        return tuple(E.copy() for _ in range(count))
+    names = list((parameters or {}).get("intervals", {}))
+    if not names or not vparams:
+        raise c.fail(fld, "numbers (expressions need system.parameters)", "an expression")
+    values = {k: np.array([vp[k] for vp in vparams], dtype=float) for k in names}
+    out = np.zeros((count, n, len(rows[0])))
+    for i, row in enumerate(rows):
+        for j, entry in enumerate(row):
+            where = f"{fld}[{i}][{j}]"
+            expr = compile_expression(entry, names, field=where, source=c.source)
+            try:
+                out[:, i, j] = expr.evaluate(values, count)
+            except EvalFailure as e:
+                raise c.fail(where, "an expression defined at every vertex", e.why) from None
+    if not np.all(np.isfinite(out)):
+        raise c.fail(fld, "finite entries at every vertex", "a non-finite value")
+    return tuple(out[k] for k in range(count))
 
 
 def _time(

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from lmisafe.model.disturbance import Disturbance, Performance
 from lmisafe.model.loop import Loop
 from lmisafe.model.polyhedra import InitialPolytope, SafeFaces
 
@@ -50,7 +51,14 @@ LIMITS = {
 #: stay finite in float64.
 MAGNITUDE = 1e100
 
-OBJECTIVES = ("max-trace", "max-logdet", "max-h", "feasibility")
+OBJECTIVES = (
+    "max-trace",
+    "max-logdet",
+    "max-h",
+    "max-disturbance",
+    "min-l2-gain",
+    "feasibility",
+)
 FORMULATIONS = ("paper", "exact")
 SOLVERS = ("clarabel", "ipm", "qics", "scs", "auto")  # auto: lmisafe.solve.choose_solver
 
@@ -80,6 +88,8 @@ SCHEMA: dict[str, Any] = {
     },
     "solver": {"name": None, "fallback": None, "verbose": None, "time_limit": None},
     "time": {"kind": None, "step": None, "degree": None, "grid": None},
+    "disturbance": {"E": None, "energy": None, "amplitude": None, "rho": None, "lambda": None},
+    "performance": {"Cz": None, "Dz": None},
 }
 VERTEX_KEYS = ("A", "B", "params")
 
@@ -280,6 +290,10 @@ class Problem:
     #: (structure ``output``: :mod:`lmisafe.methods.structures`); balancing maps it with the
     #: state (C~ = C T); None otherwise.  The certificate keeps the user's C (``loop.C``).
     output_C: np.ndarray | None = None
+    #: A bounded disturbance input w (issue 29, :mod:`lmisafe.model.disturbance`), or None.
+    disturbance: Disturbance | None = None
+    #: The performance output z = Cz x + Dz sat(u) of the L2 gain (issue 29), or None.
+    performance: Performance | None = None
 
     @property
     def states(self) -> tuple[Signal, ...]:
@@ -418,6 +432,10 @@ class Problem:
             out.update(self.loop.to_dict())
         elif self.K is not None:
             out["controller"] = {"K": self.K.tolist()}
+        if self.disturbance is not None:
+            out["disturbance"] = self.disturbance.to_dict()
+        if self.performance is not None:
+            out["performance"] = self.performance.to_dict()
         d = self.design
         out["design"] = {
             "method": self.method,
@@ -456,6 +474,24 @@ class Problem:
         g = faces.g.copy()
         g[k] *= c
         return self.with_changes(safe_faces=faces.with_g(g))
+
+    def with_certified(self, changes: dict[str, Any]) -> Problem:
+        """The problem a certificate is about, from a formulation's ``problem_changes``:
+        fields of the Problem (``h`` of max-h) and, for a disturbance, ``disturbance_level``
+        (max-disturbance's certified level) and ``disturbance_scalar`` (the program's rho or
+        lambda)."""
+        ch = dict(changes)
+        level = ch.pop("disturbance_level", None)
+        fixed = ch.pop("disturbance_scalar", None)
+        out = self.with_changes(**ch) if ch else self
+        dist = out.disturbance
+        if dist is not None and (level is not None or fixed is not None):
+            if level is not None:
+                dist = dist.with_level(level)
+            if fixed is not None:
+                dist = dist.with_scalar(fixed)
+            out = out.with_changes(disturbance=dist)
+        return out
 
     def with_changes(self, **changes: Any) -> Problem:
         """A copy with some fields replaced (no re-validation: use for derived problems)."""

@@ -7,7 +7,8 @@
 
 One convex program when the problem is one (:func:`lmisafe.studies.pipeline.design_once`);
 a search over programs when a scalar cannot be a variable of one SDP (paper formulation with
-``max-h`` or ``design.sigma1: auto``: :mod:`lmisafe.studies.search`).
+``max-h`` or ``design.sigma1: auto``: :mod:`lmisafe.studies.search`; a disturbance's rho or
+lambda: :mod:`lmisafe.studies.disturbance`).
 """
 
 from __future__ import annotations
@@ -139,6 +140,20 @@ def _design(
     settings: SolverSettings = DEFAULT_SETTINGS,
 ) -> DesignResult:
     """:func:`design` without the I ⊄ S explanation."""
+    dist = problem.disturbance
+    if dist is not None and dist.scalar is None:  # rho / lambda searched (issue 29)
+        from dataclasses import replace
+
+        from lmisafe.studies.disturbance import design_disturbance
+
+        # a probe's "infeasible" is never a verdict (one scalar says nothing of the
+        # others): no Farkas proof is sought for it
+        quick = replace(settings, prove_infeasibility=False)
+
+        def run(pr: Problem, form: Formulation | None) -> DesignResult:
+            return design(pr, form, solver_margins=solver_margins, settings=quick)
+
+        return design_disturbance(problem, run, formulation)
     if formulation is None and problem.design.gain_digits is not None:
         return design_rounded(problem, solver_margins=solver_margins, settings=settings)
     if formulation is None and searched(problem):

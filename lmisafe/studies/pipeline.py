@@ -288,7 +288,7 @@ def design_once(
         try:
             parts = form.extract()
             changes = parts.pop("problem_changes", None)  # exact max-h: the certified h
-            certified = problem.with_changes(**changes) if changes else problem
+            certified = problem.with_certified(changes) if changes else problem
             cert = _certificate(certified, parts, att, form, solver_margins)
             if solver_margins:  # a kept certificate states how far K may move (issue 31)
                 cert = with_gain_radius(cert)

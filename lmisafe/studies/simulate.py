@@ -29,6 +29,12 @@ maximizing the next barrier level (``switching greedy``; its ``alpha`` is the fr
 steps spent at each vertex); :func:`switching_runs` says which barrier level they report.
 Levels are read at every step; "times" are step indices.
 
+Disturbances (issue 29).  A continuous-time certificate whose problem has a ``disturbance``
+is also attacked by adversarial disturbances from the boundary of I
+(:func:`disturbance_runs`): along E'Px (the direction that raises V fastest) at the amplitude
+bound, or spending the energy budget at several rates, and constant along each axis; the
+report's worst x'Sx/s covers them.
+
 References
 ----------
 M. J. Lacerda and F. A. Silva, "Safe control design for uncertain linear systems under input
@@ -415,7 +421,125 @@ def simulate(
             rep.runs.append(run)
     if discrete and claims_varying_alpha(loop) and loop.problem.N > 1:
         rep.runs += switching_runs(loop, samples, seed, steps)
+    if loop.problem.disturbance is not None and not discrete and not loop.problem.time.sampled:
+        rep.runs += disturbance_runs(loop, alpha, samples, seed, float(t_final))
     return rep
+
+
+#: The energy budget delta is spent at |w| = sqrt(delta / tau) over [0, tau], for tau these
+#: fractions of the horizon (fast and slow spending).
+ENERGY_FRACTIONS = (0.005, 0.025, 0.1, 0.4)
+#: At most this many starting points on the boundary of I for the disturbance attacks.
+DISTURBANCE_STARTS = 8
+
+
+def disturbance_runs(
+    loop: ClosedLoop, alpha: str, samples: int, seed: int, t_final: float
+) -> list[Run]:
+    """Adversarial disturbances (issue 29) against a certificate whose problem has one, from
+    points on the boundary of I (what the certificate is about: under disturbance, not
+    every point of B is a valid start), at every alpha of ``alpha``:
+
+    * along E'Px / |E'Px|, the direction that raises V = x'Px fastest: at the amplitude
+      bound |w| = wbar for all t, or spending the energy budget delta at |w| = sqrt(delta/tau)
+      over [0, tau] for the taus of :data:`ENERGY_FRACTIONS` (then w = 0);
+    * constant along each axis, +-e_j, at the same magnitudes.
+
+    Each run reports x'Sx/s (safety) and x'Px/p (the barrier; both must stay <= 1)."""
+    from lmisafe.studies.trajectories import integrate_disturbed
+
+    prob = loop.problem
+    dist = prob.disturbance
+    assert dist is not None
+    rng = np.random.default_rng(seed)
+    starts = [
+        x for tag, x in initial_points(loop, loop.vertex_alpha(0), samples, seed) if tag == "I"
+    ]
+    starts = starts[: min(samples, DISTURBANCE_STARTS)]
+    m = dist.n_w
+    plans: list[tuple[float | None, float]]
+    if dist.kind == "energy":
+        plans = [
+            (t_final * f, float(np.sqrt(dist.level / (t_final * f)))) for f in ENERGY_FRACTIONS
+        ]
+    else:
+        plans = [(None, dist.level)]
+    out: list[Run] = []
+    for label, a in alphas(loop, alpha, rng):
+        A, B = loop.system(a)
+        E = np.asarray(sum(ai * Ei for ai, Ei in zip(a, dist.E, strict=True)), dtype=float)
+        P = loop.barrier_matrix(a) / loop.p
+        for tau, size in plans:
+            laws: list[tuple[str, Any]] = [("along E'Px", _gradient_law(E, P, size, tau))]
+            for j in range(m):
+                for sign in (1.0, -1.0):
+                    w = np.zeros(m)
+                    w[j] = sign * size
+                    laws.append(
+                        (f"constant {'+' if sign > 0 else '-'}e{j + 1}", _constant_law(w, tau))
+                    )
+            when = "" if tau is None else f", energy spent over [0, {tau:g}]"
+            for name, law in laws:
+                for x0 in starts:
+                    tr = integrate_disturbed(
+                        A,
+                        B,
+                        E,
+                        loop.K,
+                        prob.u_max,
+                        x0,
+                        t_final,
+                        law,
+                        breaks=() if tau is None else (tau,),
+                    )
+                    out.append(
+                        _disturbed_run(loop, a, f"{label}, {dist.kind} {name}{when}", x0, tr)
+                    )
+    return out
+
+
+def _gradient_law(E: np.ndarray, P: np.ndarray, size: float, until: float | None) -> Any:
+    def law(t: float, x: np.ndarray) -> np.ndarray:
+        if until is not None and t >= until:
+            return np.zeros(E.shape[1])
+        g = E.T @ (P @ x)
+        ng = float(np.linalg.norm(g))
+        return g * (size / ng) if ng > 0 else np.full(E.shape[1], size / np.sqrt(E.shape[1]))
+
+    return law
+
+
+def _constant_law(w: np.ndarray, until: float | None) -> Any:
+    zero = np.zeros_like(w)
+
+    def law(t: float, x: np.ndarray) -> np.ndarray:
+        return w if until is None or t < until else zero
+
+    return law
+
+
+def _disturbed_run(
+    loop: ClosedLoop, a: np.ndarray, label: str, x0: np.ndarray, tr: Trajectory
+) -> Run:
+    safe_lv = safety_levels(loop.problem, tr.x)
+    bar_lv = loop.levels(a, tr.x)
+    t_end = float(tr.t[-1])
+    exit_time = float(tr.t[int(np.argmax(safe_lv > 1.0))]) if safe_lv.max() > 1.0 else None
+    return Run(
+        label=label,
+        alpha=[float(v) for v in a],
+        start="I",
+        x0=[float(v) for v in x0],
+        max_safe_level=float(safe_lv.max()),
+        max_barrier_level=float(bar_lv.max()),
+        final_distance=float(np.linalg.norm(tr.x[-1])),
+        saturation_fraction=tr.saturated_time / t_end if t_end > 0 else 0.0,
+        t_end=t_end,
+        exit_time=exit_time,
+        escaped=False,
+        segments=tr.segments,
+        tangent_steps=0,
+    )
 
 
 def claims_varying_alpha(loop: ClosedLoop) -> bool:

@@ -610,7 +610,15 @@ class Sweeper:
         t0 = time.perf_counter()
         prob = problem if problem is not None else self.problem(value)
         form = self.form if self.path == "parameter" else build_formulation(prob)
-        res = design_once(prob, formulation=form, solver_margins=self.certs_dir is not None)
+        keep = self.certs_dir is not None
+        if prob.disturbance is not None and prob.disturbance.scalar is None:
+            # the disturbance's rho / lambda is searched (lmisafe.studies.disturbance): one
+            # program's "infeasible" at one scalar is no verdict
+            from lmisafe.studies.design import design
+
+            res = design(prob, formulation=form, solver_margins=keep)
+        else:
+            res = design_once(prob, formulation=form, solver_margins=keep)
         wall = (time.perf_counter() - t0) * 1e3
         times = [a.solve_time for a in res.attempts if a.solve_time is not None]
         last = res.attempts[-1] if res.attempts else None

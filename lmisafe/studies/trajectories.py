@@ -43,6 +43,7 @@ Lacerda & Silva, the polytopic closed loop (1)-(5) and the barrier (12).
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -775,3 +776,55 @@ def hold(
         tangent_steps=0,
         samples=np.array(idx),
     )
+
+
+#: A disturbance law for :func:`integrate_disturbed`: (t, x) -> w(t, x).
+Disturbance = Callable[[float, np.ndarray], np.ndarray]
+
+
+def integrate_disturbed(
+    A: np.ndarray,
+    B: np.ndarray,
+    E: np.ndarray,
+    K: np.ndarray,
+    u_max: np.ndarray | None,
+    x0: np.ndarray,
+    t_final: float,
+    w: Disturbance,
+    *,
+    breaks: Sequence[float] = (),
+) -> Trajectory:
+    """x' = A x + B sat(K x) + E w(t, x) from x0 over [0, t_final] (issue 29's adversarial
+    disturbances), with ``solve_ivp`` (LSODA: a high gain K makes the loop stiff; rtol 1e-8,
+    atol 1e-10) on each interval
+    between ``breaks`` (the instants where an open-loop w switches, so that no step straddles
+    them) and the dense output on a uniform grid of each interval.  The field is not
+    piecewise linear (a feedback w such as the direction of E'Px), so it is not integrated
+    mode by mode like :func:`integrate`; the statistics are read on the samples."""
+    from scipy.integrate import solve_ivp
+
+    mu = None if u_max is None else np.asarray(u_max, dtype=float)
+
+    def field(t: float, y: np.ndarray) -> np.ndarray:
+        u = K @ y
+        v = u if mu is None else np.clip(u, -mu, mu)
+        return A @ y + B @ v + E @ w(t, y)
+
+    cuts = sorted({0.0, float(t_final), *(b for b in breaks if 0.0 < b < t_final)})
+    ts, xs = [np.array([0.0])], [np.asarray(x0, dtype=float)[None, :]]
+    y = np.asarray(x0, dtype=float)
+    sat_time = 0.0
+    for a, b in itertools.pairwise(cuts):
+        sol = solve_ivp(field, (a, b), y, method="LSODA", rtol=1e-8, atol=1e-10, dense_output=True)
+        if not sol.success:
+            raise SolverFailure(f"integration failed at t = {a:g}: {sol.message}")
+        grid = np.linspace(a, b, 200)[1:]
+        X = sol.sol(grid).T
+        ts.append(grid)
+        xs.append(X)
+        if mu is not None:
+            sat_time += float(np.mean(np.any(np.abs(X @ K.T) > mu, axis=1))) * (b - a)
+        y = sol.y[:, -1]
+    t = np.concatenate(ts)
+    x = np.vstack(xs)
+    return Trajectory(t, x, sat_time, None, False, len(cuts) - 1, 0)

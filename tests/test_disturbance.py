@@ -67,7 +67,7 @@ def test_method_and_formulation_requirements():
     assert e.value.field == "disturbance"
     with pytest.raises(InputError) as e:  # a method that does not take one
         lmisafe.load_problem(
-            EX1, [*EXACT, "design.method=pd-sector", "disturbance.E=input", "disturbance.energy=1"]
+            EX1, [*EXACT, "design.method=pd-dilated", "disturbance.E=input", "disturbance.energy=1"]
         )
     assert e.value.field == "disturbance" and "theorem4" in str(e.value)
 

@@ -472,3 +472,24 @@ def test_certificates_validate_against_the_shipped_schema():
         "design.objective=min-l2-gain",
     )
     jsonschema.validate(json.loads(json.dumps(res.certificate)), certificate_schema())
+
+
+@pytest.mark.parametrize("kind", ["energy", "amplitude"])
+def test_discrete_adversarial_simulation(kind):
+    from lmisafe.model.discretize import discretize
+    from lmisafe.studies.simulate import simulate
+    from lmisafe.studies.trajectories import closed_loop_from_certificate
+
+    ov = ["disturbance.E=input", f"disturbance.{kind}=0.01"]
+    ov += ["initial.h=0.5"] if kind == "amplitude" else []
+    pr = lmisafe.load_problem(EX1, [*EXACT, *ov, "design.objective=max-disturbance"])
+    data, _ = discretize(pr, 0.05)
+    data["disturbance"]["rho" if kind == "energy" else "lambda"] = (
+        0.3961 if kind == "energy" else 0.218 * 0.05
+    )
+    res = lmisafe.design(lmisafe.problem_from_dict(data))
+    assert res.feasible, res.message
+    rep = simulate(closed_loop_from_certificate(res.certificate), samples=2, steps=300)
+    attacked = [r for r in rep.runs if "along E'Px" in r.label]
+    assert attacked and rep.safe
+    assert max(r.max_barrier_level for r in rep.runs) <= 1 + 1e-9

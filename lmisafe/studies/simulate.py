@@ -421,8 +421,9 @@ def simulate(
             rep.runs.append(run)
     if discrete and claims_varying_alpha(loop) and loop.problem.N > 1:
         rep.runs += switching_runs(loop, samples, seed, steps)
-    if loop.problem.disturbance is not None and not discrete and not loop.problem.time.sampled:
-        rep.runs += disturbance_runs(loop, alpha, samples, seed, float(t_final))
+    if loop.problem.disturbance is not None and not loop.problem.time.sampled:
+        horizon = float(steps) if discrete else float(t_final)
+        rep.runs += disturbance_runs(loop, alpha, samples, seed, horizon)
     return rep
 
 
@@ -445,8 +446,11 @@ def disturbance_runs(
       over [0, tau] for the taus of :data:`ENERGY_FRACTIONS` (then w = 0);
     * constant along each axis, +-e_j, at the same magnitudes.
 
-    Each run reports x'Sx/s (safety) and x'Px/p (the barrier; both must stay <= 1)."""
-    from lmisafe.studies.trajectories import integrate_disturbed
+    Each run reports x'Sx/s (safety) and x'Px/p (the barrier; both must stay <= 1).
+    Discrete time: ``t_final`` is the number of steps, the energy is spent over the first
+    tau steps (|w_k| = sqrt(delta / tau)), and "along E'Px" is along E'P x+ with
+    x+ = A x + B sat(Kx), the direction that raises V(x(k+1)) most."""
+    from lmisafe.studies.trajectories import integrate_disturbed, iterate_disturbed
 
     prob = loop.problem
     dist = prob.disturbance
@@ -458,10 +462,13 @@ def disturbance_runs(
     starts = starts[: min(samples, DISTURBANCE_STARTS)]
     m = dist.n_w
     plans: list[tuple[float | None, float]]
+    discrete = prob.discrete
     if dist.kind == "energy":
-        plans = [
-            (t_final * f, float(np.sqrt(dist.level / (t_final * f)))) for f in ENERGY_FRACTIONS
+        taus = [
+            max(1.0, float(round(t_final * f))) if discrete else t_final * f
+            for f in ENERGY_FRACTIONS
         ]
+        plans = [(tau, float(np.sqrt(dist.level / tau))) for tau in taus]
     else:
         plans = [(None, dist.level)]
     out: list[Run] = []
@@ -470,7 +477,8 @@ def disturbance_runs(
         E = np.asarray(sum(ai * Ei for ai, Ei in zip(a, dist.E, strict=True)), dtype=float)
         P = loop.barrier_matrix(a) / loop.p
         for tau, size in plans:
-            laws: list[tuple[str, Any]] = [("along E'Px", _gradient_law(E, P, size, tau))]
+            ahead = (A, B, loop.K, prob.u_max) if discrete else None
+            laws: list[tuple[str, Any]] = [("along E'Px", _gradient_law(E, P, size, tau, ahead))]
             for j in range(m):
                 for sign in (1.0, -1.0):
                     w = np.zeros(m)
@@ -481,6 +489,12 @@ def disturbance_runs(
             when = "" if tau is None else f", energy spent over [0, {tau:g}]"
             for name, law in laws:
                 for x0 in starts:
+                    if discrete:
+                        tr = iterate_disturbed(A, B, E, loop.K, prob.u_max, x0, int(t_final), law)
+                        out.append(
+                            _disturbed_run(loop, a, f"{label}, {dist.kind} {name}{when}", x0, tr)
+                        )
+                        continue
                     tr = integrate_disturbed(
                         A,
                         B,
@@ -498,11 +512,21 @@ def disturbance_runs(
     return out
 
 
-def _gradient_law(E: np.ndarray, P: np.ndarray, size: float, until: float | None) -> Any:
+def _gradient_law(
+    E: np.ndarray, P: np.ndarray, size: float, until: float | None, ahead: Any = None
+) -> Any:
+    """w along E'Px (continuous) or, with ``ahead`` = (A, B, K, u_max) of a discrete loop,
+    along E'P x+ with x+ = A x + B sat(Kx), at |w| = size until ``until``."""
+
     def law(t: float, x: np.ndarray) -> np.ndarray:
         if until is not None and t >= until:
             return np.zeros(E.shape[1])
-        g = E.T @ (P @ x)
+        y = x
+        if ahead is not None:
+            A, B, K, mu = ahead
+            u = K @ x
+            y = A @ x + B @ (u if mu is None else np.clip(u, -mu, mu))
+        g = E.T @ (P @ y)
         ng = float(np.linalg.norm(g))
         return g * (size / ng) if ng > 0 else np.full(E.shape[1], size / np.sqrt(E.shape[1]))
 

@@ -828,3 +828,29 @@ def integrate_disturbed(
     t = np.concatenate(ts)
     x = np.vstack(xs)
     return Trajectory(t, x, sat_time, None, False, len(cuts) - 1, 0)
+
+
+def iterate_disturbed(
+    A: np.ndarray,
+    B: np.ndarray,
+    E: np.ndarray,
+    K: np.ndarray,
+    u_max: np.ndarray | None,
+    x0: np.ndarray,
+    steps: int,
+    w: Disturbance,
+) -> Trajectory:
+    """x(k+1) = A x(k) + B sat(K x(k)) + E w(k, x(k)) for ``steps`` steps (issue 29's
+    adversarial disturbances in discrete time; exact in float64 like :func:`iterate`)."""
+    mu = None if u_max is None else np.asarray(u_max, dtype=float)
+    xs = [np.asarray(x0, dtype=float)]
+    saturated = 0
+    for k in range(steps):
+        x = xs[-1]
+        u = K @ x
+        v = u if mu is None else np.clip(u, -mu, mu)
+        saturated += int(mu is not None and bool(np.any(np.abs(u) > mu)))
+        xs.append(A @ x + B @ v + E @ w(float(k), x))
+    return Trajectory(
+        np.arange(steps + 1, dtype=float), np.array(xs), float(saturated), None, False, 1, 0
+    )

@@ -56,6 +56,7 @@ nav:
       - "Upper bounds: lmisafe bound": bounds.md
       - MATLAB and python-control: interop.md
       - Output feedback and anti-windup: loop.md
+      - Disturbances and the L2 gain: disturbances.md
   - Performance:
       - What is fast: performance.md
       - Measured tables: benchmarks.md

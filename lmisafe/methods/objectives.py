@@ -1,25 +1,25 @@
 """What is optimized (``design.objective``) and how certificates are compared.
 
-========== =============================================================================
-objective  meaning
-========== =============================================================================
-max-trace  OP2 (28): maximize trace W (W = P^-1)
-max-logdet maximize log det W: the volume of E(W^-1, 1) (cvxpy ``log_det``)
-max-h      the largest initial level h that can be certified.  Exact formulation: h is a
-           variable of the linear LMI W - h H^-1 ⪰ 0 (I ⊆ B), one SDP (maximize h; see
-           :mod:`lmisafe.methods.containment`).  Paper formulation: h
-           multiplies the variable sigma2 in (22) (bilinear); feasibility is monotone in h
-           (the method's ``monotone`` in the registry), so
-           :func:`lmisafe.studies.search.largest_h` bisects on h
-           (:mod:`lmisafe.studies.bisection`; each step a convex feasibility problem).
+=============== =====================================================================
+objective       meaning
+=============== =====================================================================
+max-trace       OP2 (28): maximize trace W (W = P^-1)
+max-logdet      maximize log det W: the volume of E(W^-1, 1) (cvxpy ``log_det``)
+max-h           the largest initial level h that can be certified.  Exact formulation: h is a
+                variable of the linear LMI W - h H^-1 ⪰ 0 (I ⊆ B), one SDP (maximize h; see
+                :mod:`lmisafe.methods.containment`).  Paper formulation: h
+                multiplies the variable sigma2 in (22) (bilinear); feasibility is monotone in h
+                (the method's ``monotone`` in the registry), so
+                :func:`lmisafe.studies.search.largest_h` bisects on h
+                (:mod:`lmisafe.studies.bisection`; each step a convex feasibility problem).
 max-disturbance the largest disturbance level (energy delta or amplitude wbar) for the given
-           I and S (:mod:`lmisafe.methods.disturbance`): at the fixed scalar (rho, lambda)
-           one SDP (minimize kappa or nu); :mod:`lmisafe.studies.disturbance` searches the
-           scalar, and the certified level is written back into ``problem.disturbance``
-min-l2-gain the smallest gamma = sqrt(kappa) with int z'z <= gamma^2 int w'w + x(0)'Px(0)
-           at the given energy delta (``performance: {Cz, Dz}``; minimize kappa)
-feasibility no objective
-========== =============================================================================
+                I and S (:mod:`lmisafe.methods.disturbance`): at the fixed scalar (rho, lambda)
+                one SDP (minimize kappa or nu); :mod:`lmisafe.studies.disturbance` searches the
+                scalar, and the certified level is written back into ``problem.disturbance``
+min-l2-gain     the smallest gamma = sqrt(kappa) with int z'z <= gamma^2 int w'w + x(0)'Px(0)
+                at the given energy delta (``performance: {Cz, Dz}``; minimize kappa)
+feasibility     no objective
+=============== =====================================================================
 
 Comparable numbers.  A certificate's barrier is the set B = E(P, p) = E(P/p, 1); the paper's
 W = P^-1 alone is not comparable across formulations or sigma1 values (a smaller sigma1

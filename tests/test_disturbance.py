@@ -493,3 +493,14 @@ def test_discrete_adversarial_simulation(kind):
     attacked = [r for r in rep.runs if "along E'Px" in r.label]
     assert attacked and rep.safe
     assert max(r.max_barrier_level for r in rep.runs) <= 1 + 1e-9
+
+
+def test_compare_keeps_the_methods_that_take_the_disturbance():
+    args = ["compare", EX1, "--set", "design.formulation=exact", "--set", "disturbance.E=input"]
+    args += ["--set", "disturbance.energy=0.05", "--set", "disturbance.rho=0.4"]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    assert "pd-sector" in r.output and "feasible" in r.output
+    assert (
+        "pd-dilated" not in r.output and "corollary5" not in r.output and "failed" not in r.output
+    )

@@ -80,6 +80,15 @@ class CompareRow:
         return asdict(self)
 
 
+def _takes_disturbance(pr: Problem) -> bool:
+    """Whether the variant's method and formulation can certify the problem's disturbance
+    (issue 29: only methods with ``disturbances``, exact formulation); a variant that cannot
+    is left out of the table rather than shown as a failed design."""
+    if pr.disturbance is None:
+        return True
+    return get_method(pr.method).disturbances and pr.design.formulation == "exact"
+
+
 def _variants(problem: Problem) -> list[tuple[str, Problem]]:
     d = problem.design
     sigma1 = d.sigma1
@@ -122,7 +131,7 @@ def _variants(problem: Problem) -> list[tuple[str, Problem]]:
                 base.with_changes(design=replace(bd, formulation="exact", sigma1_auto=False)),
             )
         )
-    return out
+    return [(tag, pr) for tag, pr in out if _takes_disturbance(pr)]
 
 
 #: The numbers of pieces compare runs for a method that reads ``design.pieces``.
@@ -146,7 +155,7 @@ def _alternatives(problem: Problem) -> list[tuple[str, Problem]]:
                 out.append((f"{m.name}, J = {J}", pr))
         else:
             out.append((m.name, problem.with_changes(design=d)))
-    return out
+    return [(tag, pr) for tag, pr in out if _takes_disturbance(pr)]
 
 
 def _measures(cert: dict[str, Any]) -> tuple[dict[str, float | None], bool]:

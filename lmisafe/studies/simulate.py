@@ -332,14 +332,23 @@ def run_one(
         tr = hold(A, B, loop.K, prob.u_max, x0, prob.time.step, periods, Sn)
     else:
         tr = integrate(A, B, loop.K, prob.u_max, x0, t_final, Sn)
-    safe_lv = safety_levels(prob, tr.x)
+    return run_statistics(loop, label, alpha, start, x0, tr), tr
+
+
+def run_statistics(
+    loop: ClosedLoop, label: str, alpha: np.ndarray, start: str, x0: np.ndarray, tr: Trajectory
+) -> Run:
+    """One run's statistics from its trajectory: the largest safety level (S) and barrier
+    level (B, at the sampling instants for a sampled-data barrier), the exit time (the
+    integrator's event, else the first grid point outside S), saturation, the end."""
+    safe_lv = safety_levels(loop.problem, tr.x)
     # a sampled-data barrier is claimed at the sampling instants (S between them)
     bar_lv = loop.levels(alpha, tr.x if tr.samples is None else tr.x[tr.samples])
     t_end = float(tr.t[-1])
     exit_time = tr.exit_time
     if exit_time is None and safe_lv.max() > 1.0:  # a crossing inside one step, seen on the grid
         exit_time = float(tr.t[int(np.argmax(safe_lv > 1.0))])
-    run = Run(
+    return Run(
         label=label,
         alpha=[float(a) for a in alpha],
         start=start,
@@ -354,7 +363,6 @@ def run_one(
         segments=tr.segments,
         tangent_steps=tr.tangent_steps,
     )
-    return run, tr
 
 
 #: Documented bounds on a simulation request (checked before any integration).
@@ -492,7 +500,9 @@ def disturbance_runs(
                     if discrete:
                         tr = iterate_disturbed(A, B, E, loop.K, prob.u_max, x0, int(t_final), law)
                         out.append(
-                            _disturbed_run(loop, a, f"{label}, {dist.kind} {name}{when}", x0, tr)
+                            run_statistics(
+                                loop, f"{label}, {dist.kind} {name}{when}", a, "I", x0, tr
+                            )
                         )
                         continue
                     tr = integrate_disturbed(
@@ -507,7 +517,7 @@ def disturbance_runs(
                         breaks=() if tau is None else (tau,),
                     )
                     out.append(
-                        _disturbed_run(loop, a, f"{label}, {dist.kind} {name}{when}", x0, tr)
+                        run_statistics(loop, f"{label}, {dist.kind} {name}{when}", a, "I", x0, tr)
                     )
     return out
 
@@ -540,30 +550,6 @@ def _constant_law(w: np.ndarray, until: float | None) -> Any:
         return w if until is None or t < until else zero
 
     return law
-
-
-def _disturbed_run(
-    loop: ClosedLoop, a: np.ndarray, label: str, x0: np.ndarray, tr: Trajectory
-) -> Run:
-    safe_lv = safety_levels(loop.problem, tr.x)
-    bar_lv = loop.levels(a, tr.x)
-    t_end = float(tr.t[-1])
-    exit_time = float(tr.t[int(np.argmax(safe_lv > 1.0))]) if safe_lv.max() > 1.0 else None
-    return Run(
-        label=label,
-        alpha=[float(v) for v in a],
-        start="I",
-        x0=[float(v) for v in x0],
-        max_safe_level=float(safe_lv.max()),
-        max_barrier_level=float(bar_lv.max()),
-        final_distance=float(np.linalg.norm(tr.x[-1])),
-        saturation_fraction=tr.saturated_time / t_end if t_end > 0 else 0.0,
-        t_end=t_end,
-        exit_time=exit_time,
-        escaped=False,
-        segments=tr.segments,
-        tangent_steps=0,
-    )
 
 
 def claims_varying_alpha(loop: ClosedLoop) -> bool:

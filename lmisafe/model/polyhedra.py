@@ -182,6 +182,16 @@ class SafeFaces:
         g = np.concatenate([self.g, self.g[:nb]])
         return F, g
 
+    def volume(self) -> float:
+        """The volume of the safe polytope {x : F_all x <= g_all} (bounded: the loader
+        refuses faces that leave a state unbounded), by the convex hull of its vertices
+        (scipy.spatial's half-space intersection from the interior point 0, g > 0)."""
+        from scipy.spatial import ConvexHull, HalfspaceIntersection
+
+        F, g = self.inequalities()
+        hs = HalfspaceIntersection(np.hstack([F, -g[:, None]]), np.zeros(F.shape[1]))
+        return float(ConvexHull(hs.intersections).volume)
+
     def outer(self) -> np.ndarray:
         """S of an enclosing ellipsoid E(S, 1) of the bounding box (display, balancing)."""
         n = len(self.bound)

@@ -164,14 +164,13 @@ def _measures(cert: dict[str, Any]) -> tuple[dict[str, float | None], bool]:
     whether it is an estimate."""
     import numpy as np
 
+    from lmisafe.checking.certificate import safe_volume
     from lmisafe.model.hull_sets import hull_volume_estimate, intersection_volume_estimate
-    from lmisafe.model.sets import volume
 
     bar = cert["barrier"]
     if "P" in bar:
         return dict(Certificate.of(cert).barrier_measures()), False
-    safe = cert["problem"]["safe"]
-    vol_S = volume(np.asarray(safe["S"], dtype=float), float(safe["s"]))
+    vol_S = safe_volume(Certificate.of(cert).embedded_problem())
     if "W_pieces" in bar:
         Ws = [np.asarray(W, dtype=float) for W in bar["W_pieces"]]
         if Ws[0].ndim != 2:  # hull-vertex: B(alpha) varies, no one set to measure here

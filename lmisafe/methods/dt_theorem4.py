@@ -89,6 +89,7 @@ from lmisafe.methods.containment import (
     common_w_size,
 )
 from lmisafe.methods.theorem4 import FIELDS as THEOREM4_FIELDS
+from lmisafe.methods.theorem4 import OBJECTIVES as THEOREM4_OBJECTIVES
 from lmisafe.methods.theorem4 import VARIABLES, common_w_conditions, common_w_formulate
 
 if TYPE_CHECKING:
@@ -202,14 +203,7 @@ for _name, _title, _requires, _label, _gain, _rank in (
             conditions,
             formulate,
             certified,
-            objectives=(
-                "max-trace",
-                "max-logdet",
-                "max-h",
-                "max-disturbance",
-                "min-l2-gain",
-                "feasibility",
-            ),
+            objectives=THEOREM4_OBJECTIVES,  # every objective, as Theorem 4
             formulations=("exact",),
             polyhedral_sets=True,
             problem_requires=_requires,

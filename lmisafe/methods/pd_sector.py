@@ -142,6 +142,7 @@ from lmisafe.methods.containment import (
 )
 from lmisafe.methods.disturbance import condition_tag, extend_condition
 from lmisafe.methods.disturbance import conditions as disturbance_conditions
+from lmisafe.methods.theorem4 import OBJECTIVES as THEOREM4_OBJECTIVES
 from lmisafe.methods.theorem4 import add_input_region, add_sector_multiplier, diagonal_condition
 
 if TYPE_CHECKING:
@@ -326,14 +327,7 @@ register(
         conditions,
         formulate,
         certified,
-        objectives=(
-            "max-trace",
-            "max-logdet",
-            "max-h",
-            "max-disturbance",
-            "min-l2-gain",
-            "feasibility",
-        ),
+        objectives=THEOREM4_OBJECTIVES,  # every objective, as Theorem 4
         formulations=("paper", "exact"),
         polyhedral_sets=True,
         fields_by_formulation={"exact": EXACT_FIELDS},

@@ -364,7 +364,7 @@ def test_compare_rows_of_the_less_conservative_methods(monkeypatch):
 
     problem = lmisafe.load_problem(PROBLEMS / "example1.yaml")
     labels = [label for label, _pr in cmp._alternatives(problem)]
-    hulls = [f"{m}, J = {J}" for m in ("hull", "hull-vertex") for J in (2, 3, 4)]
+    hulls = [f"{m}, J = {J}" for m in ("hull", "hull-composite", "hull-vertex") for J in (2, 3, 4)]
     assert labels == ["pd-sector", "pd-dilated", *hulls]
     alternatives = cmp._alternatives
     monkeypatch.setattr(cmp, "_variants", lambda _p: [])

@@ -281,7 +281,7 @@ def certificate_values(
     c = cert if isinstance(cert, Certificate) else Certificate.of(cert, source)
     method = get_method(c.method, source=c.source)
     problem = c.embedded_problem(method.name)
-    dims = {"nx": problem.n_x, "nu": problem.n_u, "N": problem.N}
+    dims = {"nx": problem.n_x, "nu": problem.n_u, "N": problem.N, "J": problem.design.pieces}
     if problem.loop is not None:  # what is measured, y = C x (lmisafe.model.loop)
         dims["ny"] = problem.loop.n_y
     v: dict[str, Any] = {

@@ -308,7 +308,16 @@ def print_design(
             + (_max_h_label(c) if c.objective == "max-h" else "")
             + (f", sigma1 = {s1:.4g} (searched)" if s1 is not None else "")
         )
-    console.print("K =\n" + format_matrix(c.lookup("controller.K")))
+    ctl = c.section("controller")
+    if "F_pieces" in ctl:  # hull-composite: a nonlinear law, a gain per piece
+        console.print(
+            "controller: u = sat(F(gamma*(x)) x), F(gamma) = (sum_k gamma_k F_k W_k)"
+            "(sum_k gamma_k W_k)^-1, gamma*(x) minimizing x'(sum_k gamma_k W_k)^-1 x"
+        )
+        for k, F in enumerate(ctl["F_pieces"]):
+            console.print(f"F_{k + 1} =\n" + format_matrix(F))
+    else:
+        console.print("K =\n" + format_matrix(c.lookup("controller.K")))
     for line in gain_lines(c):
         console.print(line)
     bar = c.section("barrier")

@@ -418,7 +418,7 @@ def solver_size_vertex(problem: Problem) -> tuple[int, list[int]]:
     return m + extra, cones[: -2 * Jn] + [n] * (2 * Jn * N)
 
 
-def report_notes(cert: Mapping[str, Any]) -> list[str]:
+def size_notes(cert: Mapping[str, Any]) -> list[str]:
     """The size of the hull: exact log det of each piece, the volume by sampling (for
     hull-vertex: of B(alpha) at every vertex, 400 directions each)."""
     from lmisafe.model.hull_sets import hull_volume_estimate
@@ -443,6 +443,12 @@ def report_notes(cert: Mapping[str, Any]) -> list[str]:
             f"hull volume{at} / vol(S) = {est / vol_S:.4g} ± {err / vol_S:.2g} "
             f"(an ESTIMATE by sampling {samples} directions, not certified)"
         )
+    return lines
+
+
+def report_notes(cert: Mapping[str, Any]) -> list[str]:
+    """The hull's size (:func:`size_notes`) and the searched scalars."""
+    lines = size_notes(cert)
     m = cert["multipliers"]
     lines.append(f"xi = {m['xi']:.4g}, lambda = {m['lambda']:.4g} (searched)")
     return lines

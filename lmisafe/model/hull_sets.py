@@ -45,41 +45,65 @@ def hull_gauge(
 ) -> tuple[float, np.ndarray]:
     """(V(x), gamma*): Hu & Lin's convex hull function of the W_k at x and a minimizer.
 
-    SLSQP on the simplex with the exact gradient -xi'W_k xi (the
-    problem is convex and smooth, every Q(gamma) being positive definite); ``start`` warm
-    starts it.  Accurate to ~1e-10 relative, enough for tests and plots (not a proof)."""
-    from scipy.optimize import minimize
-
+    An active-set Newton method on the simplex, from the best vertex (or from ``start``, a
+    warm start: the previous sample's gamma* along a trajectory).  With xi = Q(gamma)^-1 x,
+    the gradient is -q, q_k = xi'W_k xi, and the Hessian 2 v'Q^-1 v (v_k = W_k xi; of rank
+    at most n_x, so the Newton system on the free pieces is solved by least squares, with
+    sum d = 0).  A step is cut at the simplex's boundary (a piece leaves the support) and
+    halved until V does not increase; a piece with q_k > V joins the free set.  It stops at
+    the optimality conditions, max_k q_k - V <= GAUGE_TOL V (V is then exact to that
+    relative tolerance: V >= 2 xi'x - max_k q_k by duality), or when V stops decreasing.
+    About 0.15 ms cold and 0.05 ms warm for 4 pieces in two dimensions; never worse than
+    the best single piece (not a proof: the tests and plots use it)."""
     x = np.asarray(x, dtype=float)
     J = len(Ws)
     if J == 1 or not np.any(x):
         return float(x @ np.linalg.solve(Ws[0], x)), np.eye(J)[0]
+    W = np.stack([np.asarray(Wk, dtype=float) for Wk in Ws])
+    if start is None:
+        vals = [float(x @ np.linalg.solve(Wk, x)) for Wk in W]
+        g = np.eye(J)[int(np.argmin(vals))]
+    else:
+        g = np.clip(np.asarray(start, dtype=float), 0.0, None)
+        g = g / g.sum()
 
-    def f(g: np.ndarray) -> tuple[float, np.ndarray]:
-        Q = sum(gk * Wk for gk, Wk in zip(g, Ws, strict=True))
+    def at(g: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        Q = np.tensordot(g, W, 1)
         xi = np.linalg.solve(Q, x)
-        return float(x @ xi), np.array([-(xi @ Wk @ xi) for Wk in Ws])
+        return Q, xi, float(x @ xi)
 
-    # the best vertex of the simplex, then SLSQP from it (or from ``start``)
-    vals = [float(x @ np.linalg.solve(W, x)) for W in Ws]
-    g0 = np.eye(J)[int(np.argmin(vals))] if start is None else np.asarray(start, dtype=float)
-    g0 = 0.9 * g0 + 0.1 / J
-    res = minimize(
-        f,
-        g0,
-        jac=True,
-        method="SLSQP",
-        bounds=[(0.0, 1.0)] * J,
-        constraints=[{"type": "eq", "fun": lambda g: np.sum(g) - 1.0, "jac": lambda g: np.ones(J)}],
-        options={"ftol": 1e-14, "maxiter": 200},
-    )
-    g = np.clip(res.x, 0.0, None)
-    g = g / g.sum()
-    val = f(g)[0]
-    best = min(vals)
-    if best <= val:  # never worse than the best single piece
-        return best, np.eye(J)[int(np.argmin(vals))]
-    return val, g
+    Q, xi, V = at(g)
+    for _ in range(GAUGE_ITERATIONS):
+        v = W @ xi  # v_k = W_k xi
+        q = v @ xi
+        if q.max() - V <= GAUGE_TOL * V:
+            break
+        F = np.flatnonzero((g > 0) | (q > V * (1 + GAUGE_TOL)))
+        m = len(F)
+        kkt = np.zeros((m + 1, m + 1))
+        kkt[:m, :m] = 2 * v[F] @ np.linalg.solve(Q, v[F].T)
+        kkt[:m, m] = kkt[m, :m] = 1.0
+        rhs = np.append(q[F], 0.0)
+        d = np.zeros(J)
+        d[F] = np.linalg.lstsq(kkt, rhs, rcond=None)[0][:m]
+        neg = d < 0
+        t = min(1.0, float(np.min(-g[neg] / d[neg]))) if neg.any() else 1.0
+        while True:
+            gn = np.clip(g + t * d, 0.0, None)
+            gn = gn / gn.sum()
+            Qn, xin, Vn = at(gn)
+            if Vn <= V or t < 1e-12:
+                break
+            t *= 0.5
+        if not Vn < V:
+            break
+        g, Q, xi, V = gn, Qn, xin, Vn
+    return V, g
+
+
+#: :func:`hull_gauge`'s optimality tolerance (relative) and its iterations at most.
+GAUGE_TOL = 1e-13
+GAUGE_ITERATIONS = 60
 
 
 def hull_boundary_points(

@@ -152,8 +152,9 @@ class DesignOptions:
         retry that lets the solver prove infeasibility; an "infeasible" verdict from that retry
         means "no certificate with T >= I / y_max".
     pieces : int
-        ``hull`` only: the number J >= 1 of ellipsoids whose convex hull is the barrier
-        (:mod:`lmisafe.methods.hull`); every other method requires 1.
+        ``hull``, ``hull-vertex``, ``hull-composite``: the number J >= 1 of ellipsoids whose
+        convex hull is the barrier (:mod:`lmisafe.methods.hull`); every other method
+        requires 1.
     gain_digits : int or None
         Round the designed K to this many significant digits and certify the rounded K
         with the method's given-K counterpart (:attr:`lmisafe.methods.Method.analysis`),

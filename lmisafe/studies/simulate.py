@@ -331,7 +331,7 @@ def run_one(
         periods = max(1, math.ceil(t_final / prob.time.step))
         tr = hold(A, B, loop.K, prob.u_max, x0, prob.time.step, periods, Sn)
     else:
-        tr = integrate(A, B, loop.K, prob.u_max, x0, t_final, Sn)
+        tr = integrate(A, B, loop.controller, prob.u_max, x0, t_final, Sn)
     return run_statistics(loop, label, alpha, start, x0, tr), tr
 
 

@@ -52,6 +52,7 @@ import numpy as np
 
 from lmisafe.checking.certificate import Certificate, matrix
 from lmisafe.errors import InputError, SolverFailure
+from lmisafe.model.composite import CompositeFeedback
 from lmisafe.model.loop import DynamicController, with_anti_windup
 from lmisafe.model.problem import Problem
 from lmisafe.model.sets import boundary_points
@@ -64,6 +65,7 @@ __all__ = [
     "closed_loop_from_certificate",
     "hold",
     "integrate",
+    "integrate_law",
     "iterate",
 ]
 
@@ -96,6 +98,10 @@ class ClosedLoop:
     G : ndarray or None
         The sector multiplier of Lemma 1 (``multipliers.G``); D_u of (8) uses K - G.
     method, objective : str
+    law : CompositeFeedback or None
+        ``hull-composite``: the nonlinear law u = sat(F(gamma*(x)) x) the certificate is
+        about (:mod:`lmisafe.model.composite`); ``K`` then stacks the pieces' gains F_k
+        (for the starts where saturation acts), no linear gain: integrate :attr:`controller`.
     W_pieces : tuple or None
         ``hull``: the pieces W_k of B = co{E(W_k^-1, 1)} (``barrier.W_pieces``); B is then
         no ellipsoid: use :meth:`boundary` and :meth:`levels`, not :meth:`barrier_matrix`.
@@ -113,6 +119,12 @@ class ClosedLoop:
     method: str = ""
     objective: str = ""
     W_pieces: tuple[Any, ...] | None = None
+    law: CompositeFeedback | None = None
+
+    @property
+    def controller(self) -> np.ndarray | CompositeFeedback:
+        """What :func:`integrate` applies: the composite law, else the gain K."""
+        return self.law if self.law is not None else self.K
 
     def vertex_alpha(self, i: int) -> np.ndarray:
         a = np.zeros(self.problem.N)
@@ -151,8 +163,13 @@ class ClosedLoop:
         (:func:`~lmisafe.model.hull_sets.hull_critical_points`)."""
         prob = self.problem
         n, m = prob.n_x, prob.n_set  # the sets live on the first n_set coordinates
-        rows = [np.asarray(self.K, dtype=float), np.eye(n)]
-        words = [f"max |{sig.name}|" for sig in (*prob.inputs, *prob.states)]
+        rows = [np.asarray(self.K, dtype=float), np.eye(n)]  # a law: every piece's gain rows
+        pieces = 1 if self.law is None else self.law.pieces
+        words = [
+            f"max |{sig.name}|" + (f" (piece {k + 1})" if pieces > 1 else "")
+            for k in range(pieces)
+            for sig in prob.inputs
+        ] + [f"max |{sig.name}|" for sig in prob.states]
         if prob.safe_faces is not None:
             F, _g = prob.safe_faces.inequalities()
             rows.append(np.hstack([np.asarray(F, dtype=float), np.zeros((len(F), n - m))]))
@@ -270,6 +287,13 @@ def closed_loop_from_certificate(
     n, nu = prob.n_x, prob.n_u
     if designed is not None:
         K = K_loop
+    elif "F_pieces" in ctl:  # hull-composite: the law is built below, with the pieces
+        K = np.vstack(
+            [
+                matrix(m, (nu, n), source, f"controller.F_pieces[{k}]")
+                for k, m in enumerate(_list(ctl["F_pieces"], source, "controller.F_pieces"))
+            ]
+        )
     elif "K" in ctl:
         K = c.matrix("controller.K", (nu, n))
     elif prob.K is not None:
@@ -352,6 +376,17 @@ def closed_loop_from_certificate(
             expected="barrier.P, barrier.P_vertices or barrier.W_pieces",
             found="neither",
         )
+    law = None
+    if "F_pieces" in ctl:
+        if Wp is None or len(Wp) * nu != K.shape[0]:
+            raise InputError(
+                "",
+                source=source,
+                field="controller.F_pieces",
+                expected="one gain per piece of barrier.W_pieces",
+                found=f"{K.shape[0] // nu} gains",
+            )
+        law = CompositeFeedback.of(Wp, [K[k * nu : (k + 1) * nu] for k in range(len(Wp))])
     G = None
     mult, var = c.section("multipliers"), c.section("variables")
     if "Z" in mult and "X_slack" in var and "W_vertices" in bar:
@@ -371,7 +406,16 @@ def closed_loop_from_certificate(
         method=str(c.document.get("method", "")),
         objective=c.objective,
         W_pieces=Wp,
+        law=law,
     )
+
+
+def _list(raw: Any, source: str, path: str) -> list[Any]:
+    if not isinstance(raw, list) or not raw:
+        raise InputError(
+            "", source=source, field=path, expected="a non-empty list", found=type(raw).__name__
+        )
+    return raw
 
 
 # --------------------------------------------------------------------------- one trajectory
@@ -495,7 +539,7 @@ def _first_excursion(
 def integrate(
     A: np.ndarray,
     B: np.ndarray,
-    K: np.ndarray,
+    K: np.ndarray | CompositeFeedback,
     u_max: np.ndarray | None,
     x0: np.ndarray,
     t_final: float,
@@ -510,7 +554,8 @@ def integrate(
     Parameters
     ----------
     A, B, K : ndarray
-        The system at one α and the gain.
+        The system at one α and the gain (a :class:`CompositeFeedback`: its law, by
+        :func:`integrate_law`).
     u_max : ndarray or None
         mu_0(j); ``None`` means no saturation (x' = (A + B K) x).
     Sn : ndarray
@@ -523,6 +568,10 @@ def integrate(
     """
     from scipy.integrate import solve_ivp
 
+    if isinstance(K, CompositeFeedback):
+        return integrate_law(
+            A, B, K, u_max, x0, t_final, Sn, escape_level=escape_level, rtol=rtol, atol=atol
+        )
     nu = K.shape[0]
     mu = np.full(nu, np.inf) if u_max is None else np.asarray(u_max, dtype=float)
     x = np.asarray(x0, dtype=float).copy()
@@ -627,6 +676,91 @@ def integrate(
         escaped=escaped,
         segments=segments,
         tangent_steps=tangent,
+    )
+
+
+#: The composite law's integration tolerances at most this tight: its gamma*(x) is accurate
+#: to ~1e-10 (:mod:`lmisafe.model.composite`), so a tighter rtol only shrinks the steps.
+LAW_RTOL, LAW_ATOL = 1e-8, 1e-10
+
+
+def integrate_law(
+    A: np.ndarray,
+    B: np.ndarray,
+    law: CompositeFeedback,
+    u_max: np.ndarray | None,
+    x0: np.ndarray,
+    t_final: float,
+    Sn: np.ndarray,
+    *,
+    escape_level: float = 100.0,
+    rtol: float = RTOL,
+    atol: float = ATOL,
+) -> Trajectory:
+    """Integrate x' = A x + B sat(u(x)) for Hu & Lin's composite law u (``hull-composite``)
+    from x0 over [0, t_final].
+
+    The law is evaluated as a controller would at every right-hand side evaluation (gamma*
+    warm-started from the previous evaluation).  It is continuous but only piecewise
+    smooth (saturation, and the pieces entering and leaving gamma*'s support), with no
+    surfaces known in closed form, so the run is one DOP853 integration on the true field
+    (``rtol``, ``atol`` at most :data:`LAW_RTOL`, :data:`LAW_ATOL`; the step control rejects
+    the steps across a kink), with the escape event (terminal) and the first crossing of
+    x'Sx/s = 1."""
+    from scipy.integrate import solve_ivp
+
+    mu = np.full(law.n_u, np.inf) if u_max is None else np.asarray(u_max, dtype=float)
+    last: list[np.ndarray | None] = [None]
+    calls = [0]
+
+    def field(_t: float, y: np.ndarray) -> np.ndarray:
+        calls[0] += 1
+        u, last[0] = law.evaluate(y, last[0])
+        return A @ y + B @ np.clip(u, -mu, mu)
+
+    def esc(_t: float, x: np.ndarray) -> float:
+        return float(x @ Sn @ x - escape_level)
+
+    esc.terminal = True  # type: ignore[attr-defined]
+    esc.direction = 1  # type: ignore[attr-defined]
+
+    def cross(_t: float, x: np.ndarray) -> float:
+        return float(x @ Sn @ x - 1.0)
+
+    cross.direction = 1  # type: ignore[attr-defined]
+    x = np.asarray(x0, dtype=float).copy()
+    sol = solve_ivp(
+        field,
+        (0.0, t_final),
+        x,
+        method="DOP853",
+        rtol=max(rtol, LAW_RTOL),
+        atol=max(atol, LAW_ATOL),
+        events=[esc, cross],
+        dense_output=True,
+    )
+    if sol.status < 0:
+        raise SolverFailure(f"integration failed: {sol.message}")
+    t_end = float(sol.t[-1])
+    tt = np.unique(np.concatenate([sol.t, np.linspace(0.0, t_end, max(8, 4 * len(sol.t)))]))
+    X = sol.sol(tt).T
+    g: np.ndarray | None = None
+    saturated = np.zeros(len(tt), dtype=bool)
+    for r, xr in enumerate(X):
+        u, g = law.evaluate(xr, g)
+        saturated[r] = bool(np.any(np.abs(u) > mu))
+    sat_time = float(np.sum(np.diff(tt) * saturated[:-1]))
+    exit_time: float | None = 0.0 if x @ Sn @ x > 1.0 else None
+    if exit_time is None and len(sol.t_events[1]):
+        exit_time = float(sol.t_events[1][0])
+    return Trajectory(
+        t=tt,
+        x=X,
+        saturated_time=sat_time,
+        exit_time=exit_time,
+        escaped=bool(len(sol.t_events[0])),
+        segments=1,
+        tangent_steps=0,
     )
 
 

@@ -12,14 +12,14 @@ gamma*(x) -- a smooth convex program in J unknowns -- and one n x n solve.  It i
 of degree one (u(t x) = t u(x) before saturation) and equals F_k x where only piece k is
 active (gamma* = e_k).
 
-:meth:`CompositeFeedback.evaluate` is the law as a controller implements it (SLSQP on the
-simplex, warm-started from the previous sample's gamma, accurate to ~1e-10 relative in V:
-:func:`~lmisafe.model.hull_sets.hull_gauge`).  :meth:`CompositeFeedback.batch` evaluates it
-at many states at once for the falsification search of :mod:`lmisafe.studies.bounds`, by the
-multiplicative update gamma_k <- gamma_k (xi'W_k xi / V)^RHO (a fixed point exactly at the
-optimality conditions; warm-started along the trajectories it tracks gamma*, and its gap
-max_k xi'W_k xi - V >= 0 is returned): an approximation used to *look* for a witness, which
-is then replayed with the accurate law.
+:meth:`CompositeFeedback.evaluate` is the law as a controller implements it (an active-set
+Newton method on the simplex, warm-started from the previous sample's gamma, V accurate to
+~1e-9 relative: :func:`~lmisafe.model.hull_sets.hull_gauge`).  :meth:`CompositeFeedback.batch` evaluates it
+at many states at once for the falsification search of :mod:`lmisafe.studies.bounds`: the
+same active-set Newton method vectorized over the states, warm-started along the
+trajectories with a few iterations per evaluation (its gap max_k xi'W_k xi - V >= 0 is
+returned); the search only *looks* for a witness, which is then replayed with the
+controller's law.
 
 numpy and scipy only.
 
@@ -41,10 +41,12 @@ from lmisafe.model.hull_sets import hull_gauge
 
 __all__ = ["CompositeFeedback"]
 
-#: The multiplicative update's power, its iterations from a cold start and per warm step.
-RHO = 4.0
-COLD_ITERATIONS = 200
-WARM_ITERATIONS = 6
+#: :func:`batch_gauge`'s Newton iterations from a cold start and per warm evaluation, its
+#: optimality tolerance (relative gap) and its line search's halvings.
+COLD_ITERATIONS = 30
+WARM_ITERATIONS = 3
+GAP_TOL = 1e-9
+BACKTRACK = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,23 +105,16 @@ class CompositeFeedback:
         self, X: np.ndarray, G: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(U, G, gap) at the rows of ``X``: the unsaturated inputs, the gammas (warm start:
-        pass the previous ``G``; else a cold start from the uniform gamma) and each row's
-        relative gap (max_k xi'W_k xi - V) / V >= 0 (module docstring)."""
+        pass the previous ``G``; else a cold start from each row's best piece) and each
+        row's relative gap (max_k xi'W_k xi - V) / V >= 0, by :func:`batch_gauge`."""
         X = np.asarray(X, dtype=float)
         W = np.stack(self.W)
-        J = self.pieces
-        cold = G is None
-        G = np.full((len(X), J), 1.0 / J) if G is None else np.asarray(G, dtype=float)
         norm = np.einsum("pi,pi->p", X, X) > 0
         Xs = np.where(norm[:, None], X, 1.0)  # the origin: any gamma (u = 0)
-        for _ in range(COLD_ITERATIONS if cold else WARM_ITERATIONS):
-            q, V, _xi = _quadratics(W, G, Xs)
-            G = G * (q / V[:, None]) ** RHO
-            G /= G.sum(axis=1, keepdims=True)
-        q, V, xi = _quadratics(W, G, Xs)
+        G, xi, gap = batch_gauge(W, Xs, G, COLD_ITERATIONS if G is None else WARM_ITERATIONS)
         Y = np.stack([Fk @ Wk for Fk, Wk in zip(self.F, self.W, strict=True)])
         U = np.einsum("pk,kij,pj->pi", G, Y, xi) * norm[:, None]
-        return U, G, (q.max(axis=1) - V) / V
+        return U, G, gap
 
     def to_dict(self) -> dict[str, Any]:
         """The certificate's ``controller.F_pieces`` and ``barrier.W_pieces``."""
@@ -138,3 +133,68 @@ def _quadratics(
     xi = np.linalg.solve(Q, X[..., None])[..., 0]
     q = np.einsum("pi,kij,pj->pk", xi, W, xi)
     return q, np.einsum("pi,pi->p", X, xi), xi
+
+
+def batch_gauge(
+    W: np.ndarray, X: np.ndarray, G: np.ndarray | None, iterations: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(gamma*, xi, relative gap) at every row of ``X`` (no zero row): the active-set
+    Newton method of :func:`~lmisafe.model.hull_sets.hull_gauge`, vectorized over the rows
+    that are not yet optimal (each row's free pieces masked into one (J + 1) x (J + 1)
+    system, solved by a batched pseudo-inverse), with a batched line search over the step
+    lengths 2^-m, m < BACKTRACK, and the Frank-Wolfe step where the Newton step does not
+    decrease V."""
+    J = W.shape[0]
+    if G is None:
+        inv = np.linalg.inv(W)
+        G = np.eye(J)[np.argmin(np.einsum("pi,kij,pj->pk", X, inv, X), axis=1)]
+    G = np.array(G, dtype=float)
+    stuck = np.zeros(len(X), dtype=bool)  # no step decreases V (the floor of rounding)
+    for _ in range(iterations):
+        q, V, xi = _quadratics(W, G, X)
+        idx = np.flatnonzero((q.max(axis=1) - V > GAP_TOL * V) & ~stuck)
+        if not len(idx):
+            break
+        G[idx], moved = _newton_step(W, X[idx], G[idx], q[idx], V[idx], xi[idx])
+        stuck[idx[~moved]] = True
+    q, V, xi = _quadratics(W, G, X)
+    return G, xi, np.maximum(q.max(axis=1) - V, 0.0) / V
+
+
+def _newton_step(
+    W: np.ndarray, X: np.ndarray, G: np.ndarray, q: np.ndarray, V: np.ndarray, xi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One iteration of :func:`batch_gauge` on rows that are not optimal: the new gammas
+    and which rows moved."""
+    P, J = G.shape
+    Q = np.einsum("pk,kij->pij", G, W)
+    v = np.einsum("kij,pj->pki", W, xi)  # v_k = W_k xi per row
+    H = 2 * np.einsum("pki,pli->pkl", v, np.linalg.solve(Q, v.swapaxes(1, 2)).swapaxes(1, 2))
+    free = (G > 0) | (q > V[:, None] * (1 + GAP_TOL))
+    d = np.zeros_like(G)
+    for _round in range(J):
+        kkt = np.zeros((P, J + 1, J + 1))
+        kkt[:, :J, :J] = H * free[:, :, None] * free[:, None, :] + np.eye(J) * ~free[:, :, None]
+        kkt[:, :J, J] = kkt[:, J, :J] = free
+        rhs = np.concatenate([q * free, np.zeros((P, 1))], axis=1)
+        d = np.einsum("pij,pj->pi", np.linalg.pinv(kkt), rhs)[:, :J] * free
+        blocked = free & (G <= 0) & (d < 0)
+        if not blocked.any():
+            break
+        free &= ~blocked
+    best_G, best_V = G.copy(), V.copy()
+    for D in (d, np.eye(J)[np.argmax(q, axis=1)] - G):
+        neg = D < 0
+        t = np.minimum(1.0, np.where(neg, -G / np.where(neg, D, -1.0), np.inf).min(axis=1))
+        todo = best_V >= V
+        for _m in range(BACKTRACK):
+            if not todo.any():
+                break
+            Gn = np.clip(G + t[:, None] * D, 0.0, None)
+            Gn /= Gn.sum(axis=1, keepdims=True)
+            Vn = _quadratics(W, Gn, X)[1]
+            ok = todo & (Vn < best_V)
+            best_G[ok], best_V[ok] = Gn[ok], Vn[ok]
+            todo &= ~ok
+            t = t / 2
+    return best_G, best_V < V

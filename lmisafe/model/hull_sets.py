@@ -49,12 +49,14 @@ def hull_gauge(
     warm start: the previous sample's gamma* along a trajectory).  With xi = Q(gamma)^-1 x,
     the gradient is -q, q_k = xi'W_k xi, and the Hessian 2 v'Q^-1 v (v_k = W_k xi; of rank
     at most n_x, so the Newton system on the free pieces is solved by least squares, with
-    sum d = 0).  A step is cut at the simplex's boundary (a piece leaves the support) and
-    halved until V does not increase; a piece with q_k > V joins the free set.  It stops at
-    the optimality conditions, max_k q_k - V <= GAUGE_TOL V (V is then exact to that
-    relative tolerance: V >= 2 xi'x - max_k q_k by duality), or when V stops decreasing.
-    About 0.15 ms cold and 0.05 ms warm for 4 pieces in two dimensions; never worse than
-    the best single piece (not a proof: the tests and plots use it)."""
+    sum d = 0; a piece at zero pushed negative leaves the free set).  A step is cut at the
+    simplex's boundary and halved until V decreases; when the Newton step cannot, the
+    Frank-Wolfe step towards the piece of largest q_k does (its slope is V - max_k q_k < 0
+    away from the optimum).  It stops at the optimality conditions, max_k q_k - V <=
+    GAUGE_TOL V, or when V stops decreasing: the gap max_k q_k - V bounds the error of V
+    (V >= 2 xi'x - max_k q_k by duality), at most 1.6e-9 relative on 3000 random points
+    of Example 1's four pieces.  About 0.2 ms cold and 0.05 ms warm there (SLSQP: 2.2 ms);
+    never worse than the best single piece (not a proof: the tests and plots use it)."""
     x = np.asarray(x, dtype=float)
     J = len(Ws)
     if J == 1 or not np.any(x):
@@ -78,27 +80,50 @@ def hull_gauge(
         q = v @ xi
         if q.max() - V <= GAUGE_TOL * V:
             break
-        F = np.flatnonzero((g > 0) | (q > V * (1 + GAUGE_TOL)))
+        step = None
+        for d in (_newton_direction(g, q, V, v, Q), np.eye(J)[int(np.argmax(q))] - g):
+            # the Newton step, else the Frank-Wolfe one (a descent direction whenever
+            # max q > V: its slope is V - max q), each cut at the simplex's boundary
+            neg = d < 0
+            t = min(1.0, float(np.min(-g[neg] / d[neg]))) if neg.any() else 1.0
+            while t > 1e-14:
+                gn = np.clip(g + t * d, 0.0, None)
+                gn = gn / gn.sum()
+                Qn, xin, Vn = at(gn)
+                if Vn < V:
+                    step = (gn, Qn, xin, Vn)
+                    break
+                t *= 0.5
+            if step is not None:
+                break
+        if step is None:
+            break
+        g, Q, xi, V = step
+    return V, g
+
+
+def _newton_direction(
+    g: np.ndarray, q: np.ndarray, V: float, v: np.ndarray, Q: np.ndarray
+) -> np.ndarray:
+    """The Newton direction of :func:`hull_gauge` on the free pieces (sum d = 0): those in
+    the support and those with q_k > V; a piece at zero whose direction is negative leaves
+    the free set and the system is solved again."""
+    J = len(g)
+    free = (g > 0) | (q > V * (1 + GAUGE_TOL))
+    d = np.zeros(J)
+    while free.any():
+        F = np.flatnonzero(free)
         m = len(F)
         kkt = np.zeros((m + 1, m + 1))
         kkt[:m, :m] = 2 * v[F] @ np.linalg.solve(Q, v[F].T)
         kkt[:m, m] = kkt[m, :m] = 1.0
-        rhs = np.append(q[F], 0.0)
         d = np.zeros(J)
-        d[F] = np.linalg.lstsq(kkt, rhs, rcond=None)[0][:m]
-        neg = d < 0
-        t = min(1.0, float(np.min(-g[neg] / d[neg]))) if neg.any() else 1.0
-        while True:
-            gn = np.clip(g + t * d, 0.0, None)
-            gn = gn / gn.sum()
-            Qn, xin, Vn = at(gn)
-            if Vn <= V or t < 1e-12:
-                break
-            t *= 0.5
-        if not Vn < V:
+        d[F] = np.linalg.lstsq(kkt, np.append(q[F], 0.0), rcond=None)[0][:m]
+        blocked = free & (g <= 0) & (d < 0)
+        if not blocked.any():
             break
-        g, Q, xi, V = gn, Qn, xin, Vn
-    return V, g
+        free &= ~blocked
+    return d
 
 
 #: :func:`hull_gauge`'s optimality tolerance (relative) and its iterations at most.

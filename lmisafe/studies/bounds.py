@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from lmisafe.errors import InputError
+from lmisafe.model.composite import CompositeFeedback
 from lmisafe.model.problem import Problem
 from lmisafe.status import Status
 from lmisafe.studies.bisection import find_boundary
@@ -62,6 +63,11 @@ __all__ = [
     "replay",
     "witness_from_dict",
 ]
+
+#: A gain: a matrix K, or Hu & Lin's composite law (``hull-composite``,
+#: :mod:`lmisafe.model.composite`), which the search evaluates in batches and the replays as
+#: a controller would.
+Gain = np.ndarray | CompositeFeedback
 
 #: The two (rtol, atol) at which a continuous-time witness is replayed; both must leave S.
 TOLERANCES: tuple[tuple[float, float], ...] = ((1e-10, 1e-12), (1e-7, 1e-9))
@@ -119,7 +125,7 @@ class Witness:
     alpha: list[float] | None
     switching: list[list[Any]] | None
     t_exit: float
-    K: np.ndarray
+    K: Gain
     problem: dict[str, Any]
     peaks: list[dict[str, Any]] = field(default_factory=list)
     t_final: float = 0.0
@@ -133,7 +139,7 @@ class Witness:
         d |= {
             "t_exit": self.t_exit,
             "t_final": self.t_final,
-            "controller": {"K": self.K.tolist()},
+            "controller": _controller_dict(self.K),
             "replays": self.peaks,
             "problem": self.problem,
         }
@@ -182,10 +188,7 @@ def witness_from_dict(doc: Mapping[str, Any], source: str = "<witness>") -> tupl
     )
     x0 = _vector(doc.get("x0"), n, source, "x0")
     ctl: Any = doc.get("controller")
-    _require(isinstance(ctl, Mapping) and "K" in ctl, source, "controller.K", "a gain", ctl)
-    rows = ctl["K"]
-    _require(isinstance(rows, list) and len(rows) == nu, source, "controller.K", f"{nu} rows", rows)
-    K = np.vstack([_vector(r, n, source, f"controller.K[{j}]") for j, r in enumerate(rows)])
+    K = _controller_from_dict(ctl, n, nu, source)
     alpha = switching = None
     if "switching" in doc:
         sched = doc["switching"]
@@ -236,6 +239,36 @@ def witness_from_dict(doc: Mapping[str, Any], source: str = "<witness>") -> tupl
     return prob, w
 
 
+def _controller_dict(K: Gain) -> dict[str, Any]:
+    """A witness's ``controller``: ``{"K"}``, or a composite law's F_pieces and W_pieces."""
+    if isinstance(K, CompositeFeedback):
+        return K.to_dict()
+    return {"K": K.tolist()}
+
+
+def _matrix_rows(raw: Any, rows: int, n: int, source: str, path: str) -> np.ndarray:
+    _require(isinstance(raw, list) and len(raw) == rows, source, path, f"{rows} rows", raw)
+    return np.vstack([_vector(r, n, source, f"{path}[{j}]") for j, r in enumerate(raw)])
+
+
+def _controller_from_dict(ctl: Any, n: int, nu: int, source: str) -> Gain:
+    """:func:`_controller_dict` read back (InputError naming the field otherwise)."""
+    ok = isinstance(ctl, Mapping) and ("K" in ctl or "F_pieces" in ctl)
+    _require(ok, source, "controller.K", "a gain (or controller.F_pieces)", ctl)
+    if "K" in ctl:
+        return _matrix_rows(ctl["K"], nu, n, source, "controller.K")
+    Fs, Ws = ctl["F_pieces"], ctl.get("W_pieces")
+    _require(isinstance(Fs, list) and len(Fs) > 0, source, "controller.F_pieces", "gains", Fs)
+    ok = isinstance(Ws, list) and len(Ws) == len(Fs)
+    _require(ok, source, "controller.W_pieces", f"{len(Fs)} pieces", Ws)
+    F = [_matrix_rows(f, nu, n, source, f"controller.F_pieces[{k}]") for k, f in enumerate(Fs)]
+    W = [_matrix_rows(w, n, n, source, f"controller.W_pieces[{k}]") for k, w in enumerate(Ws)]
+    for k, Wk in enumerate(W):
+        ok = bool(np.allclose(Wk, Wk.T)) and bool(np.all(np.linalg.eigvalsh(Wk + Wk.T) > 0))
+        _require(ok, source, f"controller.W_pieces[{k}]", "a positive definite matrix", Wk)
+    return CompositeFeedback.of(W, F)
+
+
 # --------------------------------------------------------------------------- replay
 
 
@@ -272,7 +305,7 @@ def _system(prob: Problem, alpha: Sequence[float]) -> tuple[np.ndarray, np.ndarr
 
 def replay(
     prob: Problem,
-    K: np.ndarray,
+    K: Gain,
     x0: Sequence[float],
     *,
     alpha: Sequence[float] | None = None,
@@ -310,6 +343,7 @@ def replay(
                 if t <= k:
                     a = ak
             systems.append(_system(prob, a))
+        assert isinstance(K, np.ndarray)  # hull-composite is continuous-time only
         tr = iterate(systems, K, prob.u_max, x, steps, Sn)
         lv = safety_levels(prob, tr.x)
         exit_k = int(np.argmax(lv > 1.0)) if lv.max() > 1.0 else None
@@ -335,7 +369,7 @@ def replay(
     return Replay(T, X, float(lv.max()), t_exit, rtol, atol)
 
 
-def replays(prob: Problem, K: np.ndarray, w: Witness) -> list[Replay]:
+def replays(prob: Problem, K: Gain, w: Witness) -> list[Replay]:
     """The witness replayed at every tolerance of :data:`TOLERANCES` (once in discrete time)."""
     tols = TOLERANCES[:1] if prob.discrete else TOLERANCES
     return [
@@ -405,7 +439,7 @@ def _matvec(M: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def _rk4_batch(
     prob: Problem,
-    K: np.ndarray,
+    K: Gain,
     As: np.ndarray,
     Bs: np.ndarray,
     X0: np.ndarray,
@@ -420,8 +454,7 @@ def _rk4_batch(
     from its state every ``dwell`` steps (returned per step, P columns).  A trajectory stops
     at level :data:`ESCAPE` (it left S) or once below :data:`SETTLED` times its start level
     (it converged); the batch is compacted to the running ones as they stop."""
-    mu = np.full(K.shape[0], np.inf) if prob.u_max is None else prob.u_max
-    Kt = K.T
+    mu = np.full(prob.n_u, np.inf) if prob.u_max is None else prob.u_max
     P = len(X0)
     live = np.arange(P)
     x = X0.copy()
@@ -433,9 +466,10 @@ def _rk4_batch(
     peak = start.copy()
     choices = np.zeros((steps, P), dtype=np.int16) if chooser is not None else None
     idx = np.zeros(P, dtype=np.int16)
+    law = _BatchLaw(K)
 
     def f(y: np.ndarray) -> np.ndarray:
-        return _matvec(A, y) + _matvec(B, np.clip(y @ Kt, -mu, mu))
+        return _matvec(A, y) + _matvec(B, np.clip(law(y), -mu, mu))
 
     for k in range(steps):
         if chooser is not None:
@@ -458,19 +492,44 @@ def _rk4_batch(
         if stop.any():
             keep = ~stop
             live, x, A, B, idx = live[keep], x[keep], A[keep], B[keep], idx[keep]
+            law.keep(keep)
             if not len(live):
                 break
     return peak, choices
 
 
-def _greedy(prob: Problem, K: np.ndarray, dt: float) -> Callable[[np.ndarray], np.ndarray]:
+class _BatchLaw:
+    """The unsaturated inputs of a batch of states: x K' for a gain; a composite law's by
+    :meth:`CompositeFeedback.batch`, warm-started per trajectory from its previous
+    evaluation (:meth:`keep` compacts that memory with the batch)."""
+
+    def __init__(self, K: Gain) -> None:
+        self.K = K
+        self.G: np.ndarray | None = None
+
+    def __call__(self, y: np.ndarray) -> np.ndarray:
+        if isinstance(self.K, np.ndarray):
+            return y @ self.K.T
+        U, G, _gap = self.K.batch(
+            y, self.G if self.G is not None and len(self.G) == len(y) else None
+        )
+        self.G = G
+        return U
+
+    def keep(self, rows: np.ndarray) -> None:
+        if self.G is not None:
+            self.G = self.G[rows]
+
+
+def _greedy(prob: Problem, K: Gain, dt: float) -> Callable[[np.ndarray], np.ndarray]:
     """The switching adversary: per state, the vertex whose field raises the safe level most
     over one step (an Euler look-ahead: bang-bang in α)."""
-    mu = np.full(K.shape[0], np.inf) if prob.u_max is None else prob.u_max
+    mu = np.full(prob.n_u, np.inf) if prob.u_max is None else prob.u_max
     h = dt if not prob.discrete else 1.0
+    law = _BatchLaw(K)
 
     def choose(x: np.ndarray) -> np.ndarray:
-        u = np.clip(x @ K.T, -mu, mu)
+        u = np.clip(law(x), -mu, mu)
         lv = []
         for A, B in zip(prob.A, prob.B, strict=True):
             nxt = x @ A.T + u @ B.T
@@ -493,11 +552,16 @@ def _schedule(choice: np.ndarray, dt: float, N: int) -> list[list[Any]]:
     return out
 
 
-def _step_size(prob: Problem, K: np.ndarray) -> float:
-    """RK4 step: :data:`STEP_RATE` over the largest closed-loop rate, at most
-    :data:`MAX_STEP`."""
+def _step_size(prob: Problem, K: Gain) -> float:
+    """RK4 step: :data:`STEP_RATE` over the largest closed-loop rate (a composite law's: its
+    fastest piece's), at most :data:`MAX_STEP`."""
     rate = max(
-        max(float(np.linalg.norm(A, 2)), float(np.linalg.norm(A + B @ K, 2)))
+        max(
+            float(np.linalg.norm(A, 2)),
+            K.rate(A, B)
+            if isinstance(K, CompositeFeedback)
+            else float(np.linalg.norm(A + B @ K, 2)),
+        )
         for A, B in zip(prob.A, prob.B, strict=True)
     )
     return float(min(MAX_STEP, STEP_RATE / max(rate, 1e-12)))
@@ -547,7 +611,7 @@ class GainBound:
 
 def gain_bound(
     prob: Problem,
-    K: np.ndarray,
+    K: Gain,
     *,
     h_certified: float | None = None,
     varying_alpha: bool = False,
@@ -564,8 +628,8 @@ def gain_bound(
     ----------
     prob : Problem
         The plant, I, S and mu_0 (its ``initial.h`` is not read: h is searched).
-    K : ndarray
-        The gain (n_u x n_x).
+    K : ndarray or CompositeFeedback
+        The gain (n_u x n_x), or a composite law (``hull-composite``).
     h_certified : float, optional
         A verified certificate's h, reported beside the bound (not used by the search).
     varying_alpha : bool
@@ -729,7 +793,7 @@ class GainSource:
     verifies) or a problem's given ``controller.K``."""
 
     problem: Problem
-    K: np.ndarray | None
+    K: Gain | None
     h_certified: float | None
     varying_alpha: bool
     reasons: dict[str, str] = field(default_factory=dict)
@@ -761,7 +825,7 @@ def gain_from_certificate(cert: Any) -> GainSource:
     else:
         reasons["h_certified"] = f"the certificate does not verify: {report.message}"
     varying = get_method(loop.method, cert.source).alpha_varying
-    return GainSource(loop.problem, loop.K, h_cert, varying, reasons)
+    return GainSource(loop.problem, loop.controller, h_cert, varying, reasons)
 
 
 def gain_from_problem(prob: Problem) -> GainSource:

@@ -99,7 +99,7 @@ def test_gauge_is_the_minimum_on_the_simplex(ex1):
         assert np.isclose(g.sum(), 1.0) and np.all(g >= 0)
         for gam in rng.dirichlet(np.ones(4), size=20):
             Q = sum(a * w for a, w in zip(gam, W, strict=True))
-            assert V <= x @ np.linalg.solve(Q, x) * (1 + 1e-12)
+            assert x @ np.linalg.solve(Q, x) * (1 + 1e-12) >= V
         Q = sum(a * w for a, w in zip(g, W, strict=True))
         xi = np.linalg.solve(Q, x)
         q = np.array([xi @ w @ xi for w in W])

@@ -14,7 +14,8 @@ active (gamma* = e_k).
 
 :meth:`CompositeFeedback.evaluate` is the law as a controller implements it (an active-set
 Newton method on the simplex, warm-started from the previous sample's gamma, V accurate to
-~1e-9 relative: :func:`~lmisafe.model.hull_sets.hull_gauge`).  :meth:`CompositeFeedback.batch` evaluates it
+~1e-9 relative: :func:`~lmisafe.model.hull_sets.hull_gauge`).
+:meth:`CompositeFeedback.batch` evaluates it
 at many states at once for the falsification search of :mod:`lmisafe.studies.bounds`: the
 same active-set Newton method vectorized over the states, warm-started along the
 trajectories with a few iterations per evaluation (its gap max_k xi'W_k xi - V >= 0 is

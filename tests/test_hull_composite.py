@@ -192,3 +192,15 @@ def test_bound_on_the_law_brackets_it_at_the_physical_limit(ex1):
     assert gb.h_upper is None or gb.h_upper > src.h_certified
     if gb.h_upper is not None:
         assert gb.witness is not None and all(r["peak"] > 1 for r in gb.witness.peaks)
+
+
+def test_cartpole_box_design_report_on_a_faces_only_safe_set():
+    """The hull report's volume reads the safe set's polytope when the file gives only
+    faces (it raised KeyError 'S' for hull and hull-composite on cartpole-box.yaml); the
+    composite law certifies more than hull's linear gain there (4.385 against 3.42, J = 4)."""
+    sets = ["--set", "design.method=hull-composite", "--set", "design.pieces=2"]
+    out = CliRunner().invoke(app, ["design", str(PROBLEMS / "cartpole-box.yaml"), *sets])
+    assert out.exit_code == 0, out.output
+    assert "hull volume / vol(S)" in out.output
+    h = float(out.output.split("initial level h = ")[1].split()[0])
+    assert h == pytest.approx(4.3847, rel=2e-3)

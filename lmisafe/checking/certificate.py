@@ -413,17 +413,6 @@ def check_symmetric(M: np.ndarray, source: str, path: str) -> None:
         )
 
 
-def safe_volume(problem: Any) -> float:
-    """The volume of a problem's safe set: the ellipsoid E(S, s) when the file gives S (its
-    faces, if any, are not subtracted: the ratio then reads against the ellipsoid, as
-    before), else the polytope of its faces (:meth:`lmisafe.model.polyhedra.SafeFaces.volume`)."""
-    from lmisafe.model.sets import volume
-
-    if problem.S_given or problem.safe_faces is None:
-        return volume(problem.S, problem.s)
-    return problem.safe_faces.volume()
-
-
 @dataclass(frozen=True)
 class Certificate:
     """A certificate document with its typed reader and its writer.
@@ -599,9 +588,9 @@ class Certificate:
 
         Returns ``trace_W`` (trace P^-1, the paper's objective), ``trace_B`` =
         trace (P/p)^-1, ``logdet_B`` = log det (P/p)^-1, ``h`` (the initial level) and
-        ``volume_ratio`` = vol(B) / vol(S) (:func:`safe_volume`).  For a loop with
-        controller states, B's projection on the plant's states, E((W_11)^-1, p) (the sets'
-        space; independent of the controller's coordinates).
+        ``volume_ratio`` = vol(B) / vol(S) (:meth:`lmisafe.model.problem.Problem.safe_volume`).
+        For a loop with controller states, B's projection on the plant's states,
+        E((W_11)^-1, p) (the sets' space; independent of the controller's coordinates).
         """
         from lmisafe.model.sets import volume
 
@@ -619,5 +608,5 @@ class Certificate:
             "trace_B": float(p * np.trace(W)),
             "logdet_B": float(logdet),
             "h": self.number("problem.initial.h"),
-            "volume_ratio": volume(P, p) / safe_volume(self.embedded_problem()),
+            "volume_ratio": volume(P, p) / self.embedded_problem().safe_volume(),
         }

@@ -421,14 +421,13 @@ def solver_size_vertex(problem: Problem) -> tuple[int, list[int]]:
 def size_notes(cert: Mapping[str, Any]) -> list[str]:
     """The size of the hull: exact log det of each piece, the volume by sampling (for
     hull-vertex: of B(alpha) at every vertex, 400 directions each)."""
+    from lmisafe.methods.loading import problem_from_dict
     from lmisafe.model.hull_sets import hull_volume_estimate
-    from lmisafe.model.sets import volume
 
     raw = cert["barrier"]["W_pieces"]
     vertex = np.asarray(raw[0], dtype=float).ndim == 3
     Wss = [[np.asarray(W, dtype=float) for W in (Wk if vertex else [Wk])] for Wk in raw]
-    safe = cert["problem"]["safe"]
-    vol_S = volume(np.asarray(safe["S"], dtype=float), float(safe["s"]))
+    vol_S = problem_from_dict(cert["problem"]).safe_volume()  # an ellipsoid or a polytope
     lines = []
     for k, Wk in enumerate(Wss):
         lds = ", ".join(f"{np.linalg.slogdet(W)[1]:.6g}" for W in Wk)

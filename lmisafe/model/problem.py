@@ -308,6 +308,16 @@ class Problem:
         """The inputs' names and units: the file's ``inputs``, else ``u1 .. um``."""
         return self.input_signals or default_signals("u", self.n_u)
 
+    def safe_volume(self) -> float:
+        """The volume of the safe set: the ellipsoid E(S, s) when the file gives S (its
+        faces, if any, are not subtracted: the ratio then reads against the ellipsoid), else
+        the polytope of its faces (:meth:`lmisafe.model.polyhedra.SafeFaces.volume`)."""
+        from lmisafe.model.sets import volume
+
+        if self.S_given or self.safe_faces is None:
+            return volume(self.S, self.s)
+        return self.safe_faces.volume()
+
     time: TimeModel = field(default_factory=TimeModel)
 
     @property

@@ -164,13 +164,12 @@ def _measures(cert: dict[str, Any]) -> tuple[dict[str, float | None], bool]:
     whether it is an estimate."""
     import numpy as np
 
-    from lmisafe.checking.certificate import safe_volume
     from lmisafe.model.hull_sets import hull_volume_estimate, intersection_volume_estimate
 
     bar = cert["barrier"]
     if "P" in bar:
         return dict(Certificate.of(cert).barrier_measures()), False
-    vol_S = safe_volume(Certificate.of(cert).embedded_problem())
+    vol_S = Certificate.of(cert).embedded_problem().safe_volume()
     if "W_pieces" in bar:
         Ws = [np.asarray(W, dtype=float) for W in bar["W_pieces"]]
         if Ws[0].ndim != 2:  # hull-vertex: B(alpha) varies, no one set to measure here

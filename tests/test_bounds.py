@@ -233,3 +233,34 @@ def test_discrete_time_gain_bound(tmp_path):
     assert [p["rtol"] for p in b.witness.peaks] == [None]  # the map, iterated exactly
     assert b.witness.peaks[0]["max_safe_level"] > 1 + SAFE_TOL
     assert float(b.witness.t_exit).is_integer()
+
+
+def test_plot_kernel_draws_the_outline_and_refuses_bad_files(ex1_cert, tmp_path):
+    """``plot --kernel BOUND.json``: the kernel's outline (any_controller.outline) drawn
+    beside the certificate; a bound document without one, or of a problem that is not
+    two-dimensional, is exit 2 naming the field."""
+    th = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    doc = {
+        "gain": None,
+        "any_controller": {
+            "h": 0.7834,
+            "grids": [{"points": 101}, {"points": 201}],
+            "outline": (0.9 * np.stack([np.cos(th), np.sin(th)], axis=1)).tolist(),
+        },
+        "reasons": {},
+    }
+    good = tmp_path / "bound.json"
+    good.write_text(json.dumps(doc))
+    out = tmp_path / "k.png"
+    res = CliRunner().invoke(app, ["plot", str(ex1_cert), "--kernel", str(good), "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert out.stat().st_size > 0
+    from lmisafe.cli.bound_cmd import read_kernel
+
+    pts, label = read_kernel(good, 2)
+    assert pts.shape == (90, 2) and "201² grid" in label and "0.7834" in label
+    doc["any_controller"]["outline"] = None
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    res = CliRunner().invoke(app, ["plot", str(ex1_cert), "--kernel", str(bad), "-o", str(out)])
+    assert res.exit_code == 2 and "any_controller.outline" in res.output

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -34,6 +35,11 @@ def test_example1_coarse_grids_approach_the_limit_from_below():
     assert res.resolution == pytest.approx([2.1 / 50, 2.1 / 50])
     assert res.difference == pytest.approx(h51 - h31)
     assert "game's value" in res.hamiltonian  # one vertex: exact Hamiltonian
+    # the kernel's outline (plot --kernel): inside S, around I(h_any), on every ray
+    pts = np.asarray(res.outline)
+    assert pts.shape == (360, 2)
+    r = np.linalg.norm(pts, axis=1)
+    assert r.max() <= 1.0 + 1e-6 and r.min() >= np.sqrt(h51) * (1 - 2e-2)
 
 
 @pytest.mark.slow

@@ -564,6 +564,14 @@ def plot(
         Path | None,
         typer.Option("--witness", help="Also draw a witness of `lmisafe bound`, replayed."),
     ] = None,
+    kernel: Annotated[
+        Path | None,
+        typer.Option(
+            "--kernel",
+            help="Also draw the viability kernel of `lmisafe bound --any-controller --json` "
+            "(two states).",
+        ),
+    ] = None,
     quiet: QuietOpt = False,
 ) -> None:
     """Draw I, S, each certificate's barrier B, the slab D_u and trajectories (Figures 1-5).
@@ -584,6 +592,11 @@ def plot(
             wprob, w = read_witness(witness)
             rep = replay(wprob, w.K, w.x0, alpha=w.alpha, switching=w.switching, t_final=w.t_final)
             drawn = (rep.x, f"witness: leaves S from ∂I(h = {w.h:.4g})")
+        outline = None
+        if kernel is not None:
+            from lmisafe.cli.bound_cmd import read_kernel
+
+            outline = read_kernel(kernel, loops[0].problem.n_x)
         plot_certificates(
             loops,
             out,
@@ -595,6 +608,7 @@ def plot(
             zoom=zoom,
             aspect=aspect,
             witness=drawn,
+            kernel=outline,
         )
         if not quiet:
             err.print(f"figure written to {out}")

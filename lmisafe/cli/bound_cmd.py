@@ -7,6 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from lmisafe.errors import InputError
 
 __all__ = ["compute_bracket", "format_bracket", "parse_grids", "read_witness", "run_bound"]
@@ -86,13 +88,47 @@ def read_witness(path: Path) -> Any:
     """A witness file (``bound --witness``): its problem and the witness."""
     from lmisafe.studies.bounds import witness_from_dict
 
+    return witness_from_dict(_read_json(path), str(path))
+
+
+def _read_json(path: Path) -> Any:
     try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+        return json.loads(Path(path).read_text(encoding="utf-8"))
     except OSError as e:
         raise InputError("", source=str(path), expected="a readable file", found=str(e)) from None
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
         raise InputError("", source=str(path), expected="JSON", found=str(e)) from None
-    return witness_from_dict(doc, str(path))
+
+
+def read_kernel(path: Path, n_x: int) -> tuple[np.ndarray, str]:
+    """The viability kernel's outline in a ``bound --any-controller --json`` document, with
+    its legend label (InputError naming the field otherwise, exit 2)."""
+    doc = _read_json(path)
+    anyc = doc.get("any_controller") if isinstance(doc, dict) else None
+    outline = anyc.get("outline") if isinstance(anyc, dict) else None
+    if n_x != 2 or not isinstance(anyc, dict) or not isinstance(outline, list) or len(outline) < 3:
+        raise InputError(
+            "",
+            source=str(path),
+            field="any_controller.outline",
+            expected="the kernel's outline of a two-state problem (lmisafe bound CERT "
+            "--any-controller --json)",
+            found="none" if outline is None else f"{n_x} states",
+        )
+    pts = np.asarray(outline, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or not np.all(np.isfinite(pts)):
+        raise InputError(
+            "",
+            source=str(path),
+            field="any_controller.outline",
+            expected="a list of finite [x1, x2] points",
+            found=f"an array of shape {pts.shape}",
+        )
+    g = anyc.get("grids") or [{}]
+    per_axis = g[-1].get("points", "?") if isinstance(g[-1], dict) else "?"
+    h = anyc.get("h")
+    hs = f"h ≈ {h:.4g}, " if isinstance(h, int | float) else ""
+    return pts, f"viability kernel (any controller, {hs}{per_axis}² grid)"
 
 
 def format_bracket(doc: dict[str, Any]) -> str:

@@ -220,6 +220,7 @@ def plot_certificates(
     zoom: str = "auto",
     aspect: str = "auto",
     witness: tuple[np.ndarray, str] | None = None,
+    kernel: tuple[np.ndarray, str] | None = None,
 ) -> dict[str, Any]:
     """Draw the sets of one or more certificates (and trajectories) into ``out``.
 
@@ -241,6 +242,9 @@ def plot_certificates(
     witness : (ndarray, str), optional
         A replayed witness of ``lmisafe bound`` (its states, len(t) x n_x) and its label:
         drawn with its start on ∂I(h_up) (``plot --witness``).
+    kernel : (ndarray, str), optional
+        The viability kernel's outline (points x 2, two states) of ``bound --any-controller``
+        and its label (``plot --kernel``): the largest set any controller keeps in S.
     aspect : {"auto", "equal", "free"}
         ``equal`` (the paper's figures: circles look round), ``free`` (each axis fills the
         figure: projections on coordinates of very different scales, which ``equal`` draws
@@ -435,6 +439,12 @@ def plot_certificates(
                 )
                 ax.plot(xy[0, 0], xy[0, 1], "o", color="tab:red", ms=2.5)
 
+    if kernel is not None:
+        kx = np.vstack([kernel[0], kernel[0][:1]])
+        extent.append(kx)
+        ax.fill(kx[:, 0], kx[:, 1], color="tab:olive", alpha=0.15, lw=0)
+        ax.plot(kx[:, 0], kx[:, 1], color="tab:olive", lw=1.4, label=kernel[1])
+
     if witness is not None:
         wx = witness[0][:, [i0, j0]]
         wx = wx[np.isfinite(wx).all(axis=1)]
@@ -486,8 +496,8 @@ def plot_certificates(
                 first = False
 
     for k, lp in enumerate(loops):
-        if lp.problem.u_max is None:
-            continue
+        if lp.problem.u_max is None or lp.law is not None:
+            continue  # a composite law has no linear region of its own (it follows gamma*)
         tag = f" [{_label_method(lp)}]" if multi else ""
         colour = COLORS[k % len(COLORS)] if multi else "tab:gray"
         if lp.G is not None:

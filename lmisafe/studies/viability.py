@@ -62,6 +62,8 @@ MAX_HORIZON = 60.0
 #: Rays on which h is read, and points per ray.
 RAYS = 720
 RAY_POINTS = 2001
+#: Rays of the kernel's outline (two states), and points per ray.
+OUTLINE_RAYS = 360
 #: The box is the one enclosing S, this much wider.
 PAD = 0.05
 
@@ -89,6 +91,9 @@ class ViabilityResult:
     resolution: list[float]
     grids: list[GridResult] = field(default_factory=list)
     hamiltonian: str = ""
+    #: Two states: the kernel's boundary on the finest grid, OUTLINE_RAYS points (x1, x2)
+    #: by angle (each ray's first zero of the value function inside S), for ``plot --kernel``.
+    outline: list[list[float]] | None = None
 
     @property
     def difference(self) -> float:
@@ -112,6 +117,7 @@ class ViabilityResult:
             "hamiltonian": self.hamiltonian,
             "note": self.note,
             "method": "hj-reachability (JAX), backward reachable tube, float32",
+            "outline": self.outline,
         }
 
 
@@ -251,12 +257,35 @@ def any_controller_bound(prob: Problem, grids: tuple[int, ...] = (101, 201)) -> 
             h_prev = h
         spacing = [float(s) for s in (hi - lo) / (points - 1)]
         out.append(GridResult(points, spacing, h, -t, settled, time.perf_counter() - t0))
+    outline = None
+    if n == 2:  # the finest grid's kernel, by angle, up to S's boundary on each ray
+        ang = np.linspace(0.0, 2 * math.pi, OUTLINE_RAYS, endpoint=False)
+        D = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        reach = 1.0 / np.sqrt(safety_levels(prob, D))  # S's radius along each direction
+        s = np.linspace(0.0, 1.0, RAY_POINTS)
+        pts = D[:, None, :] * (reach[:, None, None] * s[None, :, None])
+        Vr = np.asarray(interp(V, jnp.asarray(pts, dtype=jnp.float32)))
+        outline = [(D[k] * reach[k] * _first_zero(Vr[k], s)).tolist() for k in range(OUTLINE_RAYS)]
     ham = (
         "Hamiltonian max_u min_α (the game's value: B common to every vertex)"
         if common_B
         else "Hamiltonian min_i max_u (the controller also knows α: an upper bound)"
     )
-    return ViabilityResult(h=out[-1].h, resolution=out[-1].spacing, grids=out, hamiltonian=ham)
+    return ViabilityResult(
+        h=out[-1].h, resolution=out[-1].spacing, grids=out, hamiltonian=ham, outline=outline
+    )
+
+
+def _first_zero(v: np.ndarray, s: np.ndarray) -> float:
+    """The first s at which v (samples along a ray) turns negative, interpolated; the
+    ray's end if it never does."""
+    bad = np.flatnonzero(v < 0)
+    if not len(bad):
+        return float(s[-1])
+    j = int(bad[0])
+    if j == 0:
+        return 0.0
+    return float(s[j - 1] + (s[j] - s[j - 1]) * v[j - 1] / (v[j - 1] - v[j]))
 
 
 def _h_on_rays(V: np.ndarray, r: np.ndarray, h_geo: float) -> float:

@@ -120,5 +120,12 @@ figures: $(STAMP)
 	  --title "Fig. 4 - Example 2 (8 vertices): B (Theorem 4, feasibility) vs B_Opt (OP2)"
 	$(BIN)/lmisafe plot $(FIGTMP)/ex2-opt.json -o $(FIG)/fig5-example2.png --trajectories 20 \
 	  --title "Fig. 5 - Example 2, OP2: 20 trajectories from the boundary of B (random α)"
+	$(BIN)/lmisafe design problems/example1.yaml -q --objective max-h --out $(FIGTMP)/ex1-maxh.json
+	$(BIN)/lmisafe design problems/example1-composite.yaml -q --out $(FIGTMP)/ex1-composite.json
+	$(BIN)/lmisafe bound $(FIGTMP)/ex1-maxh.json --any-controller --json \
+	  --witness $(FIGTMP)/ex1-maxh.witness > $(FIGTMP)/ex1-maxh.bound
+	$(BIN)/lmisafe plot $(FIGTMP)/ex1-maxh.json $(FIGTMP)/ex1-composite.json -o $(FIG)/bounds-example1-kernel.png \
+	  --kernel $(FIGTMP)/ex1-maxh.bound --witness $(FIGTMP)/ex1-maxh.witness \
+	  --title "Example 1: Theorem 4 (h = 0.6924), hull-composite (0.7668), the kernel (0.7834)"
 	for c in $(FIGTMP)/*.json; do $(BIN)/lmisafe simulate $$c -q || exit 1; done
 	rm -rf $(FIGTMP)

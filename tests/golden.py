@@ -47,7 +47,7 @@ def record() -> dict[str, Any]:
                 entry["method"] = c["method"]
                 entry["P"] = c["barrier"].get("P")
                 entry["p"] = c["barrier"].get("p")
-                entry["K"] = c["controller"]["K"]
+                entry["K"] = c["controller"].get("K", c["controller"].get("F_pieces"))
                 entry["h"] = c["problem"]["initial"]["h"]
                 entry["check"] = _report(lmisafe.verify_certificate(c))
             out["designs"][key] = entry

@@ -115,7 +115,8 @@ def _bundled_with_max_h(problems_dir) -> list[lmisafe.Problem]:
     for f in sorted(problems_dir.glob("*.yaml")):
         pr = lmisafe.load_problem(f)
         m = get_method(pr.method)
-        if "exact" in m.formulations and "max-h" in m.objectives:
+        # a scalar search (hull-composite's multipliers) is no single SDP: not this test's
+        if "exact" in m.formulations and "max-h" in m.objectives and not m.scalar_search:
             out.append(pr)
     return out
 

@@ -287,12 +287,12 @@ def test_explain_gives_the_factor_on_each_box_limit():
 def test_compare_measures_a_safe_set_of_faces_only() -> None:
     """A safe set given by a box alone has the box's volume (the product of 2 b_k): compare's
     volume ratio reads against it (it failed with 'problem.safe.S: missing' before)."""
-    from lmisafe.checking.certificate import Certificate, safe_volume
+    from lmisafe.checking.certificate import Certificate
 
     ov = [*EX1, "design.objective=max-h", "design.formulation=exact"]
     prob = lmisafe.load_problem("problems/example1.yaml", ov)
     assert not prob.S_given
-    assert safe_volume(prob) == pytest.approx(4.0, rel=1e-12)  # |x1|, |x2| <= 1
+    assert prob.safe_volume() == pytest.approx(4.0, rel=1e-12)  # |x1|, |x2| <= 1
     res = lmisafe.design(prob)
     assert res.feasible and res.certificate is not None
     ratio = Certificate.of(res.certificate).barrier_measures()["volume_ratio"]

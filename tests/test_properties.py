@@ -676,3 +676,21 @@ def test_zero_barrier_level_rejected_in_both_modes(example1_cert):
     cert = copy.deepcopy(example1_cert)
     cert["barrier"]["p"] = 0
     assert _rejected(cert) and _rejected(cert, exact=True)
+
+
+def test_gain_radius_float_pass_is_proved_exactly_on_a_badly_scaled_condition(certs):
+    """Regression (found by the property above): nominal.yaml's corollary5 certificate with
+    K moved by 1e-3 (seed 4): the float radius check of (29) passed on the equilibrated
+    enclosure while the exact radius condition (Gershgorin on the unscaled matrix) was
+    violated.  The exact condition is now stated on the equilibrated matrix, with the
+    Frobenius (Weyl) form where it is better: both modes agree."""
+    cert = copy.deepcopy(certs[2])
+    assert cert["method"] == "corollary5"
+    K = np.asarray(cert["controller"]["K"], dtype=float)
+    cert["controller"]["K"] = (
+        K + np.random.default_rng(4).standard_normal(K.shape) * 1e-3
+    ).tolist()
+    assert _contradictions(cert) == []
+    e = verify_certificate(cert, exact=True)
+    radius = [r for r in e.results if "for every |dK_ij| <= r" in r.name]
+    assert radius and all(r.status == "proved" for r in radius)

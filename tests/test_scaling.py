@@ -99,7 +99,7 @@ def _data(name: str, *overrides: str) -> dict[str, Any]:
 def test_every_declared_rule_round_trips() -> None:
     rng = np.random.default_rng(1)
     n, nu, N = 3, 2, 2
-    dims = {"nx": n, "nu": nu, "N": N, "ny": 1}
+    dims = {"nx": n, "nu": nu, "N": N, "ny": 1, "J": 2}
     sc = _random_scaling(rng, n, nu)
     seen = 0
     for method in all_methods():

@@ -25,9 +25,12 @@ positive semidefinite (Gershgorin).  Therefore
 
     M_c(K) - r D_c  >  0   (resp. >= 0)   implies   M_c(K + dK) = (M_c(K) - r D_c) + (r D_c + E) > 0
 
-(resp. >= 0) for every such dK.  ``verify --exact`` checks the *radius condition*
-M_c(K) - r D_c for every condition that depends on K, building L_c,ij from the stored numbers
-in exact rationals.
+(resp. >= 0) for every such dK.  Equally, ||E||_2 <= ||E||_F <= r ||N_c||_F, so
+M_c(K) - r n_F I > 0 with n_F >= ||N_c||_F implies the same (Weyl).  ``verify --exact``
+checks one of these *radius conditions* for every condition that depends on K, building
+L_c,ij from the stored numbers in exact rationals: the one with the larger smallest
+eigenvalue in float (either is sound; the second is the float check's own criterion, so a
+float ``pass`` is not contradicted by the exact check).
 
 Float check.  The float verifier's numbers are :class:`~lmisafe.linalg.Bounded`: a value and a
 rigorous bound on the distance of the exact number to it, and every operation's bound holds
@@ -113,8 +116,8 @@ def _dependence(conditions: Conditions, values: Mapping[str, Any]) -> dict[str, 
 def _sensitivities(
     conditions: Conditions, values: Mapping[str, Any], names: Mapping[str, np.ndarray]
 ) -> tuple[dict[str, Condition], dict[str, np.ndarray]]:
-    """(the conditions at K by name, the row sums of N_c = sum_ij |L_c,ij|) in the values'
-    own arithmetic, for the conditions in ``names`` (entries outside their mask are 0)."""
+    """(the conditions at K by name, N_c = sum_ij |L_c,ij|) in the values' own arithmetic,
+    for the conditions in ``names`` (entries outside their mask are 0)."""
     v = _without_given(values)
     K = v["K"]
     base = {c.name: c for c in conditions(v) if c.name in names}
@@ -132,15 +135,15 @@ def _sensitivities(
                     raise ValueError(f"{c.name}: its size depends on K")
                 mask = names[c.name]
                 n = M0.shape[0]
-                rows = sums.get(c.name)
-                if rows is None:
-                    rows = [0 * M0[0, 0]] * n
+                N = sums.get(c.name)
+                if N is None:
+                    N = np.full((n, n), 0 * M0[0, 0], dtype=object)
                 for a in range(n):
                     for b in range(n):
                         if mask[a, b]:
-                            rows[a] = rows[a] + abs(c.matrix[a, b] - M0[a, b])
-                sums[c.name] = rows
-    return base, {k: np.array(r, dtype=object) for k, r in sums.items()}
+                            N[a, b] = N[a, b] + abs(c.matrix[a, b] - M0[a, b])
+                sums[c.name] = N
+    return base, sums
 
 
 def radius_conditions(conditions: Conditions, values: Mapping[str, Any], r: Any) -> list[Condition]:
@@ -152,13 +155,67 @@ def radius_conditions(conditions: Conditions, values: Mapping[str, Any], r: Any)
     base, sums = _sensitivities(conditions, values, names)
     out = []
     for name, c in base.items():
+        N = sums.get(name)
         M = np.array(c.matrix, dtype=object, copy=True)
-        for a, s in enumerate(sums.get(name, [])):
-            M[a, a] = M[a, a] - r * s
+        if N is not None:
+            M = _radius_matrix(M, N, r)
         out.append(
             replace(c, name=f"{name} for every |dK_ij| <= r", equation=RADIUS_EQUATION, matrix=M)
         )
     return out
+
+
+def _radius_matrix(M: np.ndarray, N: np.ndarray, r: Any) -> np.ndarray:
+    """A sufficient radius condition for M + E, |E| <= r N entrywise, on the equilibrated
+    matrix: with D = diag(d), d_k ~ |M_kk|^-1/2 (any positive numbers: D (M + E) D > 0 iff
+    M + E > 0, and |D E D| <= r D N D), either DMD - r diag(row sums of DND) (Gershgorin:
+    the module docstring) or DMD - r n_F I with n_F >= ||DND||_F (||E||_2 <= ||E||_F, Weyl:
+    the float check's own criterion on the equilibrated matrix, so that a float ``pass`` is
+    proved exactly too).  Either implies the claim; the one with the larger smallest
+    eigenvalue in float64 is returned (an untrusted choice of which sound condition to
+    prove)."""
+    from fractions import Fraction
+
+    n = M.shape[0]
+    exact = any(isinstance(x, Fraction) for x in M.ravel())
+
+    def scale(k: int) -> Any:
+        try:
+            m = abs(float(M[k, k]))
+        except OverflowError:
+            m = math.inf
+        d = 1.0 / math.sqrt(m) if 0.0 < m < math.inf else 1.0
+        return Fraction(d) if exact else d
+
+    d = [scale(k) for k in range(n)]
+    Ms = np.array([[d[a] * M[a, b] * d[b] for b in range(n)] for a in range(n)], dtype=object)
+    Ns = np.array([[d[a] * N[a, b] * d[b] for b in range(n)] for a in range(n)], dtype=object)
+    gersh = np.array(Ms, dtype=object, copy=True)
+    for a in range(n):
+        gersh[a, a] = gersh[a, a] - r * sum(Ns[a, b] for b in range(n))
+    frob = np.array(Ms, dtype=object, copy=True)
+    nf = _sqrt_upper(sum(Ns[a, b] * Ns[a, b] for a in range(n) for b in range(n)))
+    for a in range(n):
+        frob[a, a] = frob[a, a] - r * nf
+    try:
+        lo = [float(np.linalg.eigvalsh(np.asarray(X, dtype=float)).min()) for X in (gersh, frob)]
+    except (np.linalg.LinAlgError, TypeError, ValueError, OverflowError):
+        return gersh
+    return frob if lo[1] > lo[0] else gersh
+
+
+def _sqrt_upper(x: Any) -> Any:
+    """A number >= sqrt(x) in x's arithmetic: for a Fraction p/q a rational, by integer
+    square roots, (isqrt(p q 4^k) + 1) / (q 2^k) with k = 64 (relative excess <= 2^-64 once
+    p q >= 1); a float64 value rounded up otherwise."""
+    from fractions import Fraction
+
+    if isinstance(x, Fraction):
+        if x <= 0:
+            return Fraction(0)
+        k = 64
+        return Fraction(math.isqrt(x.numerator * x.denominator * 4**k) + 1, x.denominator * 2**k)
+    return math.nextafter(math.sqrt(float(x)), math.inf) * (1 + 1e-15)
 
 
 def interval_conditions(
@@ -210,7 +267,8 @@ def largest_radius(conditions: Conditions, values: Mapping[str, Any]) -> float:
     rs = []
     for name, c in base.items():
         M = np.asarray(c.matrix, dtype=float)
-        d = np.asarray([float(x) for x in sums.get(name, [])], dtype=float)
+        N = sums.get(name)
+        d = np.zeros(M.shape[0]) if N is None else np.asarray(N, dtype=float).sum(axis=1)
         if not np.all(np.isfinite(M)) or not np.all(np.isfinite(d)):
             return 0.0
         rs.append(_largest_rc((M + M.T) / 2, d))

@@ -413,3 +413,14 @@ def test_an_undecided_probe_inside_a_trusted_bracket_is_a_result(ex1, monkeypatc
     # the undecided probe at an end of the range: no trusted bracket, exit 3
     b = bisect(ex1, "initial.h", 0.5, 0.694, 1e-5)
     assert not b.trusted and b.return_code == 3, b.message
+
+
+def test_sweeping_h_under_max_h_is_refused():
+    """A max-h problem maximizes initial.h itself, so a sweep of initial.h would report the
+    largest h at every point and call h = 0.8 'feasible' on Example 1 (certified 0.6926):
+    exit 2 naming design.objective; with feasibility the verdicts are per point."""
+    args = ["sweep", "problems/example1.yaml", "--param", "initial.h", "--values", "0.8"]
+    out = CliRunner().invoke(app, [*args, "--set", "design.objective=max-h"])
+    assert out.exit_code == 2 and "design.objective" in out.output, out.output
+    out = CliRunner().invoke(app, [*args, "--set", "design.objective=feasibility"])
+    assert "0.8,infeasible" in out.output, out.output

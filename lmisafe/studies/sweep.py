@@ -560,6 +560,18 @@ class Sweeper:
         built at ``other`` (see the module docstring); set the monotonicity."""
         from lmisafe.studies.pipeline import build_formulation, scaling_of
 
+        if self.param == "initial.h" and first.design.objective == "max-h":
+            # each point would report the largest h, not a verdict at the swept h
+            raise InputError(
+                "",
+                source=self.source,
+                field="design.objective",
+                expected="an objective that takes initial.h as given (feasibility, "
+                "max-trace or max-logdet) to sweep initial.h: add --set "
+                "design.objective=feasibility",
+                found="max-h, which maximizes initial.h itself (lmisafe design gives the "
+                "largest certified h)",
+            )
         self.form = build_formulation(first)
         self.monotone, self.monotone_reason = monotonicity(self.param, first)
         if other is not None and other.method != first.method:

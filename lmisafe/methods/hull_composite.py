@@ -229,6 +229,8 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
 def formulate(problem: Problem) -> Formulation:
     """The LMIs in cvxpy at Lambda = LAMBDA_START off the diagonal (a Parameter), objective
     from ``design.objective``; max-h and max-logdet search Lambda (module docstring)."""
+    import warnings
+
     import cvxpy as cp
 
     from lmisafe.methods.formulation import (
@@ -333,7 +335,9 @@ def formulate(problem: Problem) -> Formulation:
         for _round in range(ALTERNATIONS):
             for W, Wk in zip(Wp, Ws, strict=True):
                 W.value = sym_value(Wk.value)
-            usable, _status = aux(step, pr.solver.name)
+            with warnings.catch_warnings():  # an inaccurate step is judged by best_on_grid
+                warnings.simplefilter("ignore", UserWarning)
+                usable, _status = aux(step, pr.solver.name)
             if not usable or Lv.value is None:
                 return
             point = (np.clip(np.asarray(Lv.value, dtype=float), 0.0, None) * off,)

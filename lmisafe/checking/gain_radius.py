@@ -26,11 +26,12 @@ positive semidefinite (Gershgorin).  Therefore
     M_c(K) - r D_c  >  0   (resp. >= 0)   implies   M_c(K + dK) = (M_c(K) - r D_c) + (r D_c + E) > 0
 
 (resp. >= 0) for every such dK.  Equally, ||E||_2 <= ||E||_F <= r ||N_c||_F, so
-M_c(K) - r n_F I > 0 with n_F >= ||N_c||_F implies the same (Weyl).  ``verify --exact``
-checks one of these *radius conditions* for every condition that depends on K, building
-L_c,ij from the stored numbers in exact rationals: the one with the larger smallest
-eigenvalue in float (either is sound; the second is the float check's own criterion, so a
-float ``pass`` is not contradicted by the exact check).
+M_c(K) - r n_F I > 0 with n_F >= ||N_c||_F implies the same (Weyl); and both may be stated on the
+equilibrated D M_c D, D diagonal > 0 (a congruence).  ``verify --exact`` checks these
+*radius conditions* for every condition that depends on K, building L_c,ij from the stored
+numbers in exact rationals, and accepts the condition when one of the four is proved (the
+Weyl forms are the float check's own criterion, so a float ``pass`` is not contradicted by
+the exact check).
 
 Float check.  The float verifier's numbers are :class:`~lmisafe.linalg.Bounded`: a value and a
 rigorous bound on the distance of the exact number to it, and every operation's bound holds
@@ -158,22 +159,23 @@ def radius_conditions(conditions: Conditions, values: Mapping[str, Any], r: Any)
         N = sums.get(name)
         M = np.array(c.matrix, dtype=object, copy=True)
         if N is not None:
-            M = _radius_matrix(M, N, r)
+            M = _radius_matrix(M, N, r, c.strict)
         out.append(
             replace(c, name=f"{name} for every |dK_ij| <= r", equation=RADIUS_EQUATION, matrix=M)
         )
     return out
 
 
-def _radius_matrix(M: np.ndarray, N: np.ndarray, r: Any) -> np.ndarray:
-    """A sufficient radius condition for M + E, |E| <= r N entrywise, on the equilibrated
-    matrix: with D = diag(d), d_k ~ |M_kk|^-1/2 (any positive numbers: D (M + E) D > 0 iff
-    M + E > 0, and |D E D| <= r D N D), either DMD - r diag(row sums of DND) (Gershgorin:
-    the module docstring) or DMD - r n_F I with n_F >= ||DND||_F (||E||_2 <= ||E||_F, Weyl:
-    the float check's own criterion on the equilibrated matrix, so that a float ``pass`` is
-    proved exactly too).  Either implies the claim; the one with the larger smallest
-    eigenvalue in float64 is returned (an untrusted choice of which sound condition to
-    prove)."""
+def _radius_matrix(M: np.ndarray, N: np.ndarray, r: Any, strict: bool = True) -> np.ndarray:
+    """A sufficient radius condition for M + E, |E| <= r N entrywise.  Four candidates,
+    each implying the claim: M - r diag(row sums of N) (Gershgorin: the module docstring)
+    and M - r n_F I with n_F >= ||N||_F (||E||_2 <= ||E||_F <= r ||N||_F, Weyl: the float
+    check's own criterion), each on M itself and on the equilibrated D M D (D = diag(d),
+    d_k ~ |M_kk|^-1/2: D (M + E) D > 0 iff M + E > 0, and |D E D| <= r D N D), so that a
+    float ``pass`` (decided on M or on its equilibration) is proved exactly too.  In exact
+    arithmetic the first candidate proved (in the order of their smallest eigenvalue
+    relative to the diagonal, float64) is returned, else the best of that order (any one
+    proved proves the claim)."""
     from fractions import Fraction
 
     n = M.shape[0]
@@ -190,18 +192,33 @@ def _radius_matrix(M: np.ndarray, N: np.ndarray, r: Any) -> np.ndarray:
     d = [scale(k) for k in range(n)]
     Ms = np.array([[d[a] * M[a, b] * d[b] for b in range(n)] for a in range(n)], dtype=object)
     Ns = np.array([[d[a] * N[a, b] * d[b] for b in range(n)] for a in range(n)], dtype=object)
-    gersh = np.array(Ms, dtype=object, copy=True)
-    for a in range(n):
-        gersh[a, a] = gersh[a, a] - r * sum(Ns[a, b] for b in range(n))
-    frob = np.array(Ms, dtype=object, copy=True)
-    nf = _sqrt_upper(sum(Ns[a, b] * Ns[a, b] for a in range(n) for b in range(n)))
-    for a in range(n):
-        frob[a, a] = frob[a, a] - r * nf
-    try:
-        lo = [float(np.linalg.eigvalsh(np.asarray(X, dtype=float)).min()) for X in (gersh, frob)]
-    except (np.linalg.LinAlgError, TypeError, ValueError, OverflowError):
-        return gersh
-    return frob if lo[1] > lo[0] else gersh
+    candidates = []
+    for X, Y in ((M, N), (Ms, Ns)):
+        gersh = np.array(X, dtype=object, copy=True)
+        frob = np.array(X, dtype=object, copy=True)
+        nf = _sqrt_upper(sum(Y[a, b] * Y[a, b] for a in range(n) for b in range(n)))
+        for a in range(n):
+            gersh[a, a] = gersh[a, a] - r * sum(Y[a, b] for b in range(n))
+            frob[a, a] = frob[a, a] - r * nf
+        candidates += [gersh, frob]
+
+    def relative(X: np.ndarray) -> float:
+        try:
+            Xf = np.asarray(X, dtype=float)
+            top = float(np.abs(np.diag(Xf)).max())
+            lam = float(np.linalg.eigvalsh(Xf).min())
+        except (np.linalg.LinAlgError, TypeError, ValueError, OverflowError):
+            return -math.inf
+        return lam / top if top > 0 and math.isfinite(lam) else -math.inf
+
+    ranked = sorted(candidates, key=relative, reverse=True)
+    if exact:
+        from lmisafe.linalg import exact_pd, exact_psd
+
+        for X in ranked:
+            if (exact_pd if strict else exact_psd)(X)[0]:
+                return X
+    return ranked[0]
 
 
 def _sqrt_upper(x: Any) -> Any:

@@ -204,3 +204,30 @@ def test_cartpole_box_design_report_on_a_faces_only_safe_set():
     assert "hull volume / vol(S)" in out.output
     h = float(out.output.split("initial level h = ")[1].split()[0])
     assert h == pytest.approx(4.3847, rel=2e-3)
+
+
+def test_review_fixes_diagonal_multiplier_stray_keys_and_export(ex1, tmp_path):
+    """From the adversarial review: a nonzero lambda_kk (unused by the LMIs) is malformed;
+    a stray controller.K is neither checked nor exported (LaTeX prints the F_k and Lambda);
+    a stray barrier.P does not displace the pieces in simulate."""
+    from lmisafe.checking.certificate import certificate_to_json
+    from lmisafe.checking.export import to_latex
+
+    bad = copy.deepcopy(ex1)
+    lam = np.asarray(bad["multipliers"]["lambda"])
+    lam[0, 0] = -100.0
+    bad["multipliers"]["lambda"] = lam.tolist()
+    rep = lmisafe.verify_certificate(bad)
+    assert not rep.valid and any(r.name == "lambda_kk = 0" for r in rep.results)
+    stray = copy.deepcopy(ex1)
+    stray["controller"]["K"] = [[1.0, 2.0], [3.0, 4.0]]
+    stray["barrier"]["P"] = np.eye(2).tolist()
+    assert lmisafe.verify_certificate(stray).valid  # neither is read
+    tex = to_latex(stray)
+    assert "F_{4}" in tex and "\\Lambda" in tex and "K =" not in tex
+    loop = closed_loop_from_certificate(stray)
+    assert loop.law is not None and loop.W_pieces is not None and loop.P is None
+    path = tmp_path / "stray.json"
+    path.write_text(certificate_to_json(stray))
+    out = CliRunner().invoke(app, ["simulate", str(path), "--samples", "1", "--t-final", "2"])
+    assert out.exit_code == 0, out.output

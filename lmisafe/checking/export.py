@@ -163,7 +163,10 @@ def to_latex(cert: Mapping[str, Any], digits: int = 4) -> str:
     ctl = cert.get("controller") or {}
     bar = cert.get("barrier") or {}
     mult = cert.get("multipliers") or {}
-    if "K" in ctl:  # a given gain is data: printed as it is (rounded_certificate keeps it)
+    composite = "F_pieces" in ctl  # hull-composite: the law's gains, no K (a stray one
+    for k, Fk in enumerate(ctl.get("F_pieces") or []):  # is not checked, not printed)
+        eq(f"F_{{{k + 1}}}", Fk)
+    if "K" in ctl and not composite:  # a given gain is data: printed as it is
         given = _given_gain(cert)
         lines.append(f"\\[ K = {latex_matrix(ctl['K'], 0 if given else digits)} \\]")
     for name, value in loop_matrices(cert).items():
@@ -188,6 +191,8 @@ def to_latex(cert: Mapping[str, Any], digits: int = 4) -> str:
     for k, Wk in enumerate(bar.get("W_pieces") or []):
         if np.asarray(Wk).ndim == 2:  # a hull's pieces (per vertex: in the .mat file only)
             eq(f"W_{{{k + 1}}}", Wk)
+    if composite and "lambda" in mult:  # the per-pair multipliers lambda_kj
+        eq("\\Lambda", mult["lambda"])
     for i, Gi in enumerate(mult.get("G_vertices") or []):
         eq(f"G_{{{i + 1}}}", Gi)
     if "T" in mult:

@@ -76,9 +76,10 @@ Per-pair multipliers are what matters: on Example 1 with J = 4 one scalar lambda
 0.7227 and the alternation 0.7668 (``bench/bench_composite.py``).  An "infeasible" of this
 method speaks of the first program only.
 
-Verification (no solver number trusted): lambda_kj >= 0 (k != j), p = 1, Y_s diagonal > 0,
-W_k symmetric and > 0, (C_ki) and (U_kil) with Y_k = F_k W_k, I ⊆ E(W_1^-1, 1) and
-E(W_k^-1, 1) ⊆ S.  ``barrier.P_pieces`` = W_k^-1 is information for simulate and plot.
+Verification (no solver number trusted): lambda_kj >= 0 (k != j), lambda_kk = 0, p = 1,
+Y_s diagonal > 0, W_k symmetric and > 0, (C_ki) and (U_kil) with Y_k = F_k W_k,
+I ⊆ E(W_1^-1, 1) and E(W_k^-1, 1) ⊆ S.  ``barrier.P_pieces`` = W_k^-1 is information for
+simulate and plot.
 
 What a controller implements: at each x, gamma*(x) (a convex program on the simplex, J
 unknowns: :func:`lmisafe.model.hull_sets.hull_gauge`), then u = sat(F(gamma*) x).
@@ -182,15 +183,20 @@ def region_conditions(
     return out
 
 
-def _multiplier_condition(lam: np.ndarray) -> Condition:
-    """lambda_kj >= 0 for k != j: the diagonal matrix of those entries is >= 0."""
+def _multiplier_conditions(lam: np.ndarray) -> list[Condition]:
+    """lambda_kj >= 0 for k != j (the diagonal matrix of those entries is >= 0), and
+    lambda_kk = 0: unused by the LMIs (W_k - W_k = 0), so a nonzero one is malformed."""
     J = lam.shape[0]
     off = [lam[k, j] for k in range(J) for j in range(J) if k != j]
     one = 1 + 0 * lam[0, 0]
     M = np.diag(off) if off else scalar(one)
     if is_exact(lam):
         M = M.astype(object)
-    return Condition("lambda_kj >= 0", "H", "lmi", M, strict=False)
+    worst = max((abs(lam[k, k]) for k in range(J)), default=0 * one)
+    return [
+        Condition("lambda_kj >= 0", "H", "lmi", M, strict=False),
+        Condition("lambda_kk = 0", "H", "structure", scalar(-worst if worst else one)),
+    ]
 
 
 def conditions(v: Mapping[str, Any]) -> list[Condition]:
@@ -206,7 +212,7 @@ def conditions(v: Mapping[str, Any]) -> list[Condition]:
     u = v["u_max"]
     one = 1 + 0 * Ys[0, 0]
     out = [
-        _multiplier_condition(np.asarray(lam)),
+        *_multiplier_conditions(np.asarray(lam)),
         Condition("p = 1", "12", "scalar", scalar(one if _is_one(p) else -one)),
         diagonal_condition(Ys),
         Condition("Y > 0", "9", "lmi", sym(Ys)),

@@ -55,8 +55,12 @@ def hull_gauge(
     away from the optimum).  It stops at the optimality conditions, max_k q_k - V <=
     GAUGE_TOL V, or when V stops decreasing: the gap max_k q_k - V bounds the error of V
     (V >= 2 xi'x - max_k q_k by duality), at most 1.6e-9 relative on 3000 random points
-    of Example 1's four pieces.  About 0.2 ms cold and 0.05 ms warm there (SLSQP: 2.2 ms);
-    never worse than the best single piece (not a proof: the tests and plots use it)."""
+    of Example 1's four pieces.  Where the gap is still above GAUGE_FALLBACK_GAP (the
+    support has more pieces than n_x, where the Newton system is singular and progress
+    slow: 0.2-1.6 % of random points for n_x >= 3, J >= 6 in a review), SLSQP continues
+    from that point.  About 0.2 ms cold and 0.05 ms warm on Example 1 (SLSQP alone:
+    2.2 ms); never worse than the best single piece (not a proof: the tests and plots use
+    it, and the controller's law: :mod:`lmisafe.model.composite`)."""
     x = np.asarray(x, dtype=float)
     J = len(Ws)
     if J == 1 or not np.any(x):
@@ -99,7 +103,39 @@ def hull_gauge(
         if step is None:
             break
         g, Q, xi, V = step
+    v = W @ xi
+    if (v @ xi).max() - V > GAUGE_FALLBACK_GAP * V:  # not converged (a support larger than
+        # n_x makes the Newton system singular): SLSQP from here, keeping the better point
+        V, g = _slsqp_gauge(x, W, g, V)
     return V, g
+
+
+def _slsqp_gauge(
+    x: np.ndarray, W: np.ndarray, g0: np.ndarray, V0: float
+) -> tuple[float, np.ndarray]:
+    """SLSQP on the simplex from ``g0`` (the fallback of :func:`hull_gauge`), with the exact
+    gradient -xi'W_k xi; the better of its point and ``g0``."""
+    from scipy.optimize import minimize
+
+    J = len(W)
+
+    def f(g: np.ndarray) -> tuple[float, np.ndarray]:
+        xi = np.linalg.solve(np.tensordot(g, W, 1), x)
+        return float(x @ xi), -np.einsum("i,kij,j->k", xi, W, xi)
+
+    res = minimize(
+        f,
+        g0,
+        jac=True,
+        method="SLSQP",
+        bounds=[(0.0, 1.0)] * J,
+        constraints=[{"type": "eq", "fun": lambda g: np.sum(g) - 1.0, "jac": lambda g: np.ones(J)}],
+        options={"ftol": 1e-15, "maxiter": 500},
+    )
+    g = np.clip(res.x, 0.0, None)
+    g = g / g.sum()
+    V = f(g)[0]
+    return (V, g) if V < V0 else (V0, g0)
 
 
 def _newton_direction(
@@ -126,9 +162,11 @@ def _newton_direction(
     return d
 
 
-#: :func:`hull_gauge`'s optimality tolerance (relative) and its iterations at most.
+#: :func:`hull_gauge`'s optimality tolerance (relative) and its iterations at most; above
+#: this relative gap at the end, SLSQP continues from the Newton method's point.
 GAUGE_TOL = 1e-13
 GAUGE_ITERATIONS = 60
+GAUGE_FALLBACK_GAP = 1e-8
 
 
 def hull_boundary_points(

@@ -52,7 +52,7 @@ from lmisafe.model.problem import Problem
 from lmisafe.status import Status
 from lmisafe.studies.bisection import find_boundary
 from lmisafe.studies.simulate import SAFE_TOL, safety_levels
-from lmisafe.studies.trajectories import integrate, iterate
+from lmisafe.studies.trajectories import LAW_ATOL, LAW_RTOL, integrate, iterate
 
 __all__ = [
     "TOLERANCES",
@@ -343,7 +343,14 @@ def replay(
                 if t <= k:
                     a = ak
             systems.append(_system(prob, a))
-        assert isinstance(K, np.ndarray)  # hull-composite is continuous-time only
+        if not isinstance(K, np.ndarray):  # hull-composite is continuous-time only
+            raise InputError(
+                "",
+                source=prob.source,
+                field="time.kind",
+                expected="continuous time for a composite law (controller.F_pieces)",
+                found="discrete",
+            )
         tr = iterate(systems, K, prob.u_max, x, steps, Sn)
         lv = safety_levels(prob, tr.x)
         exit_k = int(np.argmax(lv > 1.0)) if lv.max() > 1.0 else None
@@ -366,6 +373,8 @@ def replay(
     X = np.concatenate(xs)
     lv = safety_levels(prob, X)
     t_exit = float(T[int(np.argmax(lv > 1.0))]) if lv.max() > 1.0 else None
+    if isinstance(K, CompositeFeedback):  # the tolerances integrate_law actually used
+        rtol, atol = max(rtol, LAW_RTOL), max(atol, LAW_ATOL)
     return Replay(T, X, float(lv.max()), t_exit, rtol, atol)
 
 

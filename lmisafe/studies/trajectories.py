@@ -318,7 +318,7 @@ def closed_loop_from_certificate(
     # pd-dilated), whatever other keys the file carries (a stray barrier.P is not checked)
     if P is not None:
         pass
-    elif "P" in bar and "W_vertices" not in bar:
+    elif "P" in bar and "W_vertices" not in bar and "W_pieces" not in bar:
         P = _spd(c.matrix("barrier.P", (n, n)), source, "barrier.P")
     elif "P_vertices" in bar or "W_vertices" in bar:
         # the verifier checks W_vertices where a method has them (dt-dilated, pd-dilated:
@@ -383,7 +383,8 @@ def closed_loop_from_certificate(
                 "",
                 source=source,
                 field="controller.F_pieces",
-                expected="one gain per piece of barrier.W_pieces",
+                expected="one gain per piece of barrier.W_pieces"
+                + (f" ({len(Wp)} pieces)" if Wp is not None else " (none found)"),
                 found=f"{K.shape[0] // nu} gains",
             )
         law = CompositeFeedback.of(Wp, [K[k * nu : (k + 1) * nu] for k in range(len(Wp))])
@@ -680,7 +681,8 @@ def integrate(
 
 
 #: The composite law's integration tolerances at most this tight: its gamma*(x) is accurate
-#: to ~1e-10 (:mod:`lmisafe.model.composite`), so a tighter rtol only shrinks the steps.
+#: to ~1e-9 in V (:func:`lmisafe.model.hull_sets.hull_gauge`), so a tighter rtol only
+#: shrinks the steps.
 LAW_RTOL, LAW_ATOL = 1e-8, 1e-10
 
 
@@ -704,7 +706,7 @@ def integrate_law(
     warm-started from the previous evaluation).  It is continuous but only piecewise
     smooth (saturation, and the pieces entering and leaving gamma*'s support), with no
     surfaces known in closed form, so the run is one DOP853 integration on the true field
-    (``rtol``, ``atol`` at most :data:`LAW_RTOL`, :data:`LAW_ATOL`; the step control rejects
+    (``rtol``, ``atol`` at least :data:`LAW_RTOL`, :data:`LAW_ATOL`; the step control rejects
     the steps across a kink), with the escape event (terminal) and the first crossing of
     x'Sx/s = 1."""
     from scipy.integrate import solve_ivp

@@ -45,7 +45,7 @@ __all__ = ["CompositeFeedback"]
 #: :func:`batch_gauge`'s Newton iterations from a cold start and per warm evaluation, its
 #: optimality tolerance (relative gap) and its line search's halvings.
 COLD_ITERATIONS = 30
-WARM_ITERATIONS = 3
+WARM_ITERATIONS = 6
 GAP_TOL = 1e-9
 BACKTRACK = 16
 

@@ -210,7 +210,7 @@ def _formulate(problem: Problem, *, pairwise: bool) -> Formulation:
     import cvxpy as cp
 
     from lmisafe.methods.containment import VertexContainment
-    from lmisafe.methods.formulation import Formulation, inv_sym, sym_value
+    from lmisafe.methods.formulation import Formulation, inv_sym, sector_multiplier, sym_value
 
     n, nu, N = problem.n_x, problem.n_u, problem.N
     obj = problem.design.objective
@@ -234,10 +234,7 @@ def _formulate(problem: Problem, *, pairwise: bool) -> Formulation:
             mu = cp.reshape(mu2[j], (1, 1), order="F")
             f.lmi(f"(dt-U) vertex {i + 1} input {j + 1}", cp.bmat([[X + X.T - W, d.T], [d, mu]]))
     sets = VertexContainment(f, problem, Ws)
-    f.scalar("Y > 0", y)
-    f.bounded_constraints.append(y <= problem.design.y_max)
-    ym = problem.design.y_max
-    f.bounded_note = f"Y <= {ym:g} I (no certificate with Y^-1 >= I/{ym:g})"
+    sector_multiplier(f, y, problem.design.y_max)
     if obj == "max-trace":
         f.objective = cp.Maximize(sum(cp.trace(W) for W in Ws))
     elif obj == "max-logdet":

@@ -40,6 +40,7 @@ __all__ = [
     "best_on_grid",
     "decrease_scale",
     "lmis_hold",
+    "sector_multiplier",
 ]
 
 #: Solves an auxiliary cvxpy Problem with the named solver (the problem's ``solver.name``;
@@ -247,6 +248,15 @@ class Formulation:
                 m = float(arr.min())
             out.append({"name": name, "min_eig": m})
         return out
+
+
+def sector_multiplier(f: Formulation, y: Any, y_max: float, inverse: str = "Y^-1") -> None:
+    """Y = diag(y) > 0, the inverse of Lemma 1's sector multiplier T, and the bounded
+    retry's Y <= y_max I (with which an interior-point solver can prove infeasibility; its
+    "infeasible" then means no certificate with ``inverse`` >= I / y_max)."""
+    f.scalar("Y > 0", y)
+    f.bounded_constraints.append(y <= y_max)
+    f.bounded_note = f"Y <= {y_max:g} I (no certificate with {inverse} >= I/{y_max:g})"
 
 
 def sym_value(x: Any) -> np.ndarray:

@@ -287,6 +287,7 @@ def _formulate(problem: Problem, vertex: bool) -> Formulation:
         best_on_grid,
         inv_sym,
         scalar_value,
+        sector_multiplier,
         sym_value,
     )
 
@@ -339,10 +340,7 @@ def _formulate(problem: Problem, vertex: bool) -> Formulation:
         inner=[k == 0 for k, _ in own],
     )
     h_var = sets.h_var
-    f.scalar("Y > 0", y)
-    f.bounded_constraints.append(y <= problem.design.y_max)
-    ym = problem.design.y_max
-    f.bounded_note = f"Y <= {ym:g} I (no certificate with Y^-1 >= I/{ym:g})"
+    sector_multiplier(f, y, problem.design.y_max)
     if obj == "max-trace":
         f.objective = cp.Maximize(sum(cp.trace(Wss[k][i]) for k, i in own))
     elif obj == "max-logdet":

@@ -244,6 +244,7 @@ def formulate(problem: Problem) -> Formulation:
         best_on_grid,
         inv_sym,
         scalar_value,
+        sector_multiplier,
         sym_value,
     )
 
@@ -293,10 +294,7 @@ def formulate(problem: Problem) -> Formulation:
         inner=[k == 0 for k in range(Jn)],
     )
     h_var = sets.h_var
-    f.scalar("Y > 0", y)
-    f.bounded_constraints.append(y <= problem.design.y_max)
-    ym = problem.design.y_max
-    f.bounded_note = f"Y <= {ym:g} I (no certificate with Y^-1 >= I/{ym:g})"
+    sector_multiplier(f, y, problem.design.y_max)
     if obj == "max-trace":
         f.objective = cp.Maximize(sum(cp.trace(W) for W in Ws))
     elif obj == "max-logdet":

@@ -249,6 +249,7 @@ def formulate(
         best_on_grid,
         inv_sym,
         scalar_value,
+        sector_multiplier,
         sym_value,
     )
 
@@ -276,10 +277,7 @@ def formulate(
             f.lmi(f"(U) vertex {i + 1} input {j + 1}", cp.bmat([[G + G.T - W, d.T], [d, mu]]))
     sets = VertexContainment(f, problem, Ws)
     h_var = sets.h_var
-    f.scalar("Y > 0", y)
-    f.bounded_constraints.append(y <= problem.design.y_max)
-    ym = problem.design.y_max
-    f.bounded_note = f"Y <= {ym:g} I (no certificate with Y^-1 >= I/{ym:g})"
+    sector_multiplier(f, y, problem.design.y_max)
     if obj == "max-trace":
         f.objective = cp.Maximize(sum(cp.trace(W) for W in Ws))
     elif h_var is not None:

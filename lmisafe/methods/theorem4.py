@@ -229,10 +229,9 @@ def add_input_region(
 def add_sector_multiplier(f: Formulation, y: Any, problem: Problem) -> None:
     """Y = diag(y) > 0, Lemma 1's multiplier (T = Y^-1), and the bounded retry's
     Y <= y_max I that proves infeasibility (named in the verdict)."""
-    f.scalar("Y > 0", y)
-    f.bounded_constraints.append(y <= problem.design.y_max)
-    ym = problem.design.y_max
-    f.bounded_note = f"Y <= {ym:g} I (no certificate with T >= I/{ym:g})"
+    from lmisafe.methods.formulation import sector_multiplier
+
+    sector_multiplier(f, y, problem.design.y_max, "T")
 
 
 def common_w_formulate(

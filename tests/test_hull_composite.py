@@ -225,9 +225,11 @@ def test_review_fixes_diagonal_multiplier_stray_keys_and_export(ex1, tmp_path):
     assert lmisafe.verify_certificate(stray).valid  # neither is read
     tex = to_latex(stray)
     assert "F_{4}" in tex and "\\Lambda" in tex and "K =" not in tex
-    loop = closed_loop_from_certificate(stray)
-    assert loop.law is not None and loop.W_pieces is not None and loop.P is None
     path = tmp_path / "stray.json"
     path.write_text(certificate_to_json(stray))
-    out = CliRunner().invoke(app, ["simulate", str(path), "--samples", "1", "--t-final", "2"])
-    assert out.exit_code == 0, out.output
+    loop = closed_loop_from_certificate(lmisafe.read_certificate(path))
+    assert loop.law is not None and loop.W_pieces is not None and loop.P is None
+    x0 = loop.boundary(np.array([1.0]), 1, np.random.default_rng(0))[0]
+    A, B = loop.system(np.array([1.0]))
+    tr = integrate(A, B, loop.controller, loop.problem.u_max, x0, 2.0, np.eye(2))
+    assert tr.exit_time is None

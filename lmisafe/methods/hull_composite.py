@@ -382,10 +382,17 @@ def solver_size(problem: Problem) -> tuple[int, list[int]]:
 
 
 def report_notes(cert: Mapping[str, Any]) -> list[str]:
-    """The hull's size (as ``hull``) and the per-pair multipliers."""
+    """The hull's size (as ``hull``), the pieces' largest gains and the per-pair
+    multipliers."""
     from lmisafe.methods.hull import size_notes
 
     lines = size_notes(cert)
+    Fs = [np.asarray(F, dtype=float) for F in cert["controller"]["F_pieces"]]
+    lines.append(
+        "largest gain entry per piece, max_ij |F_k|: "
+        + ", ".join(f"{np.abs(F).max():.4g}" for F in Fs)
+        + " (a large one acts bang-bang within a thin slab)"
+    )
     lam = np.asarray(cert["multipliers"]["lambda"], dtype=float)
     lines.append(
         "lambda_kj (searched): " + "; ".join(" ".join(f"{x:.3g}" for x in row) for row in lam)

@@ -191,7 +191,8 @@ def test_bound_on_the_law_brackets_it_at_the_physical_limit(ex1):
     gb = gain_bound(src.problem, src.K, h_certified=src.h_certified, directions=90)
     assert gb.h_upper is None or gb.h_upper > src.h_certified
     if gb.h_upper is not None:
-        assert gb.witness is not None and all(r["peak"] > 1 for r in gb.witness.peaks)
+        assert gb.witness is not None and all(r["leaves_safe_set"] for r in gb.witness.peaks)
+        assert all(r["max_safe_level"] > 1 for r in gb.witness.peaks)
 
 
 def test_cartpole_box_design_report_on_a_faces_only_safe_set():

@@ -562,18 +562,38 @@ def _schedule(choice: np.ndarray, dt: float, N: int) -> list[list[Any]]:
 
 
 def _step_size(prob: Problem, K: Gain) -> float:
-    """RK4 step: :data:`STEP_RATE` over the largest closed-loop rate (a composite law's: its
-    fastest piece's), at most :data:`MAX_STEP`."""
-    rate = max(
-        max(
-            float(np.linalg.norm(A, 2)),
-            K.rate(A, B)
-            if isinstance(K, CompositeFeedback)
-            else float(np.linalg.norm(A + B @ K, 2)),
+    """RK4 step: :data:`STEP_RATE` over the largest closed-loop rate, at most
+    :data:`MAX_STEP`.  A composite law's is :func:`_composite_rate` (its pieces' gains can
+    be large enough to make the linear rate meaningless: a piece that acts bang-bang)."""
+    if isinstance(K, CompositeFeedback):
+        rate = _composite_rate(prob, K)
+    else:
+        rate = max(
+            max(float(np.linalg.norm(A, 2)), float(np.linalg.norm(A + B @ K, 2)))
+            for A, B in zip(prob.A, prob.B, strict=True)
         )
-        for A, B in zip(prob.A, prob.B, strict=True)
-    )
     return float(min(MAX_STEP, STEP_RATE / max(rate, 1e-12)))
+
+
+def _composite_rate(prob: Problem, law: CompositeFeedback) -> float:
+    """The search's rate for a composite law: the fastest piece's, ||A_i + B_i F_k||, but
+    never more than the saturated rate max ||A_i|| + max ||B_i|| ||mu_0|| / r_S (r_S the
+    safe set's smallest half-width): a higher-gain piece is saturated except in a slab
+    thinner than what that rate resolves, where the RK4 search chatters across it (a
+    search device; every witness is replayed by the law's adaptive integrator)."""
+    linear = max(law.rate(A, B) for A, B in zip(prob.A, prob.B, strict=True))
+    if prob.u_max is None:
+        return linear
+    n = prob.n_x
+    rng = np.random.default_rng(0)
+    D = np.vstack([np.eye(n), rng.standard_normal((200, n))])
+    D /= np.linalg.norm(D, axis=1)[:, None]
+    r_S = float(1.0 / np.sqrt(safety_levels(prob, D).max()))
+    saturated = (
+        max(float(np.linalg.norm(A, 2)) for A in prob.A)
+        + max(float(np.linalg.norm(B, 2)) for B in prob.B) * float(np.linalg.norm(prob.u_max)) / r_S
+    )
+    return min(linear, saturated)
 
 
 @dataclass

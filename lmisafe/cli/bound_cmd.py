@@ -139,8 +139,10 @@ def format_bracket(doc: dict[str, Any]) -> str:
     hc = g.get("h_certified")
     parts.append(f"certified {hc:.6g}" if hc is not None else "certified -")
     hu = g.get("h_upper")
+    w = g.get("witness") or {}
+    what = "this law" if "F_pieces" in (w.get("controller") or {}) else "this K"
     if hu is not None:
-        parts.append(f"this K falsified at {hu:.6g}")
+        parts.append(f"{what} falsified at {hu:.6g}")
     elif g:
         parts.append(f"this K not falsified up to h_S = {g['h_geometric']:.6g}")
     else:

@@ -451,6 +451,22 @@ def report_notes(cert: Mapping[str, Any]) -> list[str]:
     return lines
 
 
+#: What every hull method declares to the registry (``hull``, ``hull-vertex``,
+#: ``hull-composite``): its objectives, the exact formulation only, every set kind, the
+#: saturation, J pieces and the scalar search of its multipliers.
+HULL_TRAITS: dict[str, Any] = {
+    "objectives": ("max-h", "max-logdet", "max-trace", "feasibility"),
+    "formulations": ("exact",),
+    "polyhedral_sets": True,
+    "problem_requires": ("saturation",),
+    "gain": DESIGNS,
+    "saturation": USES,
+    "default_rank": None,
+    "unsaturated": "corollary5",
+    "pieces": True,
+    "scalar_search": True,
+}
+
 CERTIFIED = (
     "For every alpha(t) in the simplex, constant or TIME-VARYING, the saturated closed loop "
     "(7) with u = sat(Kx) leaves the convex hull B = co{E(W_k^-1, 1), k = 1..J} invariant "
@@ -467,20 +483,11 @@ register(
         conditions,
         formulate,
         CERTIFIED,
-        objectives=("max-h", "max-logdet", "max-trace", "feasibility"),
-        formulations=("exact",),
-        polyhedral_sets=True,
-        problem_requires=("saturation",),
         label="hull of ellipsoids",
-        gain=DESIGNS,
-        saturation=USES,
-        default_rank=None,
         solver_size=solver_size,
         variables=VARIABLES,
-        unsaturated="corollary5",
         report_notes=report_notes,
-        pieces=True,
-        scalar_search=True,
+        **HULL_TRAITS,
     )
 )
 
@@ -500,20 +507,11 @@ register(
         conditions_vertex,
         formulate_vertex,
         CERTIFIED_VERTEX,
-        objectives=("max-h", "max-logdet", "max-trace", "feasibility"),
-        formulations=("exact",),
-        polyhedral_sets=True,
-        problem_requires=("saturation",),
         label="hull, vertex pieces",
-        gain=DESIGNS,
-        saturation=USES,
-        default_rank=None,
         solver_size=solver_size_vertex,
         variables=VARIABLES_VERTEX,
-        unsaturated="corollary5",
         report_notes=report_notes,
-        pieces=True,
-        scalar_search=True,
         alpha_varying=False,
+        **HULL_TRAITS,
     )
 )

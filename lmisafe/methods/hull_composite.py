@@ -99,7 +99,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from lmisafe.linalg import matmul as mm
-from lmisafe.methods import DESIGNS, USES, Field, Method, register
+from lmisafe.methods import Field, Method, register
 from lmisafe.methods.conditions import (
     Condition,
     initial_conditions_W,
@@ -109,7 +109,7 @@ from lmisafe.methods.conditions import (
     sym,
 )
 from lmisafe.methods.containment import SetContainment
-from lmisafe.methods.hull import LAMBDA_GRID
+from lmisafe.methods.hull import HULL_TRAITS, LAMBDA_GRID
 from lmisafe.methods.pd_dilated import _is_one
 from lmisafe.methods.theorem4 import diagonal_condition
 
@@ -420,19 +420,10 @@ register(
         conditions,
         formulate,
         CERTIFIED,
-        objectives=("max-h", "max-logdet", "max-trace", "feasibility"),
-        formulations=("exact",),
-        polyhedral_sets=True,
-        problem_requires=("saturation",),
         label="hull, composite law",
-        gain=DESIGNS,
-        saturation=USES,
-        default_rank=None,
         solver_size=solver_size,
         variables=VARIABLES,
-        unsaturated="corollary5",
         report_notes=report_notes,
-        pieces=True,
-        scalar_search=True,
+        **HULL_TRAITS,
     )
 )

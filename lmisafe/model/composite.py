@@ -32,22 +32,21 @@ IEEE TAC 48(3):440-450, 2003.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from lmisafe.model.hull_sets import hull_gauge
+from lmisafe.model.hull_sets import batch_gauge, hull_gauge
 
 __all__ = ["CompositeFeedback"]
 
-#: :func:`batch_gauge`'s Newton iterations from a cold start and per warm evaluation, its
-#: optimality tolerance (relative gap) and its line search's halvings.
+#: The batch's Newton iterations from a cold start and per warm evaluation, and its
+#: optimality tolerance (relative gap; looser than the controller's: the search only looks).
 COLD_ITERATIONS = 30
 WARM_ITERATIONS = 6
-GAP_TOL = 1e-9
-BACKTRACK = 16
+BATCH_GAP_TOL = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,12 +106,14 @@ class CompositeFeedback:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(U, G, gap) at the rows of ``X``: the unsaturated inputs, the gammas (warm start:
         pass the previous ``G``; else a cold start from each row's best piece) and each
-        row's relative gap (max_k xi'W_k xi - V) / V >= 0, by :func:`batch_gauge`."""
+        row's relative gap (max_k xi'W_k xi - V) / V >= 0, by
+        :func:`~lmisafe.model.hull_sets.batch_gauge`."""
         X = np.asarray(X, dtype=float)
         W = np.stack(self.W)
         norm = np.einsum("pi,pi->p", X, X) > 0
         Xs = np.where(norm[:, None], X, 1.0)  # the origin: any gamma (u = 0)
-        G, xi, gap = batch_gauge(W, Xs, G, COLD_ITERATIONS if G is None else WARM_ITERATIONS)
+        its = COLD_ITERATIONS if G is None else WARM_ITERATIONS
+        G, xi, gap = batch_gauge(W, Xs, G, its, BATCH_GAP_TOL)
         Y = np.stack([Fk @ Wk for Fk, Wk in zip(self.F, self.W, strict=True)])
         U = np.einsum("pk,kij,pj->pi", G, Y, xi) * norm[:, None]
         return U, G, gap
@@ -120,82 +121,3 @@ class CompositeFeedback:
     def to_dict(self) -> dict[str, Any]:
         """The certificate's ``controller.F_pieces`` and ``barrier.W_pieces``."""
         return {"F_pieces": [F.tolist() for F in self.F], "W_pieces": [W.tolist() for W in self.W]}
-
-    @classmethod
-    def from_dict(cls, doc: Mapping[str, Any]) -> CompositeFeedback:
-        return cls.of(doc["W_pieces"], doc["F_pieces"])
-
-
-def _quadratics(
-    W: np.ndarray, G: np.ndarray, X: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(xi'W_k xi per row and piece, V = x'xi per row, xi), xi = Q(gamma)^-1 x row-wise."""
-    Q = np.einsum("pk,kij->pij", G, W)
-    xi = np.linalg.solve(Q, X[..., None])[..., 0]
-    q = np.einsum("pi,kij,pj->pk", xi, W, xi)
-    return q, np.einsum("pi,pi->p", X, xi), xi
-
-
-def batch_gauge(
-    W: np.ndarray, X: np.ndarray, G: np.ndarray | None, iterations: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(gamma*, xi, relative gap) at every row of ``X`` (no zero row): the active-set
-    Newton method of :func:`~lmisafe.model.hull_sets.hull_gauge`, vectorized over the rows
-    that are not yet optimal (each row's free pieces masked into one (J + 1) x (J + 1)
-    system, solved by a batched pseudo-inverse), with a batched line search over the step
-    lengths 2^-m, m < BACKTRACK, and the Frank-Wolfe step where the Newton step does not
-    decrease V."""
-    J = W.shape[0]
-    if G is None:
-        inv = np.linalg.inv(W)
-        G = np.eye(J)[np.argmin(np.einsum("pi,kij,pj->pk", X, inv, X), axis=1)]
-    G = np.array(G, dtype=float)
-    stuck = np.zeros(len(X), dtype=bool)  # no step decreases V (the floor of rounding)
-    for _ in range(iterations):
-        q, V, xi = _quadratics(W, G, X)
-        idx = np.flatnonzero((q.max(axis=1) - V > GAP_TOL * V) & ~stuck)
-        if not len(idx):
-            break
-        G[idx], moved = _newton_step(W, X[idx], G[idx], q[idx], V[idx], xi[idx])
-        stuck[idx[~moved]] = True
-    q, V, xi = _quadratics(W, G, X)
-    return G, xi, np.maximum(q.max(axis=1) - V, 0.0) / V
-
-
-def _newton_step(
-    W: np.ndarray, X: np.ndarray, G: np.ndarray, q: np.ndarray, V: np.ndarray, xi: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """One iteration of :func:`batch_gauge` on rows that are not optimal: the new gammas
-    and which rows moved."""
-    P, J = G.shape
-    Q = np.einsum("pk,kij->pij", G, W)
-    v = np.einsum("kij,pj->pki", W, xi)  # v_k = W_k xi per row
-    H = 2 * np.einsum("pki,pli->pkl", v, np.linalg.solve(Q, v.swapaxes(1, 2)).swapaxes(1, 2))
-    free = (G > 0) | (q > V[:, None] * (1 + GAP_TOL))
-    d = np.zeros_like(G)
-    for _round in range(J):
-        kkt = np.zeros((P, J + 1, J + 1))
-        kkt[:, :J, :J] = H * free[:, :, None] * free[:, None, :] + np.eye(J) * ~free[:, :, None]
-        kkt[:, :J, J] = kkt[:, J, :J] = free
-        rhs = np.concatenate([q * free, np.zeros((P, 1))], axis=1)
-        d = np.einsum("pij,pj->pi", np.linalg.pinv(kkt), rhs)[:, :J] * free
-        blocked = free & (G <= 0) & (d < 0)
-        if not blocked.any():
-            break
-        free &= ~blocked
-    best_G, best_V = G.copy(), V.copy()
-    for D in (d, np.eye(J)[np.argmax(q, axis=1)] - G):
-        neg = D < 0
-        t = np.minimum(1.0, np.where(neg, -G / np.where(neg, D, -1.0), np.inf).min(axis=1))
-        todo = best_V >= V
-        for _m in range(BACKTRACK):
-            if not todo.any():
-                break
-            Gn = np.clip(G + t[:, None] * D, 0.0, None)
-            Gn /= Gn.sum(axis=1, keepdims=True)
-            Vn = _quadratics(W, Gn, X)[1]
-            ok = todo & (Vn < best_V)
-            best_G[ok], best_V[ok] = Gn[ok], Vn[ok]
-            todo &= ~ok
-            t = t / 2
-    return best_G, best_V < V

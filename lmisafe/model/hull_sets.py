@@ -30,6 +30,7 @@ from math import pi
 import numpy as np
 
 __all__ = [
+    "batch_gauge",
     "hull_boundary_points",
     "hull_critical_points",
     "hull_gauge",
@@ -38,6 +39,15 @@ __all__ = [
     "hull_volume_estimate",
     "intersection_volume_estimate",
 ]
+
+
+#: :func:`hull_gauge`'s optimality tolerance (relative) and its iterations at most; above
+#: this relative gap at the end, SLSQP continues from the Newton method's point; the line
+#: search's halvings.
+GAUGE_TOL = 1e-13
+GAUGE_ITERATIONS = 60
+GAUGE_FALLBACK_GAP = 1e-8
+BACKTRACK = 16
 
 
 def hull_gauge(
@@ -58,54 +68,23 @@ def hull_gauge(
     of Example 1's four pieces.  Where the gap is still above GAUGE_FALLBACK_GAP (the
     support has more pieces than n_x, where the Newton system is singular and progress
     slow: 0.2-1.6 % of random points for n_x >= 3, J >= 6 in a review), SLSQP continues
-    from that point.  About 0.2 ms cold and 0.05 ms warm on Example 1 (SLSQP alone:
-    2.2 ms); never worse than the best single piece (not a proof: the tests and plots use
-    it, and the controller's law: :mod:`lmisafe.model.composite`)."""
+    from that point.  It is :func:`batch_gauge` on one row: about 0.2 ms per point on
+    Example 1, cold or warm (SLSQP alone: 2.2 ms); never worse than the best single piece
+    (not a proof: the tests and plots use it, and the controller's law:
+    :mod:`lmisafe.model.composite`)."""
     x = np.asarray(x, dtype=float)
     J = len(Ws)
     if J == 1 or not np.any(x):
         return float(x @ np.linalg.solve(Ws[0], x)), np.eye(J)[0]
     W = np.stack([np.asarray(Wk, dtype=float) for Wk in Ws])
-    if start is None:
-        vals = [float(x @ np.linalg.solve(Wk, x)) for Wk in W]
-        g = np.eye(J)[int(np.argmin(vals))]
-    else:
+    G0 = None
+    if start is not None:
         g = np.clip(np.asarray(start, dtype=float), 0.0, None)
-        g = g / g.sum()
-
-    def at(g: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
-        Q = np.tensordot(g, W, 1)
-        xi = np.linalg.solve(Q, x)
-        return Q, xi, float(x @ xi)
-
-    Q, xi, V = at(g)
-    for _ in range(GAUGE_ITERATIONS):
-        v = W @ xi  # v_k = W_k xi
-        q = v @ xi
-        if q.max() - V <= GAUGE_TOL * V:
-            break
-        step = None
-        for d in (_newton_direction(g, q, V, v, Q), np.eye(J)[int(np.argmax(q))] - g):
-            # the Newton step, else the Frank-Wolfe one (a descent direction whenever
-            # max q > V: its slope is V - max q), each cut at the simplex's boundary
-            neg = d < 0
-            t = min(1.0, float(np.min(-g[neg] / d[neg]))) if neg.any() else 1.0
-            while t > 1e-14:
-                gn = np.clip(g + t * d, 0.0, None)
-                gn = gn / gn.sum()
-                Qn, xin, Vn = at(gn)
-                if Vn < V:
-                    step = (gn, Qn, xin, Vn)
-                    break
-                t *= 0.5
-            if step is not None:
-                break
-        if step is None:
-            break
-        g, Q, xi, V = step
-    v = W @ xi
-    if (v @ xi).max() - V > GAUGE_FALLBACK_GAP * V:  # not converged (a support larger than
-        # n_x makes the Newton system singular): SLSQP from here, keeping the better point
+        G0 = (g / g.sum())[None, :]
+    G, xi, gap = batch_gauge(W, x[None, :], G0)
+    g, V = G[0], float(x @ xi[0])
+    if gap[0] > GAUGE_FALLBACK_GAP:  # not converged (a support larger than n_x makes
+        # the Newton system singular): SLSQP from here, keeping the better point
         V, g = _slsqp_gauge(x, W, g, V)
     return V, g
 
@@ -138,35 +117,90 @@ def _slsqp_gauge(
     return (V, g) if V < V0 else (V0, g0)
 
 
-def _newton_direction(
-    g: np.ndarray, q: np.ndarray, V: float, v: np.ndarray, Q: np.ndarray
-) -> np.ndarray:
-    """The Newton direction of :func:`hull_gauge` on the free pieces (sum d = 0): those in
-    the support and those with q_k > V; a piece at zero whose direction is negative leaves
-    the free set and the system is solved again."""
-    J = len(g)
-    free = (g > 0) | (q > V * (1 + GAUGE_TOL))
-    d = np.zeros(J)
-    while free.any():
-        F = np.flatnonzero(free)
-        m = len(F)
-        kkt = np.zeros((m + 1, m + 1))
-        kkt[:m, :m] = 2 * v[F] @ np.linalg.solve(Q, v[F].T)
-        kkt[:m, m] = kkt[m, :m] = 1.0
-        d = np.zeros(J)
-        d[F] = np.linalg.lstsq(kkt, np.append(q[F], 0.0), rcond=None)[0][:m]
-        blocked = free & (g <= 0) & (d < 0)
+def _quadratics(
+    W: np.ndarray, G: np.ndarray, X: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(xi'W_k xi per row and piece, V = x'xi per row, xi), xi = Q(gamma)^-1 x row-wise."""
+    Q = np.einsum("pk,kij->pij", G, W)
+    xi = np.linalg.solve(Q, X[..., None])[..., 0]
+    q = np.einsum("pi,kij,pj->pk", xi, W, xi)
+    return q, np.einsum("pi,pi->p", X, xi), xi
+
+
+def batch_gauge(
+    W: np.ndarray,
+    X: np.ndarray,
+    G: np.ndarray | None,
+    iterations: int = GAUGE_ITERATIONS,
+    tol: float = GAUGE_TOL,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(gamma*, xi, relative gap) at every row of ``X`` (no zero row; W: J x n x n): the
+    active-set Newton method of :func:`hull_gauge`, vectorized over the rows that are not
+    yet optimal (relative gap above ``tol``; each row's free pieces masked into one
+    (J + 1) x (J + 1) system, solved by a batched pseudo-inverse), with a batched line
+    search over the step lengths 2^-m, m < BACKTRACK, and the Frank-Wolfe step where the
+    Newton step does not decrease V.  ``G`` warm starts it (else each row's best piece);
+    a row whose step no longer decreases V stops (the floor of rounding)."""
+    J = W.shape[0]
+    if G is None:
+        inv = np.linalg.inv(W)
+        G = np.eye(J)[np.argmin(np.einsum("pi,kij,pj->pk", X, inv, X), axis=1)]
+    G = np.array(G, dtype=float)
+    stuck = np.zeros(len(X), dtype=bool)  # no step decreases V (the floor of rounding)
+    q, V, xi = _quadratics(W, G, X)
+    for _ in range(iterations):
+        idx = np.flatnonzero((q.max(axis=1) - V > tol * V) & ~stuck)
+        if not len(idx):
+            break
+        G[idx], moved = _newton_step(W, X[idx], G[idx], q[idx], V[idx], xi[idx], tol)
+        stuck[idx[~moved]] = True
+        q[idx], V[idx], xi[idx] = _quadratics(W, G[idx], X[idx])
+    return G, xi, np.maximum(q.max(axis=1) - V, 0.0) / V
+
+
+def _newton_step(
+    W: np.ndarray,
+    X: np.ndarray,
+    G: np.ndarray,
+    q: np.ndarray,
+    V: np.ndarray,
+    xi: np.ndarray,
+    tol: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """One iteration of :func:`batch_gauge` on rows that are not optimal: the new gammas
+    and which rows moved."""
+    P, J = G.shape
+    Q = np.einsum("pk,kij->pij", G, W)
+    v = np.einsum("kij,pj->pki", W, xi)  # v_k = W_k xi per row
+    H = 2 * np.einsum("pki,pli->pkl", v, np.linalg.solve(Q, v.swapaxes(1, 2)).swapaxes(1, 2))
+    free = (G > 0) | (q > V[:, None] * (1 + tol))
+    d = np.zeros_like(G)
+    for _round in range(J):
+        kkt = np.zeros((P, J + 1, J + 1))
+        kkt[:, :J, :J] = H * free[:, :, None] * free[:, None, :] + np.eye(J) * ~free[:, :, None]
+        kkt[:, :J, J] = kkt[:, J, :J] = free
+        rhs = np.concatenate([q * free, np.zeros((P, 1))], axis=1)
+        d = np.einsum("pij,pj->pi", np.linalg.pinv(kkt), rhs)[:, :J] * free
+        blocked = free & (G <= 0) & (d < 0)
         if not blocked.any():
             break
         free &= ~blocked
-    return d
-
-
-#: :func:`hull_gauge`'s optimality tolerance (relative) and its iterations at most; above
-#: this relative gap at the end, SLSQP continues from the Newton method's point.
-GAUGE_TOL = 1e-13
-GAUGE_ITERATIONS = 60
-GAUGE_FALLBACK_GAP = 1e-8
+    best_G, best_V = G.copy(), V.copy()
+    for D in (d, np.eye(J)[np.argmax(q, axis=1)] - G):
+        neg = D < 0
+        t = np.minimum(1.0, np.where(neg, -G / np.where(neg, D, -1.0), np.inf).min(axis=1))
+        todo = best_V >= V
+        for _m in range(BACKTRACK):
+            if not todo.any():
+                break
+            Gn = np.clip(G + t[:, None] * D, 0.0, None)
+            Gn /= Gn.sum(axis=1, keepdims=True)
+            Vn = _quadratics(W, Gn, X)[1]
+            ok = todo & (Vn < best_V)
+            best_G[ok], best_V[ok] = Gn[ok], Vn[ok]
+            todo &= ~ok
+            t = t / 2
+    return best_G, best_V < V
 
 
 def hull_boundary_points(

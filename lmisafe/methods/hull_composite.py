@@ -302,23 +302,31 @@ def formulate(problem: Problem) -> Formulation:
     elif h_var is not None:
         f.objective = cp.Maximize(h_var)
 
-    # the multiplier step: W fixed (Parameters), Lambda free; maximize the margin of (C)
-    Wp = [cp.Parameter((n, n), symmetric=True, name=f"W{k + 1}_fixed") for k in range(Jn)]
-    Lv = cp.Variable((Jn, Jn), nonneg=True, name="lambda_step")
-    Yv = [cp.Variable((nu, n)) for _ in range(Jn)]
-    Zv = [[cp.Variable((nu, n)) for _ in range(N)] for _ in range(Jn)]
-    yv = cp.Variable(nu)
-    t = cp.Variable()
-    rate = max(float(np.linalg.norm(np.asarray(A, dtype=float), 2)) for A in problem.A)
-    lam_sum = LAMBDA_SUM * Jn * max(rate, 1e-3)
-    step_cons = [yv >= f.margin, yv <= problem.design.y_max, t <= 1.0, cp.sum(Lv) <= lam_sum]
-    for k in range(Jn):
-        for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
-            M = decrease(A, B, Wp, k, Yv[k], Zv[k][i], Lv, cp.diag(yv))
-            step_cons.append(-(M + M.T) / 2 >> t * np.eye(n + nu))
-            for R in region(Wp[k], Yv[k], Zv[k][i]):
-                step_cons.append((R + R.T) / 2 >> f.margin * np.eye(n + 1))
-    step = cp.Problem(cp.Maximize(t), step_cons)
+    step_cache: list[tuple[Any, list[Any], Any]] = []
+
+    def multiplier_step() -> tuple[Any, list[Any], Any]:
+        """The multiplier step's program (W fixed as Parameters, Lambda free, the margin of
+        (C) maximized), its W Parameters and its Lambda; built on the first use only (a
+        max-trace or feasibility design never runs it)."""
+        if step_cache:
+            return step_cache[0]
+        Wp = [cp.Parameter((n, n), symmetric=True, name=f"W{k + 1}_fixed") for k in range(Jn)]
+        Lv = cp.Variable((Jn, Jn), nonneg=True, name="lambda_step")
+        Yv = [cp.Variable((nu, n)) for _ in range(Jn)]
+        Zv = [[cp.Variable((nu, n)) for _ in range(N)] for _ in range(Jn)]
+        yv = cp.Variable(nu)
+        t = cp.Variable()
+        rate = max(float(np.linalg.norm(np.asarray(A, dtype=float), 2)) for A in problem.A)
+        lam_sum = LAMBDA_SUM * Jn * max(rate, 1e-3)
+        cons = [yv >= f.margin, yv <= problem.design.y_max, t <= 1.0, cp.sum(Lv) <= lam_sum]
+        for k in range(Jn):
+            for i, (A, B) in enumerate(zip(problem.A, problem.B, strict=True)):
+                M = decrease(A, B, Wp, k, Yv[k], Zv[k][i], Lv, cp.diag(yv))
+                cons.append(-(M + M.T) / 2 >> t * np.eye(n + nu))
+                for R in region(Wp[k], Yv[k], Zv[k][i]):
+                    cons.append((R + R.T) / 2 >> f.margin * np.eye(n + 1))
+        step_cache.append((cp.Problem(cp.Maximize(t), cons), Wp, Lv))
+        return step_cache[0]
 
     def set_data(pr: Problem) -> None:
         assert pr.u_max is not None
@@ -336,6 +344,7 @@ def formulate(problem: Problem) -> Formulation:
         grid = [(la * off,) for la in LAMBDA_GRID]
         current = best_on_grid(f, score, (lam,), current, grid, aux, pr.solver.name)
         best, slow = score(), 0
+        step, Wp, Lv = multiplier_step()
         for _round in range(ALTERNATIONS):
             for W, Wk in zip(Wp, Ws, strict=True):
                 W.value = sym_value(Wk.value)

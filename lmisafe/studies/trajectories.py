@@ -285,15 +285,16 @@ def closed_loop_from_certificate(
     if designed is not None:  # a designed dynamic controller: the loop it makes
         prob, K_loop, P_loop = designed
     n, nu = prob.n_x, prob.n_u
+    Fs: list[np.ndarray] | None = None
     if designed is not None:
         K = K_loop
-    elif "F_pieces" in ctl:  # hull-composite: the law is built below, with the pieces
-        K = np.vstack(
-            [
-                matrix(m, (nu, n), source, f"controller.F_pieces[{k}]")
-                for k, m in enumerate(_list(ctl["F_pieces"], source, "controller.F_pieces"))
-            ]
-        )
+    elif "F_pieces" in ctl:  # hull-composite: the law is built below, with the pieces;
+        # K then stacks the piece gains (the directions of the worst starts)
+        Fs = [
+            matrix(m, (nu, n), source, f"controller.F_pieces[{k}]")
+            for k, m in enumerate(_list(ctl["F_pieces"], source, "controller.F_pieces"))
+        ]
+        K = np.vstack(Fs)
     elif "K" in ctl:
         K = c.matrix("controller.K", (nu, n))
     elif prob.K is not None:
@@ -377,17 +378,17 @@ def closed_loop_from_certificate(
             found="neither",
         )
     law = None
-    if "F_pieces" in ctl:
-        if Wp is None or len(Wp) * nu != K.shape[0]:
+    if Fs is not None:
+        if Wp is None or len(Wp) != len(Fs):
             raise InputError(
                 "",
                 source=source,
                 field="controller.F_pieces",
                 expected="one gain per piece of barrier.W_pieces"
                 + (f" ({len(Wp)} pieces)" if Wp is not None else " (none found)"),
-                found=f"{K.shape[0] // nu} gains",
+                found=f"{len(Fs)} gains",
             )
-        law = CompositeFeedback.of(Wp, [K[k * nu : (k + 1) * nu] for k in range(len(Wp))])
+        law = CompositeFeedback.of(Wp, Fs)
     G = None
     mult, var = c.section("multipliers"), c.section("variables")
     if "Z" in mult and "X_slack" in var and "W_vertices" in bar:
@@ -480,6 +481,13 @@ def _events(
             evs.append(make(j, -mu[j], +1))
             targets.append((j, 0))
 
+    return [*evs, *_safe_events(Sn, escape)], [*targets, None, None]
+
+
+def _safe_events(Sn: np.ndarray, escape: float) -> list[Callable[..., float]]:
+    """The escape event x'Sn x = ``escape`` (terminal) and the first crossing of the safe
+    level x'Sn x = 1 (not terminal), both upwards."""
+
     def esc(_t: float, x: np.ndarray) -> float:
         return float(x @ Sn @ x - escape)
 
@@ -491,7 +499,7 @@ def _events(
 
     cross.terminal = False  # type: ignore[attr-defined]
     cross.direction = 1  # type: ignore[attr-defined]
-    return [*evs, esc, cross], [*targets, None, None]
+    return [esc, cross]
 
 
 def _first_excursion(
@@ -720,16 +728,6 @@ def integrate_law(
         u, last[0] = law.evaluate(y, last[0])
         return A @ y + B @ np.clip(u, -mu, mu)
 
-    def esc(_t: float, x: np.ndarray) -> float:
-        return float(x @ Sn @ x - escape_level)
-
-    esc.terminal = True  # type: ignore[attr-defined]
-    esc.direction = 1  # type: ignore[attr-defined]
-
-    def cross(_t: float, x: np.ndarray) -> float:
-        return float(x @ Sn @ x - 1.0)
-
-    cross.direction = 1  # type: ignore[attr-defined]
     x = np.asarray(x0, dtype=float).copy()
     sol = solve_ivp(
         field,
@@ -738,7 +736,7 @@ def integrate_law(
         method="DOP853",
         rtol=max(rtol, LAW_RTOL),
         atol=max(atol, LAW_ATOL),
-        events=[esc, cross],
+        events=_safe_events(Sn, escape_level),
         dense_output=True,
     )
     if sol.status < 0:

@@ -172,10 +172,10 @@ def _radius_matrix(M: np.ndarray, N: np.ndarray, r: Any, strict: bool = True) ->
     and M - r n_F I with n_F >= ||N||_F (||E||_2 <= ||E||_F <= r ||N||_F, Weyl: the float
     check's own criterion), each on M itself and on the equilibrated D M D (D = diag(d),
     d_k ~ |M_kk|^-1/2: D (M + E) D > 0 iff M + E > 0, and |D E D| <= r D N D), so that a
-    float ``pass`` (decided on M or on its equilibration) is proved exactly too.  In exact
-    arithmetic the first candidate proved (in the order of their smallest eigenvalue
-    relative to the diagonal, float64) is returned, else the best of that order (any one
-    proved proves the claim)."""
+    float ``pass`` (decided on M or on its equilibration) is proved exactly too.  They are
+    ranked by their smallest eigenvalue relative to the diagonal in float64; in exact
+    arithmetic, unless the best is clearly positive (CLEAR_MARGIN), the first candidate
+    proved is returned, else the best (any one proved proves the claim)."""
     from fractions import Fraction
 
     n = M.shape[0]
@@ -212,13 +212,19 @@ def _radius_matrix(M: np.ndarray, N: np.ndarray, r: Any, strict: bool = True) ->
         return lam / top if top > 0 and math.isfinite(lam) else -math.inf
 
     ranked = sorted(candidates, key=relative, reverse=True)
-    if exact:
+    if exact and relative(ranked[0]) < CLEAR_MARGIN:  # else the verifier's own exact
+        # check of ranked[0] decides (proving it here too would do that work twice)
         from lmisafe.linalg import exact_pd, exact_psd
 
         for X in ranked:
             if (exact_pd if strict else exact_psd)(X)[0]:
                 return X
     return ranked[0]
+
+
+#: A radius candidate whose smallest eigenvalue is this far above zero, relative to its
+#: diagonal, in float64 is returned without an exact pre-check (float rounding is ~1e-16).
+CLEAR_MARGIN = 1e-6
 
 
 def _sqrt_upper(x: Any) -> Any:

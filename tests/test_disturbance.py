@@ -145,19 +145,17 @@ def test_reference_levels_searched(index):
     assert d.scalar == search["best"]
 
 
+def _theorem4_numbers(c: dict) -> tuple[np.ndarray, ...]:
+    """P, K, G and T of a Theorem 4 certificate, as arrays."""
+    keys = [("barrier", "P"), ("controller", "K"), ("multipliers", "G"), ("multipliers", "T")]
+    return tuple(np.array(c[s][k]) for s, k in keys)
+
+
 def test_the_lmis_rebuilt_from_the_certificate():
     """(26-E) and I ⊆ E(P, 1 - kappa delta) from the stored numbers with numpy alone."""
     res = _design(REFERENCES[0][0][0], "disturbance.energy=0.06", "disturbance.rho=0.4")
     c = res.certificate
-    P, K, G, T = (
-        np.array(c[s][k])
-        for s, k in [
-            ("barrier", "P"),
-            ("controller", "K"),
-            ("multipliers", "G"),
-            ("multipliers", "T"),
-        ]
-    )
+    P, K, G, T = _theorem4_numbers(c)
     kappa = c["disturbance"]["kappa"]
     pr = res.problem
     A, B = pr.A[0], pr.B[0]
@@ -180,15 +178,7 @@ def test_the_lmis_rebuilt_from_the_certificate():
 def test_amplitude_lmi_rebuilt_from_the_certificate():
     res = _design(*REFERENCES[2][0], "disturbance.lambda=0.2")
     c = res.certificate
-    P, K, G, T = (
-        np.array(c[s][k])
-        for s, k in [
-            ("barrier", "P"),
-            ("controller", "K"),
-            ("multipliers", "G"),
-            ("multipliers", "T"),
-        ]
-    )
+    P, K, G, T = _theorem4_numbers(c)
     lam, nu = c["disturbance"]["lambda"], c["disturbance"]["nu"]
     assert lam - nu * 0.01**2 >= 0
     A, B = res.problem.A[0], res.problem.B[0]
